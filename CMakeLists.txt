@@ -1,0 +1,20 @@
+cmake_minimum_required(VERSION 3.25)
+project(membrane VERSION 0.1.0 DESCRIPTION "Real-time deformable closed surfaces, shared by several people"
+        LANGUAGES CXX)
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(MembraneOptions)
+
+# The parts of DESIGN.md. protocol/ depends on nothing of ours; peer/ and server/ on protocol/.
+add_subdirectory(protocol)
+add_subdirectory(peer)
+add_subdirectory(server)
+if(MEMBRANE_WITH_BENCH)
+  add_subdirectory(bench)
+endif()
+add_subdirectory(peer/cli)   # last: the command links the benchmarks when they are built
+
+if(MEMBRANE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

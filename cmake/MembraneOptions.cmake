@@ -1,0 +1,39 @@
+# Options, warnings and the helper that declares one library target per concern.
+# Flags live on targets (membrane_options below), never in CMAKE_CXX_FLAGS.
+
+option(MEMBRANE_BUILD_TESTS "Build the tests" ON)
+option(MEMBRANE_WITH_BENCH "Build the benchmarks and the peer libraries they compare with (OpenMesh)" ON)
+option(MEMBRANE_WARNINGS_AS_ERRORS "Treat compiler warnings as errors (CI presets)" OFF)
+option(MEMBRANE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+add_library(membrane_options INTERFACE)
+add_library(membrane::options ALIAS membrane_options)
+target_compile_features(membrane_options INTERFACE cxx_std_20)
+target_compile_options(membrane_options INTERFACE
+  -Wall -Wextra -Wpedantic
+  # Bit-for-bit reproducible numerics: never contract a*b+c into an FMA behind our back.
+  -ffp-contract=off
+  # GCC 12 reports false -Wrestrict overlaps inside std::string's operator+ at -O2 and above
+  # (GCC bug 105329, fixed in 13); it would fail -Werror builds on correct code.
+  $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-restrict>
+  $<$<BOOL:${MEMBRANE_WARNINGS_AS_ERRORS}>:-Werror>)
+if(MEMBRANE_SANITIZE)
+  target_compile_options(membrane_options INTERFACE
+    -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  target_link_options(membrane_options INTERFACE -fsanitize=address,undefined)
+endif()
+set(CMAKE_CXX_EXTENSIONS OFF)
+
+# membrane_library(<name> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
+# Declares membrane_<name> with alias membrane::<name>, public headers in ./include.
+function(membrane_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(membrane_${name} ${ARG_SOURCES})
+  add_library(membrane::${name} ALIAS membrane_${name})
+  target_include_directories(membrane_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(membrane_${name} PUBLIC membrane::options ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+endfunction()

@@ -1,0 +1,2 @@
+# peer/: everything that computes. One folder (and library target) per concern.
+add_subdirectory(geometry)

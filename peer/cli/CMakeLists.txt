@@ -1,0 +1,15 @@
+# peer/cli: the membrane-peer command. main.cpp only parses arguments; the commands are a library
+# so tests run the same code users do.
+find_package(CLI11 REQUIRED)
+
+membrane_library(cli
+  SOURCES src/sphere_command.cpp src/commands.cpp
+  PUBLIC_DEPS membrane::geometry
+  PRIVATE_DEPS CLI11::CLI11)
+if(MEMBRANE_WITH_BENCH)
+  target_link_libraries(membrane_cli PRIVATE membrane::bench)
+  target_compile_definitions(membrane_cli PRIVATE MEMBRANE_WITH_BENCH=1)
+endif()
+
+add_executable(membrane-peer src/main.cpp)
+target_link_libraries(membrane-peer PRIVATE membrane::cli membrane::options)

@@ -1,0 +1,36 @@
+#pragma once
+// peer/cli: the commands of membrane-peer. Each command is a function over parsed options
+// that writes to the given streams and returns the process exit status, so tests can call
+// it without a process.
+
+#include <filesystem>
+#include <iosfwd>
+#include <optional>
+#include <string>
+
+#include "membrane/geometry/butterfly.hpp"
+
+namespace membrane::cli {
+
+/// Exit statuses: 0 success, 1 failure while running, 2 bad usage or bad input.
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailure = 1;
+inline constexpr int kExitUsage = 2;
+
+struct SphereOptions {
+  int level = 6;              // the sphere is built here (central projection of the grid)
+  int toLevel = 9;            // then subdivided up to here
+  geometry::CornerRule corner = geometry::CornerRule::Zorin;
+  std::optional<std::filesystem::path> output;  // .ply or .obj, with normals
+  bool json = false;          // one JSON object per level instead of the table
+};
+
+/// Builds the sphere, subdivides it level by level, prints one row per level (sizes, time,
+/// the largest move of new nodes off their edge's midpoint, distance from the unit sphere)
+/// and writes the finest level.
+int runSphere(const SphereOptions& options, std::ostream& out, std::ostream& err);
+
+/// membrane-peer's whole command line; returns the exit status.
+int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err);
+
+}  // namespace membrane::cli

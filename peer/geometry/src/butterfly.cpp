@@ -1,0 +1,183 @@
+#include "membrane/geometry/butterfly.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+#include <string>
+
+namespace membrane::geometry {
+
+using protocol::GridNode;
+using protocol::TetraGrid;
+
+CornerRule parseCornerRule(std::string_view name) {
+  if (name == "zorin") return CornerRule::Zorin;
+  if (name == "paper") return CornerRule::Paper;
+  throw std::invalid_argument("unknown corner rule \"" + std::string(name) + "\" (one of zorin, paper)");
+}
+
+std::string_view toString(CornerRule rule) { return rule == CornerRule::Zorin ? "zorin" : "paper"; }
+
+namespace {
+
+constexpr double kHalf = 1.0 / 2.0;
+constexpr double kEighth = 1.0 / 8.0;
+constexpr double kSixteenth = 1.0 / 16.0;
+
+// One output row pair from the padded input. `row(k)` points at padded row r+k, already
+// offset so that index c*K is grid column c (ghost column -1 at index -K).
+//   even output row 2r:   old nodes at 2c, row-edge midpoints at 2c+1
+//   odd output row 2r+1:  column-edge midpoints at 2c, diagonal midpoints at 2c+1
+template <int K>
+void evenRow(const double* __restrict up, const double* __restrict mid, const double* __restrict down,
+             double* __restrict out, int n) {
+  // Edge (r,c)-(r,c+1): opposites (r+1,c), (r-1,c+1); wings (r+1,c-1), (r+1,c+1), (r-1,c), (r-1,c+2).
+  // Here `up` is row r+1 and `down` row r-1 (rows grow "up" on the tetrahedron's faces).
+  for (int c = 0; c < 2 * n; ++c) {
+    const int i = c * K;
+    for (int k = 0; k < K; ++k) {
+      out[2 * i + k] = mid[i + k];
+      const double a = mid[i + k] + mid[i + K + k];
+      const double b = up[i + k] + down[i + K + k];
+      const double w = up[i - K + k] + up[i + K + k] + down[i + k] + down[i + 2 * K + k];
+      out[2 * i + K + k] = kHalf * a + kEighth * b - kSixteenth * w;
+    }
+  }
+  for (int k = 0; k < K; ++k) out[4 * n * K + k] = mid[2 * n * K + k];
+}
+
+template <int K>
+void oddRow(const double* __restrict below, const double* __restrict r0, const double* __restrict r1,
+            const double* __restrict above, double* __restrict out, int n) {
+  // below = row r-1, r0 = row r, r1 = row r+1, above = row r+2.
+  for (int c = 0; c <= 2 * n; ++c) {
+    const int i = c * K;
+    for (int k = 0; k < K; ++k) {
+      // Edge (r,c)-(r+1,c): opposites (r+1,c-1), (r,c+1); wings (r,c-1), (r-1,c+1), (r+2,c-1), (r+1,c+1).
+      const double a = r0[i + k] + r1[i + k];
+      const double b = r1[i - K + k] + r0[i + K + k];
+      const double w = r0[i - K + k] + below[i + K + k] + above[i - K + k] + r1[i + K + k];
+      out[2 * i + k] = kHalf * a + kEighth * b - kSixteenth * w;
+    }
+    if (c == 2 * n) break;
+    for (int k = 0; k < K; ++k) {
+      // Edge (r,c+1)-(r+1,c): opposites (r,c), (r+1,c+1); wings (r-1,c+1), (r,c+2), (r+1,c-1), (r+2,c).
+      const double a = r0[i + K + k] + r1[i + k];
+      const double b = r0[i + k] + r1[i + K + k];
+      const double w = below[i + K + k] + r0[i + 2 * K + k] + r1[i - K + k] + above[i + k];
+      out[2 * i + K + k] = kHalf * a + kEighth * b - kSixteenth * w;
+    }
+  }
+}
+
+template <int K>
+void passes(const std::vector<double>& padded, int paddedCols, double* out, int n) {
+  const int outCols = 4 * n + 1;
+  // Padded row p holds grid row p-1; +K skips the ghost column so index 0 is column 0.
+  auto row = [&](int r) { return padded.data() + std::size_t(r + 1) * std::size_t(paddedCols) * K + K; };
+  for (int r = 0; r <= n; ++r) {
+    evenRow<K>(row(r + 1), row(r), row(r - 1), out + std::size_t(2 * r) * std::size_t(outCols) * K, n);
+    if (r < n) oddRow<K>(row(r - 1), row(r), row(r + 1), row(r + 2), out + std::size_t(2 * r + 1) * std::size_t(outCols) * K, n);
+  }
+}
+
+}  // namespace
+
+Subdivider::Subdivider(int levelFrom, int components, CornerRule rule)
+    : levelFrom_(levelFrom), components_(components), rule_(rule), grid_(levelFrom), paddedCols_(2 * grid_.n() + 3) {
+  if (levelFrom + 1 > protocol::kMaxLevel) {
+    throw std::invalid_argument("cannot subdivide level " + std::to_string(levelFrom) + ": the finest level is " +
+                                std::to_string(protocol::kMaxLevel));
+  }
+  if (components < 1 || components > 4) {
+    throw std::invalid_argument("a grid field has 1 to 4 components per node, not " + std::to_string(components));
+  }
+  const int n = grid_.n();
+  padded_.assign(std::size_t(n + 3) * std::size_t(paddedCols_) * std::size_t(components), 0.0);
+  // Every padded position whose value is not its own: ghosts and in-grid duplicates.
+  for (int r = -1; r <= n + 1; ++r) {
+    for (int c = -1; c <= 2 * n + 1; ++c) {
+      const GridNode p{r, c};
+      const GridNode q = grid_.fold(p);
+      if (q == p) continue;
+      ghostTarget_.push_back(std::size_t(r + 1) * std::size_t(paddedCols_) + std::size_t(c + 1));
+      ghostSource_.push_back(grid_.index(q));
+    }
+  }
+}
+
+void Subdivider::pad(const GridField& in) {
+  const int n = grid_.n();
+  const std::size_t k = std::size_t(components_);
+  const std::size_t rowValues = std::size_t(2 * n + 1) * k;
+  const double* src = in.values().data();
+  for (int r = 0; r <= n; ++r) {
+    std::copy_n(src + std::size_t(r) * rowValues, rowValues,
+                padded_.data() + (std::size_t(r + 1) * std::size_t(paddedCols_) + 1) * k);
+  }
+  for (std::size_t g = 0; g < ghostTarget_.size(); ++g) {
+    std::copy_n(src + ghostSource_[g] * k, k, padded_.data() + ghostTarget_[g] * k);
+  }
+}
+
+void Subdivider::applyCornerRule(const GridField& in, GridField& out) const {
+  const TetraGrid& fine = out.grid();
+  const int k = components_;
+  for (const GridNode v : grid_.tetrahedronVertices()) {
+    const protocol::Neighbours ring = grid_.neighbours(grid_.distinctId(v));
+    const double* center = in.at(v);
+    for (int i = 0; i < 3; ++i) {
+      const double* e0 = in.at(grid_.canonicalNode(ring.ids[std::size_t(i)]));
+      const double* e1 = in.at(grid_.canonicalNode(ring.ids[std::size_t((i + 1) % 3)]));
+      const double* e2 = in.at(grid_.canonicalNode(ring.ids[std::size_t((i + 2) % 3)]));
+      // The new node on edge v -> v + e_i sits at lattice point 2v + e_i of the fine grid.
+      const GridNode d = protocol::kLatticeDirections[std::size_t(i)];
+      double* target = out.at(fine.fold({2 * v.r + d.r, 2 * v.c + d.c}));
+      for (int j = 0; j < k; ++j) {
+        target[j] = (5.0 / 12.0) * e0[j] + (-1.0 / 12.0) * e1[j] + (-1.0 / 12.0) * e2[j] + (3.0 / 4.0) * center[j];
+      }
+    }
+  }
+}
+
+void Subdivider::apply(const GridField& in, GridField& out) {
+  if (in.level() != levelFrom_ || in.components() != components_) {
+    throw std::invalid_argument("subdivider for level " + std::to_string(levelFrom_) + " with " +
+                                std::to_string(components_) + " components got a level-" + std::to_string(in.level()) +
+                                " field with " + std::to_string(in.components()));
+  }
+  if (out.level() != levelFrom_ + 1 || out.components() != components_) {
+    throw std::invalid_argument("subdivision output must be level " + std::to_string(levelFrom_ + 1) + " with " +
+                                std::to_string(components_) + " components, not level " + std::to_string(out.level()) +
+                                " with " + std::to_string(out.components()));
+  }
+  pad(in);
+  const int n = grid_.n();
+  double* dst = out.values().data();
+  switch (components_) {
+    case 1: passes<1>(padded_, paddedCols_, dst, n); break;
+    case 2: passes<2>(padded_, paddedCols_, dst, n); break;
+    case 3: passes<3>(padded_, paddedCols_, dst, n); break;
+    default: passes<4>(padded_, paddedCols_, dst, n); break;
+  }
+  if (rule_ == CornerRule::Zorin) applyCornerRule(in, out);
+  // Twins across a seam sum the same stencil in another order: make them equal bit for bit.
+  out.syncDuplicates();
+}
+
+GridField subdivide(const GridField& in, CornerRule rule) {
+  GridField out(in.level() + 1, in.components());
+  Subdivider(in.level(), in.components(), rule).apply(in, out);
+  return out;
+}
+
+GridField subdivideTo(const GridField& in, int toLevel, CornerRule rule) {
+  if (toLevel < in.level()) {
+    throw std::invalid_argument("cannot subdivide level " + std::to_string(in.level()) + " down to level " +
+                                std::to_string(toLevel));
+  }
+  GridField current = in;
+  while (current.level() < toLevel) current = subdivide(current, rule);
+  return current;
+}
+
+}  // namespace membrane::geometry

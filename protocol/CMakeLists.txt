@@ -1,0 +1,13 @@
+# protocol/: the shared vocabulary (grid addressing, tiles, .mgrid, Poke, scenes). No I/O but files.
+find_package(ZLIB REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
+
+membrane_library(protocol
+  SOURCES
+    src/tetra_grid.cpp
+    src/tiles.cpp
+    src/mgrid.cpp
+    src/poke.cpp
+    src/scene.cpp
+  PUBLIC_DEPS nlohmann_json::nlohmann_json
+  PRIVATE_DEPS ZLIB::ZLIB)

@@ -1,0 +1,122 @@
+#pragma once
+// Scenes (DESIGN.md, "Scenes"): a JSON file in scenes/ naming the geometry, the levels for
+// physics, network and rendering, the material, the integrator, scripted pokes, the expected
+// peers and whether anyone observes. scenes/scene.schema.json is the same contract as JSON
+// Schema (checked in tests); parseScene validates in C++ and names the field path of the first
+// fault: "scene.levels.physics: must be an integer from 1 to 11, got 14".
+//
+// Every object rejects unknown fields. Defaults (filled in by parseScene):
+//   levels.network = levels.render = levels.physics; subdivision.corner = "zorin";
+//   material: tension 1 N/m, density 1 kg/m^2, damping 0.1, foundation 0 (N/m^3);
+//   integrator: method "rkf45", tolerance 1e-6, no dt, stiff "auto";
+//   pokes: none; peers: expected 1, every peer an actor; observe: false.
+// Beyond the schema, C++ also checks what JSON Schema cannot: each poke's face exists on its
+// level and its barycentric weights sum to 1, and peers.roles, when given, has one role per
+// expected peer.
+
+#include <filesystem>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "membrane/protocol/poke.hpp"
+
+namespace membrane::protocol {
+
+/// A scene file's fault. The message starts with the field path ("scene.material.tension: ...");
+/// loadScene puts the file's path before it.
+class SceneError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+/// Butterfly subdivision at the four valence-3 vertices (DESIGN.md): Zorin's rule or the paper's.
+enum class CornerRule { Zorin, Paper };
+enum class IntegratorMethod { Rkf45, Rk4, SymplecticEuler, ImplicitEuler, ImplicitTrapezoid, Auto };
+/// Whether the integrator watches for stiffness and switches to an implicit method.
+enum class StiffnessDetection { Auto, Off };
+enum class PeerRole { Actor, Viewer };
+
+/// JSON spellings: "zorin", "rkf45", "symplectic_euler", "auto", "actor", ...
+std::string_view toString(CornerRule rule);
+std::string_view toString(IntegratorMethod method);
+std::string_view toString(StiffnessDetection stiff);
+std::string_view toString(PeerRole role);
+
+inline constexpr std::string_view kSphereSource = "sphere";
+
+struct SceneGeometry {
+  /// "sphere", or the path of a mesh or .mgrid file relative to the scene file.
+  std::string source;
+  int level = 0;  // the level the geometry is built or re-meshed at
+  bool isSphere() const { return source == kSphereSource; }
+  friend bool operator==(const SceneGeometry&, const SceneGeometry&) = default;
+};
+
+struct SceneLevels {
+  int physics = 0;
+  int network = 0;
+  int render = 0;
+  friend bool operator==(const SceneLevels&, const SceneLevels&) = default;
+};
+
+struct SubdivisionSettings {
+  CornerRule corner = CornerRule::Zorin;
+  friend bool operator==(const SubdivisionSettings&, const SubdivisionSettings&) = default;
+};
+
+struct Material {
+  double tension = 1;      // N/m, > 0
+  double density = 1;      // kg/m^2, > 0
+  double damping = 0.1;    // viscous damping, the coefficient of B (physics fixes its scaling), >= 0
+  double foundation = 0;   // elastic foundation, stiffness per area, N/m^3, >= 0
+  friend bool operator==(const Material&, const Material&) = default;
+};
+
+struct IntegratorSettings {
+  IntegratorMethod method = IntegratorMethod::Rkf45;
+  double tolerance = 1e-6;    // > 0, adaptive methods
+  std::optional<double> dt;   // s, > 0, fixed-step methods
+  StiffnessDetection stiff = StiffnessDetection::Auto;
+  friend bool operator==(const IntegratorSettings&, const IntegratorSettings&) = default;
+};
+
+struct PeerSettings {
+  int expected = 1;              // >= 1
+  std::vector<PeerRole> roles;   // empty: every peer an actor; else one role per expected peer
+  PeerRole roleOf(int peer) const { return roles.empty() ? PeerRole::Actor : roles.at(std::size_t(peer)); }
+  friend bool operator==(const PeerSettings&, const PeerSettings&) = default;
+};
+
+struct Scene {
+  std::string name;
+  std::optional<std::string> description;
+  SceneGeometry geometry;
+  SceneLevels levels;
+  SubdivisionSettings subdivision;
+  Material material;
+  IntegratorSettings integrator;
+  std::vector<Poke> pokes;
+  PeerSettings peers;
+  bool observe = false;
+  friend bool operator==(const Scene&, const Scene&) = default;
+};
+
+/// Validates and fills in the defaults; SceneError naming the field path of the first fault.
+Scene parseScene(const nlohmann::json& json);
+
+/// std::runtime_error "<path>: ..." when the file cannot be read or is not JSON (with the
+/// parser's position); SceneError "<path>: scene.<field>: ..." when it is not a valid scene.
+Scene loadScene(const std::filesystem::path& path);
+
+/// Every field written out, defaults included: parseScene(toJson(scene)) == scene.
+nlohmann::json toJson(const Scene& scene);
+
+/// The geometry file a scene names, resolved against the scene file's folder; nullopt for the sphere.
+std::optional<std::filesystem::path> geometryPath(const Scene& scene, const std::filesystem::path& sceneFile);
+
+}  // namespace membrane::protocol

@@ -1,0 +1,93 @@
+#include "membrane/protocol/poke.hpp"
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <stdexcept>
+
+#include "json_fields.hpp"
+
+namespace membrane::protocol {
+
+using detail::formatNumber;
+
+std::optional<std::string> validate(const Poke& poke, std::string_view where) {
+  const std::string w(where);
+  if (poke.level < kMinLevel || poke.level > kMaxLevel) {
+    return w + ".level: " + std::to_string(poke.level) + " is not a grid level (" + std::to_string(kMinLevel) +
+           ".." + std::to_string(kMaxLevel) + ")";
+  }
+  const std::uint64_t n = std::uint64_t(1) << poke.level;
+  const std::uint64_t faces = 4 * n * n;
+  if (std::uint64_t(poke.face) >= faces) {
+    return w + ".face: " + std::to_string(poke.face) + " is not a face of the level-" + std::to_string(poke.level) +
+           " grid (0.." + std::to_string(faces - 1) + ")";
+  }
+  double sum = 0;
+  for (std::size_t i = 0; i < poke.barycentric.size(); ++i) {
+    const double weight = poke.barycentric[i];
+    const std::string field = w + ".barycentric[" + std::to_string(i) + "]: ";
+    if (!std::isfinite(weight)) return field + formatNumber(weight) + " is not finite";
+    if (weight < 0) return field + formatNumber(weight) + " is negative (weights are >= 0)";
+    sum += weight;
+  }
+  if (!(std::fabs(sum - 1) <= kBarycentricTolerance)) {
+    return w + ".barycentric: weights sum to " + formatNumber(sum) + ", not 1 (within " +
+           formatNumber(kBarycentricTolerance) + ")";
+  }
+  if (!std::isfinite(poke.forceNewtons)) {
+    return w + ".force_n: " + formatNumber(poke.forceNewtons) + " is not finite";
+  }
+  if (!std::isfinite(poke.radius) || poke.radius < 0) {
+    return w + ".radius_m: must be finite and >= 0, got " + formatNumber(poke.radius);
+  }
+  if (!std::isfinite(poke.onsetSeconds) || poke.onsetSeconds < 0) {
+    return w + ".onset_s: must be finite and >= 0, got " + formatNumber(poke.onsetSeconds);
+  }
+  if (!std::isfinite(poke.durationSeconds) || !(poke.durationSeconds > 0)) {
+    return w + ".duration_s: must be finite and > 0, got " + formatNumber(poke.durationSeconds);
+  }
+  return std::nullopt;
+}
+
+nlohmann::json toJson(const Poke& poke) {
+  return nlohmann::json{{"level", poke.level},
+                        {"face", poke.face},
+                        {"barycentric", poke.barycentric},
+                        {"force_n", poke.forceNewtons},
+                        {"radius_m", poke.radius},
+                        {"onset_s", poke.onsetSeconds},
+                        {"duration_s", poke.durationSeconds}};
+}
+
+Poke pokeFromJson(const nlohmann::json& json, std::string_view where) {
+  detail::ObjectReader object(json, std::string(where));
+  Poke poke;
+  // Types and representable ranges here; what the values mean is validate()'s.
+  poke.level = int(detail::readInteger(object.required("level"), object.pathOf("level"), kMinLevel, kMaxLevel));
+  poke.face = FaceId(detail::readInteger(object.required("face"), object.pathOf("face"), 0,
+                                         std::numeric_limits<FaceId>::max()));
+  const std::string barycentricPath = object.pathOf("barycentric");
+  const nlohmann::json& weights = detail::readArray(object.required("barycentric"), barycentricPath);
+  if (weights.size() != poke.barycentric.size()) {
+    detail::fieldError(barycentricPath, "must hold 3 weights, got " + std::to_string(weights.size()));
+  }
+  for (std::size_t i = 0; i < poke.barycentric.size(); ++i) {
+    poke.barycentric[i] = detail::readNumber(weights[i], detail::indexPath(barycentricPath, i));
+  }
+  poke.forceNewtons = detail::readNumber(object.required("force_n"), object.pathOf("force_n"));
+  poke.radius = 0;
+  if (const auto* radius = object.optional("radius_m")) {
+    poke.radius = detail::readNumber(*radius, object.pathOf("radius_m"));
+  }
+  poke.onsetSeconds = 0;
+  if (const auto* onset = object.optional("onset_s")) {
+    poke.onsetSeconds = detail::readNumber(*onset, object.pathOf("onset_s"));
+  }
+  poke.durationSeconds = detail::readNumber(object.required("duration_s"), object.pathOf("duration_s"));
+  object.finish();
+  if (std::optional<std::string> error = validate(poke, where)) throw std::invalid_argument(*error);
+  return poke;
+}
+
+}  // namespace membrane::protocol
