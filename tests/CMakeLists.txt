@@ -16,4 +16,5 @@ endfunction()
 
 add_subdirectory(unit/protocol)
 add_subdirectory(unit/geometry)
+add_subdirectory(unit/cli)
 add_subdirectory(integration)

@@ -33,6 +33,7 @@ bool sameBits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == st
 struct Case {
   int level;
   CornerRule rule;
+  friend void PrintTo(const Case& c, std::ostream* os) { *os << "level " << c.level << ", corner " << toString(c.rule); }
 };
 class EveryLevelAndRule : public ::testing::TestWithParam<Case> {};
 

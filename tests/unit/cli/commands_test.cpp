@@ -1,0 +1,68 @@
+// membrane-peer's command line, called in-process: exit statuses, messages, output.
+#include "membrane/cli/commands.hpp"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <sstream>
+#include <string>
+#include <unistd.h>
+#include <vector>
+
+namespace membrane::cli {
+namespace {
+
+struct CommandRun {
+  int status;
+  std::string out, err;
+};
+
+CommandRun run(std::vector<std::string> args) {
+  args.insert(args.begin(), "membrane-peer");
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  std::ostringstream out, err;
+  const int status = runPeerCommand(int(argv.size()), argv.data(), out, err);
+  return {status, out.str(), err.str()};
+}
+
+TEST(PeerCommand, HelpListsTheCommands) {
+  const CommandRun r = run({"--help"});
+  EXPECT_EQ(r.status, kExitOk);
+  EXPECT_NE(r.out.find("sphere"), std::string::npos) << r.out;
+  const CommandRun s = run({"sphere", "--help"});
+  EXPECT_EQ(s.status, kExitOk);
+  EXPECT_NE(s.out.find("--corner"), std::string::npos) << s.out;
+}
+
+TEST(PeerCommand, BadUsageExitsTwoWithAMessage) {
+  for (const auto& args : std::vector<std::vector<std::string>>{
+           {}, {"nonsense"}, {"sphere", "--level", "0"}, {"sphere", "--level", "12"}, {"sphere", "--corner", "loop"},
+           {"sphere", "--level", "5", "--to", "4"}, {"sphere", "--level", "abc"}, {"sphere", "-o", "x.stl"}}) {
+    const CommandRun r = run(args);
+    EXPECT_EQ(r.status, kExitUsage) << "args: " << ::testing::PrintToString(args);
+    EXPECT_FALSE(r.err.empty()) << "no message for " << ::testing::PrintToString(args);
+  }
+}
+
+TEST(PeerCommand, SpherePrintsOneRowPerLevelAndWritesTheMesh) {
+  const auto path = std::filesystem::temp_directory_path() / ("membrane-cli-test-" + std::to_string(::getpid()) + ".ply");
+  const CommandRun r = run({"sphere", "--level", "3", "--to", "5", "--json", "-o", path.string()});
+  ASSERT_EQ(r.status, kExitOk) << r.err;
+  std::istringstream lines(r.out);
+  std::string line;
+  int rows = 0;
+  while (std::getline(lines, line)) {
+    EXPECT_NE(line.find("\"level\":" + std::to_string(3 + rows)), std::string::npos) << line;
+    ++rows;
+  }
+  EXPECT_EQ(rows, 3);
+  EXPECT_GT(std::filesystem::file_size(path), 1000u);
+  std::filesystem::remove(path);
+  const CommandRun failing = run({"sphere", "--level", "2", "--to", "2", "-o", "/nonexistent-dir/x.ply"});
+  EXPECT_EQ(failing.status, kExitFailure);
+  EXPECT_NE(failing.err.find("/nonexistent-dir/x.ply"), std::string::npos) << failing.err;
+}
+
+}  // namespace
+}  // namespace membrane::cli
