@@ -6,6 +6,7 @@ membrane_library(protocol
   SOURCES
     src/tetra_grid.cpp
     src/tiles.cpp
+    src/corner_rule.cpp
     src/mgrid.cpp
     src/poke.cpp
     src/scene.cpp

@@ -74,10 +74,12 @@ inline std::optional<std::int64_t> asInteger(const json& value) {
   return std::nullopt;
 }
 
+/// An integer in lo..hi; a hi of INT_MAX or more is only what the field's type holds, and the
+/// message then says ">= lo".
 inline std::int64_t readInteger(const json& value, std::string_view path, std::int64_t lo, std::int64_t hi) {
   const std::optional<std::int64_t> integer = asInteger(value);
   if (!integer || *integer < lo || *integer > hi) {
-    const std::string range = hi == std::numeric_limits<std::int64_t>::max()
+    const std::string range = hi >= std::numeric_limits<int>::max()
                                   ? ">= " + std::to_string(lo)
                                   : "from " + std::to_string(lo) + " to " + std::to_string(hi);
     fieldError(path, "must be an integer " + range + ", got " + describe(value));

@@ -20,7 +20,9 @@ namespace {
 
 constexpr std::size_t kValueBytes = 8;
 
-bool levelInRange(std::uint64_t level) { return level >= std::uint64_t(kMinLevel) && level <= std::uint64_t(kMaxLevel); }
+bool levelInRange(std::uint64_t level) {
+  return level >= std::uint64_t(kMinLevel) && level <= std::uint64_t(kMaxLevel);
+}
 
 std::size_t payloadBytes(const TetraGrid& grid) { return grid.gridNodeCount() * kMgridComponents * kValueBytes; }
 

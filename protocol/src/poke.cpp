@@ -11,17 +11,28 @@ namespace membrane::protocol {
 
 using detail::formatNumber;
 
+namespace {
+
+std::uint64_t faceCount(int level) {
+  const std::uint64_t n = std::uint64_t(1) << level;
+  return 4 * n * n;
+}
+
+std::string notAFace(const std::string& face, int level) {
+  return face + " is not a face of the level-" + std::to_string(level) + " grid (0.." +
+         std::to_string(faceCount(level) - 1) + ")";
+}
+
+}  // namespace
+
 std::optional<std::string> validate(const Poke& poke, std::string_view where) {
   const std::string w(where);
   if (poke.level < kMinLevel || poke.level > kMaxLevel) {
     return w + ".level: " + std::to_string(poke.level) + " is not a grid level (" + std::to_string(kMinLevel) +
            ".." + std::to_string(kMaxLevel) + ")";
   }
-  const std::uint64_t n = std::uint64_t(1) << poke.level;
-  const std::uint64_t faces = 4 * n * n;
-  if (std::uint64_t(poke.face) >= faces) {
-    return w + ".face: " + std::to_string(poke.face) + " is not a face of the level-" + std::to_string(poke.level) +
-           " grid (0.." + std::to_string(faces - 1) + ")";
+  if (std::uint64_t(poke.face) >= faceCount(poke.level)) {
+    return w + ".face: " + notAFace(std::to_string(poke.face), poke.level);
   }
   double sum = 0;
   for (std::size_t i = 0; i < poke.barycentric.size(); ++i) {
@@ -65,8 +76,15 @@ Poke pokeFromJson(const nlohmann::json& json, std::string_view where) {
   Poke poke;
   // Types and representable ranges here; what the values mean is validate()'s.
   poke.level = int(detail::readInteger(object.required("level"), object.pathOf("level"), kMinLevel, kMaxLevel));
-  poke.face = FaceId(detail::readInteger(object.required("face"), object.pathOf("face"), 0,
-                                         std::numeric_limits<FaceId>::max()));
+  const nlohmann::json& face = object.required("face");
+  const std::optional<std::int64_t> faceIndex = detail::asInteger(face);
+  if (!faceIndex || *faceIndex < 0) {
+    detail::fieldError(object.pathOf("face"), "must be an integer >= 0, got " + detail::describe(face));
+  }
+  if (std::uint64_t(*faceIndex) >= faceCount(poke.level)) {
+    detail::fieldError(object.pathOf("face"), notAFace(detail::describe(face), poke.level));
+  }
+  poke.face = FaceId(*faceIndex);
   const std::string barycentricPath = object.pathOf("barycentric");
   const nlohmann::json& weights = detail::readArray(object.required("barycentric"), barycentricPath);
   if (weights.size() != poke.barycentric.size()) {

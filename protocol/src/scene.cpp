@@ -30,6 +30,15 @@ int readLevel(const json& value, const std::string& path) {
   return int(detail::readInteger(value, path, kMinLevel, kMaxLevel));
 }
 
+double readPositive(const json& value, const std::string& path) { return detail::readPositive(value, path, true); }
+double readNonNegative(const json& value, const std::string& path) { return detail::readPositive(value, path, false); }
+
+/// If the object has the field, into = read(value, its path); else into keeps its default.
+template <typename T, typename Read>
+void readOptional(ObjectReader& object, std::string_view key, T& into, Read read) {
+  if (const json* value = object.optional(key)) into = read(*value, object.pathOf(key));
+}
+
 SceneGeometry parseGeometry(const json& value, const std::string& path) {
   ObjectReader object(value, path);
   SceneGeometry geometry;
@@ -45,8 +54,8 @@ SceneLevels parseLevels(const json& value, const std::string& path) {
   levels.physics = readLevel(object.required("physics"), object.pathOf("physics"));
   levels.network = levels.physics;
   levels.render = levels.physics;
-  if (const json* network = object.optional("network")) levels.network = readLevel(*network, object.pathOf("network"));
-  if (const json* render = object.optional("render")) levels.render = readLevel(*render, object.pathOf("render"));
+  readOptional(object, "network", levels.network, readLevel);
+  readOptional(object, "render", levels.render, readLevel);
   object.finish();
   return levels;
 }
@@ -54,9 +63,9 @@ SceneLevels parseLevels(const json& value, const std::string& path) {
 SubdivisionSettings parseSubdivision(const json& value, const std::string& path) {
   ObjectReader object(value, path);
   SubdivisionSettings subdivision;
-  if (const json* corner = object.optional("corner")) {
-    subdivision.corner = readEnum<CornerRule>(*corner, object.pathOf("corner"), "corner rule", kCornerNames);
-  }
+  readOptional(object, "corner", subdivision.corner, [](const json& field, const std::string& fieldPath) {
+    return readEnum<CornerRule>(field, fieldPath, "corner rule", kCornerNames);
+  });
   object.finish();
   return subdivision;
 }
@@ -64,12 +73,10 @@ SubdivisionSettings parseSubdivision(const json& value, const std::string& path)
 Material parseMaterial(const json& value, const std::string& path) {
   ObjectReader object(value, path);
   Material material;
-  if (const json* v = object.optional("tension")) material.tension = detail::readPositive(*v, object.pathOf("tension"), true);
-  if (const json* v = object.optional("density")) material.density = detail::readPositive(*v, object.pathOf("density"), true);
-  if (const json* v = object.optional("damping")) material.damping = detail::readPositive(*v, object.pathOf("damping"), false);
-  if (const json* v = object.optional("foundation")) {
-    material.foundation = detail::readPositive(*v, object.pathOf("foundation"), false);
-  }
+  readOptional(object, "tension", material.tension, readPositive);
+  readOptional(object, "density", material.density, readPositive);
+  readOptional(object, "damping", material.damping, readNonNegative);
+  readOptional(object, "foundation", material.foundation, readNonNegative);
   object.finish();
   return material;
 }
@@ -77,16 +84,14 @@ Material parseMaterial(const json& value, const std::string& path) {
 IntegratorSettings parseIntegrator(const json& value, const std::string& path) {
   ObjectReader object(value, path);
   IntegratorSettings integrator;
-  if (const json* v = object.optional("method")) {
-    integrator.method = readEnum<IntegratorMethod>(*v, object.pathOf("method"), "method", kMethodNames);
-  }
-  if (const json* v = object.optional("tolerance")) {
-    integrator.tolerance = detail::readPositive(*v, object.pathOf("tolerance"), true);
-  }
-  if (const json* v = object.optional("dt")) integrator.dt = detail::readPositive(*v, object.pathOf("dt"), true);
-  if (const json* v = object.optional("stiff")) {
-    integrator.stiff = readEnum<StiffnessDetection>(*v, object.pathOf("stiff"), "stiffness setting", kStiffNames);
-  }
+  readOptional(object, "method", integrator.method, [](const json& field, const std::string& fieldPath) {
+    return readEnum<IntegratorMethod>(field, fieldPath, "method", kMethodNames);
+  });
+  readOptional(object, "tolerance", integrator.tolerance, readPositive);
+  readOptional(object, "dt", integrator.dt, readPositive);
+  readOptional(object, "stiff", integrator.stiff, [](const json& field, const std::string& fieldPath) {
+    return readEnum<StiffnessDetection>(field, fieldPath, "stiffness setting", kStiffNames);
+  });
   object.finish();
   return integrator;
 }
@@ -102,9 +107,9 @@ std::vector<Poke> parsePokes(const json& value, const std::string& path) {
 PeerSettings parsePeers(const json& value, const std::string& path) {
   ObjectReader object(value, path);
   PeerSettings peers;
-  if (const json* v = object.optional("expected")) {
-    peers.expected = int(detail::readInteger(*v, object.pathOf("expected"), 1, std::numeric_limits<int>::max()));
-  }
+  readOptional(object, "expected", peers.expected, [](const json& field, const std::string& fieldPath) {
+    return int(detail::readInteger(field, fieldPath, 1, std::numeric_limits<int>::max()));
+  });
   if (const json* v = object.optional("roles")) {
     const std::string rolesPath = object.pathOf("roles");
     const json& roles = detail::readArray(*v, rolesPath);
@@ -123,23 +128,25 @@ PeerSettings parsePeers(const json& value, const std::string& path) {
 Scene parse(const json& value) {
   ObjectReader object(value, "scene");
   Scene scene;
-  scene.name = detail::readString(object.required("name"), object.pathOf("name"));
-  if (const json* v = object.optional("description")) scene.description = detail::readString(*v, object.pathOf("description"));
+  const auto readString = [](const json& field, const std::string& fieldPath) {
+    return detail::readString(field, fieldPath);
+  };
+  scene.name = readString(object.required("name"), object.pathOf("name"));
+  readOptional(object, "description", scene.description, readString);
   scene.geometry = parseGeometry(object.required("geometry"), object.pathOf("geometry"));
   scene.levels = parseLevels(object.required("levels"), object.pathOf("levels"));
-  if (const json* v = object.optional("subdivision")) scene.subdivision = parseSubdivision(*v, object.pathOf("subdivision"));
-  if (const json* v = object.optional("material")) scene.material = parseMaterial(*v, object.pathOf("material"));
-  if (const json* v = object.optional("integrator")) scene.integrator = parseIntegrator(*v, object.pathOf("integrator"));
-  if (const json* v = object.optional("pokes")) scene.pokes = parsePokes(*v, object.pathOf("pokes"));
-  if (const json* v = object.optional("peers")) scene.peers = parsePeers(*v, object.pathOf("peers"));
-  if (const json* v = object.optional("observe")) scene.observe = detail::readBoolean(*v, object.pathOf("observe"));
+  readOptional(object, "subdivision", scene.subdivision, parseSubdivision);
+  readOptional(object, "material", scene.material, parseMaterial);
+  readOptional(object, "integrator", scene.integrator, parseIntegrator);
+  readOptional(object, "pokes", scene.pokes, parsePokes);
+  readOptional(object, "peers", scene.peers, parsePeers);
+  readOptional(object, "observe", scene.observe, detail::readBoolean);
   object.finish();
   return scene;
 }
 
 }  // namespace
 
-std::string_view toString(CornerRule rule) { return kCornerNames.at(std::size_t(rule)); }
 std::string_view toString(IntegratorMethod method) { return kMethodNames.at(std::size_t(method)); }
 std::string_view toString(StiffnessDetection stiff) { return kStiffNames.at(std::size_t(stiff)); }
 std::string_view toString(PeerRole role) { return kRoleNames.at(std::size_t(role)); }
@@ -181,7 +188,8 @@ nlohmann::json toJson(const Scene& scene) {
   out["name"] = scene.name;
   if (scene.description) out["description"] = *scene.description;
   out["geometry"] = {{"source", scene.geometry.source}, {"level", scene.geometry.level}};
-  out["levels"] = {{"physics", scene.levels.physics}, {"network", scene.levels.network}, {"render", scene.levels.render}};
+  out["levels"] = {
+      {"physics", scene.levels.physics}, {"network", scene.levels.network}, {"render", scene.levels.render}};
   out["subdivision"] = {{"corner", toString(scene.subdivision.corner)}};
   out["material"] = {{"tension", scene.material.tension},
                      {"density", scene.material.density},

@@ -150,7 +150,7 @@ void runSubdivideBench(const SubdivideBenchOptions& options, std::ostream& jsonL
       line["level_to"] = level + 1;
       line["grid_nodes_out"] = fine.gridNodeCount();
       line["distinct_nodes_out"] = fine.distinctNodeCount();
-      line["corner"] = std::string(geometry::toString(rule));
+      line["corner"] = std::string(protocol::toString(rule));
       line["surface"] = "sphere";
       line["repetitions"] = repetitions;
       line["ours_ms"] = oursTime.medianMs;
@@ -168,7 +168,7 @@ void runSubdivideBench(const SubdivideBenchOptions& options, std::ostream& jsonL
       jsonLines << line.dump() << '\n' << std::flush;
 
       if (progress) {
-        *progress << "subdivide bench: level " << level << " -> " << level + 1 << " " << geometry::toString(rule)
+        *progress << "subdivide bench: level " << level << " -> " << level + 1 << " " << protocol::toString(rule)
                   << ": ours " << fixed(oursTime.medianMs, 3) << " ms, OpenMesh " << fixed(openMeshTime.medianMs, 1)
                   << " ms, speedup " << fixed(speedup, 1) << ", " << fixed(gbytesPerS, 2) << " GB/s ("
                   << fixed(100.0 * streamRatio, 0) << "% of STREAM), max diff " << diff.all << "\n";

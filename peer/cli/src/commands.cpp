@@ -59,7 +59,7 @@ int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err) 
 
   try {
     if (sphereCmd->parsed()) {
-      sphere.corner = geometry::parseCornerRule(sphereCorner);
+      sphere.corner = protocol::parseCornerRule(sphereCorner);
       if (!sphereOutput.empty()) sphere.output = sphereOutput;
       return runSphere(sphere, out, err);
     }

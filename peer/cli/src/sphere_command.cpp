@@ -78,7 +78,7 @@ int runSphere(const SphereOptions& o, std::ostream& out, std::ostream& err) {
                     "{\"level\":%d,\"grid_nodes\":%zu,\"distinct_nodes\":%zu,\"triangles\":%zu,\"ms\":%.3f,"
                     "\"max_detail\":%.6e,\"max_radius_error\":%.6e,\"corner\":\"%s\"}\n",
                     g.level(), g.gridNodeCount(), g.distinctNodeCount(), g.triangleCount(), ms, detail,
-                    largestRadiusError(f), std::string(geometry::toString(o.corner)).c_str());
+                    largestRadiusError(f), std::string(protocol::toString(o.corner)).c_str());
     } else {
       std::snprintf(line, sizeof line, "%5d %10zu %10zu %10zu %10.2f %12.3e %12.3e\n", g.level(), g.gridNodeCount(),
                     g.distinctNodeCount(), g.triangleCount(), ms, detail, largestRadiusError(f));
@@ -87,7 +87,7 @@ int runSphere(const SphereOptions& o, std::ostream& out, std::ostream& err) {
   };
   if (!o.json) {
     out << "sphere at level " << o.level << ", butterfly subdivision to level " << o.toLevel << " (corner rule "
-        << geometry::toString(o.corner) << ")\n"
+        << protocol::toString(o.corner) << ")\n"
         << "level grid_nodes   distinct  triangles         ms   max_detail  radius_error\n";
   }
   row(current, 0.0);

@@ -9,14 +9,6 @@ namespace membrane::geometry {
 using protocol::GridNode;
 using protocol::TetraGrid;
 
-CornerRule parseCornerRule(std::string_view name) {
-  if (name == "zorin") return CornerRule::Zorin;
-  if (name == "paper") return CornerRule::Paper;
-  throw std::invalid_argument("unknown corner rule \"" + std::string(name) + "\" (one of zorin, paper)");
-}
-
-std::string_view toString(CornerRule rule) { return rule == CornerRule::Zorin ? "zorin" : "paper"; }
-
 namespace {
 
 constexpr double kHalf = 1.0 / 2.0;

@@ -249,7 +249,7 @@ TEST(ButterflyReference, OldNodesAreKeptBitForBit) {
           if (std::memcmp(ours.at(fine), in.at(p), 3 * sizeof(double)) != 0) ++changed;
           if (std::memcmp(theirs.at(fine), in.at(p), 3 * sizeof(double)) != 0) ++changedByOpenMesh;
         }
-        EXPECT_EQ(changed, 0u) << geometry::toString(rule) << ", " << surface.name << ", level " << level;
+        EXPECT_EQ(changed, 0u) << protocol::toString(rule) << ", " << surface.name << ", level " << level;
         EXPECT_EQ(changedByOpenMesh, 0u) << surface.name << ", level " << level;
       }
     }

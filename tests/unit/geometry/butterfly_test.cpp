@@ -150,8 +150,8 @@ TEST(Butterfly, RejectsMismatchedFields) {
   EXPECT_THROW(s.apply(in, wrongComponents), std::invalid_argument);
   EXPECT_THROW(s.apply(wrongLevel, out), std::invalid_argument);
   EXPECT_THROW(Subdivider(protocol::kMaxLevel, 3), std::invalid_argument);
-  EXPECT_THROW(parseCornerRule("loop"), std::invalid_argument);
-  EXPECT_EQ(parseCornerRule("paper"), CornerRule::Paper);
+  EXPECT_THROW(protocol::parseCornerRule("loop"), std::invalid_argument);
+  EXPECT_EQ(protocol::parseCornerRule("paper"), CornerRule::Paper);
   EXPECT_THROW(subdivideTo(in, 3), std::invalid_argument);
 }
 

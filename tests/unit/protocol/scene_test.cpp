@@ -122,7 +122,8 @@ TEST(Scene, EveryOptionRoundTrips) {
     "subdivision": {"corner": "paper"},
     "material": {"tension": 2.5, "density": 0.25, "damping": 0, "foundation": 3},
     "integrator": {"method": "implicit_trapezoid", "tolerance": 1e-4, "dt": 0.002, "stiff": "off"},
-    "pokes": [{"level": 7, "face": 65535, "barycentric": [0, 0, 1], "force_n": -1, "radius_m": 0, "onset_s": 2, "duration_s": 3}],
+    "pokes": [{"level": 7, "face": 65535, "barycentric": [0, 0, 1], "force_n": -1,
+               "radius_m": 0, "onset_s": 2, "duration_s": 3}],
     "peers": {"expected": 3, "roles": ["actor", "viewer", "actor"]},
     "observe": true})");
   const Scene scene = parseScene(full);
@@ -179,7 +180,8 @@ TEST(Scene, MessagesNameTheFieldAndTheValue) {
 
 TEST(Scene, CrossFieldRulesTheSchemaCannotExpressAreChecked) {
   json j = minimalScene();
-  j["pokes"] = json::array({{{"level", 2}, {"face", 64}, {"barycentric", {1, 0, 0}}, {"force_n", 1}, {"duration_s", 1}}});
+  j["pokes"] = json::array(
+      {{{"level", 2}, {"face", 64}, {"barycentric", {1, 0, 0}}, {"force_n", 1}, {"duration_s", 1}}});
   EXPECT_EQ(sceneError(j), "scene.pokes[0].face: 64 is not a face of the level-2 grid (0..63)");
 
   j["pokes"][0]["face"] = 63;

@@ -23,6 +23,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "membrane/protocol/corner_rule.hpp"
 #include "membrane/protocol/poke.hpp"
 
 namespace membrane::protocol {
@@ -34,15 +35,12 @@ class SceneError : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
-/// Butterfly subdivision at the four valence-3 vertices (DESIGN.md): Zorin's rule or the paper's.
-enum class CornerRule { Zorin, Paper };
 enum class IntegratorMethod { Rkf45, Rk4, SymplecticEuler, ImplicitEuler, ImplicitTrapezoid, Auto };
 /// Whether the integrator watches for stiffness and switches to an implicit method.
 enum class StiffnessDetection { Auto, Off };
 enum class PeerRole { Actor, Viewer };
 
 /// JSON spellings: "zorin", "rkf45", "symplectic_euler", "auto", "actor", ...
-std::string_view toString(CornerRule rule);
 std::string_view toString(IntegratorMethod method);
 std::string_view toString(StiffnessDetection stiff);
 std::string_view toString(PeerRole role);

@@ -14,18 +14,14 @@
 // CornerRule::Zorin (the default) then rewrites the 12 corner edges with Zorin's valence-3
 // rule 3/4 v + 5/12 e0 - 1/12 e1 - 1/12 e2; CornerRule::Paper keeps the lattice mask.
 
-#include <string_view>
 #include <vector>
 
 #include "membrane/geometry/grid_field.hpp"
+#include "membrane/protocol/corner_rule.hpp"
 
 namespace membrane::geometry {
 
-enum class CornerRule { Zorin, Paper };
-
-/// "zorin" / "paper"; invalid_argument naming the value otherwise.
-CornerRule parseCornerRule(std::string_view name);
-std::string_view toString(CornerRule rule);
+using protocol::CornerRule;  // the scene's vocabulary; protocol::toString / parseCornerRule spell it
 
 /// Stateful subdivider for one input level and component count: keeps the ghost-padded
 /// input buffer between calls, so repeated use allocates nothing.
