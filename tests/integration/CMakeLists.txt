@@ -4,3 +4,11 @@ add_test(NAME integration.sphere_ply
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_sphere_ply.py $<TARGET_FILE:membrane-peer>
           ${CMAKE_CURRENT_BINARY_DIR}/sphere-l7.ply)
 set_tests_properties(integration.sphere_ply PROPERTIES LABELS integration TIMEOUT 120)
+
+# The benchmark runs end to end and prints every field the issue asks for (no timing targets
+# here: those are the bench's to report, on a quiet machine).
+if(MEMBRANE_WITH_BENCH)
+  add_test(NAME integration.bench_subdivide_fields
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_subdivide.py $<TARGET_FILE:membrane-peer>)
+  set_tests_properties(integration.bench_subdivide_fields PROPERTIES LABELS integration TIMEOUT 300)
+endif()

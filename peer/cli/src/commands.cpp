@@ -30,7 +30,7 @@ int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err) 
   sphereCmd->add_option("--corner", sphereCorner, "rule at the tetrahedron's four valence-3 vertices")
       ->check(CLI::IsMember({"zorin", "paper"}))
       ->capture_default_str();
-  sphereCmd->add_option("-o,--output", sphereOutput, "mesh to write (.ply binary or .obj), with vertex normals");
+  sphereCmd->add_option("-o,--output", sphereOutput, "file to write: a mesh (.ply binary, .obj) with vertex normals, or the grid (.mgrid)");
   sphereCmd->add_flag("--json", sphere.json, "one JSON object per level instead of the table");
 
 #ifdef MEMBRANE_WITH_BENCH
@@ -41,7 +41,9 @@ int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err) 
   auto* subdivideCmd = benchCmd->add_subcommand(
       "subdivide", "Butterfly subdivision on the grid against OpenMesh's ModifiedButterflyT, and memory bandwidth (STREAM triad)");
   subdivideCmd->add_flag("--json", subdivideJson, "JSON lines on standard output (the only format)");
-  subdivideCmd->add_option("--levels", subdivideBench.levels, "input levels")->capture_default_str();
+  subdivideCmd->add_option("--levels", subdivideBench.levels, "input levels (space or comma separated)")
+      ->delimiter(',')
+      ->capture_default_str();
   subdivideCmd->add_option("--repetitions", subdivideBench.repetitions, "timed runs per measurement (median reported)")
       ->check(CLI::Range(5, 1000))
       ->capture_default_str();

@@ -9,6 +9,7 @@
 #include "membrane/geometry/mesh_export.hpp"
 #include "membrane/geometry/sphere.hpp"
 #include "membrane/geometry/surface.hpp"
+#include "membrane/protocol/mgrid.hpp"
 
 namespace membrane::cli {
 namespace {
@@ -17,28 +18,6 @@ using Clock = std::chrono::steady_clock;
 
 double millisecondsSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
-
-// Largest distance of a new node from the midpoint of its coarse edge: the detail that
-// subdivision adds at this level, which goes to zero as the surface converges.
-double largestDetail(const geometry::GridField& coarse, const geometry::GridField& fine) {
-  const auto& g = coarse.grid();
-  double worst = 0;
-  for (int r = 0; r <= g.n(); ++r)
-    for (int c = 0; c < 2 * g.n(); ++c) {
-      const protocol::GridNode p{r, c};
-      if (!g.isCanonical(p)) continue;
-      for (int k = 0; k < 3; ++k) {  // e0, e1, e2: each lattice edge once from one of its ends
-        const protocol::GridNode q = p + protocol::kLatticeDirections[std::size_t(k)];
-        const double* a = coarse.at(p);
-        const double* b = coarse.at(g.fold(q));
-        const double* m = fine.at(fine.grid().fold({2 * p.r + q.r - p.r, 2 * p.c + q.c - p.c}));
-        double d2 = 0;
-        for (int i = 0; i < 3; ++i) d2 += std::pow(m[i] - 0.5 * (a[i] + b[i]), 2);
-        worst = std::max(worst, std::sqrt(d2));
-      }
-    }
-  return worst;
 }
 
 double largestRadiusError(const geometry::GridField& positions) {
@@ -59,7 +38,8 @@ int runSphere(const SphereOptions& o, std::ostream& out, std::ostream& err) {
     err << "membrane-peer sphere: --to " << o.toLevel << " must be between --level (" << o.level << ") and " << protocol::kMaxLevel << "\n";
     return kExitUsage;
   }
-  if (o.output) {
+  const bool writesGrid = o.output && o.output->extension() == ".mgrid";
+  if (o.output && !writesGrid) {
     try {
       (void)geometry::formatFromPath(*o.output);
     } catch (const std::invalid_argument& e) {
@@ -97,16 +77,22 @@ int runSphere(const SphereOptions& o, std::ostream& out, std::ostream& err) {
     start = Clock::now();
     subdivider.apply(current, next);
     ms = millisecondsSince(start);
-    row(next, largestDetail(current, next));
+    row(next, geometry::largestDetail(current, next));
     current = std::move(next);
   }
   if (o.output) {
     try {
       start = Clock::now();
-      geometry::exportMesh(geometry::toSurfaceMesh(current, /*withNormals=*/true), *o.output);
+      if (writesGrid) {
+        const auto v = current.values();
+        protocol::writeMgrid(*o.output, {current.level(), std::vector<double>(v.begin(), v.end())});
+      } else {
+        geometry::exportMesh(geometry::toSurfaceMesh(current, /*withNormals=*/true), *o.output);
+      }
       if (!o.json) {
         out << "wrote " << o.output->string() << " (" << current.grid().distinctNodeCount() << " vertices, "
-            << current.grid().triangleCount() << " triangles, with normals) in " << millisecondsSince(start) << " ms\n";
+            << current.grid().triangleCount() << " triangles" << (writesGrid ? ", level-" + std::to_string(current.level()) + " grid" : ", with normals")
+            << ") in " << millisecondsSince(start) << " ms\n";
       }
     } catch (const std::exception& e) {
       err << "membrane-peer sphere: " << e.what() << "\n";

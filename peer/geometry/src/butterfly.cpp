@@ -1,6 +1,7 @@
 #include "membrane/geometry/butterfly.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -154,6 +155,27 @@ void Subdivider::apply(const GridField& in, GridField& out) {
   if (rule_ == CornerRule::Zorin) applyCornerRule(in, out);
   // Twins across a seam sum the same stencil in another order: make them equal bit for bit.
   out.syncDuplicates();
+}
+
+double largestDetail(const GridField& coarse, const GridField& fine) {
+  if (fine.level() != coarse.level() + 1 || coarse.components() != 3 || fine.components() != 3) {
+    throw std::invalid_argument("the detail of a subdivision compares level-n positions with level-(n+1) positions");
+  }
+  const TetraGrid& g = coarse.grid();
+  double worst = 0;
+  for (protocol::DistinctId id = 0; id < g.distinctNodeCount(); ++id) {
+    const GridNode p = g.canonicalNode(id);
+    for (int k = 0; k < 3; ++k) {  // e0, e1, e2: every lattice edge once, from one of its ends
+      const GridNode d = protocol::kLatticeDirections[std::size_t(k)];
+      const double* a = coarse.at(p);
+      const double* b = coarse.at(g.fold(p + d));
+      const double* m = fine.at(fine.grid().fold({2 * p.r + d.r, 2 * p.c + d.c}));
+      double d2 = 0;
+      for (int i = 0; i < 3; ++i) d2 += (m[i] - 0.5 * (a[i] + b[i])) * (m[i] - 0.5 * (a[i] + b[i]));
+      worst = std::max(worst, std::sqrt(d2));
+    }
+  }
+  return worst;
 }
 
 GridField subdivide(const GridField& in, CornerRule rule) {

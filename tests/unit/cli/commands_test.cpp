@@ -1,5 +1,6 @@
 // membrane-peer's command line, called in-process: exit statuses, messages, output.
 #include "membrane/cli/commands.hpp"
+#include "membrane/protocol/mgrid.hpp"
 
 #include <gtest/gtest.h>
 
@@ -62,6 +63,16 @@ TEST(PeerCommand, SpherePrintsOneRowPerLevelAndWritesTheMesh) {
   const CommandRun failing = run({"sphere", "--level", "2", "--to", "2", "-o", "/nonexistent-dir/x.ply"});
   EXPECT_EQ(failing.status, kExitFailure);
   EXPECT_NE(failing.err.find("/nonexistent-dir/x.ply"), std::string::npos) << failing.err;
+}
+
+TEST(PeerCommand, SphereWritesAGridFileThatReadsBack) {
+  const auto path = std::filesystem::temp_directory_path() / ("membrane-cli-test-" + std::to_string(::getpid()) + ".mgrid");
+  const CommandRun r = run({"sphere", "--level", "2", "--to", "4", "-o", path.string()});
+  ASSERT_EQ(r.status, kExitOk) << r.err;
+  const protocol::Mgrid grid = protocol::readMgrid(path);
+  EXPECT_EQ(grid.level, 4);
+  EXPECT_EQ(grid.positions.size(), protocol::TetraGrid(4).gridNodeCount() * 3);
+  std::filesystem::remove(path);
 }
 
 }  // namespace

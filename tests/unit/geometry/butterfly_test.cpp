@@ -168,20 +168,7 @@ TEST(Butterfly, RepeatedSubdivisionOfTheSphereConverges) {
                 std::string(toString(rule)).c_str());
     for (int level = 4; level <= 9; ++level) {
       GridField fine = subdivide(coarse, rule);
-      const auto& g = coarse.grid();
-      double detail = 0;
-      for (protocol::DistinctId id = 0; id < g.distinctNodeCount(); ++id) {
-        const GridNode p = g.canonicalNode(id);
-        for (int k = 0; k < 3; ++k) {
-          const GridNode d = protocol::kLatticeDirections[std::size_t(k)];
-          const double* a = coarse.at(p);
-          const double* b = coarse.at(g.fold(p + d));
-          const double* m = fine.at(fine.grid().fold({2 * p.r + d.r, 2 * p.c + d.c}));
-          double d2 = 0;
-          for (int i = 0; i < 3; ++i) d2 += std::pow(m[i] - 0.5 * (a[i] + b[i]), 2);
-          detail = std::max(detail, std::sqrt(d2));
-        }
-      }
+      const double detail = largestDetail(coarse, fine);
       const CornerFigures f = cornerFigures(fine);
       std::printf("corner=%s %5d %.3e %.3f %.4f %.4f %.3e %.3f\n", std::string(toString(rule)).c_str(), level, detail,
                   std::isinf(previousDetail) ? NAN : detail / previousDetail, f.maxCornerEdgeAngle, f.maxCornerSpread, f.shortestEdge,

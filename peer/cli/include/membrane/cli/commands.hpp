@@ -21,7 +21,7 @@ struct SphereOptions {
   int level = 6;              // the sphere is built here (central projection of the grid)
   int toLevel = 9;            // then subdivided up to here
   geometry::CornerRule corner = geometry::CornerRule::Zorin;
-  std::optional<std::filesystem::path> output;  // .ply or .obj, with normals
+  std::optional<std::filesystem::path> output;  // .ply or .obj with normals, or .mgrid
   bool json = false;          // one JSON object per level instead of the table
 };
 

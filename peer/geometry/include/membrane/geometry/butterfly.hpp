@@ -50,6 +50,11 @@ class Subdivider {
   std::vector<std::size_t> ghostTarget_;
 };
 
+/// The detail subdivision added: the largest distance of a new node of `fine` (level n+1)
+/// from the midpoint of its edge in `coarse` (level n). It goes to zero as the surface
+/// converges. invalid_argument unless fine is one level above coarse, both positions.
+double largestDetail(const GridField& coarse, const GridField& fine);
+
 /// One call: level n -> n+1.
 GridField subdivide(const GridField& in, CornerRule rule = CornerRule::Zorin);
 /// Repeated: in's level -> toLevel (>= in's level).
