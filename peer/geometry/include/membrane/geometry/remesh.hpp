@@ -1,0 +1,49 @@
+#pragma once
+// The re-meshing pipeline (DESIGN.md, "Geometry pipeline"): a validated closed genus-0 mesh
+// onto the tetrahedral grid at one level: mesh to sphere -> domain to sphere -> lookup.
+// Import, writing and the choice of lookup are the caller's (the raster lookup lives in
+// peer/render, which geometry does not know).
+
+#include <functional>
+#include <string>
+#include <string_view>
+
+#include "membrane/geometry/domain_embedding.hpp"
+#include "membrane/geometry/grid_field.hpp"
+#include "membrane/geometry/sphere_lookup.hpp"
+#include "membrane/geometry/sphere_map.hpp"
+#include "membrane/geometry/surface.hpp"
+
+namespace membrane::geometry {
+
+struct RemeshOptions {
+  int level = 6;
+  SphereMapOptions sphere;
+  DomainEmbeddingOptions domain;
+  LookupFunction lookup = lookupExact;
+  /// Called at the start of each stage with its name and the share of the work done so far.
+  std::function<void(std::string_view stage, double fraction)> progress;
+};
+
+struct RemeshStageSeconds {
+  double meshToSphere = 0;
+  double domainToSphere = 0;
+  double lookup = 0;
+};
+
+struct RemeshResult {
+  GridField positions;          // the grid's 3D positions, duplicates in sync
+  GridField gridOnSphere;       // where each grid node sits on the parameter sphere
+  SphereMap sphereMap;          // the input's vertices on the sphere, and the path taken
+  DomainEmbeddingReport domain;
+  RemeshStageSeconds seconds;
+};
+
+/// invalid_argument when the input is not a closed genus-0 mesh (closedGenusZeroFault) or the
+/// level is out of range.
+RemeshResult remesh(const SurfaceMesh& input, const RemeshOptions& options);
+
+/// Standard deviation over mean of the grid triangles' 3D areas.
+double areaUniformity(const GridField& positions);
+
+}  // namespace membrane::geometry

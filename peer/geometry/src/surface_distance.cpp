@@ -1,0 +1,357 @@
+#include "membrane/geometry/surface_distance.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace membrane::geometry {
+
+namespace detail {
+// IMPORTANT: the test (tests/unit/geometry/surface_distance_test.cpp) declares these two again
+// to check them against brute force; keep the signatures in step, or move them into a header.
+
+/// The point of triangle (a, b, c) nearest to p. Degenerate triangles (a repeated corner,
+/// collinear corners) are allowed: the answer is then the nearest point of their edges.
+Vec3 closestPointOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c);
+
+/// Euclidean distance from each point to the closest point of `surface`, through the
+/// bounding-volume hierarchy that surfaceDistance uses. invalid_argument as surfaceDistance.
+std::vector<double> distancesToSurface(const SurfaceMesh& surface, const std::vector<Vec3>& points);
+}  // namespace detail
+
+namespace {
+
+Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+double norm2(const Vec3& a) { return dot(a, a); }
+Vec3 along(const Vec3& a, const Vec3& d, double t) { return {a[0] + t * d[0], a[1] + t * d[1], a[2] + t * d[2]}; }
+Vec3 cross(const Vec3& a, const Vec3& b) {
+  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+
+// The point of segment [a, b] nearest to p; a point segment gives a.
+Vec3 closestPointOnSegment(const Vec3& p, const Vec3& a, const Vec3& b) {
+  const Vec3 ab = sub(b, a);
+  const double l2 = norm2(ab);
+  if (!(l2 > 0)) return a;
+  const double t = std::clamp(dot(sub(p, a), ab) / l2, 0.0, 1.0);
+  return along(a, ab, t);
+}
+
+// Fallback for triangles too thin for the barycentric test of the face region: the nearest
+// point of a (near-)degenerate triangle lies on, or within rounding of, one of its edges.
+Vec3 closestPointOnEdges(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  Vec3 best = closestPointOnSegment(p, a, b);
+  double bestD2 = norm2(sub(p, best));
+  for (const Vec3& q : {closestPointOnSegment(p, b, c), closestPointOnSegment(p, c, a)}) {
+    const double d2 = norm2(sub(p, q));
+    if (d2 < bestD2) bestD2 = d2, best = q;
+  }
+  return best;
+}
+
+// An axis-aligned box; the empty box has lo = +inf, hi = -inf.
+struct Box {
+  Vec3 lo{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
+          std::numeric_limits<double>::infinity()};
+  Vec3 hi{-std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity(),
+          -std::numeric_limits<double>::infinity()};
+  void add(const Vec3& p) {
+    for (std::size_t k = 0; k < 3; ++k) lo[k] = std::min(lo[k], p[k]), hi[k] = std::max(hi[k], p[k]);
+  }
+  void add(const Box& b) { add(b.lo), add(b.hi); }
+  // Squared distance from p to the box, zero inside: a lower bound for everything in it.
+  double distance2(const Vec3& p) const {
+    double d2 = 0;
+    for (std::size_t k = 0; k < 3; ++k) {
+      const double d = std::max({lo[k] - p[k], 0.0, p[k] - hi[k]});
+      d2 += d * d;
+    }
+    return d2;
+  }
+  std::size_t longestAxis() const {
+    const Vec3 e = sub(hi, lo);
+    return e[0] >= e[1] ? (e[0] >= e[2] ? 0 : 2) : (e[1] >= e[2] ? 1 : 2);
+  }
+};
+
+using Corners = std::array<Vec3, 3>;
+
+// The error figures need only "how far is p from the surface", so a tree of triangles, flat in
+// memory: nodes in depth-first order (the left child follows its parent), each leaf a run of
+// the triangles' corners copied in leaf order so a leaf reads one contiguous block.
+class TriangleTree {
+ public:
+  explicit TriangleTree(const SurfaceMesh& mesh) {
+    const std::size_t n = mesh.triangles.size();
+    std::vector<Box> boxes(n);
+    std::vector<Vec3> centroids(n);
+    order_.resize(n);
+    for (std::size_t t = 0; t < n; ++t) {
+      const auto& tri = mesh.triangles[t];
+      Vec3 c{0, 0, 0};
+      for (const auto v : tri) {
+        boxes[t].add(mesh.vertices[v]);
+        for (std::size_t k = 0; k < 3; ++k) c[k] += mesh.vertices[v][k];
+      }
+      centroids[t] = {c[0] / 3, c[1] / 3, c[2] / 3};
+      order_[t] = std::uint32_t(t);
+    }
+    nodes_.reserve(2 * (n / kLeafSize + 1));
+    build(0, std::uint32_t(n), boxes, centroids);
+    corners_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto& tri = mesh.triangles[order_[i]];
+      corners_[i] = {mesh.vertices[tri[0]], mesh.vertices[tri[1]], mesh.vertices[tri[2]]};
+    }
+  }
+
+  // Squared distance from p to the nearest triangle: depth first, nearer child first, skipping
+  // every box no nearer than the best triangle so far.
+  double nearestDistance2(const Vec3& p) const {
+    struct Pending {
+      std::uint32_t node;
+      double distance2;
+    };
+    // Median splits halve the triangle count at each level, so the depth stays under 33 and
+    // the stack (one pending sibling per level) under 64.
+    std::array<Pending, 64> stack;
+    std::size_t top = 0;
+    double best = std::numeric_limits<double>::infinity();
+    std::uint32_t node = 0;
+    for (;;) {
+      const Node& current = nodes_[node];
+      if (current.count > 0) {
+        for (std::uint32_t i = current.first; i < current.first + current.count; ++i) {
+          const Corners& t = corners_[i];
+          const double d2 = norm2(sub(p, detail::closestPointOnTriangle(p, t[0], t[1], t[2])));
+          best = std::min(best, d2);
+        }
+      } else {
+        std::uint32_t nearer = node + 1, farther = current.first;
+        double nearD2 = nodes_[nearer].box.distance2(p), farD2 = nodes_[farther].box.distance2(p);
+        if (farD2 < nearD2) std::swap(nearer, farther), std::swap(nearD2, farD2);
+        if (nearD2 < best) {
+          if (farD2 < best) stack[top++] = {farther, farD2};
+          node = nearer;
+          continue;
+        }
+      }
+      // Next pending box that may still hold something nearer than `best`.
+      for (;;) {
+        if (top == 0) return best;
+        const Pending next = stack[--top];
+        if (next.distance2 < best) {
+          node = next.node;
+          break;
+        }
+      }
+    }
+  }
+
+ private:
+  static constexpr std::uint32_t kLeafSize = 4;
+
+  struct Node {
+    Box box;
+    std::uint32_t first = 0;  // leaf: first triangle in corners_; inner node: the right child
+    std::uint32_t count = 0;  // triangles in a leaf, 0 for an inner node
+  };
+
+  std::uint32_t build(std::uint32_t begin, std::uint32_t end, const std::vector<Box>& boxes,
+                      const std::vector<Vec3>& centroids) {
+    const auto index = std::uint32_t(nodes_.size());
+    nodes_.emplace_back();
+    Box box, centres;
+    for (std::uint32_t i = begin; i < end; ++i) box.add(boxes[order_[i]]), centres.add(centroids[order_[i]]);
+    nodes_[index].box = box;
+    if (end - begin <= kLeafSize) {
+      nodes_[index].first = begin;
+      nodes_[index].count = end - begin;
+      return index;
+    }
+    // Median split on the longest axis of the centroids; ties broken by triangle index so
+    // the tree does not depend on how nth_element orders equal keys.
+    const std::size_t axis = centres.longestAxis();
+    const std::uint32_t mid = begin + (end - begin) / 2;
+    std::nth_element(order_.begin() + begin, order_.begin() + mid, order_.begin() + end,
+                     [&](std::uint32_t s, std::uint32_t t) {
+                       const double cs = centroids[s][axis], ct = centroids[t][axis];
+                       return cs < ct || (cs == ct && s < t);
+                     });
+    build(begin, mid, boxes, centroids);
+    const std::uint32_t right = build(mid, end, boxes, centroids);
+    nodes_[index].first = right;
+    return index;
+  }
+
+  std::vector<Node> nodes_;
+  std::vector<std::uint32_t> order_;  // triangle of each leaf slot
+  std::vector<Corners> corners_;      // corners of each leaf slot
+};
+
+// Checks what the distance needs of a mesh and returns the vertices its triangles use
+// (an unused vertex is not a point of the surface), each once, in index order.
+std::vector<Vec3> surfaceVertices(const SurfaceMesh& mesh, const char* name) {
+  if (mesh.triangles.empty())
+    throw std::invalid_argument(std::string("surface distance: mesh `") + name + "` has no triangles (" +
+                                std::to_string(mesh.vertices.size()) + " vertices)");
+  if (mesh.triangles.size() >= std::numeric_limits<std::uint32_t>::max())
+    throw std::invalid_argument(std::string("surface distance: mesh `") + name + "` has too many triangles");
+  std::vector<char> used(mesh.vertices.size(), 0);
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t)
+    for (const auto v : mesh.triangles[t]) {
+      if (v >= mesh.vertices.size())
+        throw std::invalid_argument(std::string("surface distance: triangle ") + std::to_string(t) + " of mesh `" +
+                                    name + "` names vertex " + std::to_string(v) + " of " +
+                                    std::to_string(mesh.vertices.size()));
+      used[v] = 1;
+    }
+  std::vector<Vec3> vertices;
+  for (std::size_t v = 0; v < mesh.vertices.size(); ++v) {
+    if (!used[v]) continue;
+    const Vec3& p = mesh.vertices[v];
+    if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2]))
+      throw std::invalid_argument(std::string("surface distance: vertex ") + std::to_string(v) + " of mesh `" + name +
+                                  "` is not finite");
+    vertices.push_back(p);
+  }
+  return vertices;
+}
+
+// A uniform double in [0, 1) from 53 random bits, spelled out rather than through
+// std::uniform_real_distribution so the samples are the same with every standard library.
+double uniform01(std::mt19937& random) {
+  const std::uint64_t hi = random() >> 5, lo = random() >> 6;
+  return double((hi << 26) | lo) * 0x1p-53;
+}
+
+// The samples of one side: its vertices, then `count` points uniform in area. They depend only
+// on the mesh, the count and the seed, so swapping the meshes measures the same samples.
+// A surface of zero area has no area to sample and keeps its vertices only.
+std::vector<Vec3> samplePoints(const SurfaceMesh& mesh, std::vector<Vec3> vertices, std::size_t count,
+                               std::uint32_t seed) {
+  std::vector<double> cumulative(mesh.triangles.size());
+  double total = 0;
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const auto& tri = mesh.triangles[t];
+    const Vec3& a = mesh.vertices[tri[0]];
+    total += 0.5 * std::sqrt(norm2(cross(sub(mesh.vertices[tri[1]], a), sub(mesh.vertices[tri[2]], a))));
+    cumulative[t] = total;
+  }
+  if (!(total > 0) || !std::isfinite(total)) return vertices;
+  std::mt19937 random(seed);
+  vertices.reserve(vertices.size() + count);
+  for (std::size_t i = 0; i < count; ++i) {
+    const double target = uniform01(random) * total;
+    const auto found = std::upper_bound(cumulative.begin(), cumulative.end(), target);
+    const auto t = std::min(std::size_t(found - cumulative.begin()), cumulative.size() - 1);
+    // Uniform in the triangle: s = sqrt(r1) picks the distance from corner a in area measure.
+    const double s = std::sqrt(uniform01(random)), r2 = uniform01(random);
+    const auto& tri = mesh.triangles[t];
+    const Vec3 &a = mesh.vertices[tri[0]], &b = mesh.vertices[tri[1]], &c = mesh.vertices[tri[2]];
+    const double wa = 1 - s, wb = s * (1 - r2), wc = s * r2;
+    vertices.push_back({wa * a[0] + wb * b[0] + wc * c[0], wa * a[1] + wb * b[1] + wc * c[1],
+                        wa * a[2] + wb * b[2] + wc * c[2]});
+  }
+  return vertices;
+}
+
+struct Directed {
+  double max2 = 0;  // largest squared distance
+  double sum2 = 0;  // sum of squared distances
+};
+
+Directed measure(const std::vector<Vec3>& samples, const TriangleTree& other) {
+  Directed d;
+  for (const Vec3& p : samples) {
+    const double d2 = other.nearestDistance2(p);
+    d.max2 = std::max(d.max2, d2);
+    d.sum2 += d2;
+  }
+  return d;
+}
+
+}  // namespace
+
+namespace detail {
+
+// Region by region, in the order of Ericson, "Real-Time Collision Detection" (2005), 5.1.5:
+// the corners, the edges, then the face. With ab = b - a, ac = c - a and the dot products
+// d1..d6 of ab and ac with p - a, p - b, p - c, the quantities va, vb, vc are (twice the
+// normal times) the signed areas that make the barycentric coordinates of p's projection.
+Vec3 closestPointOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 ab = sub(b, a), ac = sub(c, a);
+  const Vec3 ap = sub(p, a);
+  const double d1 = dot(ab, ap), d2 = dot(ac, ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+
+  const Vec3 bp = sub(p, b);
+  const double d3 = dot(ab, bp), d4 = dot(ac, bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+
+  // The divisions below are guarded: a zero denominator means a zero-length edge, whose only
+  // point is its first corner.
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return along(a, ab, d1 - d3 > 0 ? d1 / (d1 - d3) : 0.0);
+
+  const Vec3 cp = sub(p, c);
+  const double d5 = dot(ab, cp), d6 = dot(ac, cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return along(a, ac, d2 - d6 > 0 ? d2 / (d2 - d6) : 0.0);
+
+  const double va = d3 * d6 - d5 * d4;
+  const double e = d4 - d3, f = d5 - d6;
+  if (va <= 0 && e >= 0 && f >= 0) return along(b, sub(c, b), e + f > 0 ? e / (e + f) : 0.0);
+
+  // Face region. IMPORTANT: on a sliver va, vb, vc come out of cancellation and may disagree
+  // with the region tests above; a barycentric result outside the triangle is then refused for
+  // the edges, so the answer is always a point of the triangle.
+  const double sum = va + vb + vc;
+  if (sum > 0 && std::isfinite(sum)) {
+    const double v = vb / sum, w = vc / sum;
+    if (v >= 0 && w >= 0 && v + w <= 1) {
+      return {a[0] + ab[0] * v + ac[0] * w, a[1] + ab[1] * v + ac[1] * w, a[2] + ab[2] * v + ac[2] * w};
+    }
+  }
+  return closestPointOnEdges(p, a, b, c);
+}
+
+std::vector<double> distancesToSurface(const SurfaceMesh& surface, const std::vector<Vec3>& points) {
+  surfaceVertices(surface, "surface");
+  const TriangleTree tree(surface);
+  std::vector<double> distances(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) distances[i] = std::sqrt(tree.nearestDistance2(points[i]));
+  return distances;
+}
+
+}  // namespace detail
+
+SurfaceDistance surfaceDistance(const SurfaceMesh& a, const SurfaceMesh& b, std::size_t samplesPerSide,
+                                std::uint32_t seed) {
+  std::vector<Vec3> verticesA = surfaceVertices(a, "a");
+  std::vector<Vec3> verticesB = surfaceVertices(b, "b");
+  Box boxA;
+  for (const Vec3& p : verticesA) boxA.add(p);
+
+  const TriangleTree treeA(a), treeB(b);
+  const std::vector<Vec3> samplesA = samplePoints(a, std::move(verticesA), samplesPerSide, seed);
+  const std::vector<Vec3> samplesB = samplePoints(b, std::move(verticesB), samplesPerSide, seed);
+  const Directed ab = measure(samplesA, treeB), ba = measure(samplesB, treeA);
+
+  SurfaceDistance result;
+  result.samples = samplesA.size() + samplesB.size();
+  // max and + are commutative in floating point too: swapping a and b gives the same figures.
+  result.hausdorff = std::sqrt(std::max(ab.max2, ba.max2));
+  result.rms = std::sqrt((ab.sum2 + ba.sum2) / double(result.samples));
+  result.diagonal = std::sqrt(norm2(sub(boxA.hi, boxA.lo)));
+  return result;
+}
+
+}  // namespace membrane::geometry

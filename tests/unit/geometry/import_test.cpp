@@ -1,0 +1,1 @@
+// import_test: being written
