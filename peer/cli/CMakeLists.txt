@@ -1,11 +1,16 @@
 # peer/cli: the membrane-peer command. main.cpp only parses arguments; the commands are a library
 # so tests run the same code users do.
 find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
 
 membrane_library(cli
-  SOURCES src/sphere_command.cpp src/commands.cpp
+  SOURCES src/sphere_command.cpp src/remesh_command.cpp src/commands.cpp
   PUBLIC_DEPS membrane::geometry
-  PRIVATE_DEPS CLI11::CLI11)
+  PRIVATE_DEPS CLI11::CLI11 nlohmann_json::nlohmann_json)
+if(MEMBRANE_WITH_RENDER)
+  target_link_libraries(membrane_cli PRIVATE membrane::render)
+  target_compile_definitions(membrane_cli PRIVATE MEMBRANE_WITH_RENDER=1)
+endif()
 if(MEMBRANE_WITH_BENCH)
   target_link_libraries(membrane_cli PRIVATE membrane::bench)
   target_compile_definitions(membrane_cli PRIVATE MEMBRANE_WITH_BENCH=1)

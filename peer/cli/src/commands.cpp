@@ -33,6 +33,25 @@ int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err) 
   sphereCmd->add_option("-o,--output", sphereOutput, "file to write: a mesh (.ply binary, .obj) with vertex normals, or the grid (.mgrid)");
   sphereCmd->add_flag("--json", sphere.json, "one JSON object per level instead of the table");
 
+  RemeshCommandOptions remesh;
+  std::string remeshLookup = "exact";
+  auto* remeshCmd = app.add_subcommand("remesh", "Re-mesh a closed genus-0 triangle mesh onto the tetrahedral grid and write it as .mgrid");
+  remeshCmd->add_option("input", remesh.input, "mesh file (OBJ, PLY, STL, OFF, glTF 2, 3DS, Collada, ...)")->required();
+  remeshCmd->add_option("-o,--output", remesh.output, "the .mgrid file to write")->required();
+  remeshCmd->add_option("--level", remesh.level, "grid level")->check(CLI::Range(protocol::kMinLevel, protocol::kMaxLevel))->capture_default_str();
+  remeshCmd->add_option("--report", remesh.report, "write a JSON report: sizes, seconds per stage, error, area uniformity");
+  remeshCmd->add_option("--export", remesh.exportMesh, "also write the re-meshed surface (.ply or .obj)");
+  remeshCmd->add_option("--lookup", remeshLookup, "exact (spatial index on the sphere) or raster (the paper's, off-screen GL)")
+      ->check(CLI::IsMember({"exact", "raster"}))
+      ->capture_default_str();
+  remeshCmd->add_option("--fidelity", remesh.fidelity, "grid density: 0 uniform areas on the sphere .. 1 following the input's surface")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  remeshCmd->add_option("--samples", remesh.distanceSamples, "sample points per surface for the error figures")
+      ->check(CLI::Range(std::size_t(100), std::size_t(10000000)))
+      ->capture_default_str();
+  remeshCmd->add_flag("!--no-progress", remesh.progress, "no progress bar (there is none when standard error is not a terminal)");
+
 #ifdef MEMBRANE_WITH_BENCH
   auto* benchCmd = app.add_subcommand("bench", "Benchmarks that compare membrane with the library a user would pick instead");
   benchCmd->require_subcommand(1);
@@ -64,6 +83,10 @@ int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err) 
       sphere.corner = protocol::parseCornerRule(sphereCorner);
       if (!sphereOutput.empty()) sphere.output = sphereOutput;
       return runSphere(sphere, out, err);
+    }
+    if (remeshCmd->parsed()) {
+      remesh.lookup = remeshLookup == "raster" ? LookupMethod::Raster : LookupMethod::Exact;
+      return runRemesh(remesh, out, err);
     }
 #ifdef MEMBRANE_WITH_BENCH
     if (subdivideCmd->parsed()) {

@@ -70,99 +70,156 @@ void relaxSweep(std::vector<Vec3>& p, const Adjacency& adj) {
   }
 }
 
-// A relaxation sweep that never makes a folded triangle: a vertex moves toward the mean of
-// its neighbours only as far as keeps every triangle around it positive (or, for a vertex
-// that already has a folded triangle, as far as folds no more of them).
-void checkedRelaxSweep(std::vector<Vec3>& p, const Adjacency& adj, const std::vector<Triangle>& tris) {
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    Vec3 mean{0, 0, 0};
-    for (const std::uint32_t j : adj.neighbours[i]) mean = mean + p[j];
-    if (!(norm(mean) > 0)) continue;
-    const Vec3 target = unit(mean);
-    const Vec3 start = p[i];
-    auto positiveAround = [&] {
-      int count = 0;
-      for (const std::uint32_t t : adj.triangles[i]) count += positive(p, tris[t]);
-      return count;
-    };
-    const int before = positiveAround();
-    double step = 1.0;
-    for (int attempt = 0; attempt < 6; ++attempt, step *= 0.5) {
-      p[i] = unit((1 - step) * start + step * target);
-      if (positiveAround() >= before) break;
-      p[i] = start;
-    }
-  }
-}
-
 // Tutte's barycentric embedding of the mesh minus one triangle, in the plane, lifted to the
-// sphere by inverse stereographic projection. The removed triangle becomes the cap around
-// the north pole.
-std::vector<Vec3> tutteMap(const SurfaceMesh& mesh, const Adjacency& adj) {
-  const std::size_t n = mesh.vertices.size();
-  // Cut the largest triangle: its neighbourhood is the coarsest part of the mesh.
-  std::size_t cut = 0;
-  double largest = -1;
-  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
-    const auto& tri = mesh.triangles[t];
-    const double area = norm(cross(mesh.vertices[tri[1]] - mesh.vertices[tri[0]], mesh.vertices[tri[2]] - mesh.vertices[tri[0]]));
-    if (area > largest) {
-      largest = area;
-      cut = t;
-    }
-  }
-  const Triangle boundary = mesh.triangles[cut];
-  // The boundary on a circle of radius sqrt(3): its vertices lift to z = 1/2, so the cut
-  // triangle is a small cap around the pole, and the disc fills the rest of the sphere.
-  // Walking the cut triangle a, b, c counter-clockwise on the outside of the mesh means
-  // walking the disc's boundary clockwise; the plane's orientation is fixed after the lift.
-  const double radius = std::sqrt(3.0);
-  std::vector<int> column(n, -1);
-  std::vector<double> u(n, 0), v(n, 0);
-  for (int k = 0; k < 3; ++k) {
-    const double angle = 2.0 * std::numbers::pi * k / 3.0;
-    u[boundary[std::size_t(k)]] = radius * std::cos(angle);
-    v[boundary[std::size_t(k)]] = radius * std::sin(angle);
-  }
-  int unknowns = 0;
-  for (std::size_t i = 0; i < n; ++i)
-    if (i != boundary[0] && i != boundary[1] && i != boundary[2]) column[i] = unknowns++;
-
-  // Uniform weights: each interior vertex at the mean of its neighbours. L x = b with L the
-  // graph Laplacian restricted to the interior: symmetric positive definite.
-  std::vector<Eigen::Triplet<double>> entries;
-  Eigen::VectorXd bu = Eigen::VectorXd::Zero(unknowns), bv = Eigen::VectorXd::Zero(unknowns);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (column[i] < 0) continue;
-    entries.emplace_back(column[i], column[i], double(adj.neighbours[i].size()));
-    for (const std::uint32_t j : adj.neighbours[i]) {
-      if (column[j] >= 0) {
-        entries.emplace_back(column[i], column[j], -1.0);
-      } else {
-        bu[column[i]] += u[j];
-        bv[column[i]] += v[j];
+// sphere by inverse stereographic projection; the removed triangle becomes the cap around the
+// north pole. Any positive symmetric edge weights keep the planar map one to one (Tutte,
+// Floater), so the weights are free to fight Tutte's squeeze of long parts: after each solve
+// every vertex's stretch (input area against area on the sphere, around it) divides the
+// weights of its edges, as in Yoshizawa, Belyaev and Seidel's stretch minimisation, and the
+// best fold-free map is kept.
+class TutteMap {
+ public:
+  TutteMap(const SurfaceMesh& mesh, const Adjacency& adj) : mesh_(mesh), adj_(adj) {
+    const std::size_t n = mesh.vertices.size();
+    // Cut the triangle nearest the area centroid: the middle of the shape, so that Tutte's
+    // squeeze, which grows with the distance from the cut, is split between the shape's ends.
+    const Vec3 centre = areaCentroid(mesh);
+    std::size_t cut = 0;
+    double nearest = INFINITY;
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+      const auto& tri = mesh.triangles[t];
+      const double d = norm((1.0 / 3.0) * (mesh.vertices[tri[0]] + mesh.vertices[tri[1]] + mesh.vertices[tri[2]]) - centre);
+      if (d < nearest) {
+        nearest = d;
+        cut = t;
       }
     }
+    const auto& cutTri = mesh.triangles[cut];
+    const double largest = norm(cross(mesh.vertices[cutTri[1]] - mesh.vertices[cutTri[0]], mesh.vertices[cutTri[2]] - mesh.vertices[cutTri[0]]));
+    boundary_ = mesh.triangles[cut];
+    double total = 0;
+    for (const auto& tri : mesh.triangles)
+      total += norm(cross(mesh.vertices[tri[1]] - mesh.vertices[tri[0]], mesh.vertices[tri[2]] - mesh.vertices[tri[0]]));
+    // The boundary on a circle of radius R lifts to the circle at z = (R^2 - 1) / (R^2 + 1);
+    // the cap above it, which is the cut triangle, then holds 1 / (R^2 + 1) of the sphere.
+    // Give it its share of the input's area (a cap of a quarter of the sphere, say, would
+    // waste a quarter of the grid on one flat triangle).
+    const double share = std::clamp(largest / total, 1e-9, 0.25);
+    const double radius = std::sqrt(1.0 / share - 1.0);
+    column_.assign(n, -1);
+    u_.assign(n, 0);
+    v_.assign(n, 0);
+    for (int k = 0; k < 3; ++k) {
+      const double angle = 2.0 * std::numbers::pi * k / 3.0;
+      u_[boundary_[std::size_t(k)]] = radius * std::cos(angle);
+      v_[boundary_[std::size_t(k)]] = radius * std::sin(angle);
+    }
+    for (std::size_t i = 0; i < n; ++i)
+      if (i != boundary_[0] && i != boundary_[1] && i != boundary_[2]) column_[i] = unknowns_++;
+    share_.resize(mesh.triangles.size());
+    total = 0;
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+      const auto& tri = mesh.triangles[t];
+      total += share_[t] = 0.5 * norm(cross(mesh.vertices[tri[1]] - mesh.vertices[tri[0]], mesh.vertices[tri[2]] - mesh.vertices[tri[0]]));
+    }
+    for (double& a : share_) a /= total;
   }
-  Eigen::SparseMatrix<double> L(unknowns, unknowns);
-  L.setFromTriplets(entries.begin(), entries.end());
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(L);
-  if (solver.info() != Eigen::Success) throw std::runtime_error("mesh to sphere: the Tutte system could not be factored");
-  const Eigen::VectorXd su = solver.solve(bu), sv = solver.solve(bv);
-  std::vector<Vec3> p(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const double x = column[i] >= 0 ? su[column[i]] : u[i];
-    const double y = column[i] >= 0 ? sv[column[i]] : v[i];
-    const double r2 = x * x + y * y;
-    p[i] = {2 * x / (1 + r2), 2 * y / (1 + r2), (r2 - 1) / (1 + r2)};
+
+  /// One solve with edge weight 1 / sqrt(s_i s_j) for vertex factors s.
+  std::vector<Vec3> solve(const std::vector<double>& s) {
+    std::vector<Eigen::Triplet<double>> entries;
+    Eigen::VectorXd bu = Eigen::VectorXd::Zero(unknowns_), bv = Eigen::VectorXd::Zero(unknowns_);
+    for (std::size_t i = 0; i < mesh_.vertices.size(); ++i) {
+      if (column_[i] < 0) continue;
+      double diagonal = 0;
+      for (const std::uint32_t j : adj_.neighbours[i]) {
+        const double w = 1.0 / std::sqrt(s[i] * s[j]);
+        diagonal += w;
+        if (column_[j] >= 0) {
+          entries.emplace_back(column_[i], column_[j], -w);
+        } else {
+          bu[column_[i]] += w * u_[j];
+          bv[column_[i]] += w * v_[j];
+        }
+      }
+      entries.emplace_back(column_[i], column_[i], diagonal);
+    }
+    Eigen::SparseMatrix<double> L(unknowns_, unknowns_);
+    L.setFromTriplets(entries.begin(), entries.end());
+    if (!analysed_) {
+      solver_.analyzePattern(L);  // the pattern never changes: analyse it once
+      analysed_ = true;
+    }
+    solver_.factorize(L);
+    if (solver_.info() != Eigen::Success) throw std::runtime_error("mesh to sphere: the Tutte system could not be factored");
+    const Eigen::VectorXd su = solver_.solve(bu), sv = solver_.solve(bv);
+    std::vector<Vec3> p(mesh_.vertices.size());
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const double x = column_[i] >= 0 ? su[column_[i]] : u_[i];
+      const double y = column_[i] >= 0 ? sv[column_[i]] : v_[i];
+      const double r2 = x * x + y * y;
+      p[i] = {2 * x / (1 + r2), 2 * y / (1 + r2), (r2 - 1) / (1 + r2)};
+    }
+    // The lift keeps or reverses orientation with the boundary's direction: mirror if the
+    // triangles came out inside-out.
+    if (countFolded(mesh_.triangles, p) * 2 > mesh_.triangles.size()) {
+      for (Vec3& x : p) x[0] = -x[0];
+    }
+    return p;
   }
-  // The lift reverses or keeps orientation depending on the boundary's direction: mirror if
-  // the triangles came out inside-out.
-  std::size_t folded = countFolded(mesh.triangles, p);
-  if (folded * 2 > mesh.triangles.size()) {
-    for (Vec3& x : p) x[0] = -x[0];
+
+  /// Per vertex, sqrt of the input-area-weighted mean of (input share / sphere share) over
+  /// its triangles; and the mean of that ratio over the mesh (1 for an area-preserving map).
+  double stretch(const std::vector<Vec3>& p, std::vector<double>& perVertex) const {
+    std::vector<double> sum(p.size(), 0), weight(p.size(), 0);
+    double total = 0;
+    for (std::size_t t = 0; t < mesh_.triangles.size(); ++t) {
+      const auto& tri = mesh_.triangles[t];
+      const double solid = std::max(sphericalArea(p[tri[0]], p[tri[1]], p[tri[2]]) / (4.0 * std::numbers::pi), 1e-300);
+      const double ratio = share_[t] / solid;
+      total += share_[t] * ratio;
+      for (const std::uint32_t v : tri) {
+        sum[v] += share_[t] * ratio;
+        weight[v] += share_[t];
+      }
+    }
+    perVertex.resize(p.size());
+    for (std::size_t i = 0; i < p.size(); ++i) perVertex[i] = weight[i] > 0 ? std::sqrt(sum[i] / weight[i]) : 1.0;
+    return total;
   }
-  return p;
+
+ private:
+  const SurfaceMesh& mesh_;
+  const Adjacency& adj_;
+  Triangle boundary_{};
+  std::vector<int> column_;
+  std::vector<double> u_, v_, share_;
+  int unknowns_ = 0;
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver_;
+  bool analysed_ = false;
+};
+
+std::vector<Vec3> tutteMap(const SurfaceMesh& mesh, const Adjacency& adj, int reweightings, int& accepted) {
+  TutteMap map(mesh, adj);
+  std::vector<double> factor(mesh.vertices.size(), 1.0), stretch, trial(mesh.vertices.size()), trialStretch;
+  std::vector<Vec3> best = map.solve(factor);
+  double bestStretch = map.stretch(best, stretch);
+  double exponent = 1.0;  // halved whenever a step overshoots (folds the lift, or stretches more)
+  for (int k = 0; k < reweightings && exponent > 1.0 / 16; ++k) {
+    for (std::size_t i = 0; i < factor.size(); ++i) trial[i] = std::clamp(factor[i] * std::pow(stretch[i], exponent), 1e-12, 1e12);
+    std::vector<Vec3> p = map.solve(trial);
+    const double s = map.stretch(p, trialStretch);
+    if (countFolded(mesh.triangles, p) != 0 || !(s < bestStretch)) {
+      exponent *= 0.5;
+      continue;
+    }
+    factor.swap(trial);
+    stretch.swap(trialStretch);
+    ++accepted;
+    best = std::move(p);
+    bestStretch = s;
+  }
+  return best;
 }
 
 }  // namespace
@@ -210,12 +267,9 @@ SphereMap mapToSphere(const SurfaceMesh& mesh, const SphereMapOptions& options) 
     }
   }
 
-  p = tutteMap(mesh, adj);
+  // No relaxation after it: uniform smoothing would undo what the reweighting balanced.
   result.path = SphereMapPath::Tutte;
-  for (int sweep = 1; sweep <= options.smoothingSweeps; ++sweep) {
-    checkedRelaxSweep(p, adj, mesh.triangles);
-    result.sweeps = sweep;
-  }
+  p = tutteMap(mesh, adj, options.reweightings, result.sweeps);
   result.foldedTriangles = countFolded(mesh.triangles, p);
   if (result.foldedTriangles != 0) {
     throw std::runtime_error("mesh to sphere: " + std::to_string(result.foldedTriangles) +

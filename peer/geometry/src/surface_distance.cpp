@@ -6,6 +6,7 @@
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace membrane::geometry {
@@ -266,10 +267,42 @@ struct Directed {
   double sum2 = 0;  // sum of squared distances
 };
 
+// Spreads the low 21 bits of x to every third bit.
+std::uint64_t spreadBits(std::uint64_t x) {
+  x &= 0x1fffff;
+  x = (x | x << 32) & 0x1f00000000ffffULL;
+  x = (x | x << 16) & 0x1f0000ff0000ffULL;
+  x = (x | x << 8) & 0x100f00f00f00f00fULL;
+  x = (x | x << 4) & 0x10c30c30c30c30c3ULL;
+  x = (x | x << 2) & 0x1249249249249249ULL;
+  return x;
+}
+
+// The samples in Morton (Z-curve) order of their position: consecutive queries then walk the
+// same part of the tree, which stays in cache; in random order each one would fetch its own.
+std::vector<std::size_t> spatialOrder(const std::vector<Vec3>& points) {
+  Box box;
+  for (const Vec3& p : points) box.add(p);
+  std::vector<std::pair<std::uint64_t, std::size_t>> keyed(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    std::uint64_t key = 0;
+    for (std::size_t k = 0; k < 3; ++k) {
+      const double extent = box.hi[k] - box.lo[k];
+      const double t = extent > 0 ? (points[i][k] - box.lo[k]) / extent : 0.0;
+      key |= spreadBits(std::uint64_t(std::clamp(t, 0.0, 1.0) * double(0x1fffff))) << k;
+    }
+    keyed[i] = {key, i};
+  }
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<std::size_t> order(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) order[i] = keyed[i].second;
+  return order;
+}
+
 Directed measure(const std::vector<Vec3>& samples, const TriangleTree& other) {
   Directed d;
-  for (const Vec3& p : samples) {
-    const double d2 = other.nearestDistance2(p);
+  for (const std::size_t i : spatialOrder(samples)) {
+    const double d2 = other.nearestDistance2(samples[i]);
     d.max2 = std::max(d.max2, d2);
     d.sum2 += d2;
   }
@@ -282,8 +315,8 @@ namespace detail {
 
 // Region by region, in the order of Ericson, "Real-Time Collision Detection" (2005), 5.1.5:
 // the corners, the edges, then the face. With ab = b - a, ac = c - a and the dot products
-// d1..d6 of ab and ac with p - a, p - b, p - c, the quantities va, vb, vc are (twice the
-// normal times) the signed areas that make the barycentric coordinates of p's projection.
+// d1..d6 of ab and ac with p - a, p - b, p - c, the quantities va, vb, vc are the signed areas
+// (times |ab x ac|) that make the barycentric coordinates of p's projection onto the plane.
 Vec3 closestPointOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
   const Vec3 ab = sub(b, a), ac = sub(c, a);
   const Vec3 ap = sub(p, a);
@@ -294,33 +327,39 @@ Vec3 closestPointOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const V
   const double d3 = dot(ab, bp), d4 = dot(ac, bp);
   if (d3 >= 0 && d4 <= d3) return b;
 
-  // The divisions below are guarded: a zero denominator means a zero-length edge, whose only
-  // point is its first corner.
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return along(a, ab, d1 - d3 > 0 ? d1 / (d1 - d3) : 0.0);
+  // An edge region needs an edge of positive length: d1 - d3 = |ab|^2, d2 - d6 = |ac|^2 and
+  // (d4 - d3) + (d5 - d6) = |bc|^2.
+  const double vc = d1 * d4 - d3 * d2, ab2 = d1 - d3;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0 && ab2 > 0) return along(a, ab, d1 / ab2);
 
   const Vec3 cp = sub(p, c);
   const double d5 = dot(ab, cp), d6 = dot(ac, cp);
   if (d6 >= 0 && d5 <= d6) return c;
 
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return along(a, ac, d2 - d6 > 0 ? d2 / (d2 - d6) : 0.0);
+  const double vb = d5 * d2 - d1 * d6, ac2 = d2 - d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0 && ac2 > 0) return along(a, ac, d2 / ac2);
 
   const double va = d3 * d6 - d5 * d4;
   const double e = d4 - d3, f = d5 - d6;
-  if (va <= 0 && e >= 0 && f >= 0) return along(b, sub(c, b), e + f > 0 ? e / (e + f) : 0.0);
+  if (va <= 0 && e >= 0 && f >= 0 && e + f > 0) return along(b, sub(c, b), e / (e + f));
 
-  // Face region. IMPORTANT: on a sliver va, vb, vc come out of cancellation and may disagree
-  // with the region tests above; a barycentric result outside the triangle is then refused for
-  // the edges, so the answer is always a point of the triangle.
+  // Face region: va + vb + vc = |ab x ac|^2. IMPORTANT: on a sliver va, vb, vc come out of
+  // cancellation, so the barycentric point, though inside, may be anywhere in the triangle.
+  // Below a thickness of 1e-6 (|ab x ac| over the longest edge squared) the nearest edge point
+  // competes too: every point of so thin a triangle is within 1e-6 longest edges of an edge,
+  // so the nearer of the two answers is accurate either way.
   const double sum = va + vb + vc;
+  const double longest2 = std::max({ab2, ac2, e + f});
+  bool inside = false;
+  Vec3 face{};
   if (sum > 0 && std::isfinite(sum)) {
     const double v = vb / sum, w = vc / sum;
-    if (v >= 0 && w >= 0 && v + w <= 1) {
-      return {a[0] + ab[0] * v + ac[0] * w, a[1] + ab[1] * v + ac[1] * w, a[2] + ab[2] * v + ac[2] * w};
-    }
+    inside = v >= 0 && w >= 0 && v + w <= 1;
+    face = {a[0] + ab[0] * v + ac[0] * w, a[1] + ab[1] * v + ac[1] * w, a[2] + ab[2] * v + ac[2] * w};
+    if (inside && sum > 1e-12 * longest2 * longest2) return face;
   }
-  return closestPointOnEdges(p, a, b, c);
+  const Vec3 edge = closestPointOnEdges(p, a, b, c);
+  return inside && norm2(sub(p, face)) < norm2(sub(p, edge)) ? face : edge;
 }
 
 std::vector<double> distancesToSurface(const SurfaceMesh& surface, const std::vector<Vec3>& points) {

@@ -30,6 +30,24 @@ struct SphereOptions {
 /// and writes the finest level.
 int runSphere(const SphereOptions& options, std::ostream& out, std::ostream& err);
 
+enum class LookupMethod { Exact, Raster };
+
+struct RemeshCommandOptions {
+  std::filesystem::path input;
+  std::filesystem::path output;                   // .mgrid
+  int level = 6;
+  std::optional<std::filesystem::path> report;    // JSON
+  std::optional<std::filesystem::path> exportMesh;  // .ply / .obj of the re-meshed grid
+  LookupMethod lookup = LookupMethod::Exact;
+  double fidelity = 0.0;                          // domain embedding: 0 uniform areas .. 1 follow the input
+  std::size_t distanceSamples = 100000;           // per surface, for hausdorff and rms_distance
+  bool progress = true;                           // a progress bar, when err is a terminal
+};
+
+/// Imports, validates, re-meshes and writes the .mgrid (and the report and export). Exit 2
+/// with one line naming the file and the fault for bad input, and no output written.
+int runRemesh(const RemeshCommandOptions& options, std::ostream& out, std::ostream& err);
+
 /// membrane-peer's whole command line; returns the exit status.
 int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err);
 

@@ -5,10 +5,11 @@
 // First the paper's way: centre at the area-weighted centroid, project centrally, then relax
 // (each vertex to the mean of its neighbours, reprojected) until no spherical triangle is
 // folded. Where that cannot untangle a shape (strongly non-star shapes), the fallback always
-// gives a one-to-one map of a genus-0 input: cut one triangle out, map the remaining disc to
-// the plane with Tutte's barycentric embedding (convex boundary, positive weights: no
-// foldover, by Tutte/Floater), lift it with inverse stereographic projection, then relax with
-// every step checked so that it folds nothing.
+// gives a one-to-one map of a genus-0 input: cut out the triangle nearest the centroid, map
+// the remaining disc to the plane with Tutte's barycentric embedding (convex boundary,
+// positive weights: no foldover, by Tutte/Floater), lift it with inverse stereographic
+// projection, and re-solve with weights divided by each vertex's area stretch (Yoshizawa,
+// Belyaev, Seidel 2004) so that long parts are not squeezed into tiny caps.
 
 #include <cstddef>
 #include <string_view>
@@ -23,13 +24,13 @@ std::string_view toString(SphereMapPath path);  // "projection", "relaxation", "
 
 struct SphereMapOptions {
   int maxRelaxationSweeps = 500;  // for the paper's relaxation before falling back
-  int smoothingSweeps = 50;       // fold-checked relaxation after the fallback's lift
+  int reweightings = 20;          // stretch-reducing re-solves of the fallback's Tutte map
 };
 
 struct SphereMap {
   std::vector<Vec3> points;  // unit vectors, one per vertex of the input
   SphereMapPath path = SphereMapPath::Projection;
-  int sweeps = 0;                     // relaxation sweeps done on the path taken
+  int sweeps = 0;                     // relaxation sweeps, or the Tutte map's accepted reweightings
   std::size_t foldedTriangles = 0;    // always 0 on return; kept for the report
 };
 

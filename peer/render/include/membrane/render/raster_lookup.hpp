@@ -21,6 +21,7 @@
 // triangle edges (bilinear reproduces linear inside a triangle). Colours are float32 relative
 // to the input's bounding-box centre: about 1e-7 of the box size.
 
+#include <memory>
 #include <vector>
 
 #include "membrane/geometry/grid_field.hpp"
@@ -28,6 +29,8 @@
 #include "membrane/geometry/surface.hpp"
 
 namespace membrane::render {
+
+class OffscreenContext;
 
 struct RasterLookupOptions {
   int width = 2048;   // pixels along phi, over [-pi, pi]
@@ -38,15 +41,35 @@ struct RasterLookupOptions {
 /// normalised here); gridOnSphere: the grid nodes on the sphere (3 components). Returns the 3D
 /// position of every grid node, duplicates in sync. invalid_argument for mismatched sizes, a
 /// bad triangle index, non-finite or zero input, a raster under 4 x 2 pixels; runtime_error if
-/// OSMesa fails or a node is covered in neither chart (a mesh with holes or folds on the sphere).
+/// OSMesa fails or a node is covered in neither chart (a mesh with holes on the sphere).
 geometry::GridField lookupRaster(const geometry::SurfaceMesh& input, const std::vector<geometry::Vec3>& onSphere,
                                  const geometry::GridField& gridOnSphere, const RasterLookupOptions& options);
 /// The same with the default raster (2048 x 1024).
 geometry::GridField lookupRaster(const geometry::SurfaceMesh& input, const std::vector<geometry::Vec3>& onSphere,
                                  const geometry::GridField& gridOnSphere);
 
+/// The stateful form: keeps its float context between lookups. Creating the context (the
+/// buffers, several times the raster's 16 bytes per pixel) costs more than a lookup itself.
+/// IMPORTANT: use one object from one thread at a time (its GL context).
+class RasterLookup {
+ public:
+  explicit RasterLookup(RasterLookupOptions options = {});
+  ~RasterLookup();
+  RasterLookup(RasterLookup&&) noexcept;
+  RasterLookup& operator=(RasterLookup&&) noexcept;
+
+  const RasterLookupOptions& options() const { return options_; }
+  geometry::GridField operator()(const geometry::SurfaceMesh& input, const std::vector<geometry::Vec3>& onSphere,
+                                 const geometry::GridField& gridOnSphere);
+
+ private:
+  RasterLookupOptions options_;
+  std::unique_ptr<OffscreenContext> context_;  // made at the first lookup
+};
+
 /// lookupRaster as a geometry::LookupFunction (the name alone is overloaded, so it does not
-/// convert to std::function by itself).
+/// convert to std::function by itself). Copies of the function share one RasterLookup, so one
+/// context: call them from one thread at a time.
 geometry::LookupFunction rasterLookupFunction(RasterLookupOptions options = {});
 
 }  // namespace membrane::render

@@ -1,0 +1,164 @@
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <string>
+
+#include "membrane/cli/commands.hpp"
+#include "membrane/geometry/import.hpp"
+#include "membrane/geometry/mesh_export.hpp"
+#include "membrane/geometry/remesh.hpp"
+#include "membrane/geometry/surface_distance.hpp"
+#include "membrane/protocol/mgrid.hpp"
+#ifdef MEMBRANE_WITH_RENDER
+#include "membrane/render/raster_lookup.hpp"
+#endif
+
+namespace membrane::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+// One line redrawn in place on a terminal; nothing at all otherwise.
+class ProgressBar {
+ public:
+  ProgressBar(std::ostream& err, bool enabled) : err_(err), enabled_(enabled && ::isatty(STDERR_FILENO)) {}
+  ~ProgressBar() { finish(); }
+  void show(std::string_view stage, double fraction) {
+    if (!enabled_) return;
+    constexpr int kWidth = 30;
+    const int filled = int(fraction * kWidth + 0.5);
+    err_ << "\r[" << std::string(std::size_t(filled), '#') << std::string(std::size_t(kWidth - filled), ' ') << "] "
+         << int(fraction * 100 + 0.5) << "% " << stage << "\x1b[K" << std::flush;
+    shown_ = true;
+  }
+  void finish() {
+    if (shown_) err_ << "\r\x1b[K" << std::flush;
+    shown_ = false;
+  }
+
+ private:
+  std::ostream& err_;
+  bool enabled_;
+  bool shown_ = false;
+};
+
+}  // namespace
+
+int runRemesh(const RemeshCommandOptions& o, std::ostream& out, std::ostream& err) {
+  if (o.output.extension() != ".mgrid") {
+    err << "membrane-peer remesh: the output " << o.output << " must end in .mgrid\n";
+    return kExitUsage;
+  }
+  if (o.exportMesh) {
+    try {
+      (void)geometry::formatFromPath(*o.exportMesh);
+    } catch (const std::invalid_argument& e) {
+      err << "membrane-peer remesh: --export: " << e.what() << "\n";
+      return kExitUsage;
+    }
+  }
+#ifndef MEMBRANE_WITH_RENDER
+  if (o.lookup == LookupMethod::Raster) {
+    err << "membrane-peer remesh: --lookup raster needs a build with rendering (MEMBRANE_WITH_RENDER=ON)\n";
+    return kExitUsage;
+  }
+#endif
+  ProgressBar bar(err, o.progress);
+  const auto total = Clock::now();
+  geometry::ImportedMesh imported;
+  auto start = Clock::now();
+  try {
+    bar.show("import", 0.0);
+    imported = geometry::importMesh(o.input);
+  } catch (const geometry::MeshError& e) {
+    bar.finish();
+    err << e.what() << "\n";
+    return kExitUsage;
+  }
+  const double importSeconds = secondsSince(start);
+
+  geometry::RemeshOptions options;
+  options.level = o.level;
+  options.domain.fidelity = o.fidelity;
+#ifdef MEMBRANE_WITH_RENDER
+  if (o.lookup == LookupMethod::Raster) options.lookup = render::rasterLookupFunction();
+#endif
+  options.progress = [&](std::string_view stage, double fraction) { bar.show(stage, 0.05 + 0.75 * fraction); };
+  geometry::RemeshResult result{geometry::GridField(o.level, 3), geometry::GridField(o.level, 3), {}, {}, {}};
+  try {
+    result = geometry::remesh(imported.mesh, options);
+    bar.show("measuring the error", 0.85);
+    start = Clock::now();
+    const geometry::SurfaceMesh grid = geometry::toSurfaceMesh(result.positions);
+    const geometry::SurfaceDistance distance = geometry::surfaceDistance(imported.mesh, grid, o.distanceSamples);
+    const double distanceSeconds = secondsSince(start);
+
+    bar.show("writing", 0.95);
+    start = Clock::now();
+    const auto v = result.positions.values();
+    protocol::writeMgrid(o.output, {o.level, std::vector<double>(v.begin(), v.end())});
+    if (o.exportMesh) geometry::exportMesh(geometry::toSurfaceMesh(result.positions, /*withNormals=*/true), *o.exportMesh);
+    const double writeSeconds = secondsSince(start);
+    bar.finish();
+
+    nlohmann::ordered_json report;
+    report["input"] = o.input.string();
+    report["input_vertices"] = imported.mesh.vertices.size();
+    report["input_faces"] = imported.mesh.triangles.size();
+    report["merged_vertices"] = imported.report.mergedVertices;
+    report["degenerate_removed"] = imported.report.degenerateRemoved;
+    report["level"] = o.level;
+    report["grid_nodes"] = result.positions.grid().gridNodeCount();
+    report["distinct_nodes"] = result.positions.grid().distinctNodeCount();
+    report["lookup"] = o.lookup == LookupMethod::Exact ? "exact" : "raster";
+    report["fidelity"] = o.fidelity;
+    report["path"] = std::string(geometry::toString(result.sphereMap.path));
+    report["relaxation_sweeps"] = result.sphereMap.sweeps;
+    report["folded_triangles"] = result.sphereMap.foldedTriangles;
+    report["hausdorff"] = distance.relativeHausdorff();
+    report["rms_distance"] = distance.relativeRms();
+    report["distance_samples"] = distance.samples;
+    report["area_uniformity"] = geometry::areaUniformity(result.positions);
+    report["sphere_area_uniformity"] = result.domain.areaUniformity;
+    report["seconds"] = secondsSince(total);
+    report["stage_seconds"] = {{"import", importSeconds},
+                               {"mesh_to_sphere", result.seconds.meshToSphere},
+                               {"domain_to_sphere", result.seconds.domainToSphere},
+                               {"lookup", result.seconds.lookup},
+                               {"distance", distanceSeconds},
+                               {"write", writeSeconds}};
+    if (o.report) {
+      std::ofstream file(*o.report);
+      file << report.dump(2) << "\n";
+      if (!file) {
+        err << "membrane-peer remesh: cannot write the report " << o.report->string() << "\n";
+        return kExitFailure;
+      }
+    }
+    char line[512];
+    std::snprintf(line, sizeof line,
+                  "%s: %zu vertices, %zu faces -> level %d (%zu grid nodes) in %.2f s; path %s, hausdorff %.3g, rms %.3g "
+                  "(of the diagonal), area uniformity %.3f\nwrote %s\n",
+                  o.input.string().c_str(), imported.mesh.vertices.size(), imported.mesh.triangles.size(), o.level,
+                  result.positions.grid().gridNodeCount(), double(report["seconds"]),
+                  std::string(geometry::toString(result.sphereMap.path)).c_str(), distance.relativeHausdorff(),
+                  distance.relativeRms(), double(report["area_uniformity"]), o.output.string().c_str());
+    out << line;
+  } catch (const std::invalid_argument& e) {
+    bar.finish();
+    err << "membrane-peer remesh: " << o.input.string() << ": " << e.what() << "\n";
+    return kExitUsage;
+  } catch (const std::exception& e) {
+    bar.finish();
+    err << "membrane-peer remesh: " << e.what() << "\n";
+    return kExitFailure;
+  }
+  return kExitOk;
+}
+
+}  // namespace membrane::cli

@@ -1,0 +1,17 @@
+# peer/render: off-screen GL (OSMesa) and what is drawn with it. Uses peer/geometry only.
+# OSMesa stays private: consumers see GL-free headers and link nothing of it themselves.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OSMesa REQUIRED IMPORTED_TARGET osmesa)
+# libOSMesa exports the GL entry points itself (it links Mesa's libglapi), so osmesa.pc's
+# -lOSMesa is the whole link line; GL/gl.h comes from libgl-dev, which libosmesa6-dev pulls in.
+find_path(MEMBRANE_GL_INCLUDE_DIR GL/gl.h HINTS ${OSMesa_INCLUDE_DIRS} REQUIRED
+  DOC "Directory holding GL/gl.h (Debian: libgl-dev)")
+
+membrane_library(render
+  SOURCES
+    src/offscreen_context.cpp
+    src/raster_lookup.cpp
+  PUBLIC_DEPS membrane::geometry
+  PRIVATE_DEPS PkgConfig::OSMesa)
+# System include: GL headers are not ours to keep warning-free.
+target_include_directories(membrane_render SYSTEM PRIVATE ${MEMBRANE_GL_INCLUDE_DIR})

@@ -1,0 +1,301 @@
+#include "membrane/render/raster_lookup.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <memory>
+#include <numbers>
+#include <span>
+#include <stdexcept>
+#include <string>
+
+#include "membrane/render/offscreen_context.hpp"
+
+namespace membrane::render {
+namespace {
+
+using geometry::Vec3;
+constexpr double kPi = std::numbers::pi;
+constexpr int kCharts = 2;
+
+// Chart 0 takes the point as it is; chart 1 the rotated point (y, z, x): its poles are +-x,
+// on chart 0's equator, and chart 0's poles +-z lie on its equator.
+Vec3 rotatedInto(int chart, const Vec3& p) { return chart == 0 ? p : Vec3{p[1], p[2], p[0]}; }
+
+// The chart a node reads first: the one where it is farther from the poles. Chart 0 when
+// |z| <= |x|, so |z| <= 1/sqrt(2), at least 45 degrees from chart 0's poles; otherwise
+// |x| < 1/sqrt(2), as far from chart 1's.
+int preferredChart(const Vec3& unit) { return std::abs(unit[2]) <= std::abs(unit[0]) ? 0 : 1; }
+
+struct ChartPoint {
+  double phi = 0;    // atan2(y, x), [-pi, pi]
+  double theta = 0;  // acos(z), [0, pi]
+};
+
+ChartPoint chartPoint(const Vec3& unit) {
+  return {std::atan2(unit[1], unit[0]), std::acos(std::clamp(unit[2], -1.0, 1.0))};
+}
+
+double norm(const Vec3& p) { return std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]); }
+
+bool finite(const Vec3& p) { return std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]); }
+
+Vec3 unitDirection(const Vec3& p, const char* what, std::size_t index) {
+  const double length = norm(p);
+  if (!finite(p) || !(length > 0)) {
+    throw std::invalid_argument(std::string("raster lookup: ") + what + " " + std::to_string(index) +
+                                " is zero or not finite");
+  }
+  return {p[0] / length, p[1] / length, p[2] / length};
+}
+
+// Whether the spherical triangle (a, b, c) contains the pole +z or -z (or has one on its
+// boundary): the pole is on the same side of all three edges' great circles. The side is
+// the sine of the pole's angular distance from the circle; a small tolerance counts a pole on
+// an edge or at a vertex as inside (its phi would be meaningless).
+bool containsPole(const Vec3& a, const Vec3& b, const Vec3& c) {
+  constexpr double kOnEdge = 1e-12;
+  const auto side = [](const Vec3& p, const Vec3& q) {
+    const Vec3 n{p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]};
+    const double length = norm(n);
+    return length > 0 ? n[2] / length : 0.0;
+  };
+  const std::array<double, 3> s{side(a, b), side(b, c), side(c, a)};
+  const bool allUp = s[0] >= -kOnEdge && s[1] >= -kOnEdge && s[2] >= -kOnEdge;
+  const bool allDown = s[0] <= kOnEdge && s[1] <= kOnEdge && s[2] <= kOnEdge;
+  return allUp || allDown;
+}
+
+// phi moved by a whole turn to within half a turn of reference.
+double unwrap(double phi, double reference) {
+  if (phi - reference > kPi) return phi - 2 * kPi;
+  if (phi - reference < -kPi) return phi + 2 * kPi;
+  return phi;
+}
+
+// The chart images of the input's triangles, ready for drawTriangles.
+struct ChartTriangles {
+  std::vector<float> xy;    // (phi, theta) per vertex
+  std::vector<float> rgba;  // position - centre, alpha 1 (coverage)
+};
+
+ChartTriangles chartTriangles(int chart, const geometry::SurfaceMesh& input, const std::vector<Vec3>& unitOnSphere,
+                              const Vec3& centre) {
+  std::vector<Vec3> rotated(unitOnSphere.size());
+  std::vector<ChartPoint> points(unitOnSphere.size());
+  for (std::size_t v = 0; v < unitOnSphere.size(); ++v) {
+    rotated[v] = rotatedInto(chart, unitOnSphere[v]);
+    points[v] = chartPoint(rotated[v]);
+  }
+  std::vector<std::array<float, 4>> colours(input.vertices.size());
+  for (std::size_t v = 0; v < input.vertices.size(); ++v) {
+    const Vec3& p = input.vertices[v];
+    colours[v] = {float(p[0] - centre[0]), float(p[1] - centre[1]), float(p[2] - centre[2]), 1.0f};
+  }
+
+  ChartTriangles out;
+  out.xy.reserve(input.triangles.size() * 6);
+  out.rgba.reserve(input.triangles.size() * 12);
+  for (const auto& t : input.triangles) {
+    if (containsPole(rotated[t[0]], rotated[t[1]], rotated[t[2]])) continue;
+    // IMPORTANT: all three vertices in one sheet of the chart, relative to the first.
+    const double reference = points[t[0]].phi;
+    const std::array<double, 3> phi{reference, unwrap(points[t[1]].phi, reference), unwrap(points[t[2]].phi, reference)};
+    const auto [low, high] = std::minmax({phi[0], phi[1], phi[2]});
+    // A triangle clear of the poles spans less than half a turn; anything else is degenerate.
+    if (high - low >= kPi) continue;
+    const auto emit = [&](double shift) {
+      for (int k = 0; k < 3; ++k) {
+        const std::size_t v = t[std::size_t(k)];
+        out.xy.push_back(float(phi[std::size_t(k)] + shift));
+        out.xy.push_back(float(points[v].theta));
+        out.rgba.insert(out.rgba.end(), colours[v].begin(), colours[v].end());
+      }
+    };
+    emit(0);
+    if (high > kPi) emit(-2 * kPi);
+    if (low < -kPi) emit(2 * kPi);
+  }
+  return out;
+}
+
+struct Sample {
+  Vec3 value{};       // relative to the centre
+  double coverage = 0;  // sum of the bilinear weights of covered pixels: 1 when all are
+};
+
+// Bilinear read of the chart buffer at q, over covered pixels only (alpha 1), wrapping in phi.
+Sample sampleChart(std::span<const float> pixels, int width, int height, const ChartPoint& q) {
+  const double u = (q.phi + kPi) / (2 * kPi) * width - 0.5;
+  const double v = q.theta / kPi * height - 0.5;
+  const double u0 = std::floor(u);
+  const double v0 = std::floor(v);
+  const double fu = u - u0;
+  const double fv = v - v0;
+  const long i0 = long(u0);
+  const long j0 = long(v0);
+  const auto column = [width](long i) { return std::size_t(((i % width) + width) % width); };
+  const auto row = [height](long j) { return std::size_t(std::clamp(j, 0L, long(height) - 1)); };
+  const std::array<std::size_t, 2> columns{column(i0), column(i0 + 1)};
+  const std::array<std::size_t, 2> rows{row(j0), row(j0 + 1)};
+  const std::array<double, 2> wu{1 - fu, fu};
+  const std::array<double, 2> wv{1 - fv, fv};
+
+  Sample s;
+  Vec3 sum{0, 0, 0};
+  for (std::size_t b = 0; b < 2; ++b) {
+    for (std::size_t a = 0; a < 2; ++a) {
+      const float* px = pixels.data() + 4 * (rows[b] * std::size_t(width) + columns[a]);
+      if (!(px[3] > 0.5f)) continue;
+      const double w = wu[a] * wv[b];
+      for (std::size_t k = 0; k < 3; ++k) sum[k] += w * double(px[k]);
+      s.coverage += w;
+    }
+  }
+  if (s.coverage > 0) {
+    for (std::size_t k = 0; k < 3; ++k) s.value[k] = sum[k] / s.coverage;
+  }
+  return s;
+}
+
+struct Node {
+  std::size_t index = 0;  // grid index
+  Vec3 unit{};
+  int preferred = 0;
+  int tries = 0;
+  bool done = false;
+  Sample best;
+};
+
+}  // namespace
+
+RasterLookup::RasterLookup(RasterLookupOptions options) : options_(options) {
+  if (options.width < 4 || options.height < 2) {
+    throw std::invalid_argument("raster lookup: the raster needs at least 4 x 2 pixels, not " +
+                                std::to_string(options.width) + " x " + std::to_string(options.height));
+  }
+}
+
+RasterLookup::~RasterLookup() = default;
+RasterLookup::RasterLookup(RasterLookup&&) noexcept = default;
+RasterLookup& RasterLookup::operator=(RasterLookup&&) noexcept = default;
+
+geometry::GridField RasterLookup::operator()(const geometry::SurfaceMesh& input, const std::vector<Vec3>& onSphere,
+                                             const geometry::GridField& gridOnSphere) {
+  const RasterLookupOptions& options = options_;
+  if (gridOnSphere.components() != 3) {
+    throw std::invalid_argument("raster lookup: grid positions need 3 components, not " +
+                                std::to_string(gridOnSphere.components()));
+  }
+  if (input.vertices.empty() || input.triangles.empty()) {
+    throw std::invalid_argument("raster lookup: the input mesh is empty");
+  }
+  if (onSphere.size() != input.vertices.size()) {
+    throw std::invalid_argument("raster lookup: " + std::to_string(onSphere.size()) + " sphere positions for " +
+                                std::to_string(input.vertices.size()) + " input vertices");
+  }
+  for (std::size_t f = 0; f < input.triangles.size(); ++f) {
+    for (const auto v : input.triangles[f]) {
+      if (v >= input.vertices.size()) {
+        throw std::invalid_argument("raster lookup: triangle " + std::to_string(f) + " names vertex " +
+                                    std::to_string(v) + " of " + std::to_string(input.vertices.size()));
+      }
+    }
+  }
+  std::vector<Vec3> unitOnSphere(onSphere.size());
+  for (std::size_t v = 0; v < onSphere.size(); ++v) unitOnSphere[v] = unitDirection(onSphere[v], "sphere vertex", v);
+
+  // Colours relative to the bounding box's centre: float precision relative to its size.
+  Vec3 lo{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
+          std::numeric_limits<double>::infinity()};
+  Vec3 hi{-lo[0], -lo[1], -lo[2]};
+  for (std::size_t v = 0; v < input.vertices.size(); ++v) {
+    const Vec3& p = input.vertices[v];
+    if (!finite(p)) {
+      throw std::invalid_argument("raster lookup: input vertex " + std::to_string(v) + " is not finite");
+    }
+    for (std::size_t k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], p[k]);
+      hi[k] = std::max(hi[k], p[k]);
+    }
+  }
+  const Vec3 centre{0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])};
+
+  const auto& grid = gridOnSphere.grid();
+  std::vector<Node> nodes;
+  nodes.reserve(grid.distinctNodeCount());
+  for (std::size_t i = 0; i < grid.gridNodeCount(); ++i) {
+    const protocol::GridNode p = grid.node(i);
+    if (!grid.isCanonical(p)) continue;
+    const double* q = gridOnSphere.at(p);
+    Node node;
+    node.index = i;
+    node.unit = unitDirection({q[0], q[1], q[2]}, "grid node", i);
+    node.preferred = preferredChart(node.unit);
+    nodes.push_back(node);
+  }
+
+  // Each node tries its preferred chart, then the other: chart 0, chart 1, and chart 0 again
+  // only for nodes that chart 1 did not fully cover.
+  if (!context_) context_ = std::make_unique<OffscreenContext>(options.width, options.height, PixelFormat::RgbaFloat32);
+  OffscreenContext& context = *context_;
+  const Window2D window{-kPi, kPi, 0, kPi};
+  constexpr std::array<int, 3> kPasses{0, 1, 0};
+  for (const int chart : kPasses) {
+    const auto wants = [chart](const Node& n) {
+      return !n.done && n.tries < kCharts && (n.tries == 0 ? n.preferred : 1 - n.preferred) == chart;
+    };
+    if (std::none_of(nodes.begin(), nodes.end(), wants)) continue;
+    const ChartTriangles triangles = chartTriangles(chart, input, unitOnSphere, centre);
+    context.clear({0, 0, 0, 0});
+    context.drawTriangles(window, triangles.xy, triangles.rgba);
+    context.finish();
+    const std::span<const float> pixels = context.floatPixels();
+    for (Node& n : nodes) {
+      if (!wants(n)) continue;
+      ++n.tries;
+      const Sample s = sampleChart(pixels, options.width, options.height, chartPoint(rotatedInto(chart, n.unit)));
+      if (s.coverage >= 1 - 1e-9) {
+        n.best = s;
+        n.done = true;
+      } else if (s.coverage > n.best.coverage) {
+        n.best = s;
+      }
+    }
+  }
+
+  geometry::GridField positions(gridOnSphere.level(), 3);
+  for (const Node& n : nodes) {
+    if (!(n.best.coverage > 0)) {
+      const protocol::GridNode p = grid.node(n.index);
+      throw std::runtime_error("raster lookup: grid node (" + std::to_string(p.r) + ", " + std::to_string(p.c) +
+                               ") is covered by no input triangle in either chart (holes or folds on the sphere, "
+                               "or triangles too large for the chart)");
+    }
+    double* out = positions.at(grid.node(n.index));
+    for (std::size_t k = 0; k < 3; ++k) out[k] = centre[k] + n.best.value[k];
+  }
+  positions.syncDuplicates();
+  return positions;
+}
+
+geometry::GridField lookupRaster(const geometry::SurfaceMesh& input, const std::vector<Vec3>& onSphere,
+                                 const geometry::GridField& gridOnSphere, const RasterLookupOptions& options) {
+  return RasterLookup(options)(input, onSphere, gridOnSphere);
+}
+
+geometry::GridField lookupRaster(const geometry::SurfaceMesh& input, const std::vector<Vec3>& onSphere,
+                                 const geometry::GridField& gridOnSphere) {
+  return RasterLookup()(input, onSphere, gridOnSphere);
+}
+
+geometry::LookupFunction rasterLookupFunction(RasterLookupOptions options) {
+  // std::function needs a copyable target: the copies share the one lookup (and context).
+  auto lookup = std::make_shared<RasterLookup>(options);
+  return [lookup](const geometry::SurfaceMesh& input, const std::vector<Vec3>& onSphere,
+                  const geometry::GridField& gridOnSphere) { return (*lookup)(input, onSphere, gridOnSphere); };
+}
+
+}  // namespace membrane::render
