@@ -5,3 +5,4 @@ find_package(nlohmann_json 3.11 REQUIRED)
 
 add_subdirectory(reference)
 add_subdirectory(subdivide)
+add_subdirectory(remesh)

@@ -11,4 +11,12 @@ if(MEMBRANE_WITH_BENCH)
   add_test(NAME integration.bench_subdivide_fields
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_subdivide.py $<TARGET_FILE:membrane-peer>)
   set_tests_properties(integration.bench_subdivide_fields PROPERTIES LABELS integration TIMEOUT 300)
+  add_test(NAME integration.bench_remesh_fields
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_remesh.py $<TARGET_FILE:membrane-peer>)
+  set_tests_properties(integration.bench_remesh_fields PROPERTIES LABELS integration TIMEOUT 300)
 endif()
+
+# Re-meshing through the command line: good and bad inputs, the report, memory on 200K faces.
+add_test(NAME integration.remesh_cli
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_remesh_cli.py $<TARGET_FILE:membrane-peer>)
+set_tests_properties(integration.remesh_cli PROPERTIES LABELS integration TIMEOUT 600)

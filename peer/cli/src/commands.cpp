@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #ifdef MEMBRANE_WITH_BENCH
+#include "membrane/bench/remesh_bench.hpp"
 #include "membrane/bench/subdivide_bench.hpp"
 #endif
 
@@ -32,6 +33,19 @@ int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err) 
       ->capture_default_str();
   sphereCmd->add_option("-o,--output", sphereOutput, "file to write: a mesh (.ply binary, .obj) with vertex normals, or the grid (.mgrid)");
   sphereCmd->add_flag("--json", sphere.json, "one JSON object per level instead of the table");
+
+  ShapeOptions shape;
+  auto* shapeCmd = app.add_subcommand("shape", "Write a procedural closed genus-0 shape, an input to try remesh on");
+  shapeCmd->add_option("name", shape.name, "ellipsoid, blob (star-shaped, deep dents), tube (a bent C, not star-shaped), uneven-blob")
+      ->required()
+      ->check(CLI::IsMember({"ellipsoid", "blob", "tube", "uneven-blob"}));
+  shapeCmd->add_option("-o,--output", shape.output, "mesh file (.ply, .obj, .glb)")->required();
+  shapeCmd->add_option("--detail", shape.detail, "subdivisions of the icosahedron (tube: 16 x detail segments)")
+      ->check(CLI::Range(0, 8))
+      ->capture_default_str();
+  shapeCmd->add_option("--axes", shape.axes, "ellipsoid semi-axes a b c")->delimiter(',')->expected(3)->check(CLI::PositiveNumber);
+  shapeCmd->add_option("--depth", shape.depth, "blob: depth of the bumps and dents")->check(CLI::Range(0.0, 0.9))->capture_default_str();
+  shapeCmd->add_option("--seed", shape.seed, "blob, uneven-blob: random seed")->capture_default_str();
 
   RemeshCommandOptions remesh;
   std::string remeshLookup = "exact";
@@ -66,6 +80,20 @@ int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err) 
   subdivideCmd->add_option("--repetitions", subdivideBench.repetitions, "timed runs per measurement (median reported)")
       ->check(CLI::Range(5, 1000))
       ->capture_default_str();
+
+  std::vector<int> remeshBenchLevels = bench::remeshBenchOptions(bench::RemeshBenchSize::Full).levels;
+  bool remeshBenchJson = false;
+  bool remeshBenchQuick = false;
+  auto* remeshBenchCmd = benchCmd->add_subcommand(
+      "remesh", "Re-meshing procedural genus-0 inputs: time against the targets, error per level, the fidelity "
+                "trade-off, exact against raster lookup");
+  remeshBenchCmd->add_flag("--json", remeshBenchJson, "JSON lines on standard output (the only format)");
+  auto* remeshBenchLevelsOption =
+      remeshBenchCmd->add_option("--levels", remeshBenchLevels, "levels of the error-against-time sweep (3,4,5 with --quick)")
+          ->delimiter(',')
+          ->check(CLI::Range(protocol::kMinLevel, protocol::kMaxLevel))
+          ->capture_default_str();
+  remeshBenchCmd->add_flag("--quick", remeshBenchQuick, "small inputs and fewer samples: a smoke test for CI");
 #endif
 
   try {
@@ -84,6 +112,7 @@ int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err) 
       if (!sphereOutput.empty()) sphere.output = sphereOutput;
       return runSphere(sphere, out, err);
     }
+    if (shapeCmd->parsed()) return runShape(shape, out, err);
     if (remeshCmd->parsed()) {
       remesh.lookup = remeshLookup == "raster" ? LookupMethod::Raster : LookupMethod::Exact;
       return runRemesh(remesh, out, err);
@@ -99,6 +128,14 @@ int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err) 
       }
       (void)subdivideJson;
       bench::runSubdivideBench(subdivideBench, out, &err);
+      return kExitOk;
+    }
+    if (remeshBenchCmd->parsed()) {
+      bench::RemeshBenchOptions options =
+          bench::remeshBenchOptions(remeshBenchQuick ? bench::RemeshBenchSize::Quick : bench::RemeshBenchSize::Full);
+      if (remeshBenchLevelsOption->count() > 0) options.levels = remeshBenchLevels;
+      (void)remeshBenchJson;
+      bench::runRemeshBench(options, out, &err);
       return kExitOk;
     }
 #endif

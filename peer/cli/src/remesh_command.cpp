@@ -112,6 +112,7 @@ int runRemesh(const RemeshCommandOptions& o, std::ostream& out, std::ostream& er
     report["input_faces"] = imported.mesh.triangles.size();
     report["merged_vertices"] = imported.report.mergedVertices;
     report["degenerate_removed"] = imported.report.degenerateRemoved;
+    report["reoriented"] = imported.report.reoriented;
     report["level"] = o.level;
     report["grid_nodes"] = result.positions.grid().gridNodeCount();
     report["distinct_nodes"] = result.positions.grid().distinctNodeCount();

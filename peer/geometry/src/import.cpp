@@ -9,10 +9,10 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <numeric>
 #include <system_error>
-#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -50,63 +50,155 @@ class DisjointSets {
   std::vector<std::uint32_t> parent_;
 };
 
-// A position as its exact bits: the weld joins only vertices at exactly the same point.
-// Through double (exact for assimp's float) and + 0.0, which makes -0 and +0 one position.
-struct PositionKey {
-  std::array<std::uint64_t, 3> bits;
-  bool operator==(const PositionKey&) const = default;
-};
-struct PositionKeyHash {
-  std::size_t operator()(const PositionKey& k) const {
-    std::uint64_t h = 0x9E3779B97F4A7C15ull;
-    for (const std::uint64_t b : k.bits) {
-      h ^= b + 0x9E3779B97F4A7C15ull + (h << 6) + (h >> 2);
-      h *= 0xBF58476D1CE4E5B9ull;
-      h ^= h >> 31;
+// The weld's ids of positions: open addressing over ids into the mesh's own vertex list.
+// Exactly equal positions only, as bits, through double (exact for assimp's float) and
+// + 0.0, which makes -0 and +0 one position.
+class PositionIndex {
+ public:
+  PositionIndex(std::vector<Vec3>& vertices, std::size_t expected) : vertices_(vertices) { rehash(expected); }
+
+  Index idOf(const aiVector3D& p) {
+    const Vec3 q{double(p.x) + 0.0, double(p.y) + 0.0, double(p.z) + 0.0};
+    if (2 * (vertices_.size() + 1) > slots_.size()) rehash(2 * vertices_.size());
+    for (std::size_t s = slotOf(q);; s = (s + 1) & (slots_.size() - 1)) {
+      if (slots_[s] == kNoVertex) {
+        slots_[s] = Index(vertices_.size());
+        vertices_.push_back(q);
+        return slots_[s];
+      }
+      if (same(vertices_[slots_[s]], q)) return slots_[s];
     }
-    return std::size_t(h);
   }
+
+ private:
+  static std::array<std::uint64_t, 3> bits(const Vec3& p) {
+    return {std::bit_cast<std::uint64_t>(p[0]), std::bit_cast<std::uint64_t>(p[1]), std::bit_cast<std::uint64_t>(p[2])};
+  }
+  static bool same(const Vec3& a, const Vec3& b) { return bits(a) == bits(b); }  // NaN too, bit for bit
+  std::size_t slotOf(const Vec3& p) const {
+    std::uint64_t h = 0;
+    for (const std::uint64_t b : bits(p)) {
+      h = (h ^ b) * 0x9E3779B97F4A7C15ull;
+      h ^= h >> 29;
+    }
+    return std::size_t(h) & (slots_.size() - 1);
+  }
+  void rehash(std::size_t count) {
+    std::size_t size = 1024;
+    while (size < 2 * count + 2) size *= 2;
+    slots_.assign(size, kNoVertex);
+    for (Index id = 0; id < vertices_.size(); ++id) {
+      std::size_t s = slotOf(vertices_[id]);
+      while (slots_[s] != kNoVertex) s = (s + 1) & (size - 1);
+      slots_[s] = id;
+    }
+  }
+
+  std::vector<Vec3>& vertices_;
+  std::vector<Index> slots_;  // kNoVertex: empty
 };
-PositionKey keyOf(const aiVector3D& p) {
-  return {{std::bit_cast<std::uint64_t>(double(p.x) + 0.0), std::bit_cast<std::uint64_t>(double(p.y) + 0.0),
-           std::bit_cast<std::uint64_t>(double(p.z) + 0.0)}};
+
+// How many vertices of a mesh differ in position or in some other attribute: the vertices
+// as the file stores them (an OBJ's "v" lines with their uv and normal combinations, an
+// STL's face corners, each with its face's normal), where a reader may have given every face
+// corner its own copy. This is what assimp's JoinIdenticalVertices would leave, counted
+// without paying for that step (seconds on a million STL corners). `position`: the weld's
+// id of each vertex's position.
+std::size_t distinctVertices(const aiMesh& in, const std::vector<Index>& position, std::vector<std::uint32_t>& stamp, std::uint32_t pass) {
+  std::vector<std::pair<const unsigned char*, std::size_t>> attributes;  // array, bytes per vertex
+  const auto add = [&](const void* array, std::size_t bytes) {
+    if (array != nullptr) attributes.emplace_back(static_cast<const unsigned char*>(array), bytes);
+  };
+  add(in.mNormals, sizeof(aiVector3D));
+  add(in.mTangents, sizeof(aiVector3D));
+  add(in.mBitangents, sizeof(aiVector3D));
+  for (unsigned c = 0; c < AI_MAX_NUMBER_OF_TEXTURECOORDS; ++c) add(in.mTextureCoords[c], sizeof(aiVector3D));
+  for (unsigned c = 0; c < AI_MAX_NUMBER_OF_COLOR_SETS; ++c) add(in.mColors[c], sizeof(aiColor4D));
+  const unsigned n = in.mNumVertices;
+  if (attributes.empty()) {  // positions alone: count each weld id once per pass
+    std::size_t count = 0;
+    for (unsigned i = 0; i < n; ++i) {
+      if (stamp[position[i]] != pass) {
+        stamp[position[i]] = pass;
+        ++count;
+      }
+    }
+    return count;
+  }
+  const auto compare = [&](unsigned a, unsigned b) {
+    if (position[a] != position[b]) return position[a] < position[b] ? -1 : 1;
+    for (const auto& [array, bytes] : attributes) {
+      if (const int c = std::memcmp(array + a * bytes, array + b * bytes, bytes)) return c;
+    }
+    return 0;
+  };
+  std::vector<unsigned> order(n);
+  std::iota(order.begin(), order.end(), 0u);
+  std::sort(order.begin(), order.end(), [&](unsigned a, unsigned b) { return compare(a, b) < 0; });
+  std::size_t count = n > 0 ? 1 : 0;
+  for (unsigned k = 1; k < n; ++k) count += compare(order[k - 1], order[k]) != 0;
+  return count;
 }
 
-// Every mesh of the (pre-transformed) scene as one mesh, vertices at the same position
-// joined, points and lines left out. Indices a mesh does not have become kNoVertex, which
-// the validation names.
-SurfaceMesh weld(const aiScene& scene, const std::string& name, std::size_t& verticesIn) {
-  verticesIn = 0;
-  std::size_t faces = 0;
-  for (unsigned m = 0; m < scene.mNumMeshes; ++m) {
-    verticesIn += scene.mMeshes[m]->mNumVertices;
-    faces += scene.mMeshes[m]->mNumFaces;
+// Every mesh the scene's nodes place, moved by its node's transform (as assimp's
+// PreTransformVertices does, in float), as one mesh: vertices at exactly the same position
+// joined, points and lines left out. Indices a mesh does not have become kNoVertex, which the
+// validation names. Meshes no node places are not part of the scene.
+class Welder {
+ public:
+  Welder(const aiScene& scene, const std::string& name) : scene_(scene), name_(name), ids_(mesh_.vertices, expectedVertices(scene)) {}
+
+  SurfaceMesh weld(std::size_t& verticesRead) {
+    if (scene_.mRootNode != nullptr) visit(*scene_.mRootNode, aiMatrix4x4(), 0);
+    verticesRead = verticesRead_;
+    return std::move(mesh_);
   }
-  if (verticesIn >= kNoVertex) throw MeshError(name + ": " + std::to_string(verticesIn) + " vertices are more than this program takes");
-  SurfaceMesh mesh;
-  mesh.triangles.reserve(faces);
-  std::unordered_map<PositionKey, Index, PositionKeyHash> ids;
-  ids.reserve(verticesIn);
-  std::vector<Index> local;
-  for (unsigned m = 0; m < scene.mNumMeshes; ++m) {
-    const aiMesh& in = *scene.mMeshes[m];
-    local.resize(in.mNumVertices);
-    for (unsigned i = 0; i < in.mNumVertices; ++i) {
-      const aiVector3D& p = in.mVertices[i];
-      const auto [it, inserted] = ids.try_emplace(keyOf(p), Index(mesh.vertices.size()));
-      if (inserted) mesh.vertices.push_back({double(p.x), double(p.y), double(p.z)});
-      local[i] = it->second;
+
+ private:
+  static std::size_t expectedVertices(const aiScene& scene) {
+    std::size_t count = 0;
+    for (unsigned m = 0; m < scene.mNumMeshes; ++m) count += scene.mMeshes[m] != nullptr ? scene.mMeshes[m]->mNumVertices : 0;
+    return count;
+  }
+
+  void visit(const aiNode& node, const aiMatrix4x4& parent, int depth) {
+    if (depth > 1000) throw MeshError(name_ + ": cannot read: nodes nested more than 1000 deep");
+    const aiMatrix4x4 world = parent * node.mTransformation;
+    for (unsigned i = 0; i < node.mNumMeshes; ++i) {
+      if (node.mMeshes[i] < scene_.mNumMeshes && scene_.mMeshes[node.mMeshes[i]] != nullptr) add(*scene_.mMeshes[node.mMeshes[i]], world);
     }
+    for (unsigned i = 0; i < node.mNumChildren; ++i) visit(*node.mChildren[i], world, depth + 1);
+  }
+
+  void add(const aiMesh& in, const aiMatrix4x4& world) {
+    if (mesh_.vertices.size() + in.mNumVertices >= kNoVertex) {
+      throw MeshError(name_ + ": more than " + std::to_string(kNoVertex - 1) + " vertices, more than this program takes");
+    }
+    // IMPORTANT: not IsIdentity(), which takes anything within 0.01 for the identity (and so
+    // does PreTransformVertices): a node moved by 5 mm in metres would stay where it was.
+    const bool moved = !(world == aiMatrix4x4());
+    local_.resize(in.mNumVertices);
+    for (unsigned i = 0; i < in.mNumVertices; ++i) local_[i] = ids_.idOf(moved ? world * in.mVertices[i] : in.mVertices[i]);
+    stamp_.resize(mesh_.vertices.size(), 0);
+    verticesRead_ += distinctVertices(in, local_, stamp_, ++pass_);
     for (unsigned f = 0; f < in.mNumFaces; ++f) {
       const aiFace& face = in.mFaces[f];
       if (face.mNumIndices != 3) continue;  // points and lines: not part of a surface
       Triangle t{};
-      for (unsigned k = 0; k < 3; ++k) t[k] = face.mIndices[k] < in.mNumVertices ? local[face.mIndices[k]] : kNoVertex;
-      mesh.triangles.push_back(t);
+      for (unsigned k = 0; k < 3; ++k) t[k] = face.mIndices[k] < in.mNumVertices ? local_[face.mIndices[k]] : kNoVertex;
+      mesh_.triangles.push_back(t);
     }
   }
-  return mesh;
-}
+
+  const aiScene& scene_;
+  const std::string& name_;
+  SurfaceMesh mesh_;
+  PositionIndex ids_;
+  std::vector<Index> local_;          // weld id of each vertex of the mesh being added
+  std::vector<std::uint32_t> stamp_;  // per weld id: the last pass that counted it
+  std::uint32_t pass_ = 0;
+  std::size_t verticesRead_ = 0;
+};
 
 }  // namespace
 
@@ -119,22 +211,37 @@ ImportedMesh importMesh(const std::filesystem::path& path) {
   if (!std::filesystem::is_regular_file(status)) throw fault("cannot read: not a regular file");
 
   Assimp::Importer importer;
-  // Read the file as it is first, to count its faces before triangulation; then triangulate,
-  // join identical vertices and apply the nodes' transforms, in place. Nothing that drops
-  // faces (FindDegenerates, FindInvalidData): removal is ours, counted and reported.
+  // Read the file as it is, to count its faces before triangulation, then triangulate in
+  // place. Nothing that drops faces (FindDegenerates, FindInvalidData): removal is ours,
+  // counted and reported. Joining and the nodes' transforms are the Welder's.
   if (importer.ReadFile(name, 0) == nullptr) throw fault(std::string("cannot read: ") + importer.GetErrorString());
   ImportedMesh result;
   for (unsigned m = 0; m < importer.GetScene()->mNumMeshes; ++m) result.report.facesRead += importer.GetScene()->mMeshes[m]->mNumFaces;
-  const aiScene* scene = importer.ApplyPostProcessing(aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices);
+  const aiScene* scene = importer.ApplyPostProcessing(aiProcess_Triangulate);
   if (scene == nullptr) throw fault(std::string("cannot read: ") + importer.GetErrorString());
 
-  // JoinIdenticalVertices joins only vertices whose every attribute agrees, and many files
-  // give each face its own normals or uvs: weld by position alone.
-  result.mesh = weld(*scene, name, result.report.verticesRead);
+  // By position alone: many files give each face its own normals or uvs, and STL stores
+  // every face's corners.
+  result.mesh = Welder(*scene, name).weld(result.report.verticesRead);
   result.report.mergedVertices = result.report.verticesRead - result.mesh.vertices.size();
   if (result.mesh.triangles.empty()) throw fault("no triangles");
   result.report.degenerateRemoved = removeDegenerateTriangles(result.mesh);
+  if (result.mesh.triangles.empty()) {
+    throw fault("zero-area surface: all " + std::to_string(result.report.degenerateRemoved) + " triangles are degenerate");
+  }
   if (const auto problem = closedGenusZeroFault(result.mesh)) throw fault(*problem);
+  // Consistently oriented and closed, so the enclosed volume's sign says which way all the
+  // faces point: turn an inside-out file outward, as every later stage expects.
+  double volume = 0;
+  for (const Triangle& t : result.mesh.triangles) {
+    const Vec3 c = cross(result.mesh.vertices[t[1]], result.mesh.vertices[t[2]]);
+    const Vec3& a = result.mesh.vertices[t[0]];
+    volume += a[0] * c[0] + a[1] * c[1] + a[2] * c[2];
+  }
+  if (volume < 0) {
+    for (Triangle& t : result.mesh.triangles) std::swap(t[1], t[2]);
+    result.report.reoriented = true;
+  }
   return result;
 }
 

@@ -54,6 +54,7 @@ const char* assimpFormatId(MeshFormat format) {
     case MeshFormat::PlyBinary: return "plyb";
     case MeshFormat::PlyAscii: return "ply";
     case MeshFormat::Obj: return "objnomtl";  // one file, no material library beside it
+    case MeshFormat::Glb: return "glb2";
   }
   return "plyb";
 }
@@ -64,7 +65,8 @@ MeshFormat formatFromPath(const std::filesystem::path& path) {
   const std::string ext = path.extension().string();
   if (ext == ".ply" || ext == ".PLY") return MeshFormat::PlyBinary;
   if (ext == ".obj" || ext == ".OBJ") return MeshFormat::Obj;
-  throw std::invalid_argument(path.string() + ": unknown mesh format \"" + ext + "\" (use .ply or .obj)");
+  if (ext == ".glb" || ext == ".GLB") return MeshFormat::Glb;
+  throw std::invalid_argument(path.string() + ": unknown mesh format \"" + ext + "\" (use .ply, .obj or .glb)");
 }
 
 void exportMesh(const SurfaceMesh& mesh, const std::filesystem::path& path) { exportMesh(mesh, path, formatFromPath(path)); }

@@ -1,6 +1,7 @@
 #include "membrane/geometry/shapes.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>

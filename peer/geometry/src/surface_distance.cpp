@@ -1,6 +1,7 @@
 #include "membrane/geometry/surface_distance.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -15,8 +16,9 @@ namespace detail {
 // IMPORTANT: the test (tests/unit/geometry/surface_distance_test.cpp) declares these two again
 // to check them against brute force; keep the signatures in step, or move them into a header.
 
-/// The point of triangle (a, b, c) nearest to p. Degenerate triangles (a repeated corner,
-/// collinear corners) are allowed: the answer is then the nearest point of their edges.
+/// The point of triangle (a, b, c) nearest to p: to rounding on well-shaped triangles, to about
+/// 2e-8 of the longest edge on slivers. Degenerate triangles (a repeated corner, collinear
+/// corners) are allowed: the answer is then the nearest point of their edges.
 Vec3 closestPointOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c);
 
 /// Euclidean distance from each point to the closest point of `surface`, through the
@@ -43,8 +45,8 @@ Vec3 closestPointOnSegment(const Vec3& p, const Vec3& a, const Vec3& b) {
   return along(a, ab, t);
 }
 
-// Fallback for triangles too thin for the barycentric test of the face region: the nearest
-// point of a (near-)degenerate triangle lies on, or within rounding of, one of its edges.
+// Fallback for triangles too thin for the face region: the nearest point of a (near-)degenerate
+// triangle lies on, or within its thickness of, one of its edges.
 Vec3 closestPointOnEdges(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
   Vec3 best = closestPointOnSegment(p, a, b);
   double bestD2 = norm2(sub(p, best));
@@ -82,37 +84,70 @@ struct Box {
 
 using Corners = std::array<Vec3, 3>;
 
+// What a leaf tests before the exact closest point: the triangle lies in the ball of radius
+// `radius` around `centre` and in the slab |normal . (x - centre)| <= `thickness`. Any unit
+// normal makes this true (thickness is measured, not assumed zero), so slivers are safe.
+// 8 doubles: one cache line.
+struct TriangleBound {
+  Vec3 centre;
+  Vec3 normal;  // unit, or zero for a triangle without area
+  double radius;
+  double thickness;
+
+  // A lower bound for the squared distance from p to the triangle: the distance to the disc.
+  double distance2(const Vec3& p) const {
+    const Vec3 v = sub(p, centre);
+    const double h = dot(normal, v);
+    const double r = std::sqrt(std::max(norm2(v) - h * h, 0.0));
+    const double across = std::max(std::abs(h) - thickness, 0.0), along = std::max(r - radius, 0.0);
+    return across * across + along * along;
+  }
+};
+
+TriangleBound boundOf(const Corners& t) {
+  TriangleBound b{};
+  for (std::size_t k = 0; k < 3; ++k) b.centre[k] = (t[0][k] + t[1][k] + t[2][k]) / 3;
+  const Vec3 n = cross(sub(t[1], t[0]), sub(t[2], t[0]));
+  const double length = std::sqrt(norm2(n));
+  if (length > 0 && std::isfinite(length)) b.normal = {n[0] / length, n[1] / length, n[2] / length};
+  double scale = 0;
+  for (const Vec3& v : t) {
+    const Vec3 d = sub(v, b.centre);
+    b.radius = std::max(b.radius, std::sqrt(norm2(d)));
+    b.thickness = std::max(b.thickness, std::abs(dot(b.normal, d)));
+    scale = std::max({scale, std::abs(v[0]), std::abs(v[1]), std::abs(v[2])});
+  }
+  // IMPORTANT: widened by far more than the rounding of the bound itself, so a triangle is
+  // never skipped for a rounding error; 1e-12 of the coordinates costs nothing in pruning.
+  const double slack = 1e-12 * scale;
+  b.radius += slack;
+  b.thickness += slack;
+  return b;
+}
+
 // The error figures need only "how far is p from the surface", so a tree of triangles, flat in
 // memory: nodes in depth-first order (the left child follows its parent), each leaf a run of
-// the triangles' corners copied in leaf order so a leaf reads one contiguous block.
+// slots holding its triangles' bounds and corners, so a leaf reads contiguous memory.
 class TriangleTree {
  public:
   explicit TriangleTree(const SurfaceMesh& mesh) {
     const std::size_t n = mesh.triangles.size();
-    std::vector<Box> boxes(n);
-    std::vector<Vec3> centroids(n);
-    order_.resize(n);
+    std::vector<Item> items(n);
     for (std::size_t t = 0; t < n; ++t) {
       const auto& tri = mesh.triangles[t];
-      Vec3 c{0, 0, 0};
-      for (const auto v : tri) {
-        boxes[t].add(mesh.vertices[v]);
-        for (std::size_t k = 0; k < 3; ++k) c[k] += mesh.vertices[v][k];
-      }
-      centroids[t] = {c[0] / 3, c[1] / 3, c[2] / 3};
-      order_[t] = std::uint32_t(t);
+      for (std::size_t k = 0; k < 3; ++k)
+        items[t].centroid[k] = (mesh.vertices[tri[0]][k] + mesh.vertices[tri[1]][k] + mesh.vertices[tri[2]][k]) / 3;
+      items[t].triangle = std::uint32_t(t);
     }
+    // Leaves come out left to right, so their slots are appended in order.
+    corners_.reserve(n);
+    bounds_.reserve(n);
     nodes_.reserve(2 * (n / kLeafSize + 1));
-    build(0, std::uint32_t(n), boxes, centroids);
-    corners_.resize(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      const auto& tri = mesh.triangles[order_[i]];
-      corners_[i] = {mesh.vertices[tri[0]], mesh.vertices[tri[1]], mesh.vertices[tri[2]]};
-    }
+    build(mesh, items, 0, std::uint32_t(n));
   }
 
   // Squared distance from p to the nearest triangle: depth first, nearer child first, skipping
-  // every box no nearer than the best triangle so far.
+  // every box (and every triangle's disc) no nearer than the best triangle so far.
   double nearestDistance2(const Vec3& p) const {
     struct Pending {
       std::uint32_t node;
@@ -128,9 +163,9 @@ class TriangleTree {
       const Node& current = nodes_[node];
       if (current.count > 0) {
         for (std::uint32_t i = current.first; i < current.first + current.count; ++i) {
+          if (!(bounds_[i].distance2(p) < best)) continue;
           const Corners& t = corners_[i];
-          const double d2 = norm2(sub(p, detail::closestPointOnTriangle(p, t[0], t[1], t[2])));
-          best = std::min(best, d2);
+          best = std::min(best, norm2(sub(p, detail::closestPointOnTriangle(p, t[0], t[1], t[2]))));
         }
       } else {
         std::uint32_t nearer = node + 1, farther = current.first;
@@ -159,40 +194,53 @@ class TriangleTree {
 
   struct Node {
     Box box;
-    std::uint32_t first = 0;  // leaf: first triangle in corners_; inner node: the right child
+    std::uint32_t first = 0;  // leaf: its first slot; inner node: the right child
     std::uint32_t count = 0;  // triangles in a leaf, 0 for an inner node
   };
 
-  std::uint32_t build(std::uint32_t begin, std::uint32_t end, const std::vector<Box>& boxes,
-                      const std::vector<Vec3>& centroids) {
+  // Build-time stand-in of a triangle, sorted in place (no indirection while splitting).
+  struct Item {
+    Vec3 centroid;
+    std::uint32_t triangle;
+  };
+
+  std::uint32_t build(const SurfaceMesh& mesh, std::vector<Item>& items, std::uint32_t begin, std::uint32_t end) {
     const auto index = std::uint32_t(nodes_.size());
     nodes_.emplace_back();
-    Box box, centres;
-    for (std::uint32_t i = begin; i < end; ++i) box.add(boxes[order_[i]]), centres.add(centroids[order_[i]]);
-    nodes_[index].box = box;
     if (end - begin <= kLeafSize) {
-      nodes_[index].first = begin;
-      nodes_[index].count = end - begin;
+      Box box;
+      for (std::uint32_t i = begin; i < end; ++i) {
+        const auto& tri = mesh.triangles[items[i].triangle];
+        corners_.push_back({mesh.vertices[tri[0]], mesh.vertices[tri[1]], mesh.vertices[tri[2]]});
+        bounds_.push_back(boundOf(corners_.back()));
+        for (const Vec3& v : corners_.back()) box.add(v);
+      }
+      nodes_[index] = {box, begin, end - begin};
       return index;
     }
     // Median split on the longest axis of the centroids; ties broken by triangle index so
     // the tree does not depend on how nth_element orders equal keys.
+    Box centres;
+    for (std::uint32_t i = begin; i < end; ++i) centres.add(items[i].centroid);
     const std::size_t axis = centres.longestAxis();
     const std::uint32_t mid = begin + (end - begin) / 2;
-    std::nth_element(order_.begin() + begin, order_.begin() + mid, order_.begin() + end,
-                     [&](std::uint32_t s, std::uint32_t t) {
-                       const double cs = centroids[s][axis], ct = centroids[t][axis];
-                       return cs < ct || (cs == ct && s < t);
+    std::nth_element(items.begin() + begin, items.begin() + mid, items.begin() + end,
+                     [axis](const Item& s, const Item& t) {
+                       return s.centroid[axis] < t.centroid[axis] ||
+                              (s.centroid[axis] == t.centroid[axis] && s.triangle < t.triangle);
                      });
-    build(begin, mid, boxes, centroids);
-    const std::uint32_t right = build(mid, end, boxes, centroids);
+    build(mesh, items, begin, mid);
+    const std::uint32_t right = build(mesh, items, mid, end);
+    Box box = nodes_[index + 1].box;
+    box.add(nodes_[right].box);
+    nodes_[index].box = box;
     nodes_[index].first = right;
     return index;
   }
 
   std::vector<Node> nodes_;
-  std::vector<std::uint32_t> order_;  // triangle of each leaf slot
-  std::vector<Corners> corners_;      // corners of each leaf slot
+  std::vector<Corners> corners_;       // corners of the triangle in each leaf slot
+  std::vector<TriangleBound> bounds_;  // its disc, tested first
 };
 
 // Checks what the distance needs of a mesh and returns the vertices its triangles use
@@ -343,23 +391,17 @@ Vec3 closestPointOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const V
   const double e = d4 - d3, f = d5 - d6;
   if (va <= 0 && e >= 0 && f >= 0 && e + f > 0) return along(b, sub(c, b), e / (e + f));
 
-  // Face region: va + vb + vc = |ab x ac|^2. IMPORTANT: on a sliver va, vb, vc come out of
-  // cancellation, so the barycentric point, though inside, may be anywhere in the triangle.
-  // Below a thickness of 1e-6 (|ab x ac| over the longest edge squared) the nearest edge point
-  // competes too: every point of so thin a triangle is within 1e-6 longest edges of an edge,
-  // so the nearer of the two answers is accurate either way.
-  const double sum = va + vb + vc;
-  const double longest2 = std::max({ab2, ac2, e + f});
-  bool inside = false;
-  Vec3 face{};
-  if (sum > 0 && std::isfinite(sum)) {
-    const double v = vb / sum, w = vc / sum;
-    inside = v >= 0 && w >= 0 && v + w <= 1;
-    face = {a[0] + ab[0] * v + ac[0] * w, a[1] + ab[1] * v + ac[1] * w, a[2] + ab[2] * v + ac[2] * w};
-    if (inside && sum > 1e-12 * longest2 * longest2) return face;
-  }
-  const Vec3 edge = closestPointOnEdges(p, a, b, c);
-  return inside && norm2(sub(p, face)) < norm2(sub(p, edge)) ? face : edge;
+  // Face region: the foot of the perpendicular. It is taken along the normal ab x ac rather
+  // than from the barycentrics vb, vc over va + vb + vc: those come out of cancellation and
+  // lose twice the digits on a thin triangle. IMPORTANT: accuracy falls with thinness
+  // t = |ab x ac| / (longest edge)^2, to about 1e-16 / t longest edges; below t = 1e-8 neither
+  // the normal nor the region tests above can be trusted, and the nearest point of the edges,
+  // within t / 2 longest edges of the true one, is the answer.
+  const Vec3 n = cross(ab, ac);
+  const double n2 = norm2(n);
+  const double longest2 = std::max({norm2(ab), norm2(ac), norm2(sub(c, b))});
+  if (n2 > 1e-16 * longest2 * longest2 && std::isfinite(n2)) return along(p, n, -dot(n, ap) / n2);
+  return closestPointOnEdges(p, a, b, c);
 }
 
 std::vector<double> distancesToSurface(const SurfaceMesh& surface, const std::vector<Vec3>& points) {

@@ -3,6 +3,7 @@
 #include <GL/gl.h>
 #include <GL/osmesa.h>
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -84,7 +85,8 @@ OffscreenContext::OffscreenContext(int width, int height, PixelFormat format) : 
   d.context = OSMesaCreateContextAttribs(attributes, nullptr);
   if (d.context == nullptr) {
     throw std::runtime_error(std::string("OSMesa: cannot create a ") +
-                             (format == PixelFormat::RgbaFloat32 ? "float" : "RGBA8") + " context (compatibility profile)");
+                             (format == PixelFormat::RgbaFloat32 ? "float" : "RGBA8") +
+                             " context (compatibility profile)");
   }
   d.makeCurrent();
 

@@ -51,21 +51,30 @@ Vec3 unitDirection(const Vec3& p, const char* what, std::size_t index) {
   return {p[0] / length, p[1] / length, p[2] / length};
 }
 
-// Whether the spherical triangle (a, b, c) contains the pole +z or -z (or has one on its
-// boundary): the pole is on the same side of all three edges' great circles. The side is
-// the sine of the pole's angular distance from the circle; a small tolerance counts a pole on
-// an edge or at a vertex as inside (its phi would be meaningless).
-bool containsPole(const Vec3& a, const Vec3& b, const Vec3& c) {
+Vec3 cross(const Vec3& p, const Vec3& q) {
+  return {p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]};
+}
+
+double dot(const Vec3& p, const Vec3& q) { return p[0] * q[0] + p[1] * q[1] + p[2] * q[2]; }
+
+// The sine of the angular distance of the pole +z from the great circle through p and q,
+// positive when +z is on the left of p -> q.
+double poleSide(const Vec3& p, const Vec3& q) {
+  const Vec3 n = cross(p, q);
+  const double length = norm(n);
+  return length > 0 ? n[2] / length : 0.0;
+}
+
+// Which pole the spherical triangle (a, b, c) contains, its boundary included: +1 for +z,
+// -1 for -z, 0 for neither. A pole is inside when it is on the same side of all three edges'
+// great circles (a tiny tolerance counts a pole on an edge or at a vertex as inside).
+int containedPole(const Vec3& a, const Vec3& b, const Vec3& c) {
   constexpr double kOnEdge = 1e-12;
-  const auto side = [](const Vec3& p, const Vec3& q) {
-    const Vec3 n{p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]};
-    const double length = norm(n);
-    return length > 0 ? n[2] / length : 0.0;
-  };
-  const std::array<double, 3> s{side(a, b), side(b, c), side(c, a)};
-  const bool allUp = s[0] >= -kOnEdge && s[1] >= -kOnEdge && s[2] >= -kOnEdge;
-  const bool allDown = s[0] <= kOnEdge && s[1] <= kOnEdge && s[2] <= kOnEdge;
-  return allUp || allDown;
+  const std::array<double, 3> s{poleSide(a, b), poleSide(b, c), poleSide(c, a)};
+  const bool allLeft = s[0] >= -kOnEdge && s[1] >= -kOnEdge && s[2] >= -kOnEdge;
+  const bool allRight = s[0] <= kOnEdge && s[1] <= kOnEdge && s[2] <= kOnEdge;
+  if (!allLeft && !allRight) return 0;
+  return a[2] + b[2] + c[2] >= 0 ? 1 : -1;  // the one on the triangle's side of the sphere
 }
 
 // phi moved by a whole turn to within half a turn of reference.
@@ -79,7 +88,58 @@ double unwrap(double phi, double reference) {
 struct ChartTriangles {
   std::vector<float> xy;    // (phi, theta) per vertex
   std::vector<float> rgba;  // position - centre, alpha 1 (coverage)
+  std::size_t poleFans = 0;
+  std::size_t leftOut = 0;
+
+  // One triangle whose phi are already in one sheet (within half a turn of each other); drawn
+  // again a turn over where it reaches past the seam.
+  void add(const std::array<ChartPoint, 3>& p, const std::array<Vec3, 3>& colour) {
+    const auto [low, high] = std::minmax({p[0].phi, p[1].phi, p[2].phi});
+    const auto emit = [&](double shift) {
+      for (std::size_t k = 0; k < 3; ++k) {
+        xy.push_back(float(p[k].phi + shift));
+        xy.push_back(float(p[k].theta));
+        rgba.insert(rgba.end(), {float(colour[k][0]), float(colour[k][1]), float(colour[k][2]), 1.0f});
+      }
+    };
+    emit(0);
+    if (high > kPi) emit(-2 * kPi);
+    if (low < -kPi) emit(2 * kPi);
+  }
 };
+
+// A triangle around a pole of the chart has no image in it as three points: the pole is the
+// whole line theta = 0 (or pi). It is drawn as a fan from the pole, one piece per edge: the
+// quad between the pole line and the edge, (phi_u, pole), u, w, (phi_w, pole), with the
+// value at the pole from the barycentric coordinates of the pole in the triangle. An edge
+// through (or within 1e-6 rad of) the pole, or ending at it, bounds a piece of no area on the
+// sphere whose phi span is ill-defined: it is left out (what it would cover then reads the
+// other chart).
+void addPoleFan(ChartTriangles& out, int pole, const std::array<Vec3, 3>& corner, const std::array<Vec3, 3>& colour) {
+  constexpr double kNearPole = 1e-6;
+  const Vec3 axis{0, 0, double(pole)};
+  // The ray along the axis meets the triangle's plane at weights proportional to these.
+  const std::array<double, 3> w{dot(axis, cross(corner[1], corner[2])), dot(corner[0], cross(axis, corner[2])),
+                                dot(corner[0], cross(corner[1], axis))};
+  const double sum = w[0] + w[1] + w[2];
+  if (!(std::abs(sum) > 0)) return;  // a degenerate triangle: nothing to draw
+  Vec3 poleColour{0, 0, 0};
+  for (std::size_t k = 0; k < 3; ++k) {
+    for (std::size_t i = 0; i < 3; ++i) poleColour[i] += w[k] / sum * colour[k][i];
+  }
+  const double poleTheta = pole > 0 ? 0.0 : kPi;
+  for (std::size_t k = 0; k < 3; ++k) {
+    const std::size_t next = (k + 1) % 3;
+    if (std::abs(poleSide(corner[k], corner[next])) <= kNearPole) continue;
+    const ChartPoint u = chartPoint(corner[k]);
+    ChartPoint v = chartPoint(corner[next]);
+    v.phi = unwrap(v.phi, u.phi);
+    const ChartPoint poleAtU{u.phi, poleTheta};
+    const ChartPoint poleAtV{v.phi, poleTheta};
+    out.add({poleAtU, u, v}, {poleColour, colour[k], colour[next]});
+    out.add({poleAtU, v, poleAtV}, {poleColour, colour[next], poleColour});
+  }
+}
 
 ChartTriangles chartTriangles(int chart, const geometry::SurfaceMesh& input, const std::vector<Vec3>& unitOnSphere,
                               const Vec3& centre) {
@@ -89,34 +149,34 @@ ChartTriangles chartTriangles(int chart, const geometry::SurfaceMesh& input, con
     rotated[v] = rotatedInto(chart, unitOnSphere[v]);
     points[v] = chartPoint(rotated[v]);
   }
-  std::vector<std::array<float, 4>> colours(input.vertices.size());
+  std::vector<Vec3> colours(input.vertices.size());
   for (std::size_t v = 0; v < input.vertices.size(); ++v) {
     const Vec3& p = input.vertices[v];
-    colours[v] = {float(p[0] - centre[0]), float(p[1] - centre[1]), float(p[2] - centre[2]), 1.0f};
+    colours[v] = {p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]};
   }
 
   ChartTriangles out;
-  out.xy.reserve(input.triangles.size() * 6);
-  out.rgba.reserve(input.triangles.size() * 12);
+  out.xy.reserve(input.triangles.size() * 6 + 64);
+  out.rgba.reserve(input.triangles.size() * 12 + 128);
   for (const auto& t : input.triangles) {
-    if (containsPole(rotated[t[0]], rotated[t[1]], rotated[t[2]])) continue;
+    const std::array<Vec3, 3> colour{colours[t[0]], colours[t[1]], colours[t[2]]};
+    if (const int pole = containedPole(rotated[t[0]], rotated[t[1]], rotated[t[2]]); pole != 0) {
+      addPoleFan(out, pole, {rotated[t[0]], rotated[t[1]], rotated[t[2]]}, colour);
+      ++out.poleFans;
+      continue;
+    }
     // IMPORTANT: all three vertices in one sheet of the chart, relative to the first.
-    const double reference = points[t[0]].phi;
-    const std::array<double, 3> phi{reference, unwrap(points[t[1]].phi, reference), unwrap(points[t[2]].phi, reference)};
-    const auto [low, high] = std::minmax({phi[0], phi[1], phi[2]});
-    // A triangle clear of the poles spans less than half a turn; anything else is degenerate.
-    if (high - low >= kPi) continue;
-    const auto emit = [&](double shift) {
-      for (int k = 0; k < 3; ++k) {
-        const std::size_t v = t[std::size_t(k)];
-        out.xy.push_back(float(phi[std::size_t(k)] + shift));
-        out.xy.push_back(float(points[v].theta));
-        out.rgba.insert(out.rgba.end(), colours[v].begin(), colours[v].end());
-      }
-    };
-    emit(0);
-    if (high > kPi) emit(-2 * kPi);
-    if (low < -kPi) emit(2 * kPi);
+    std::array<ChartPoint, 3> p{points[t[0]], points[t[1]], points[t[2]]};
+    p[1].phi = unwrap(p[1].phi, p[0].phi);
+    p[2].phi = unwrap(p[2].phi, p[0].phi);
+    const auto [low, high] = std::minmax({p[0].phi, p[1].phi, p[2].phi});
+    // A triangle clear of the poles spans less than half a turn; anything else is degenerate
+    // (its nodes read the other chart).
+    if (high - low >= kPi) {
+      ++out.leftOut;
+      continue;
+    }
+    out.add(p, colour);
   }
   return out;
 }
@@ -124,7 +184,11 @@ ChartTriangles chartTriangles(int chart, const geometry::SurfaceMesh& input, con
 struct Sample {
   Vec3 value{};       // relative to the centre
   double coverage = 0;  // sum of the bilinear weights of covered pixels: 1 when all are
+  int chart = 0;
 };
+
+// Bilinear weights sum to 1 up to rounding.
+constexpr double kFullyCovered = 1 - 1e-9;
 
 // Bilinear read of the chart buffer at q, over covered pixels only (alpha 1), wrapping in phi.
 Sample sampleChart(std::span<const float> pixels, int width, int height, const ChartPoint& q) {
@@ -243,12 +307,16 @@ geometry::GridField RasterLookup::operator()(const geometry::SurfaceMesh& input,
   OffscreenContext& context = *context_;
   const Window2D window{-kPi, kPi, 0, kPi};
   constexpr std::array<int, 3> kPasses{0, 1, 0};
+  stats_ = {};
   for (const int chart : kPasses) {
     const auto wants = [chart](const Node& n) {
       return !n.done && n.tries < kCharts && (n.tries == 0 ? n.preferred : 1 - n.preferred) == chart;
     };
     if (std::none_of(nodes.begin(), nodes.end(), wants)) continue;
     const ChartTriangles triangles = chartTriangles(chart, input, unitOnSphere, centre);
+    ++stats_.passes;
+    stats_.poleFans += triangles.poleFans;
+    stats_.leftOut += triangles.leftOut;
     context.clear({0, 0, 0, 0});
     context.drawTriangles(window, triangles.xy, triangles.rgba);
     context.finish();
@@ -256,13 +324,10 @@ geometry::GridField RasterLookup::operator()(const geometry::SurfaceMesh& input,
     for (Node& n : nodes) {
       if (!wants(n)) continue;
       ++n.tries;
-      const Sample s = sampleChart(pixels, options.width, options.height, chartPoint(rotatedInto(chart, n.unit)));
-      if (s.coverage >= 1 - 1e-9) {
-        n.best = s;
-        n.done = true;
-      } else if (s.coverage > n.best.coverage) {
-        n.best = s;
-      }
+      Sample s = sampleChart(pixels, options.width, options.height, chartPoint(rotatedInto(chart, n.unit)));
+      s.chart = chart;
+      if (s.coverage > n.best.coverage) n.best = s;
+      n.done = s.coverage >= kFullyCovered;
     }
   }
 
@@ -274,6 +339,9 @@ geometry::GridField RasterLookup::operator()(const geometry::SurfaceMesh& input,
                                ") is covered by no input triangle in either chart (holes or folds on the sphere, "
                                "or triangles too large for the chart)");
     }
+    if (n.tries > 1) ++stats_.fallbacks;
+    if (n.best.coverage < kFullyCovered) ++stats_.partiallyCovered;
+    ++stats_.nodesFromChart[std::size_t(n.best.chart)];
     double* out = positions.at(grid.node(n.index));
     for (std::size_t k = 0; k < 3; ++k) out[k] = centre[k] + n.best.value[k];
   }

@@ -18,10 +18,19 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// One scratch folder per process, removed when the tests end.
+struct ScratchDir {
+  fs::path path = fs::temp_directory_path() / ("membrane-export-test-" + std::to_string(::getpid()));
+  ScratchDir() { fs::create_directories(path); }
+  ~ScratchDir() {
+    std::error_code ignored;
+    fs::remove_all(path, ignored);
+  }
+};
+
 fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("membrane-export-test-" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  return dir / name;
+  static ScratchDir dir;
+  return dir.path / name;
 }
 
 void expectReadsBack(const fs::path& path, const SurfaceMesh& mesh) {
@@ -72,6 +81,15 @@ TEST(MeshExport, AsciiPlyAndObjReadBack) {
   expectReadsBack(ply, mesh);
   expectReadsBack(obj, mesh);
   EXPECT_FALSE(fs::exists(scratch("sphere.mtl")));
+}
+
+TEST(MeshExport, GltfReadsBack) {
+  const SurfaceMesh mesh = toSurfaceMesh(spherePositions(3), true);
+  for (const char* name : {"sphere.glb"}) {
+    const fs::path path = scratch(name);
+    exportMesh(mesh, path);
+    expectReadsBack(path, mesh);
+  }
 }
 
 TEST(MeshExport, ErrorsNameTheFileAndLeaveNothing) {

@@ -35,7 +35,9 @@ TEST(Remesh, ErrorFallsAsTheLevelRises) {
                   std::string(toString(r.sphereMap.path)).c_str(), d.relativeHausdorff(), d.relativeRms(),
                   r.seconds.meshToSphere + r.seconds.domainToSphere + r.seconds.lookup);
       EXPECT_LT(d.relativeRms(), previous) << name << ", level " << level;
-      if (level == 6) EXPECT_LT(d.relativeHausdorff(), 0.01) << name;
+      if (level == 6) {
+        EXPECT_LT(d.relativeHausdorff(), 0.01) << name;
+      }
       previous = d.relativeRms();
     }
   }

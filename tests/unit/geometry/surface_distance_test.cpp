@@ -172,6 +172,23 @@ TEST(ClosestPointOnTriangle, AgreesWithBarycentricGridOnEveryShape) {
   }
 }
 
+TEST(ClosestPointOnTriangle, PointsOfTheTriangleAreOnIt) {
+  // A point of the triangle is its own closest point: to rounding on well-shaped triangles, and
+  // within the documented 1e-8 longest edges on slivers (where the edges stand in).
+  std::mt19937 random(5);
+  std::uniform_real_distribution<double> u(0, 1);
+  double worstRelative[5] = {0, 0, 0, 0, 0};
+  for (int trial = 0; trial < 20000; ++trial) {
+    const auto [a, b, c] = randomTriangle(random, trial);
+    const double s = std::sqrt(u(random)), r = u(random);
+    const Vec3 p = combine(a, b, c, 1 - s, s * (1 - r), s * r);
+    const double d = norm(sub(p, closestPointOnTriangle(p, a, b, c)));
+    worstRelative[trial % 5] = std::max(worstRelative[trial % 5], d / maxEdge(a, b, c));
+  }
+  EXPECT_LT(worstRelative[0], 1e-14);  // well-shaped
+  for (int kind = 1; kind < 5; ++kind) EXPECT_LT(worstRelative[kind], 1e-8) << "kind " << kind;
+}
+
 TEST(ClosestPointOnTriangle, EveryVoronoiRegionGivesItsFeature) {
   std::mt19937 random(11);
   std::uniform_real_distribution<double> u(0.05, 0.95), height(-2, 2), out(0.01, 2);

@@ -6,6 +6,7 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <limits>
 #include <stdexcept>
 #include <vector>
@@ -94,8 +95,9 @@ TEST(OffscreenContext, FloatColoursOutsideTheUnitIntervalComeBackAtFloatPrecisio
   // A few float32 roundings of values of size `largest` (the plane's set-up and evaluation).
   const double ulp = largest * std::numeric_limits<float>::epsilon();
   EXPECT_LE(worst, 8 * ulp);
-  RecordProperty("float_interpolation_max_error", std::to_string(worst));
-  RecordProperty("float_interpolation_max_error_in_ulps_of_largest", std::to_string(worst / ulp));
+  char text[128];
+  std::snprintf(text, sizeof text, "%.3g (%.3g float32 ulps of the largest value, %.3g)", worst, worst / ulp, largest);
+  RecordProperty("float_interpolation_max_error", text);
 }
 
 TEST(OffscreenContext, RowsRunBottomToTopAndPixelCentresDecideCoverage) {

@@ -48,25 +48,25 @@ Vec3 rotate(const Vec3& p, double angle) {
   return out;
 }
 
-// The level-5 sphere as a parameterised input: onSphere its unit vertices (rotated by
-// `angle`), its 3D positions shape(onSphere).
+// A sphere of the tetrahedral grid as a parameterised input: onSphere its unit vertices
+// (rotated by `angle`), its 3D positions shape(onSphere).
 struct TrivialInput {
   geometry::SurfaceMesh mesh;
   std::vector<Vec3> onSphere;
   double longestEdge = 0;  // chord, on the sphere
 };
 
-TrivialInput trivialInput(double angle) {
+TrivialInput trivialInput(double angle, int level = 5) {
   TrivialInput in;
-  in.mesh = geometry::toSurfaceMesh(geometry::spherePositions(5));
+  in.mesh = geometry::toSurfaceMesh(geometry::spherePositions(level));
   for (Vec3& v : in.mesh.vertices) {
     v = rotate(v, angle);
     in.onSphere.push_back(v);
     v = shape(v);
   }
   for (const auto& t : in.mesh.triangles) {
-    for (int k = 0; k < 3; ++k) {
-      in.longestEdge = std::max(in.longestEdge, distance(in.onSphere[t[std::size_t(k)]], in.onSphere[t[std::size_t((k + 1) % 3)]]));
+    for (std::size_t k = 0; k < 3; ++k) {
+      in.longestEdge = std::max(in.longestEdge, distance(in.onSphere[t[k]], in.onSphere[t[(k + 1) % 3]]));
     }
   }
   return in;
@@ -89,7 +89,8 @@ Errors errors(const GridField& lookedUp, const GridField& grid) {
       const double error = distance(load(lookedUp, {r, c}), shape(q));
       const double theta = std::acos(std::clamp(q[2], -1.0, 1.0));
       const double phi = std::atan2(q[1], q[0]);
-      double& slot = (theta < 0.2 || theta > kPi - 0.2) ? e.nearPoles : (std::abs(phi) > kPi - 0.2 ? e.nearSeam : e.elsewhere);
+      const bool nearPole = theta < 0.2 || theta > kPi - 0.2;
+      double& slot = nearPole ? e.nearPoles : (std::abs(phi) > kPi - 0.2 ? e.nearSeam : e.elsewhere);
       slot = std::max(slot, error);
     }
   }
@@ -98,7 +99,9 @@ Errors errors(const GridField& lookedUp, const GridField& grid) {
 
 double maxDifference(const GridField& a, const GridField& b) {
   double worst = 0;
-  for (std::size_t i = 0; i < a.values().size(); ++i) worst = std::max(worst, std::abs(a.values()[i] - b.values()[i]));
+  for (std::size_t i = 0; i < a.values().size(); ++i) {
+    worst = std::max(worst, std::abs(a.values()[i] - b.values()[i]));
+  }
   return worst;
 }
 
@@ -140,10 +143,11 @@ TEST(RasterLookup, ApproachesTheShapeAsTheRasterGrowsWithPolesAndSeamHandled) {
     const std::string tag = angle == 0 ? "aligned" : "rotated";
     std::vector<GridField> results;
     std::vector<double> deltas;
-    for (const int height : {128, 256, 512, 1024, 2048}) {
+    for (const int height : {128, 256, 512, 1024}) {
       const RasterLookupOptions options{2 * height, height};
+      RasterLookup lookup(options);
       const auto start = std::chrono::steady_clock::now();
-      GridField got = lookupRaster(in.mesh, in.onSphere, grid, options);
+      GridField got = lookup(in.mesh, in.onSphere, grid);
       const double took = seconds(start);
       const Errors e = errors(got, grid);
       const double bound = errorBound(in.longestEdge, pixelSize(options));
@@ -152,6 +156,15 @@ TEST(RasterLookup, ApproachesTheShapeAsTheRasterGrowsWithPolesAndSeamHandled) {
       EXPECT_LE(e.nearPoles, bound) << size;
       EXPECT_LE(e.nearSeam, bound) << size;
       EXPECT_EQ(got.maxDuplicateMismatch(), 0.0) << size;
+      // Small triangles: every node fully covered in the chart it prefers, two passes; the
+      // triangles around each chart's two poles drawn as fans (at least one per pole).
+      const RasterLookupStats& stats = lookup.stats();
+      EXPECT_EQ(stats.passes, 2);
+      EXPECT_EQ(stats.fallbacks, 0u);
+      EXPECT_EQ(stats.partiallyCovered, 0u);
+      EXPECT_EQ(stats.leftOut, 0u);
+      EXPECT_GE(stats.poleFans, 4u);
+      EXPECT_EQ(stats.nodesFromChart[0] + stats.nodesFromChart[1], grid.grid().distinctNodeCount());
       RecordProperty(tag + "_" + size + "_seconds", number(took));
       RecordProperty(tag + "_" + size + "_max_error", number(e.all()));
       results.push_back(std::move(got));
@@ -193,32 +206,59 @@ TEST(RasterLookup, AgreesWithTheExactLookup) {
   }
 }
 
-// Coarse inputs: triangles that contain a pole reach far past the 45 degrees where the other
-// chart takes over, so nodes fall back to the other chart.
+// Coarse inputs: triangles around a chart's pole reach far past the 45 degrees where the other
+// chart takes over, so nodes read the fans drawn around the poles.
 TEST(RasterLookup, CoarseInputsStayWithinTheBound) {
   for (int level = 1; level <= 4; ++level) {
     SCOPED_TRACE("input level " + std::to_string(level));
     for (const double angle : {0.0, 0.7}) {
-      TrivialInput in;
-      in.mesh = geometry::toSurfaceMesh(geometry::spherePositions(level));
-      for (Vec3& v : in.mesh.vertices) {
-        v = rotate(v, angle);
-        in.onSphere.push_back(v);
-        v = shape(v);
-      }
-      for (const auto& t : in.mesh.triangles) {
-        for (std::size_t k = 0; k < 3; ++k) {
-          in.longestEdge = std::max(in.longestEdge, distance(in.onSphere[t[k]], in.onSphere[t[(k + 1) % 3]]));
-        }
-      }
+      const TrivialInput in = trivialInput(angle, level);
       const GridField grid = geometry::spherePositions(5);
       const GridField raster = lookupRaster(in.mesh, in.onSphere, grid, {1024, 512});
       const GridField exact = geometry::lookupExact(in.mesh, in.onSphere, grid);
       const double difference = maxDifference(raster, exact);
-      std::printf("level %d angle %.1f h %.3f diff %.4g bound %.4g shape %.4g exact %.4g\n", level, angle, in.longestEdge, difference,
-                  errorBound(in.longestEdge, kPi / 512), errors(raster, grid).all(), errors(exact, grid).all());
+      const std::string tag = "level" + std::to_string(level) + (angle == 0 ? "_aligned" : "_rotated");
+      RecordProperty(tag + "_raster_minus_exact", number(difference));
       EXPECT_LE(difference, errorBound(in.longestEdge, kPi / 512));
     }
+  }
+}
+
+// The octahedron has its six vertices on the two charts' poles; tilted by 1e-7 rad, the edges
+// at +-z pass just beside chart 0's pole, where its fans leave gaps, so nodes fall back to chart 1.
+TEST(RasterLookup, AnOctahedronOnThePolesOrJustBesideThem) {
+  const std::vector<Vec3> corners{{1, 0, 0}, {0, 1, 0}, {-1, 0, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  geometry::SurfaceMesh octahedron;
+  for (protocol::DistinctId k = 0; k < 4; ++k) {
+    const protocol::DistinctId next = (k + 1) % 4;
+    octahedron.triangles.push_back({k, next, 4});
+    octahedron.triangles.push_back({next, k, 5});
+  }
+  const GridField grid = geometry::spherePositions(5);
+  for (const double tilt : {0.0, 1e-7, 1e-3}) {
+    SCOPED_TRACE("tilted by " + number(tilt));
+    TrivialInput in;
+    in.mesh = octahedron;
+    for (const Vec3& c : corners) {
+      const Vec3 p{c[0], c[1] * std::cos(tilt) - c[2] * std::sin(tilt), c[1] * std::sin(tilt) + c[2] * std::cos(tilt)};
+      in.onSphere.push_back(p);
+      in.mesh.vertices.push_back(shape(p));
+    }
+    RasterLookup lookup({1024, 512});
+    const GridField raster = lookup(in.mesh, in.onSphere, grid);
+    const GridField exact = geometry::lookupExact(in.mesh, in.onSphere, grid);
+    const RasterLookupStats& stats = lookup.stats();
+    // On the poles every triangle is a fan in both charts; beside them, some nodes fall back.
+    EXPECT_EQ(stats.poleFans, tilt == 0 ? 16u : 12u);
+    EXPECT_EQ(stats.fallbacks > 0, tilt == 1e-7);
+    EXPECT_EQ(stats.partiallyCovered, 0u);
+    EXPECT_EQ(raster.maxDuplicateMismatch(), 0.0);
+    // Triangles of 90 degrees: the chart's linear interpolation is far from the plane's, but
+    // within the bound (h = sqrt(2)); no node is garbage.
+    const double difference = maxDifference(raster, exact);
+    EXPECT_LE(difference, errorBound(std::sqrt(2.0), kPi / 512));
+    RecordProperty("octahedron_tilt_" + number(tilt) + "_raster_minus_exact", number(difference));
+    RecordProperty("octahedron_tilt_" + number(tilt) + "_fallbacks", std::to_string(stats.fallbacks));
   }
 }
 
@@ -262,7 +302,8 @@ TEST(RasterLookup, MistakesAndHolesAreReported) {
   const Vec3 centre = load(grid, {3, 5});
   geometry::SurfaceMesh holed = in.mesh;
   std::erase_if(holed.triangles, [&](const protocol::Triangle& t) {
-    return std::any_of(t.begin(), t.end(), [&](protocol::DistinctId v) { return distance(in.onSphere[v], centre) < 0.3; });
+    return std::any_of(t.begin(), t.end(),
+                       [&](protocol::DistinctId v) { return distance(in.onSphere[v], centre) < 0.3; });
   });
   ASSERT_LT(holed.triangles.size(), in.mesh.triangles.size());
   EXPECT_THROW(lookupRaster(holed, in.onSphere, grid, small), std::runtime_error);

@@ -5,6 +5,8 @@
 
 #include <filesystem>
 #include <iosfwd>
+#include <array>
+#include <cstdint>
 #include <optional>
 #include <string>
 
@@ -47,6 +49,18 @@ struct RemeshCommandOptions {
 /// Imports, validates, re-meshes and writes the .mgrid (and the report and export). Exit 2
 /// with one line naming the file and the fault for bad input, and no output written.
 int runRemesh(const RemeshCommandOptions& options, std::ostream& out, std::ostream& err);
+
+struct ShapeOptions {
+  std::string name;                 // ellipsoid, blob, tube, uneven-blob
+  std::filesystem::path output;     // any format exportMesh writes
+  int detail = 4;                   // icosphere subdivisions (ellipsoid, blob); segments / 4 for the tube
+  std::array<double, 3> axes{1, 1, 1};  // ellipsoid semi-axes
+  double depth = 0.5;               // blob bump depth
+  std::uint32_t seed = 1;
+};
+
+/// Writes one of the procedural genus-0 shapes (geometry/shapes.hpp): inputs to try remesh on.
+int runShape(const ShapeOptions& options, std::ostream& out, std::ostream& err);
 
 /// membrane-peer's whole command line; returns the exit status.
 int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err);

@@ -25,6 +25,7 @@ struct ImportReport {
   std::size_t facesRead = 0;            // as the file has them (before triangulation)
   std::size_t mergedVertices = 0;       // duplicates joined (STL stores each face's corners)
   std::size_t degenerateRemoved = 0;    // zero-area triangles dropped
+  bool reoriented = false;              // the file's faces pointed inward and were turned outward
 };
 
 struct ImportedMesh {
@@ -33,7 +34,8 @@ struct ImportedMesh {
 };
 
 /// Reads the file with assimp (OBJ, PLY, STL, OFF, glTF 2, 3DS, Collada, ...), triangulates
-/// polygons, merges duplicated vertices, removes zero-area triangles, then validates.
+/// polygons, merges duplicated vertices, removes zero-area triangles, validates, and turns an
+/// inside-out mesh outward.
 /// MeshError "<path>: <fault>" when the file cannot be read or the mesh is not a closed
 /// genus-0 surface.
 ImportedMesh importMesh(const std::filesystem::path& path);

@@ -1,5 +1,5 @@
 #pragma once
-// Export of a grid surface through assimp: PLY (binary or ASCII) and OBJ, with normals.
+// Export of a surface through assimp: PLY (binary or ASCII), OBJ and glTF 2 (binary), with normals.
 
 #include <filesystem>
 #include <string_view>
@@ -8,9 +8,10 @@
 
 namespace membrane::geometry {
 
-enum class MeshFormat { PlyBinary, PlyAscii, Obj };
+/// Glb is glTF 2 binary: one file (text glTF would write its buffer beside it).
+enum class MeshFormat { PlyBinary, PlyAscii, Obj, Glb };
 
-/// From a file name: .ply -> PlyBinary, .obj -> Obj; invalid_argument otherwise.
+/// From a file name: .ply -> PlyBinary, .obj -> Obj, .glb -> Glb; invalid_argument otherwise.
 MeshFormat formatFromPath(const std::filesystem::path& path);
 
 /// Writes the mesh; runtime_error naming the file and assimp's message on failure. Writes to

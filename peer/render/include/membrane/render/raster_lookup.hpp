@@ -10,17 +10,24 @@
 // theta = (j + 1/2) dtheta. The chart is wrong in two places, handled so:
 // - the seam phi = +-pi: each triangle's phi are unwrapped relative to its first vertex, and a
 //   triangle reaching past +-pi is drawn again shifted by -+2pi; sampling wraps around in phi;
-// - the poles: a triangle containing a pole has no consistent chart image. There are two
+// - the poles: a pole is a whole line of the chart (theta = 0 or pi), so a triangle around it
+//   has no image as three points, and near it the chart is far from linear. There are two
 //   charts, the second of the rotated point (y, z, x), whose poles (+-x) lie on the first's
-//   equator and whose equator holds the first's poles. A triangle containing a chart's pole is
-//   left out of that chart, and each node reads the chart where it is farther from the poles
-//   (the first when |z| <= |x|, so always at least 45 degrees away). A node whose pixels are
-//   not all covered there (a triangle so large that it was left out) reads the other chart.
-// Error: the interpolation is linear in the chart, not barycentric on the sphere, which differs
-// by O(h^2) for triangles of size h away from the poles; sampling adds O(h * pixel) at
-// triangle edges (bilinear reproduces linear inside a triangle). Colours are float32 relative
-// to the input's bounding-box centre: about 1e-7 of the box size.
+//   equator and whose equator holds the first's poles; each node reads the chart where it is
+//   farther from the poles (the first when |z| <= |x|, so always at least 45 degrees away).
+//   A triangle around a chart's pole is drawn there as a fan from the pole line, one quad per
+//   edge, with the pole's value from its barycentric coordinates in the triangle, so the
+//   chart is covered up to its poles (coarse inputs, whose triangles reach past 45 degrees,
+//   need that). An edge passing within 1e-6 rad of a pole bounds no quad; a node whose pixels
+//   are not all covered in its chart then reads the other one (RasterLookupStats::fallbacks).
+// Error: the interpolation is linear in the chart, not barycentric in the triangle's plane,
+// which differs by O(h^2) for triangles of size h away from the poles; sampling adds
+// O(h * pixel) where the bilinear stencil straddles an edge (bilinear reproduces linear inside
+// a triangle). Colours are float32 relative to the input's bounding-box centre (OSMesa's float
+// buffer is unclamped float32 once vertex clamping is off): about 1e-7 of the box size.
 
+#include <array>
+#include <cstddef>
 #include <memory>
 #include <vector>
 
@@ -37,6 +44,16 @@ struct RasterLookupOptions {
   int height = 1024;  // pixels along theta, over [0, pi]: square pixels at width = 2 * height
 };
 
+/// What the last lookup of a RasterLookup did, for reports and tests.
+struct RasterLookupStats {
+  int passes = 0;                                 // charts drawn: 2, or 3 when chart 1 left nodes uncovered
+  std::array<std::size_t, 2> nodesFromChart{};    // distinct grid nodes read from each chart
+  std::size_t fallbacks = 0;         // nodes not fully covered in their preferred chart
+  std::size_t partiallyCovered = 0;  // nodes fully covered in neither: read from the covered pixels only
+  std::size_t poleFans = 0;          // triangles drawn as fans around a chart's pole (both charts)
+  std::size_t leftOut = 0;           // triangles left out of a chart (a degenerate phi span)
+};
+
 /// input: the mesh with its 3D positions; onSphere: its vertices on the sphere (directions;
 /// normalised here); gridOnSphere: the grid nodes on the sphere (3 components). Returns the 3D
 /// position of every grid node, duplicates in sync. invalid_argument for mismatched sizes, a
@@ -48,8 +65,9 @@ geometry::GridField lookupRaster(const geometry::SurfaceMesh& input, const std::
 geometry::GridField lookupRaster(const geometry::SurfaceMesh& input, const std::vector<geometry::Vec3>& onSphere,
                                  const geometry::GridField& gridOnSphere);
 
-/// The stateful form: keeps its float context between lookups. Creating the context (the
-/// buffers, several times the raster's 16 bytes per pixel) costs more than a lookup itself.
+/// The stateful form: keeps its float context between lookups. Creating the context (ours and
+/// llvmpipe's float buffers, 16 bytes per pixel each) costs more than a lookup itself: at
+/// 2048 x 1024 about 0.2 s, against under 0.1 s for a 4K-face input.
 /// IMPORTANT: use one object from one thread at a time (its GL context).
 class RasterLookup {
  public:
@@ -59,11 +77,13 @@ class RasterLookup {
   RasterLookup& operator=(RasterLookup&&) noexcept;
 
   const RasterLookupOptions& options() const { return options_; }
+  const RasterLookupStats& stats() const { return stats_; }
   geometry::GridField operator()(const geometry::SurfaceMesh& input, const std::vector<geometry::Vec3>& onSphere,
                                  const geometry::GridField& gridOnSphere);
 
  private:
   RasterLookupOptions options_;
+  RasterLookupStats stats_;
   std::unique_ptr<OffscreenContext> context_;  // made at the first lookup
 };
 

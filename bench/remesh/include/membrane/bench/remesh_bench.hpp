@@ -1,0 +1,74 @@
+#pragma once
+// bench/remesh: geometry::remesh (issue 3, section 6) on procedural genus-0 inputs from
+// geometry/shapes.hpp: its run time against the targets, the geometric error it leaves, and
+// the exact lookup against the paper's raster one (peer/render, when built with
+// MEMBRANE_WITH_RENDER). Uses peer/geometry, and peer/render for the raster lookup only.
+//
+// One JSON object per line, each with bench "remesh", kind (the table it belongs to) and
+// input (the name of the input, below). Errors are symmetric sampled distances relative to the
+// input's bounding-box diagonal (geometry::surfaceDistance: hausdorff, rms_distance).
+// folded_triangles counts, recomputed here with geometry::countFolded, the input's triangles
+// folded on the parameter sphere plus the grid's triangles folded on it.
+//
+// kind "case", one per input at its case level:
+//   shape, input_vertices, input_faces, level, grid_nodes, runs, seconds / min_seconds (median
+//   / best of `runs` >= 3 calls of geometry::remesh, the distance measurement not included),
+//   stage_seconds {mesh_to_sphere, domain_to_sphere, lookup} (medians of
+//   RemeshResult::seconds), path, sphere_map_sweeps, folded_triangles, hausdorff,
+//   rms_distance, distance_samples, area_uniformity (geometry::areaUniformity of the result),
+//   sphere_area_uniformity (RemeshResult::domain.areaUniformity), and targets:
+//   {"folded_zero"} on every input, {"seconds_lt_0.5"} on paper_size, {"seconds_lt_5"} on
+//   large, {"hausdorff_le_0.01"} on the smooth shapes; each computed from the measurement, and
+//   null where the measured case is not the target's (quick inputs, or a smooth shape's case
+//   not at level 7).
+// kind "lookup", one per input at its case level, on the sphere map and grid of that case:
+//   raster_available, raster_width / raster_height, exact_seconds and raster_seconds (median
+//   of the lookup function alone over `runs` calls; the raster's first call, which creates its
+//   GL context, is raster_first_seconds and not in the median), max_difference (largest
+//   |exact - raster| position over the grid nodes, relative to the diagonal), exact_hausdorff,
+//   raster_hausdorff, raster_rms_distance. The raster fields are null without rendering.
+// kind "level", per input and level of `levels`: level, grid_nodes, runs, seconds, hausdorff,
+//   rms_distance, area_uniformity, folded_triangles, path.
+// kind "fidelity", per input and value of `fidelities` (DomainEmbeddingOptions::fidelity) at
+//   fidelityLevel: fidelity, level, runs, seconds, hausdorff, rms_distance, area_uniformity,
+//   sphere_area_uniformity, folded_triangles.
+// The sweeps (level, fidelity) time one run, and repeat it up to `repetitions` times while the
+// runs together stay under a second; `runs` says how many the median is of. A configuration met
+// twice (fidelity 0 at the case level, in the case and both sweeps) is run once and printed on
+// every line that names it.
+//
+// Inputs (full size; --quick makes each small, cases at level 4 or 5):
+//   paper_size        bentTube(36, 30): 1,472 vertices, the paper's example size, level 6
+//   large             bentTube(400, 120): 110,160 faces, level 7 (not star-shaped: Tutte path)
+//   ellipsoid_10_1_1  ellipsoid(10, 1, 1, 5), level 7, smooth
+//   blob              starBlob(0.5, 5), deep concavities, level 7, smooth
+//   uneven_blob       uneven(starBlob(0.5, 5), 0.3): triangle sizes over orders of magnitude, level 7
+//   bent_tube         bentTube(48, 30): a "C", not star-shaped (Tutte fallback), level 7
+
+#include <cstddef>
+#include <iosfwd>
+#include <vector>
+
+namespace membrane::bench {
+
+enum class RemeshBenchSize { Full, Quick };
+
+struct RemeshBenchOptions {
+  RemeshBenchSize size = RemeshBenchSize::Full;
+  std::vector<int> levels{4, 5, 6, 7, 8};          // the level sweep; each in kMinLevel .. kMaxLevel
+  std::vector<double> fidelities{0, 0.25, 0.5, 0.75, 1};
+  int fidelityLevel = 7;
+  int repetitions = 3;                             // timed runs of each case, >= 3
+  std::size_t distanceSamples = 100000;            // random samples per surface, >= 100
+};
+
+/// The defaults of one size: Quick has small inputs, levels 3 to 5, the fidelity sweep at
+/// level 5 and 10,000 distance samples per surface (a smoke test for CI).
+RemeshBenchOptions remeshBenchOptions(RemeshBenchSize size);
+
+/// Writes the JSON lines to jsonLines; human-readable progress to progress when non-null.
+/// invalid_argument naming the option for a bad level or fidelity, no levels or fidelities,
+/// repetitions < 3 or distanceSamples < 100; runtime_error if the pipeline fails on an input.
+void runRemeshBench(const RemeshBenchOptions& options, std::ostream& jsonLines, std::ostream* progress);
+
+}  // namespace membrane::bench

@@ -1,0 +1,41 @@
+#include <algorithm>
+#include <ostream>
+
+#include "membrane/cli/commands.hpp"
+#include "membrane/geometry/mesh_export.hpp"
+#include "membrane/geometry/shapes.hpp"
+
+namespace membrane::cli {
+
+int runShape(const ShapeOptions& o, std::ostream& out, std::ostream& err) {
+  geometry::SurfaceMesh mesh;
+  try {
+    (void)geometry::formatFromPath(o.output);
+  } catch (const std::invalid_argument& e) {
+    err << "membrane-peer shape: " << e.what() << "\n";
+    return kExitUsage;
+  }
+  if (o.name == "ellipsoid") {
+    mesh = geometry::ellipsoid(o.axes[0], o.axes[1], o.axes[2], o.detail);
+  } else if (o.name == "blob") {
+    mesh = geometry::starBlob(o.depth, o.detail, o.seed);
+  } else if (o.name == "tube") {
+    mesh = geometry::bentTube(16 * std::max(1, o.detail), 4 * std::max(2, o.detail));
+  } else if (o.name == "uneven-blob") {
+    mesh = geometry::uneven(geometry::starBlob(o.depth, o.detail, o.seed), 0.3, o.seed);
+  } else {
+    err << "membrane-peer shape: unknown shape \"" << o.name << "\" (ellipsoid, blob, tube, uneven-blob)\n";
+    return kExitUsage;
+  }
+  try {
+    geometry::exportMesh(mesh, o.output);
+  } catch (const std::exception& e) {
+    err << "membrane-peer shape: " << e.what() << "\n";
+    return kExitFailure;
+  }
+  out << "wrote " << o.output.string() << ": " << o.name << ", " << mesh.vertices.size() << " vertices, "
+      << mesh.triangles.size() << " triangles\n";
+  return kExitOk;
+}
+
+}  // namespace membrane::cli
