@@ -4,10 +4,14 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <unistd.h>
 #include <cstdio>
 
 #include "membrane/geometry/shapes.hpp"
 #include "membrane/geometry/surface_distance.hpp"
+#include "membrane/protocol/mgrid.hpp"
 
 namespace membrane::geometry {
 namespace {
@@ -41,6 +45,21 @@ TEST(Remesh, ErrorFallsAsTheLevelRises) {
       previous = d.relativeRms();
     }
   }
+}
+
+TEST(Remesh, ResultReadsBackBitForBitFromItsMgridFile) {
+  RemeshOptions options;
+  options.level = 5;
+  const RemeshResult r = remesh(bentTube(32, 12), options);
+  const auto v = r.positions.values();
+  const protocol::Mgrid grid{5, std::vector<double>(v.begin(), v.end())};
+  const auto path = std::filesystem::temp_directory_path() / ("membrane-remesh-test-" + std::to_string(::getpid()) + ".mgrid");
+  protocol::writeMgrid(path, grid);
+  const protocol::Mgrid back = protocol::readMgrid(path);
+  std::filesystem::remove(path);
+  ASSERT_EQ(back.level, 5);
+  ASSERT_EQ(back.positions.size(), grid.positions.size());
+  EXPECT_EQ(std::memcmp(back.positions.data(), grid.positions.data(), grid.positions.size() * sizeof(double)), 0);
 }
 
 TEST(Remesh, RejectsBadInputAndLevels) {

@@ -43,6 +43,26 @@ TEST(SphereMap, StarShapedBlobWithDeepConcavities) {
   std::printf("blob: path %s after %d sweeps\n", std::string(toString(map.path)).c_str(), map.sweeps);
 }
 
+TEST(SphereMap, RelaxationUntanglesALocalFold) {
+  // One vertex of a sphere dragged sideways past its ring: seen from the centre the surface
+  // folds over there, and the paper's relaxation puts it back among its neighbours.
+  SurfaceMesh mesh = ellipsoid(1, 1, 1, 3);
+  Vec3& v = mesh.vertices[0];
+  const Vec3 side = std::abs(v[2]) < 0.9 ? Vec3{-v[1], v[0], 0} : Vec3{0, -v[2], v[1]};
+  const double s = 0.25 / std::sqrt(side[0] * side[0] + side[1] * side[1] + side[2] * side[2]);
+  for (int k = 0; k < 3; ++k) v[std::size_t(k)] += s * side[std::size_t(k)];
+  std::vector<Vec3> projected = mesh.vertices;  // centred at the origin already
+  for (Vec3& p : projected) {
+    const double l = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+    for (double& x : p) x /= l;
+  }
+  ASSERT_GT(countFolded(mesh.triangles, projected), 0u) << "the drag must fold the projection";
+  const SphereMap map = mapToSphere(mesh);
+  EXPECT_EQ(map.path, SphereMapPath::Relaxation);
+  EXPECT_GE(map.sweeps, 1);
+  expectOneToOne(mesh, map);
+}
+
 TEST(SphereMap, ShapesThatAreNotStarShapedStillMapOneToOne) {
   const SurfaceMesh tube = bentTube(48, 16);
   ASSERT_FALSE(closedGenusZeroFault(tube).has_value());
