@@ -67,6 +67,49 @@ double uniformity(const std::vector<double>& areas) {
 
 constexpr int kSpringLevel = 4;
 
+void projectToSphere(GridField& field) {
+  const auto& grid = field.grid();
+  for (protocol::DistinctId id = 0; id < grid.distinctNodeCount(); ++id) {
+    double* q = field.at(grid.canonicalNode(id));
+    const Vec3 u = unit({q[0], q[1], q[2]});
+    q[0] = u[0];
+    q[1] = u[1];
+    q[2] = u[2];
+  }
+  field.syncDuplicates();
+}
+
+std::size_t countFoldedOnSphere(const GridField& field) {
+  std::size_t folded = 0;
+  const auto& grid = field.grid();
+  for (protocol::FaceId f = 0; f < grid.triangleCount(); ++f) {
+    const auto t = grid.triangle(f);
+    const double *a = field.at(t[0]), *b = field.at(t[1]), *c = field.at(t[2]);
+    folded += !(det({a[0], a[1], a[2]}, {b[0], b[1], b[2]}, {c[0], c[1], c[2]}) > 0);
+  }
+  return folded;
+}
+
+// Level n -> n+1 with every new node at its edge's midpoint.
+GridField midpointRefinement(const GridField& coarse) {
+  GridField fine(coarse.level() + 1, coarse.components());
+  const auto& g = coarse.grid();
+  const int k = coarse.components();
+  for (protocol::DistinctId id = 0; id < g.distinctNodeCount(); ++id) {
+    const protocol::GridNode p = g.canonicalNode(id);
+    std::copy_n(coarse.at(p), k, fine.at(protocol::GridNode{2 * p.r, 2 * p.c}));
+    for (int e = 0; e < 6; ++e) {  // every lattice edge from p; each midpoint is written from both ends alike
+      const protocol::GridNode d = protocol::kLatticeDirections[std::size_t(e)];
+      const double* a = coarse.at(p);
+      const double* b = coarse.at(g.fold(p + d));
+      double* m = fine.at(fine.grid().fold({2 * p.r + d.r, 2 * p.c + d.c}));
+      for (int i = 0; i < k; ++i) m[i] = 0.5 * (a[i] + b[i]);
+    }
+  }
+  fine.syncDuplicates();
+  return fine;
+}
+
 // The spring embedder proper, at one level.
 GridField springEmbedding(int level, const DomainEmbeddingOptions& options, const std::function<double(const Vec3&)>& density,
                           DomainEmbeddingReport& r) {
@@ -197,16 +240,15 @@ GridField embedDomain(int level, const DomainEmbeddingOptions& options, const st
   // the sphere, which keeps its smooth distribution of areas.
   GridField field = springEmbedding(std::min(level, kSpringLevel), options, density, r);
   while (field.level() < level) {
-    field = subdivide(field, CornerRule::Zorin);
-    const auto& grid = field.grid();
-    for (protocol::DistinctId id = 0; id < grid.distinctNodeCount(); ++id) {
-      double* q = field.at(grid.canonicalNode(id));
-      const Vec3 u = unit({q[0], q[1], q[2]});
-      q[0] = u[0];
-      q[1] = u[1];
-      q[2] = u[2];
+    GridField finer = subdivide(field, CornerRule::Zorin);
+    projectToSphere(finer);
+    // Strong size contrasts (fidelity near 1) can make the smooth refinement fold a
+    // triangle; the midpoint refinement of a fold-free spherical triangulation never folds.
+    if (countFoldedOnSphere(finer) > 0) {
+      finer = midpointRefinement(field);
+      projectToSphere(finer);
     }
-    field.syncDuplicates();
+    field = std::move(finer);
   }
   const DomainGraph g(field.grid());
   std::vector<Vec3> p(field.grid().distinctNodeCount());

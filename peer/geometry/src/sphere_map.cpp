@@ -7,6 +7,7 @@
 #include <cmath>
 #include <numbers>
 #include <numeric>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 
@@ -79,50 +80,62 @@ void relaxSweep(std::vector<Vec3>& p, const Adjacency& adj) {
 // best fold-free map is kept.
 class TutteMap {
  public:
-  TutteMap(const SurfaceMesh& mesh, const Adjacency& adj) : mesh_(mesh), adj_(adj) {
+  /// capScale multiplies the share of the sphere the cut fan's cap gets (at most one half).
+  TutteMap(const SurfaceMesh& mesh, const Adjacency& adj, double capScale) : mesh_(mesh), adj_(adj) {
     const std::size_t n = mesh.vertices.size();
-    // Cut the triangle nearest the area centroid: the middle of the shape, so that Tutte's
-    // squeeze, which grows with the distance from the cut, is split between the shape's ends.
-    const Vec3 centre = areaCentroid(mesh);
-    std::size_t cut = 0;
-    double nearest = INFINITY;
-    for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
-      const auto& tri = mesh.triangles[t];
-      const double d = norm((1.0 / 3.0) * (mesh.vertices[tri[0]] + mesh.vertices[tri[1]] + mesh.vertices[tri[2]]) - centre);
-      if (d < nearest) {
-        nearest = d;
-        cut = t;
-      }
-    }
-    const auto& cutTri = mesh.triangles[cut];
-    const double largest = norm(cross(mesh.vertices[cutTri[1]] - mesh.vertices[cutTri[0]], mesh.vertices[cutTri[2]] - mesh.vertices[cutTri[0]]));
-    boundary_ = mesh.triangles[cut];
-    double total = 0;
-    for (const auto& tri : mesh.triangles)
-      total += norm(cross(mesh.vertices[tri[1]] - mesh.vertices[tri[0]], mesh.vertices[tri[2]] - mesh.vertices[tri[0]]));
-    // The boundary on a circle of radius R lifts to the circle at z = (R^2 - 1) / (R^2 + 1);
-    // the cap above it, which is the cut triangle, then holds 1 / (R^2 + 1) of the sphere.
-    // Give it its share of the input's area (a cap of a quarter of the sphere, say, would
-    // waste a quarter of the grid on one flat triangle).
-    const double share = std::clamp(largest / total, 1e-9, 0.25);
-    const double radius = std::sqrt(1.0 / share - 1.0);
-    column_.assign(n, -1);
-    u_.assign(n, 0);
-    v_.assign(n, 0);
-    for (int k = 0; k < 3; ++k) {
-      const double angle = 2.0 * std::numbers::pi * k / 3.0;
-      u_[boundary_[std::size_t(k)]] = radius * std::cos(angle);
-      v_[boundary_[std::size_t(k)]] = radius * std::sin(angle);
-    }
-    for (std::size_t i = 0; i < n; ++i)
-      if (i != boundary_[0] && i != boundary_[1] && i != boundary_[2]) column_[i] = unknowns_++;
     share_.resize(mesh.triangles.size());
-    total = 0;
+    double total = 0;
     for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
       const auto& tri = mesh.triangles[t];
       total += share_[t] = 0.5 * norm(cross(mesh.vertices[tri[1]] - mesh.vertices[tri[0]], mesh.vertices[tri[2]] - mesh.vertices[tri[0]]));
     }
     for (double& a : share_) a /= total;
+    // Cut out the fan of the vertex nearest the area centroid: the middle of the shape, so
+    // that Tutte's squeeze, which grows with the distance from the cut, is split between the
+    // shape's ends. The vertex goes to the north pole, its ring onto a regular polygon (a
+    // convex boundary with as many sides as the vertex has neighbours, which keeps the
+    // triangles next to it less obtuse than a triangular boundary would).
+    const Vec3 centre = areaCentroid(mesh);
+    double nearest = INFINITY;
+    for (std::uint32_t i = 0; i < n; ++i) {
+      const double d = norm(mesh.vertices[i] - centre);
+      if (d < nearest) {
+        nearest = d;
+        pole_ = i;
+      }
+    }
+    std::vector<std::uint32_t> next(n, kNoVertex);
+    double fanShare = 0;
+    for (const std::uint32_t t : adj.triangles[pole_]) {
+      const auto& tri = mesh.triangles[t];
+      const int k = tri[0] == pole_ ? 0 : tri[1] == pole_ ? 1 : 2;
+      next[tri[std::size_t((k + 1) % 3)]] = tri[std::size_t((k + 2) % 3)];
+      fanShare += share_[t];
+    }
+    std::vector<std::uint32_t> ring{adj.neighbours[pole_].front()};
+    while (ring.size() <= adj.neighbours[pole_].size()) {
+      const std::uint32_t after = next[ring.back()];
+      if (after == kNoVertex || after == ring.front()) break;
+      ring.push_back(after);
+    }
+    if (ring.size() != adj.neighbours[pole_].size()) throw std::runtime_error("mesh to sphere: the cut vertex's ring is not one cycle");
+    // The ring on a circle of radius R lifts to the circle at z = (R^2 - 1) / (R^2 + 1); the
+    // cap above it, the fan, then holds 1 / (R^2 + 1) of the sphere: its share of the input.
+    capShare_ = std::clamp(fanShare * capScale, 1e-9, 0.5);
+    const double radius = std::sqrt(1.0 / capShare_ - 1.0);
+    column_.assign(n, -1);
+    u_.assign(n, 0);
+    v_.assign(n, 0);
+    std::vector<bool> fixed(n, false);
+    fixed[pole_] = true;
+    for (std::size_t k = 0; k < ring.size(); ++k) {
+      const double angle = 2.0 * std::numbers::pi * double(k) / double(ring.size());
+      u_[ring[k]] = radius * std::cos(angle);
+      v_[ring[k]] = radius * std::sin(angle);
+      fixed[ring[k]] = true;
+    }
+    for (std::size_t i = 0; i < n; ++i)
+      if (!fixed[i]) column_[i] = unknowns_++;
   }
 
   /// One solve with edge weight 1 / sqrt(s_i s_j) for vertex factors s.
@@ -160,6 +173,7 @@ class TutteMap {
       const double r2 = x * x + y * y;
       p[i] = {2 * x / (1 + r2), 2 * y / (1 + r2), (r2 - 1) / (1 + r2)};
     }
+    p[pole_] = {0, 0, 1};
     // The lift keeps or reverses orientation with the boundary's direction: mirror if the
     // triangles came out inside-out.
     if (countFolded(mesh_.triangles, p) * 2 > mesh_.triangles.size()) {
@@ -170,6 +184,8 @@ class TutteMap {
 
   /// Per vertex, sqrt of the input-area-weighted mean of (input share / sphere share) over
   /// its triangles; and the mean of that ratio over the mesh (1 for an area-preserving map).
+  double capShare() const { return capShare_; }
+
   double stretch(const std::vector<Vec3>& p, std::vector<double>& perVertex) const {
     std::vector<double> sum(p.size(), 0), weight(p.size(), 0);
     double total = 0;
@@ -191,7 +207,9 @@ class TutteMap {
  private:
   const SurfaceMesh& mesh_;
   const Adjacency& adj_;
-  Triangle boundary_{};
+  static constexpr std::uint32_t kNoVertex = 0xffffffffu;
+  double capShare_ = 0;
+  std::uint32_t pole_ = 0;
   std::vector<int> column_;
   std::vector<double> u_, v_, share_;
   int unknowns_ = 0;
@@ -199,17 +217,75 @@ class TutteMap {
   bool analysed_ = false;
 };
 
+// The planar Tutte map never folds, but the lift can: a sliver whose circumcircle is huge
+// becomes a spherical triangle the wrong way round. Local repair: each vertex of a folded
+// triangle moves toward the mean of its neighbours, as far as makes fewer triangles around
+// it folded, for a few rounds. Returns the folds left.
+std::size_t repairFolds(std::vector<Vec3>& p, const Adjacency& adj, const std::vector<Triangle>& tris, int rounds) {
+  std::size_t folded = countFolded(tris, p);
+  for (int round = 0; round < rounds && folded > 0; ++round) {
+    std::vector<std::uint32_t> suspects;
+    for (const auto& t : tris)
+      if (!positive(p, t)) suspects.insert(suspects.end(), t.begin(), t.end());
+    // Their neighbours too: a fold is sometimes undone by moving the vertex next to it.
+    const std::size_t direct = suspects.size();
+    for (std::size_t k = 0; k < direct; ++k) suspects.insert(suspects.end(), adj.neighbours[suspects[k]].begin(), adj.neighbours[suspects[k]].end());
+    std::sort(suspects.begin(), suspects.end());
+    suspects.erase(std::unique(suspects.begin(), suspects.end()), suspects.end());
+    for (const std::uint32_t i : suspects) {
+      auto foldedAround = [&] {
+        int count = 0;
+        for (const std::uint32_t t : adj.triangles[i]) count += !positive(p, tris[t]);
+        return count;
+      };
+      const int before = foldedAround();
+      if (before == 0) continue;
+      Vec3 mean{0, 0, 0};
+      for (const std::uint32_t j : adj.neighbours[i]) mean = mean + p[j];
+      if (!(norm(mean) > 0)) continue;
+      const Vec3 start = p[i], target = unit(mean);
+      for (double step = 1.0; step > 1.0 / 256; step *= 0.5) {
+        p[i] = unit((1 - step) * start + step * target);
+        if (foldedAround() < before) break;
+        p[i] = start;
+      }
+    }
+    folded = countFolded(tris, p);
+  }
+  return folded;
+}
+
 std::vector<Vec3> tutteMap(const SurfaceMesh& mesh, const Adjacency& adj, int reweightings, int& accepted) {
-  TutteMap map(mesh, adj);
+  constexpr int kRepairRounds = 20;
+  // The lift folds slivers next to the cap; a larger cap (the cut ring nearer the equator)
+  // usually folds fewer. Start with the fan's fair share of the sphere and grow the cap up
+  // to a hemisphere until the lift is clean, keeping the cap that folds least.
   std::vector<double> factor(mesh.vertices.size(), 1.0), stretch, trial(mesh.vertices.size()), trialStretch;
-  std::vector<Vec3> best = map.solve(factor);
+  std::vector<Vec3> best;
+  std::size_t bestFolded = SIZE_MAX;
+  double bestScale = 1.0;
+  for (double capScale = 1.0;; capScale *= 4.0) {
+    TutteMap candidate(mesh, adj, capScale);
+    std::vector<Vec3> p = candidate.solve(factor);
+    const std::size_t folded = repairFolds(p, adj, mesh.triangles, kRepairRounds);
+    if (folded < bestFolded) {
+      bestFolded = folded;
+      best = std::move(p);
+      bestScale = capScale;
+    }
+    if (bestFolded == 0 || candidate.capShare() >= 0.5) break;
+  }
+  TutteMap map(mesh, adj, bestScale);
   double bestStretch = map.stretch(best, stretch);
-  double exponent = 1.0;  // halved whenever a step overshoots (folds the lift, or stretches more)
+  // Reweighting, keeping the best map by (folded triangles, stretch): a step that spreads
+  // the squeezed parts often unfolds what the first lift left folded.
+  double exponent = 1.0;  // halved whenever a step overshoots
   for (int k = 0; k < reweightings && exponent > 1.0 / 16; ++k) {
     for (std::size_t i = 0; i < factor.size(); ++i) trial[i] = std::clamp(factor[i] * std::pow(stretch[i], exponent), 1e-12, 1e12);
     std::vector<Vec3> p = map.solve(trial);
+    const std::size_t folded = repairFolds(p, adj, mesh.triangles, kRepairRounds);
     const double s = map.stretch(p, trialStretch);
-    if (countFolded(mesh.triangles, p) != 0 || !(s < bestStretch)) {
+    if (folded > bestFolded || (folded == bestFolded && !(s < bestStretch))) {
       exponent *= 0.5;
       continue;
     }
@@ -218,6 +294,7 @@ std::vector<Vec3> tutteMap(const SurfaceMesh& mesh, const Adjacency& adj, int re
     ++accepted;
     best = std::move(p);
     bestStretch = s;
+    bestFolded = folded;
   }
   return best;
 }

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <ctime>
 #include <iostream>
 #include <limits>
 #include <random>
@@ -398,14 +399,18 @@ TEST(SurfaceDistance, ZeroAreaSurfaceKeepsItsVertices) {
 TEST(SurfaceDistance, LargeSpheresTiming) {
   // The size of a re-meshing report: two 327,680-triangle spheres, 100K samples a side.
   const SurfaceMesh inner = icosphere(7, 1.0), outer = icosphere(7, 1.1);
+  // Wall and processor time: on a shared machine the two part.
   const auto start = std::chrono::steady_clock::now();
+  const std::clock_t cpuStart = std::clock();
   const SurfaceDistance d = surfaceDistance(inner, outer, 100000);
+  const double cpuSeconds = double(std::clock() - cpuStart) / CLOCKS_PER_SEC;
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   RecordProperty("triangles_per_side", std::to_string(inner.triangles.size()));
   RecordProperty("samples", std::to_string(d.samples));
   RecordProperty("seconds", std::to_string(seconds));
+  RecordProperty("cpu_seconds", std::to_string(cpuSeconds));
   std::cout << "surfaceDistance: " << inner.triangles.size() << " triangles a side, " << d.samples << " samples, "
-            << seconds << " s\n";
+            << seconds << " s wall, " << cpuSeconds << " s cpu\n";
   const double bound = std::max(chordalError(inner, 1.0), chordalError(outer, 1.1));
   EXPECT_LE(std::abs(d.hausdorff - 0.1), bound);
   EXPECT_EQ(d.samples, inner.vertices.size() + outer.vertices.size() + 200000);

@@ -8,7 +8,9 @@
 // input (the name of the input, below). Errors are symmetric sampled distances relative to the
 // input's bounding-box diagonal (geometry::surfaceDistance: hausdorff, rms_distance).
 // folded_triangles counts, recomputed here with geometry::countFolded, the input's triangles
-// folded on the parameter sphere plus the grid's triangles folded on it.
+// folded on the parameter sphere plus the grid's triangles folded on it; beside it on every
+// line that has it: folded_input_on_sphere, folded_grid_on_sphere (the two parts) and
+// domain_folded_triangles (DomainEmbeddingReport::foldedTriangles, the embedder's own count).
 //
 // kind "case", one per input at its case level:
 //   shape, input_vertices, input_faces, level, grid_nodes, runs, seconds / min_seconds (median
