@@ -81,7 +81,9 @@ void relaxSweep(std::vector<Vec3>& p, const Adjacency& adj) {
 class TutteMap {
  public:
   /// capScale multiplies the share of the sphere the cut fan's cap gets (at most one half).
-  TutteMap(const SurfaceMesh& mesh, const Adjacency& adj, double capScale) : mesh_(mesh), adj_(adj) {
+  /// pole: the vertex whose fan is cut out (see cutCandidates).
+  TutteMap(const SurfaceMesh& mesh, const Adjacency& adj, std::uint32_t pole, double capScale)
+      : mesh_(mesh), adj_(adj), pole_(pole) {
     const std::size_t n = mesh.vertices.size();
     share_.resize(mesh.triangles.size());
     double total = 0;
@@ -90,20 +92,9 @@ class TutteMap {
       total += share_[t] = 0.5 * norm(cross(mesh.vertices[tri[1]] - mesh.vertices[tri[0]], mesh.vertices[tri[2]] - mesh.vertices[tri[0]]));
     }
     for (double& a : share_) a /= total;
-    // Cut out the fan of the vertex nearest the area centroid: the middle of the shape, so
-    // that Tutte's squeeze, which grows with the distance from the cut, is split between the
-    // shape's ends. The vertex goes to the north pole, its ring onto a regular polygon (a
-    // convex boundary with as many sides as the vertex has neighbours, which keeps the
-    // triangles next to it less obtuse than a triangular boundary would).
-    const Vec3 centre = areaCentroid(mesh);
-    double nearest = INFINITY;
-    for (std::uint32_t i = 0; i < n; ++i) {
-      const double d = norm(mesh.vertices[i] - centre);
-      if (d < nearest) {
-        nearest = d;
-        pole_ = i;
-      }
-    }
+    // The pole goes to the north pole, its ring onto a regular polygon (a convex boundary
+    // with as many sides as the vertex has neighbours, which keeps the triangles next to it
+    // less obtuse than a triangular boundary would).
     std::vector<std::uint32_t> next(n, kNoVertex);
     double fanShare = 0;
     for (const std::uint32_t t : adj.triangles[pole_]) {
@@ -209,7 +200,7 @@ class TutteMap {
   const Adjacency& adj_;
   static constexpr std::uint32_t kNoVertex = 0xffffffffu;
   double capShare_ = 0;
-  std::uint32_t pole_ = 0;
+  std::uint32_t pole_;
   std::vector<int> column_;
   std::vector<double> u_, v_, share_;
   int unknowns_ = 0;
@@ -255,6 +246,27 @@ std::size_t repairFolds(std::vector<Vec3>& p, const Adjacency& adj, const std::v
   return folded;
 }
 
+// Vertices whose fan to cut, best first: the one nearest the area centroid (the middle of
+// the shape, so that Tutte's squeeze, which grows with the distance from the cut, is split
+// between the shape's ends), then a few spread over the mesh (fixed choice) in case the
+// first one's lift folds.
+std::vector<std::uint32_t> cutCandidates(const SurfaceMesh& mesh) {
+  const Vec3 centre = areaCentroid(mesh);
+  std::uint32_t nearestVertex = 0;
+  double nearest = INFINITY;
+  for (std::uint32_t i = 0; i < mesh.vertices.size(); ++i) {
+    const double d = norm(mesh.vertices[i] - centre);
+    if (d < nearest) {
+      nearest = d;
+      nearestVertex = i;
+    }
+  }
+  std::vector<std::uint32_t> result{nearestVertex};
+  const std::size_t n = mesh.vertices.size();
+  for (const std::size_t k : {n / 3, (2 * n) / 3, n / 7}) result.push_back(std::uint32_t(k));
+  return result;
+}
+
 std::vector<Vec3> tutteMap(const SurfaceMesh& mesh, const Adjacency& adj, int reweightings, int& accepted) {
   constexpr int kRepairRounds = 20;
   // The lift folds slivers next to the cap; a larger cap (the cut ring nearer the equator)
@@ -264,18 +276,23 @@ std::vector<Vec3> tutteMap(const SurfaceMesh& mesh, const Adjacency& adj, int re
   std::vector<Vec3> best;
   std::size_t bestFolded = SIZE_MAX;
   double bestScale = 1.0;
-  for (double capScale = 1.0;; capScale *= 4.0) {
-    TutteMap candidate(mesh, adj, capScale);
-    std::vector<Vec3> p = candidate.solve(factor);
-    const std::size_t folded = repairFolds(p, adj, mesh.triangles, kRepairRounds);
-    if (folded < bestFolded) {
-      bestFolded = folded;
-      best = std::move(p);
-      bestScale = capScale;
+  std::uint32_t bestPole = 0;
+  for (const std::uint32_t pole : cutCandidates(mesh)) {
+    for (double capScale = 1.0;; capScale *= 4.0) {
+      TutteMap candidate(mesh, adj, pole, capScale);
+      std::vector<Vec3> p = candidate.solve(factor);
+      const std::size_t folded = repairFolds(p, adj, mesh.triangles, kRepairRounds);
+      if (folded < bestFolded) {
+        bestFolded = folded;
+        best = std::move(p);
+        bestScale = capScale;
+        bestPole = pole;
+      }
+      if (bestFolded == 0 || candidate.capShare() >= 0.5) break;
     }
-    if (bestFolded == 0 || candidate.capShare() >= 0.5) break;
+    if (bestFolded == 0) break;
   }
-  TutteMap map(mesh, adj, bestScale);
+  TutteMap map(mesh, adj, bestPole, bestScale);
   double bestStretch = map.stretch(best, stretch);
   // Reweighting, keeping the best map by (folded triangles, stretch): a step that spreads
   // the squeezed parts often unfolds what the first lift left folded.

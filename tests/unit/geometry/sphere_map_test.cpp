@@ -84,6 +84,15 @@ TEST(SphereMap, TutteFallbackAloneIsOneToOne) {
   }
 }
 
+TEST(SphereMap, UnevenTriangulationOfANonStarShape) {
+  // Slivers next to the cut make the stereographic lift fold; the fallback must still end
+  // one to one (other cap sizes and cut vertices, local repair).
+  const SurfaceMesh mesh = uneven(bentTube(48, 30), 0.3, 1);
+  const SphereMap map = mapToSphere(mesh);
+  EXPECT_EQ(map.path, SphereMapPath::Tutte);
+  expectOneToOne(mesh, map);
+}
+
 TEST(SphereMap, UnevenTriangulations) {
   for (const std::uint32_t seed : {1u, 2u, 3u}) {
     const SurfaceMesh mesh = uneven(starBlob(0.3, 3, seed), 0.4, seed);
