@@ -6,6 +6,8 @@ membrane_library(geometry
     src/grid_field.cpp
     src/sphere.cpp
     src/butterfly.cpp
+    src/butterfly_kernels_baseline.cpp
+    src/butterfly_kernels_avx2.cpp
     src/surface.cpp
     src/mesh_export.cpp
     src/import.cpp
@@ -17,5 +19,10 @@ membrane_library(geometry
     src/remesh.cpp
   PUBLIC_DEPS membrane::protocol
   PRIVATE_DEPS assimp::assimp Eigen3::Eigen)
-# The butterfly passes are the hot loop of this part.
-set_source_files_properties(src/butterfly.cpp PROPERTIES COMPILE_OPTIONS "-O3")
+# The butterfly passes are the hot loop of this part: -O3 for both builds of them, and AVX2
+# (without FMA: -ffp-contract=off holds and the bits match the baseline) for the second,
+# which Subdivider runs only on CPUs that have it.
+set_source_files_properties(src/butterfly_kernels_baseline.cpp PROPERTIES COMPILE_OPTIONS "-O3")
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  set_source_files_properties(src/butterfly_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-O3;-mavx2")
+endif()
