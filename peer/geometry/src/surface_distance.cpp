@@ -12,19 +12,6 @@
 
 namespace membrane::geometry {
 
-namespace detail {
-// IMPORTANT: the test (tests/unit/geometry/surface_distance_test.cpp) declares these two again
-// to check them against brute force; keep the signatures in step, or move them into a header.
-
-/// The point of triangle (a, b, c) nearest to p: to rounding on well-shaped triangles, to about
-/// 2e-8 of the longest edge on slivers. Degenerate triangles (a repeated corner, collinear
-/// corners) are allowed: the answer is then the nearest point of their edges.
-Vec3 closestPointOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c);
-
-/// Euclidean distance from each point to the closest point of `surface`, through the
-/// bounding-volume hierarchy that surfaceDistance uses. invalid_argument as surfaceDistance.
-std::vector<double> distancesToSurface(const SurfaceMesh& surface, const std::vector<Vec3>& points);
-}  // namespace detail
 
 namespace {
 

@@ -18,12 +18,6 @@
 
 namespace membrane::geometry {
 
-namespace detail {
-// Defined in peer/geometry/src/surface_distance.cpp, not in its header (which is the public
-// contract); declared again here so the pieces can be tested on their own.
-Vec3 closestPointOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c);
-std::vector<double> distancesToSurface(const SurfaceMesh& surface, const std::vector<Vec3>& points);
-}  // namespace detail
 
 namespace {
 

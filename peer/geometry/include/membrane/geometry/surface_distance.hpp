@@ -4,6 +4,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <vector>
 
 #include "membrane/geometry/surface.hpp"
 
@@ -23,5 +24,18 @@ struct SurfaceDistance {
 /// triangle, through a bounding-volume hierarchy). invalid_argument for an empty mesh.
 SurfaceDistance surfaceDistance(const SurfaceMesh& a, const SurfaceMesh& b, std::size_t samplesPerSide = 100000,
                                 std::uint32_t seed = 1);
+
+namespace detail {
+// The pieces of surfaceDistance, public so that tests check them on their own.
+
+/// The point of triangle (a, b, c) nearest to p: to rounding on well-shaped triangles, to about
+/// 2e-8 of the longest edge on slivers. Degenerate triangles (a repeated corner, collinear
+/// corners) are allowed: the answer is then the nearest point of their edges.
+Vec3 closestPointOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c);
+
+/// Euclidean distance from each point to the closest point of `surface`, through the
+/// bounding-volume hierarchy that surfaceDistance uses. invalid_argument as surfaceDistance.
+std::vector<double> distancesToSurface(const SurfaceMesh& surface, const std::vector<Vec3>& points);
+}  // namespace detail
 
 }  // namespace membrane::geometry
