@@ -31,7 +31,7 @@ def main():
             fail("shape: %s" % r.stderr)
         out, report = os.path.join(tmp, "tube.mgrid"), os.path.join(tmp, "tube.json")
         r = run([peer, "remesh", shape, "-o", out, "--level", "5", "--report", report, "--samples", "20000",
-                 "--export", os.path.join(tmp, "tube-l5.ply")])
+                 "--export", os.path.join(tmp, "tube-l5.ply"), "--compare-lookups"])
         if r.returncode != 0:
             fail("remesh exited %d: %s" % (r.returncode, r.stderr))
         if r.stderr:
@@ -46,6 +46,9 @@ def main():
             fail("report %r" % rep)
         if not (0 <= rep["hausdorff"] < 0.1 and 0 <= rep["rms_distance"] <= rep["hausdorff"]):
             fail("error figures %r %r" % (rep["hausdorff"], rep["rms_distance"]))
+        cmp = rep.get("lookup_comparison")
+        if cmp is not None and not (cmp["exact_seconds"] > 0 and cmp["raster_seconds"] > 0 and 0 <= cmp["max_difference"] < 0.05):
+            fail("lookup comparison %r" % cmp)
         stages = rep["stage_seconds"]
         if not all(v >= 0 for v in stages.values()) or sum(stages.values()) > rep["seconds"] * 1.01:
             fail("stage seconds %r against %r" % (stages, rep["seconds"]))

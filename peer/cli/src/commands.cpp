@@ -64,6 +64,8 @@ int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err) 
   remeshCmd->add_option("--samples", remesh.distanceSamples, "sample points per surface for the error figures")
       ->check(CLI::Range(std::size_t(100), std::size_t(10000000)))
       ->capture_default_str();
+  remeshCmd->add_flag("--compare-lookups", remesh.compareLookups,
+                      "run both lookups (exact and raster) on the same map and report their times and largest difference");
   remeshCmd->add_flag("!--no-progress", remesh.progress, "no progress bar (there is none when standard error is not a terminal)");
 
 #ifdef MEMBRANE_WITH_BENCH

@@ -1,6 +1,8 @@
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -133,6 +135,31 @@ int runRemesh(const RemeshCommandOptions& o, std::ostream& out, std::ostream& er
                                {"lookup", result.seconds.lookup},
                                {"distance", distanceSeconds},
                                {"write", writeSeconds}};
+    if (o.compareLookups) {
+#ifdef MEMBRANE_WITH_RENDER
+      bar.show("comparing the lookups", 0.97);
+      const geometry::LookupFunction exact = geometry::lookupExact, raster = render::rasterLookupFunction();
+      auto timed = [&](const geometry::LookupFunction& f, double& seconds) {
+        const auto begin = Clock::now();
+        geometry::GridField g = f(imported.mesh, result.sphereMap.points, result.gridOnSphere);
+        seconds = secondsSince(begin);
+        return g;
+      };
+      double exactSeconds = 0, rasterSeconds = 0;
+      const geometry::GridField a = timed(exact, exactSeconds), b = timed(raster, rasterSeconds);
+      double largest = 0;
+      for (std::size_t i = 0; i < a.values().size(); i += 3) {
+        const double dx = a.values()[i] - b.values()[i], dy = a.values()[i + 1] - b.values()[i + 1], dz = a.values()[i + 2] - b.values()[i + 2];
+        largest = std::max(largest, std::sqrt(dx * dx + dy * dy + dz * dz));
+      }
+      report["lookup_comparison"] = {{"exact_seconds", exactSeconds},
+                                     {"raster_seconds", rasterSeconds},
+                                     {"max_difference", largest / distance.diagonal}};
+      bar.finish();
+#else
+      report["lookup_comparison"] = nullptr;  // no raster lookup in this build
+#endif
+    }
     if (o.report) {
       std::ofstream file(*o.report);
       file << report.dump(2) << "\n";

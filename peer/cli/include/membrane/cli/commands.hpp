@@ -44,6 +44,7 @@ struct RemeshCommandOptions {
   double fidelity = 0.0;                          // domain embedding: 0 uniform areas .. 1 follow the input
   std::size_t distanceSamples = 100000;           // per surface, for hausdorff and rms_distance
   bool progress = true;                           // a progress bar, when err is a terminal
+  bool compareLookups = false;                    // also run the other lookup; report both and their difference
 };
 
 /// Imports, validates, re-meshes and writes the .mgrid (and the report and export). Exit 2
