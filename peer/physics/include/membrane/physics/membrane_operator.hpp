@@ -1,0 +1,52 @@
+#pragma once
+// peer/physics: the membrane's finite elements and (in later work) its integrators. Uses
+// peer/geometry's grid fields only; knows nothing of the network or rendering.
+//
+// This header: the operators of M dv/dt = -B v - K x + f for x, the displacement of each
+// distinct node along its rest normal (DESIGN.md, "Physics"):
+//   K = T * the cotangent stiffness of linear triangles: K_ij = -T (cot a_ij + cot b_ij) / 2
+//       for an edge (i, j) with opposite angles a_ij, b_ij, and K_ii = -sum_j K_ij
+//       (units: T in N/m, K in N/m per metre of displacement);
+//   M = density * one third of the areas of the triangles around a node (lumped, diagonal).
+// K is stored as each node's stencil over its 6 (or 3) grid neighbours, the fast path; the
+// general sparse assembly over triangles (Eigen) is the path it is checked against.
+
+#include <Eigen/SparseCore>
+
+#include <array>
+#include <span>
+#include <vector>
+
+#include "membrane/geometry/grid_field.hpp"
+
+namespace membrane::physics {
+
+/// K as a stencil on the grid: for distinct node i, K x at i = diagonal[i] x_i + sum_k
+/// offDiagonal[i][k] x_{ring k}, with the ring of protocol::TetraGrid::neighbours.
+class StiffnessStencil {
+ public:
+  /// positions: the (deformed or rest) surface, 3 components. invalid_argument otherwise;
+  /// runtime_error naming the node if a triangle around it is degenerate.
+  StiffnessStencil(const geometry::GridField& positions, double tension);
+
+  std::size_t size() const { return diagonal_.size(); }
+  /// y = K x over the distinct nodes (both of size() entries).
+  void apply(std::span<const double> x, std::span<double> y) const;
+
+  const std::vector<double>& diagonal() const { return diagonal_; }
+  const std::vector<std::array<double, 6>>& offDiagonal() const { return offDiagonal_; }
+  const std::vector<protocol::Neighbours>& rings() const { return rings_; }
+
+ private:
+  std::vector<double> diagonal_;
+  std::vector<std::array<double, 6>> offDiagonal_;
+  std::vector<protocol::Neighbours> rings_;
+};
+
+/// The same K assembled triangle by triangle into a general sparse matrix (distinct nodes).
+Eigen::SparseMatrix<double> assembleStiffness(const geometry::GridField& positions, double tension);
+
+/// Lumped mass per distinct node: density times a third of the area of its triangles.
+std::vector<double> lumpedMass(const geometry::GridField& positions, double density);
+
+}  // namespace membrane::physics
