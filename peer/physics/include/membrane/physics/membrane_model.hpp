@@ -1,0 +1,50 @@
+#pragma once
+// The membrane's equation of motion on a grid surface (DESIGN.md, "Physics"):
+//   M dv/dt = -B v - (K + F) x + f,   dx/dt = v,
+// x the displacement of each distinct node along its rest normal (m), M lumped mass
+// (density * area / 3, kg), B = damping * area / 3 (N s/m), K the tension's cotangent
+// stiffness (StiffnessStencil), F = foundation * area / 3 (N/m) the optional elastic
+// foundation that bounds the zero mode (uniform inflation) of the pure membrane, f the
+// forces (N). B and F are proportional to M, so K's modes stay the system's modes.
+
+#include <span>
+#include <vector>
+
+#include "membrane/geometry/grid_field.hpp"
+#include "membrane/physics/membrane_operator.hpp"
+
+namespace membrane::physics {
+
+struct Material {
+  double tension = 1.0;     // N/m
+  double density = 1.0;     // kg/m^2
+  double damping = 0.0;     // N s/m^3 (per area)
+  double foundation = 0.0;  // N/m^3 (per area), 0 = a pure membrane
+};
+
+class MembraneModel {
+ public:
+  /// rest: the surface at rest (3 components). invalid_argument for a non-positive tension or
+  /// density, or a negative damping or foundation.
+  MembraneModel(const geometry::GridField& rest, const Material& material);
+
+  std::size_t size() const { return mass_.size(); }
+  const Material& material() const { return material_; }
+  const std::vector<double>& mass() const { return mass_; }
+  const StiffnessStencil& stiffness() const { return K_; }
+
+  /// a = M^-1 (-B v - (K + F) x + f); f may be empty (no forces). One sweep over the stencil.
+  void acceleration(std::span<const double> x, std::span<const double> v, std::span<const double> f,
+                    std::span<double> a) const;
+
+  /// Kinetic plus elastic energy: v'Mv/2 + x'(K+F)x/2.
+  double energy(std::span<const double> x, std::span<const double> v) const;
+
+ private:
+  Material material_;
+  StiffnessStencil K_;
+  std::vector<double> mass_, inverseMass_, damping_, foundation_;
+  mutable std::vector<double> scratch_;
+};
+
+}  // namespace membrane::physics
