@@ -9,7 +9,7 @@
 
 #include "membrane/geometry/butterfly.hpp"
 #include "membrane/geometry/sphere.hpp"
-#include "vector_math.hpp"
+#include "membrane/geometry/vec3.hpp"
 
 namespace membrane::geometry {
 namespace {
@@ -151,7 +151,6 @@ GridField springEmbedding(int level, const DomainEmbeddingOptions& options, cons
   constexpr double kAdaptation = 0.5;  // k_e *= (area / target)^kAdaptation
   std::vector<Vec3> next(nodes);
   std::vector<Vec3> lastGood = p;
-  std::vector<double> lastGoodK = k;
   std::vector<double> w(nodes, 1.0), nodeRatio(nodes, 0.0);
   double bestError = INFINITY, bestRms = INFINITY;
   auto relax = [&] {
@@ -191,7 +190,6 @@ GridField springEmbedding(int level, const DomainEmbeddingOptions& options, cons
       bestRms = rms;
       bestError = worst;
       lastGood = p;
-      lastGoodK = k;
     }
     if (worst < options.tolerance) break;
     // Node weights from the mean area ratio of the triangles around each node; an edge's

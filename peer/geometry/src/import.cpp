@@ -16,6 +16,8 @@
 #include <utility>
 #include <vector>
 
+#include "membrane/geometry/vec3.hpp"
+
 namespace membrane::geometry {
 namespace {
 
@@ -23,11 +25,6 @@ using protocol::Triangle;
 using Index = protocol::DistinctId;
 constexpr Index kNoVertex = std::numeric_limits<Index>::max();  // an index no mesh has
 
-Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-Vec3 cross(const Vec3& a, const Vec3& b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
-double norm(const Vec3& a) { return std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]); }
 
 // "1 boundary edge", "37 boundary edges".
 std::string counted(std::size_t n, const char* one, const char* many) { return std::to_string(n) + " " + (n == 1 ? one : many); }
@@ -250,7 +247,7 @@ std::size_t removeDegenerateTriangles(SurfaceMesh& mesh) {
   const auto degenerate = [&](const Triangle& t) {
     if (t[0] >= n || t[1] >= n || t[2] >= n) return false;  // not ours to judge: the validation names it
     if (t[0] == t[1] || t[1] == t[2] || t[2] == t[0]) return true;
-    const Vec3 c = cross(sub(mesh.vertices[t[1]], mesh.vertices[t[0]]), sub(mesh.vertices[t[2]], mesh.vertices[t[0]]));
+    const Vec3 c = cross(mesh.vertices[t[1]] - mesh.vertices[t[0]], mesh.vertices[t[2]] - mesh.vertices[t[0]]);
     return c[0] == 0 && c[1] == 0 && c[2] == 0;  // exactly; NaN is not zero area
   };
   const auto kept = std::remove_if(mesh.triangles.begin(), mesh.triangles.end(), degenerate);
@@ -307,7 +304,7 @@ std::optional<std::string> closedGenusZeroFault(const SurfaceMesh& mesh) {
   double area = 0;
   for (const Triangle& t : mesh.triangles) {
     const Vec3& a = mesh.vertices[t[0]];
-    area += norm(cross(sub(mesh.vertices[t[1]], a), sub(mesh.vertices[t[2]], a)));
+    area += norm(cross(mesh.vertices[t[1]] - a, mesh.vertices[t[2]] - a));
   }
   if (!(area > 0)) return std::string("zero-area surface");
 

@@ -7,7 +7,7 @@
 #include <string>
 
 #include "membrane/geometry/import.hpp"
-#include "vector_math.hpp"
+#include "membrane/geometry/vec3.hpp"
 
 namespace membrane::geometry {
 namespace {

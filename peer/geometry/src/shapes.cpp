@@ -15,24 +15,17 @@
 
 #include "membrane/geometry/import.hpp"
 
+#include "membrane/geometry/vec3.hpp"
+
 namespace membrane::geometry {
 namespace {
 
 using protocol::Triangle;
 using Index = protocol::DistinctId;
 
-Vec3 add(const Vec3& a, const Vec3& b) { return {a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }
-Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-Vec3 scaled(const Vec3& a, double s) { return {a[0] * s, a[1] * s, a[2] * s}; }
-Vec3 cross(const Vec3& a, const Vec3& b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
-double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
-Vec3 unit(const Vec3& a) { return scaled(a, 1.0 / norm(a)); }
 
 // Twice the area of t, along its normal.
-Vec3 areaVector(const std::vector<Vec3>& p, const Triangle& t) { return cross(sub(p[t[1]], p[t[0]]), sub(p[t[2]], p[t[0]])); }
+Vec3 areaVector(const std::vector<Vec3>& p, const Triangle& t) { return cross(p[t[1]] - p[t[0]], p[t[2]] - p[t[0]]); }
 
 double enclosedVolume(const SurfaceMesh& mesh) {
   double volume = 0;
@@ -73,7 +66,7 @@ SurfaceMesh icosahedron() {
                     {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
                     {3, 8, 9},  {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
   for (Triangle& t : mesh.triangles) {
-    const Vec3 centre = add(add(mesh.vertices[t[0]], mesh.vertices[t[1]]), mesh.vertices[t[2]]);
+    const Vec3 centre = mesh.vertices[t[0]] + mesh.vertices[t[1]] + mesh.vertices[t[2]];
     if (dot(areaVector(mesh.vertices, t), centre) < 0) std::swap(t[1], t[2]);
   }
   return mesh;
@@ -91,7 +84,7 @@ SurfaceMesh subdivideOnSphere(const SurfaceMesh& in) {
   const auto midpoint = [&](Index a, Index b) {
     const std::uint64_t key = (std::uint64_t(std::min(a, b)) << 32) | std::max(a, b);
     const auto [it, inserted] = midpoints.try_emplace(key, Index(out.vertices.size()));
-    if (inserted) out.vertices.push_back(unit(add(in.vertices[a], in.vertices[b])));
+    if (inserted) out.vertices.push_back(unit(in.vertices[a] + in.vertices[b]));
     return it->second;
   };
   for (const Triangle& t : in.triangles) {
@@ -137,7 +130,7 @@ std::vector<Bump> randomBumps(std::uint32_t seed) {
 double bumpField(const std::vector<Bump>& bumps, const Vec3& u) {
   double sum = 0;
   for (const Bump& b : bumps) {
-    const Vec3 d = sub(u, b.centre);
+    const Vec3 d = u - b.centre;
     sum += b.height * std::exp(-dot(d, d) / (2 * b.width * b.width));
   }
   return sum;
@@ -181,7 +174,7 @@ SurfaceMesh starBlob(double depth, int level, std::uint32_t seed) {
   // outward: each triangle's vertices keep their directions, only their radii change.
   for (Vec3& v : mesh.vertices) {
     const double f = 2 * (bumpField(bumps, v) - lo) / (hi - lo) - 1;
-    v = scaled(v, 1 + depth * f);
+    v = (1 + depth * f) * v;
   }
   return mesh;
 }
@@ -207,20 +200,20 @@ SurfaceMesh bentTube(int segments, int sides) {
     const Vec3 radial{std::cos(theta), std::sin(theta), 0};
     for (int k = 0; k < sides; ++k) {
       const double phi = 2 * std::numbers::pi * k / sides;
-      const Vec3 around = add(scaled(radial, std::cos(phi)), Vec3{0, 0, std::sin(phi)});
-      mesh.vertices.push_back(add(centre(theta), scaled(add(scaled(around, std::cos(alpha)), scaled(outward, std::sin(alpha))), kTube)));
+      const Vec3 around = std::cos(phi) * radial + Vec3{0, 0, std::sin(phi)};
+      mesh.vertices.push_back(centre(theta) + kTube * (std::cos(alpha) * around + std::sin(alpha) * outward));
     }
   };
   const double kEnd = kStart + kSpan;
-  const Vec3 startOut = scaled(tangent(kStart), -1);
+  const Vec3 startOut = -1.0 * tangent(kStart);
   const Vec3 endOut = tangent(kEnd);
   const double step = (std::numbers::pi / 2) / capRings;
 
-  mesh.vertices.push_back(add(centre(kStart), scaled(startOut, kTube)));  // start pole, index 0
+  mesh.vertices.push_back(centre(kStart) + kTube * startOut);  // start pole, index 0
   for (int j = capRings - 1; j >= 1; --j) addRing(kStart, j * step, startOut);
   for (int i = 0; i <= segments; ++i) addRing(kStart + kSpan * i / segments, 0, startOut);
   for (int j = 1; j <= capRings - 1; ++j) addRing(kEnd, j * step, endOut);
-  mesh.vertices.push_back(add(centre(kEnd), scaled(endOut, kTube)));  // end pole
+  mesh.vertices.push_back(centre(kEnd) + kTube * endOut);  // end pole
   const Index rings = Index((mesh.vertices.size() - 2) / std::size_t(sides));
   const Index endPole = Index(mesh.vertices.size() - 1);
   const auto at = [&](Index ring, int k) { return Index(1 + ring * Index(sides) + Index(k % sides)); };
@@ -272,24 +265,24 @@ SurfaceMesh uneven(const SurfaceMesh& input, double amount, std::uint32_t seed) 
     double shortest = std::numeric_limits<double>::infinity();
     for (std::size_t i = first[v]; i < first[v + 1]; ++i) {
       const Triangle& t = mesh.triangles[faces[i]];
-      normal = add(normal, original[faces[i]]);
+      normal = normal + original[faces[i]];
       for (const Index u : t)
-        if (u != v) shortest = std::min(shortest, norm(sub(mesh.vertices[u], mesh.vertices[v])));
+        if (u != v) shortest = std::min(shortest, norm(mesh.vertices[u] - mesh.vertices[v]));
     }
     const double normalLength = norm(normal);
     if (!(normalLength > 0)) continue;
-    normal = scaled(normal, 1 / normalLength);
-    Vec3 direction = sub(draw, scaled(normal, dot(draw, normal)));  // tangential
+    normal = (1 / normalLength) * normal;
+    Vec3 direction = draw - dot(draw, normal) * normal;  // tangential
     const double directionLength = norm(direction);
     if (!(directionLength > 1e-6)) continue;
-    direction = scaled(direction, 1 / directionLength);
+    direction = (1 / directionLength) * direction;
     const Vec3 home = mesh.vertices[v];
     double distance = amount * shortest * fraction;
     // Keep every face around v facing the way it did with at least a fifth of its area;
     // otherwise move less, or not at all.
     bool placed = false;
     for (int attempt = 0; attempt < 4 && !placed; ++attempt, distance /= 2) {
-      mesh.vertices[v] = add(home, scaled(direction, distance));
+      mesh.vertices[v] = home + distance * direction;
       placed = true;
       for (std::size_t i = first[v]; i < first[v + 1] && placed; ++i) {
         const Vec3& before = original[faces[i]];
@@ -317,7 +310,7 @@ SurfaceMesh uneven(const SurfaceMesh& input, double amount, std::uint32_t seed) 
         sum += x;
       }
       Vec3 p{0, 0, 0};
-      for (int k = 0; k < 3; ++k) p = add(p, scaled(mesh.vertices[t[std::size_t(k)]], w[std::size_t(k)] / sum));
+      for (int k = 0; k < 3; ++k) p = p + (w[std::size_t(k)] / sum) * mesh.vertices[t[std::size_t(k)]];
       const Index q = Index(mesh.vertices.size());
       mesh.vertices.push_back(p);
       mesh.triangles[f] = {t[0], t[1], q};

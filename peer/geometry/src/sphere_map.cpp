@@ -11,7 +11,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "vector_math.hpp"
+#include "membrane/geometry/vec3.hpp"
 
 namespace membrane::geometry {
 namespace {

@@ -7,32 +7,20 @@
 #include <stdexcept>
 #include <string>
 
+#include "membrane/geometry/vec3.hpp"
+
 namespace membrane::geometry {
 namespace {
 
 using protocol::DistinctId;
 
-Vec3 load(const GridField& f, DistinctId id) {
-  const double* p = f.at(id);
-  return {p[0], p[1], p[2]};
-}
-Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-Vec3 cross(const Vec3& a, const Vec3& b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
-double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
-Vec3 unit(const Vec3& a) {
-  const double l = norm(a);
-  return {a[0] / l, a[1] / l, a[2] / l};
-}
 double angleBetween(const Vec3& a, const Vec3& b) {
   // atan2 of |a x b| and a.b keeps small angles accurate where acos would not.
   return std::atan2(norm(cross(a, b)), dot(a, b));
 }
 Vec3 faceNormal(const GridField& f, const protocol::Triangle& t) {
   const Vec3 a = load(f, t[0]);
-  return unit(cross(sub(load(f, t[1]), a), sub(load(f, t[2]), a)));
+  return unit(cross(load(f, t[1]) - a, load(f, t[2]) - a));
 }
 
 void requirePositions(const GridField& positions, const char* what) {
@@ -68,8 +56,8 @@ GridField vertexNormals(const GridField& positions) {
     const Vec3 p = load(positions, id);
     Vec3 sum{0, 0, 0};
     for (int i = 0; i < ring.count; ++i) {
-      const Vec3 a = sub(load(positions, ring.ids[std::size_t(i)]), p);
-      const Vec3 b = sub(load(positions, ring.ids[std::size_t((i + 1) % ring.count)]), p);
+      const Vec3 a = load(positions, ring.ids[std::size_t(i)]) - p;
+      const Vec3 b = load(positions, ring.ids[std::size_t((i + 1) % ring.count)]) - p;
       const Vec3 c = cross(a, b);  // twice the area of the face (p, a, b), along its normal
       for (int j = 0; j < 3; ++j) sum[std::size_t(j)] += c[std::size_t(j)];
     }
@@ -96,7 +84,7 @@ CornerFigures cornerFigures(const GridField& positions) {
     const protocol::Neighbours ring = grid.neighbours(id);
     for (int i = 0; i < ring.count; ++i) {
       const DistinctId other = ring.ids[std::size_t(i)];
-      if (other > id) figures.shortestEdge = std::min(figures.shortestEdge, norm(sub(load(positions, other), load(positions, id))));
+      if (other > id) figures.shortestEdge = std::min(figures.shortestEdge, norm(load(positions, other) - load(positions, id)));
     }
   }
   for (const auto corner : grid.tetrahedronVertices()) {
@@ -106,7 +94,7 @@ CornerFigures cornerFigures(const GridField& positions) {
     std::array<Vec3, 3> around{};
     for (int i = 0; i < 3; ++i) {
       around[std::size_t(i)] = faceNormal(positions, {v, ring.ids[std::size_t(i)], ring.ids[std::size_t((i + 1) % 3)]});
-      figures.shortestCornerEdge = std::min(figures.shortestCornerEdge, norm(sub(load(positions, ring.ids[std::size_t(i)]), load(positions, v))));
+      figures.shortestCornerEdge = std::min(figures.shortestCornerEdge, norm(load(positions, ring.ids[std::size_t(i)]) - load(positions, v)));
     }
     for (int i = 0; i < 3; ++i)
       figures.maxCornerEdgeAngle = std::max(figures.maxCornerEdgeAngle, angleBetween(around[std::size_t(i)], around[std::size_t((i + 2) % 3)]));

@@ -10,25 +10,22 @@
 #include <utility>
 #include <vector>
 
+#include "membrane/geometry/vec3.hpp"
+
 namespace membrane::geometry {
 
 
 namespace {
 
-Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 double norm2(const Vec3& a) { return dot(a, a); }
 Vec3 along(const Vec3& a, const Vec3& d, double t) { return {a[0] + t * d[0], a[1] + t * d[1], a[2] + t * d[2]}; }
-Vec3 cross(const Vec3& a, const Vec3& b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
 
 // The point of segment [a, b] nearest to p; a point segment gives a.
 Vec3 closestPointOnSegment(const Vec3& p, const Vec3& a, const Vec3& b) {
-  const Vec3 ab = sub(b, a);
+  const Vec3 ab = b - a;
   const double l2 = norm2(ab);
   if (!(l2 > 0)) return a;
-  const double t = std::clamp(dot(sub(p, a), ab) / l2, 0.0, 1.0);
+  const double t = std::clamp(dot(p - a, ab) / l2, 0.0, 1.0);
   return along(a, ab, t);
 }
 
@@ -36,9 +33,9 @@ Vec3 closestPointOnSegment(const Vec3& p, const Vec3& a, const Vec3& b) {
 // triangle lies on, or within its thickness of, one of its edges.
 Vec3 closestPointOnEdges(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
   Vec3 best = closestPointOnSegment(p, a, b);
-  double bestD2 = norm2(sub(p, best));
+  double bestD2 = norm2(p - best);
   for (const Vec3& q : {closestPointOnSegment(p, b, c), closestPointOnSegment(p, c, a)}) {
-    const double d2 = norm2(sub(p, q));
+    const double d2 = norm2(p - q);
     if (d2 < bestD2) bestD2 = d2, best = q;
   }
   return best;
@@ -64,7 +61,7 @@ struct Box {
     return d2;
   }
   std::size_t longestAxis() const {
-    const Vec3 e = sub(hi, lo);
+    const Vec3 e = hi - lo;
     return e[0] >= e[1] ? (e[0] >= e[2] ? 0 : 2) : (e[1] >= e[2] ? 1 : 2);
   }
 };
@@ -83,7 +80,7 @@ struct TriangleBound {
 
   // A lower bound for the squared distance from p to the triangle: the distance to the disc.
   double distance2(const Vec3& p) const {
-    const Vec3 v = sub(p, centre);
+    const Vec3 v = p - centre;
     const double h = dot(normal, v);
     const double r = std::sqrt(std::max(norm2(v) - h * h, 0.0));
     const double across = std::max(std::abs(h) - thickness, 0.0), along = std::max(r - radius, 0.0);
@@ -94,12 +91,12 @@ struct TriangleBound {
 TriangleBound boundOf(const Corners& t) {
   TriangleBound b{};
   for (std::size_t k = 0; k < 3; ++k) b.centre[k] = (t[0][k] + t[1][k] + t[2][k]) / 3;
-  const Vec3 n = cross(sub(t[1], t[0]), sub(t[2], t[0]));
+  const Vec3 n = cross(t[1] - t[0], t[2] - t[0]);
   const double length = std::sqrt(norm2(n));
   if (length > 0 && std::isfinite(length)) b.normal = {n[0] / length, n[1] / length, n[2] / length};
   double scale = 0;
   for (const Vec3& v : t) {
-    const Vec3 d = sub(v, b.centre);
+    const Vec3 d = v - b.centre;
     b.radius = std::max(b.radius, std::sqrt(norm2(d)));
     b.thickness = std::max(b.thickness, std::abs(dot(b.normal, d)));
     scale = std::max({scale, std::abs(v[0]), std::abs(v[1]), std::abs(v[2])});
@@ -156,7 +153,7 @@ class TriangleTree {
           if (!(bounds_[i].distance2(p) < best)) continue;
           const protocol::Triangle& t = triangles_[i];
           const Vec3 q = detail::closestPointOnTriangle(p, vertices_[t[0]], vertices_[t[1]], vertices_[t[2]]);
-          best = std::min(best, norm2(sub(p, q)));
+          best = std::min(best, norm2(p - q));
         }
       } else {
         std::uint32_t nearer = node + 1, farther = current.first;
@@ -284,7 +281,7 @@ std::vector<Vec3> samplePoints(const SurfaceMesh& mesh, std::vector<Vec3> vertic
   for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
     const auto& tri = mesh.triangles[t];
     const Vec3& a = mesh.vertices[tri[0]];
-    total += 0.5 * std::sqrt(norm2(cross(sub(mesh.vertices[tri[1]], a), sub(mesh.vertices[tri[2]], a))));
+    total += 0.5 * std::sqrt(norm2(cross(mesh.vertices[tri[1]] - a, mesh.vertices[tri[2]] - a)));
     cumulative[t] = total;
   }
   if (!(total > 0) || !std::isfinite(total)) return vertices;
@@ -361,12 +358,12 @@ namespace detail {
 // d1..d6 of ab and ac with p - a, p - b, p - c, the quantities va, vb, vc are the signed areas
 // (times |ab x ac|) that make the barycentric coordinates of p's projection onto the plane.
 Vec3 closestPointOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
-  const Vec3 ab = sub(b, a), ac = sub(c, a);
-  const Vec3 ap = sub(p, a);
+  const Vec3 ab = b - a, ac = c - a;
+  const Vec3 ap = p - a;
   const double d1 = dot(ab, ap), d2 = dot(ac, ap);
   if (d1 <= 0 && d2 <= 0) return a;
 
-  const Vec3 bp = sub(p, b);
+  const Vec3 bp = p - b;
   const double d3 = dot(ab, bp), d4 = dot(ac, bp);
   if (d3 >= 0 && d4 <= d3) return b;
 
@@ -375,7 +372,7 @@ Vec3 closestPointOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const V
   const double vc = d1 * d4 - d3 * d2, ab2 = d1 - d3;
   if (vc <= 0 && d1 >= 0 && d3 <= 0 && ab2 > 0) return along(a, ab, d1 / ab2);
 
-  const Vec3 cp = sub(p, c);
+  const Vec3 cp = p - c;
   const double d5 = dot(ab, cp), d6 = dot(ac, cp);
   if (d6 >= 0 && d5 <= d6) return c;
 
@@ -384,7 +381,7 @@ Vec3 closestPointOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const V
 
   const double va = d3 * d6 - d5 * d4;
   const double e = d4 - d3, f = d5 - d6;
-  if (va <= 0 && e >= 0 && f >= 0 && e + f > 0) return along(b, sub(c, b), e / (e + f));
+  if (va <= 0 && e >= 0 && f >= 0 && e + f > 0) return along(b, c - b, e / (e + f));
 
   // Face region: the foot of the perpendicular. It is taken along the normal ab x ac rather
   // than from the barycentrics vb, vc over va + vb + vc: those come out of cancellation and
@@ -394,7 +391,7 @@ Vec3 closestPointOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const V
   // within t / 2 longest edges of the true one, is the answer.
   const Vec3 n = cross(ab, ac);
   const double n2 = norm2(n);
-  const double longest2 = std::max({norm2(ab), norm2(ac), norm2(sub(c, b))});
+  const double longest2 = std::max({norm2(ab), norm2(ac), norm2(c - b)});
   if (n2 > 1e-16 * longest2 * longest2 && std::isfinite(n2)) return along(p, n, -dot(n, ap) / n2);
   return closestPointOnEdges(p, a, b, c);
 }
@@ -426,7 +423,7 @@ SurfaceDistance surfaceDistance(const SurfaceMesh& a, const SurfaceMesh& b, std:
   // max and + are commutative in floating point too: swapping a and b gives the same figures.
   result.hausdorff = std::sqrt(std::max(ab.max2, ba.max2));
   result.rms = std::sqrt((ab.sum2 + ba.sum2) / double(result.samples));
-  result.diagonal = std::sqrt(norm2(sub(boxA.hi, boxA.lo)));
+  result.diagonal = std::sqrt(norm2(boxA.hi - boxA.lo));
   return result;
 }
 

@@ -1,5 +1,7 @@
 #include "membrane/physics/membrane_operator.hpp"
 
+#include "membrane/geometry/vec3.hpp"
+
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -7,22 +9,16 @@
 namespace membrane::physics {
 namespace {
 
-using Vec3 = std::array<double, 3>;
+using geometry::Vec3;
+using geometry::cross;
+using geometry::dot;
+using geometry::load;
+using geometry::operator-;
 using protocol::DistinctId;
-
-Vec3 load(const geometry::GridField& f, DistinctId id) {
-  const double* p = f.at(id);
-  return {p[0], p[1], p[2]};
-}
-Vec3 sub(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-Vec3 cross(const Vec3& a, const Vec3& b) {
-  return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
-}
 
 // cot of the angle at o in the triangle (a, b, o).
 double cotAt(const Vec3& o, const Vec3& a, const Vec3& b) {
-  const Vec3 u = sub(a, o), v = sub(b, o);
+  const Vec3 u = a - o, v = b - o;
   const Vec3 c = cross(u, v);
   const double s = std::sqrt(dot(c, c));
   if (!(s > 0)) throw std::runtime_error("stiffness: a degenerate triangle has no angles");
@@ -110,7 +106,7 @@ std::vector<double> lumpedMass(const geometry::GridField& positions, double dens
   for (protocol::FaceId f = 0; f < grid.triangleCount(); ++f) {
     const auto t = grid.triangle(f);
     const Vec3 a = load(positions, t[0]);
-    const Vec3 c = cross(sub(load(positions, t[1]), a), sub(load(positions, t[2]), a));
+    const Vec3 c = cross(load(positions, t[1]) - a, load(positions, t[2]) - a);
     const double third = density * 0.5 * std::sqrt(dot(c, c)) / 3.0;
     for (const DistinctId v : t) mass[v] += third;
   }
