@@ -88,11 +88,22 @@ IntegratorSettings parseIntegrator(const json& value, const std::string& path) {
     return readEnum<IntegratorMethod>(field, fieldPath, "method", kMethodNames);
   });
   readOptional(object, "tolerance", integrator.tolerance, readPositive);
+  readOptional(object, "abs_tolerance", integrator.absTolerance, readPositive);
+  readOptional(object, "rel_tolerance", integrator.relTolerance, readPositive);
+  readOptional(object, "min_step", integrator.minStep, readPositive);
+  readOptional(object, "max_step", integrator.maxStep, readPositive);
   readOptional(object, "dt", integrator.dt, readPositive);
   readOptional(object, "stiff", integrator.stiff, [](const json& field, const std::string& fieldPath) {
     return readEnum<StiffnessDetection>(field, fieldPath, "stiffness setting", kStiffNames);
   });
+  readOptional(object, "stiffness_update_steps", integrator.stiffnessUpdateSteps, [](const json& field, const std::string& fieldPath) {
+    return int(detail::readInteger(field, fieldPath, 0, std::numeric_limits<int>::max()));
+  });
   object.finish();
+  if (integrator.minStep > integrator.maxStep) {
+    throw SceneError(object.pathOf("min_step") + ": " + detail::formatNumber(integrator.minStep) + " s is above max_step (" +
+                     detail::formatNumber(integrator.maxStep) + " s)");
+  }
   return integrator;
 }
 
@@ -197,7 +208,12 @@ nlohmann::json toJson(const Scene& scene) {
                      {"foundation", scene.material.foundation}};
   json integrator = {{"method", toString(scene.integrator.method)},
                      {"tolerance", scene.integrator.tolerance},
-                     {"stiff", toString(scene.integrator.stiff)}};
+                     {"min_step", scene.integrator.minStep},
+                     {"max_step", scene.integrator.maxStep},
+                     {"stiff", toString(scene.integrator.stiff)},
+                     {"stiffness_update_steps", scene.integrator.stiffnessUpdateSteps}};
+  if (scene.integrator.absTolerance) integrator["abs_tolerance"] = *scene.integrator.absTolerance;
+  if (scene.integrator.relTolerance) integrator["rel_tolerance"] = *scene.integrator.relTolerance;
   if (scene.integrator.dt) integrator["dt"] = *scene.integrator.dt;
   out["integrator"] = std::move(integrator);
   json pokes = json::array();

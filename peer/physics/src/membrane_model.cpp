@@ -1,5 +1,9 @@
 #include "membrane/physics/membrane_model.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <random>
 #include <stdexcept>
 #include <string>
 
@@ -7,11 +11,18 @@ namespace membrane::physics {
 
 MembraneModel::MembraneModel(const geometry::GridField& rest, const Material& material)
     : material_(material), K_(rest, material.tension) {
-  if (!(material.tension > 0)) throw std::invalid_argument("material.tension must be positive, got " + std::to_string(material.tension));
-  if (!(material.density > 0)) throw std::invalid_argument("material.density must be positive, got " + std::to_string(material.density));
-  if (!(material.damping >= 0)) throw std::invalid_argument("material.damping must not be negative, got " + std::to_string(material.damping));
-  if (!(material.foundation >= 0)) {
-    throw std::invalid_argument("material.foundation must not be negative, got " + std::to_string(material.foundation));
+  if (!(material.tension > 0) || !std::isfinite(material.tension)) {
+    throw std::invalid_argument("material.tension must be positive and finite, got " + std::to_string(material.tension));
+  }
+  if (!(material.density > 0) || !std::isfinite(material.density)) {
+    throw std::invalid_argument("material.density must be positive and finite, got " + std::to_string(material.density));
+  }
+  if (!(material.damping >= 0) || !std::isfinite(material.damping)) {
+    throw std::invalid_argument("material.damping must be finite and not negative, got " + std::to_string(material.damping));
+  }
+  if (!(material.foundation >= 0) || !std::isfinite(material.foundation)) {
+    throw std::invalid_argument("material.foundation must be finite and not negative, got " +
+                                std::to_string(material.foundation));
   }
   const std::vector<double> area = lumpedMass(rest, 1.0);  // a third of the area around each node
   mass_.resize(area.size());
@@ -25,15 +36,81 @@ MembraneModel::MembraneModel(const geometry::GridField& rest, const Material& ma
     foundation_[i] = material.foundation * area[i];
   }
   scratch_.resize(area.size());
+  rebuildOperators();
+}
+
+void MembraneModel::updateStiffness(const geometry::GridField& deformed) {
+  if (deformed.components() != 3 || deformed.grid().distinctNodeCount() != size()) {
+    throw std::invalid_argument("updateStiffness: the deformed surface is not on the model's grid");
+  }
+  K_ = StiffnessStencil(deformed, material_.tension);  // throws before anything changes
+  rebuildOperators();
+}
+
+void MembraneModel::rebuildOperators() {
+  const std::size_t n = size();
+  std::vector<Eigen::Triplet<double>> entries;
+  entries.reserve(7 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto& ring = K_.rings()[i];
+    entries.emplace_back(Eigen::Index(i), Eigen::Index(i), K_.diagonal()[i] + foundation_[i]);
+    for (int k = 0; k < ring.count; ++k) {
+      entries.emplace_back(Eigen::Index(i), Eigen::Index(ring.ids[std::size_t(k)]), K_.offDiagonal()[i][std::size_t(k)]);
+    }
+  }
+  KF_ = Eigen::SparseMatrix<double>(Eigen::Index(n), Eigen::Index(n));
+  KF_.setFromTriplets(entries.begin(), entries.end());
+
+  // w_max^2 of M^-1 (K + F): Gershgorin bounds it; a power iteration on the symmetric
+  // M^-1/2 (K + F) M^-1/2 estimates it from below, 2% is added for what it has not reached.
+  double gershgorin = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    double row = std::abs(K_.diagonal()[i]) + foundation_[i];
+    for (int k = 0; k < K_.rings()[i].count; ++k) row += std::abs(K_.offDiagonal()[i][std::size_t(k)]);
+    gershgorin = std::max(gershgorin, row * inverseMass_[i]);
+  }
+  std::mt19937 random(7);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  std::vector<double> u(n), w(n), z(n);
+  for (auto& value : u) value = uniform(random);
+  double rayleigh = 0;
+  for (int iteration = 0; iteration < 60; ++iteration) {
+    double norm = 0;
+    for (double value : u) norm += value * value;
+    norm = std::sqrt(norm);
+    for (std::size_t i = 0; i < n; ++i) z[i] = u[i] / norm * std::sqrt(inverseMass_[i]);
+    K_.apply(z, w);
+    double next = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      w[i] = (w[i] + foundation_[i] * z[i]) * std::sqrt(inverseMass_[i]);
+      next += w[i] * u[i] / norm;
+    }
+    const bool settled = std::abs(next - rayleigh) <= 1e-4 * next;
+    rayleigh = next;
+    u.swap(w);
+    if (settled) break;
+  }
+  spectrum_.omegaMaxSquared = std::min(gershgorin, 1.02 * rayleigh);
+  spectrum_.zeta = material_.damping / (2 * material_.density);
 }
 
 void MembraneModel::acceleration(std::span<const double> x, std::span<const double> v, std::span<const double> f,
-                                 std::span<double> a) const {
+                                 std::span<double> a, double* energy) const {
   const std::size_t n = size();
   if (x.size() != n || v.size() != n || a.size() != n || (!f.empty() && f.size() != n)) {
     throw std::invalid_argument("acceleration: vectors must have " + std::to_string(n) + " entries");
   }
   K_.apply(x, scratch_);
+  if (energy) {
+    double e = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double elastic = scratch_[i] + foundation_[i] * x[i];  // ((K + F) x)_i
+      e += mass_[i] * v[i] * v[i] + x[i] * elastic;
+      a[i] = inverseMass_[i] * ((f.empty() ? 0.0 : f[i]) - damping_[i] * v[i] - elastic);
+    }
+    *energy = 0.5 * e;
+    return;
+  }
   for (std::size_t i = 0; i < n; ++i) {
     const double force = (f.empty() ? 0.0 : f[i]) - damping_[i] * v[i] - scratch_[i] - foundation_[i] * x[i];
     a[i] = inverseMass_[i] * force;

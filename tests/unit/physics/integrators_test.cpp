@@ -1,4 +1,4 @@
-// Fixed-step integrators against the exact evolution of a discrete mode: an eigenvector of
+// Integrators against the exact evolution of a discrete mode: an eigenvector of
 // K u = lambda M u evolves as a damped oscillator a'' + (b/rho) a' + (lambda + k_f/rho) a = 0,
 // known in closed form, so the error measured is the integrator's alone.
 #include "membrane/physics/integrators.hpp"
@@ -81,8 +81,52 @@ TEST_P(ObservedOrder, MatchesTheory) {
 }
 
 INSTANTIATE_TEST_SUITE_P(FixedStep, ObservedOrder,
-                         ::testing::Values(OrderCase{"rk4", 4.0, 128}, OrderCase{"symplectic_euler", 1.0, 1024}),
+                         ::testing::Values(OrderCase{"rk4", 4.0, 128}, OrderCase{"symplectic_euler", 1.0, 1024},
+                                           OrderCase{"implicit_euler", 1.0, 1024}, OrderCase{"implicit_trapezoid", 2.0, 128}),
                          [](const auto& info) { return std::string(info.param.method); });
+
+// RKF45 propagates its 4th-order solution and controls the 5th-order difference: steps scale
+// as tol^(1/5), so the global error of the 4th-order solution scales as tol^(4/5).
+TEST(Rkf45, ErrorFollowsTolerance) {
+  const Material material{2.0, 0.5, 0.3, 1.5};
+  const geometry::GridField sphere = geometry::spherePositions(3);
+  const MembraneModel model(sphere, material);
+  const Mode mode = discreteMode(sphere, material, 6);
+  const double zeta = material.damping / (2 * material.density);
+  const double w0 = std::sqrt(mode.lambda + material.foundation / material.density);
+  const double T = 0.7 * 2.0 * std::numbers::pi / w0;
+  std::vector<double> errors;
+  for (const double tol : {1e-6, 1e-8, 1e-10, 1e-12}) {
+    Tolerances tolerances;
+    tolerances.absolute = tolerances.relative = tol;
+    auto integrator = makeIntegrator("rkf45", tolerances);
+    State s{std::vector<double>(mode.u.data(), mode.u.data() + mode.u.size()), std::vector<double>(model.size(), 0.0), 0.0};
+    State next;
+    double dt = 1e-3;
+    int accepted = 0, rejected = 0;
+    while (T - s.t > 1e-14) {
+      const double h = std::min(dt, T - s.t);
+      const StepResult r = integrator->attempt(model, s, next, h, {});
+      dt = r.nextDt;
+      if (r.accepted) {
+        std::swap(s, next);
+        ++accepted;
+      } else {
+        ++rejected;
+      }
+    }
+    const double a = amplitude(T, zeta, w0);
+    double worst = 0;
+    for (std::size_t i = 0; i < model.size(); ++i) worst = std::max(worst, std::abs(s.x[i] - a * mode.u[Eigen::Index(i)]));
+    errors.push_back(worst / mode.u.lpNorm<Eigen::Infinity>());
+    std::printf("  tolerance %.0e: error %.3e, %d steps, %d rejected\n", tol, errors.back(), accepted, rejected);
+  }
+  for (std::size_t k = 1; k < errors.size(); ++k) {
+    const double exponent = std::log(errors[k - 1] / errors[k]) / std::log(100.0);
+    std::printf("  error ~ tolerance^%.3f\n", exponent);
+    EXPECT_NEAR(exponent, 0.8, 0.15) << k;
+  }
+}
 
 TEST(MembraneModel, UndampedEnergyStaysBoundedUnderSymplecticEuler) {
   const geometry::GridField sphere = geometry::spherePositions(3);

@@ -107,6 +107,11 @@ TEST(Scene, DefaultsAreFilledIn) {
   EXPECT_EQ(scene.integrator.tolerance, 1e-6);
   EXPECT_EQ(scene.integrator.dt, std::nullopt);
   EXPECT_EQ(scene.integrator.stiff, StiffnessDetection::Auto);
+  EXPECT_EQ(scene.integrator.absolute(), 1e-6);
+  EXPECT_EQ(scene.integrator.relative(), 1e-6);
+  EXPECT_EQ(scene.integrator.minStep, 1e-9);
+  EXPECT_EQ(scene.integrator.maxStep, 0.1);
+  EXPECT_EQ(scene.integrator.stiffnessUpdateSteps, 0);
   EXPECT_TRUE(scene.pokes.empty());
   EXPECT_EQ(scene.peers.expected, 1);
   EXPECT_TRUE(scene.peers.roles.empty());
@@ -121,7 +126,8 @@ TEST(Scene, EveryOptionRoundTrips) {
     "levels": {"physics": 5, "network": 3, "render": 11},
     "subdivision": {"corner": "paper"},
     "material": {"tension": 2.5, "density": 0.25, "damping": 0, "foundation": 3},
-    "integrator": {"method": "implicit_trapezoid", "tolerance": 1e-4, "dt": 0.002, "stiff": "off"},
+    "integrator": {"method": "implicit_trapezoid", "tolerance": 1e-4, "abs_tolerance": 1e-7, "rel_tolerance": 1e-5,
+                   "min_step": 1e-8, "max_step": 0.05, "dt": 0.002, "stiff": "off", "stiffness_update_steps": 10},
     "pokes": [{"level": 7, "face": 65535, "barycentric": [0, 0, 1], "force_n": -1,
                "radius_m": 0, "onset_s": 2, "duration_s": 3}],
     "peers": {"expected": 3, "roles": ["actor", "viewer", "actor"]},
@@ -131,6 +137,9 @@ TEST(Scene, EveryOptionRoundTrips) {
   EXPECT_EQ(scene.integrator.method, IntegratorMethod::ImplicitTrapezoid);
   EXPECT_EQ(scene.integrator.dt, 0.002);
   EXPECT_EQ(scene.integrator.stiff, StiffnessDetection::Off);
+  EXPECT_EQ(scene.integrator.absolute(), 1e-7);
+  EXPECT_EQ(scene.integrator.relative(), 1e-5);
+  EXPECT_EQ(scene.integrator.stiffnessUpdateSteps, 10);
   EXPECT_EQ(scene.peers.roleOf(1), PeerRole::Viewer);
   EXPECT_EQ(scene.levels.render, 11);
   EXPECT_EQ(toJson(scene), full);
@@ -191,6 +200,10 @@ TEST(Scene, CrossFieldRulesTheSchemaCannotExpressAreChecked) {
   j = minimalScene();
   j["peers"] = {{"expected", 3}, {"roles", {"actor", "viewer"}}};
   EXPECT_TRUE(startsWith(sceneError(j), "scene.peers.roles: ")) << sceneError(j);
+
+  j = minimalScene();
+  j["integrator"] = {{"min_step", 0.5}, {"max_step", 0.1}};
+  EXPECT_EQ(sceneError(j), "scene.integrator.min_step: 0.5 s is above max_step (0.1 s)");
 }
 
 // --- the invalid scenes, one fault each ---------------------------------------------------

@@ -8,11 +8,12 @@
 // Every object rejects unknown fields. Defaults (filled in by parseScene):
 //   levels.network = levels.render = levels.physics; subdivision.corner = "zorin";
 //   material: tension 1 N/m, density 1 kg/m^2, damping 0.1, foundation 0 (N/m^3);
-//   integrator: method "rkf45", tolerance 1e-6, no dt, stiff "auto";
+//   integrator: method "rkf45", tolerance 1e-6 (abs_tolerance, rel_tolerance: the same),
+//     min_step 1e-9 s, max_step 0.1 s, no dt, stiff "auto", stiffness_update_steps 0;
 //   pokes: none; peers: expected 1, every peer an actor; observe: false.
 // Beyond the schema, C++ also checks what JSON Schema cannot: each poke's face exists on its
-// level and its barycentric weights sum to 1, and peers.roles, when given, has one role per
-// expected peer.
+// level and its barycentric weights sum to 1, peers.roles, when given, has one role per
+// expected peer, and integrator.min_step <= integrator.max_step.
 
 #include <filesystem>
 #include <optional>
@@ -77,9 +78,16 @@ struct Material {
 
 struct IntegratorSettings {
   IntegratorMethod method = IntegratorMethod::Rkf45;
-  double tolerance = 1e-6;    // > 0, adaptive methods
-  std::optional<double> dt;   // s, > 0, fixed-step methods
+  double tolerance = 1e-6;    // > 0, adaptive methods: both the absolute and relative one...
+  std::optional<double> absTolerance;  // ...unless given apart (m and m/s), > 0
+  std::optional<double> relTolerance;  // > 0
+  double minStep = 1e-9;      // s, adaptive methods, > 0
+  double maxStep = 0.1;       // s, >= min_step
+  std::optional<double> dt;   // s, > 0, fixed-step methods (adaptive ones: the first step)
   StiffnessDetection stiff = StiffnessDetection::Auto;
+  int stiffnessUpdateSteps = 0;  // re-assemble K from the deformed surface every k steps; 0 = never
+  double absolute() const { return absTolerance.value_or(tolerance); }
+  double relative() const { return relTolerance.value_or(tolerance); }
   friend bool operator==(const IntegratorSettings&, const IntegratorSettings&) = default;
 };
 

@@ -1,8 +1,23 @@
 #pragma once
-// Time integrators behind one interface (DESIGN.md, "Physics"). This first part has the
-// fixed-step explicit ones: classical RK4 and symplectic (semi-implicit) Euler; the adaptive
-// RKF45 and the implicit methods come with the rest of the physics issue. Integrators know
-// the model only through MembraneModel::acceleration.
+// Time integrators behind one interface (DESIGN.md, "Physics"), on y = (x, v),
+// y' = (v, M^-1 (-B v - (K + F) x + f)). Integrators know the model only through
+// MembraneModel (its acceleration; the implicit ones also its matrices).
+//
+//   rkf45               Runge-Kutta-Fehlberg 4(5), adaptive: the 4th-order solution is
+//                       propagated (as Fehlberg and the paper do), the 5th-order one only
+//                       estimates the error; steps are accepted when the RMS of
+//                       (y5 - y4) / (abs + rel |y|) is at most 1.
+//   rk4                 classical fourth order, fixed step.
+//   symplectic_euler    v += h a(x, v); x += h v: first order, fixed step, energy bounded.
+//   implicit_euler      backward Euler: (M + hB + h^2 K') v1 = M v0 + h (f - K' x0), fixed step.
+//   implicit_trapezoid  the trapezoidal rule (Newmark's average acceleration), second order,
+//                       A-stable, energy-conserving: (M + h/2 B + h^2/4 K') v1 =
+//                       (M - h/2 B - h^2/4 K') v0 - h K' x0 + h f; fixed step.
+//   implicit_bdf2       variable-step BDF2, second order, L-stable (stiff modes are damped),
+//                       adaptive on the same error norm as rkf45: the stiff method, the one
+//                       "auto" and stiff: auto switch to.
+// K' = K + F. The implicit methods factor their matrix with SparseCholesky, once per step size
+// and K (the symbolic analysis once per pattern), and keep the last few factorisations.
 
 #include <cstddef>
 #include <memory>
@@ -20,20 +35,66 @@ struct State {
   double t = 0;
 };
 
+struct Tolerances {
+  double absolute = 1e-6;  // m (x) and m/s (v)
+  double relative = 1e-6;
+  double minStep = 1e-9;   // s; an adaptive method that would go below it fails (runtime_error)
+  double maxStep = 0.1;    // s
+};
+
+/// What one attempted step did. Fixed-step methods always accept.
+struct StepResult {
+  bool accepted = true;
+  double error = 0;   // the adaptive methods' error norm (accepted when <= 1); 0 for fixed steps
+  double nextDt = 0;  // the step the method proposes next (fixed: the same dt)
+  /// The energy of `from` (model.energy), computed in the same sweep as the first stage, so
+  /// the simulator's blow-up guard costs no extra pass.
+  double startEnergy = 0;
+};
+
 class Integrator {
  public:
   virtual ~Integrator() = default;
   virtual std::string_view name() const = 0;
-  /// Advances state by dt with forces f (empty: none) held over the step.
-  virtual void step(const MembraneModel& model, State& state, double dt, std::span<const double> f = {}) = 0;
-  /// Evaluations of the right-hand side so far.
+  virtual bool adaptive() const { return false; }
+  virtual bool implicit() const { return false; }
+
+  /// Attempts one step of size dt from `from` with forces f (empty: none) held over it, and
+  /// writes the new state to `to` (sized like from; not aliasing it). On rejection `to` is
+  /// unspecified. Double buffering: the simulator keeps the last states for rollback without
+  /// copying them.
+  virtual StepResult attempt(const MembraneModel& model, const State& from, State& to, double dt,
+                             std::span<const double> f) = 0;
+
+  /// Advances state by exactly dt, accepted whatever an adaptive method's estimate says
+  /// (fixed-step use: tests, references).
+  void step(const MembraneModel& model, State& state, double dt, std::span<const double> f = {});
+
+  /// The model's K changed (re-assembled): drop what was computed from it.
+  virtual void modelChanged() {}
+  /// Forget the step history (after a rollback or a change of forces).
+  virtual void restart() {}
+
+  /// The largest step at which the method is stable on every mode of a model with this
+  /// spectrum (MembraneModel::Spectrum); +infinity for the A-stable implicit methods.
+  virtual double stableStep(const MembraneModel::Spectrum& spectrum) const = 0;
+
   std::size_t rhsEvaluations() const { return rhsEvaluations_; }
+  std::size_t factorizations() const { return factorizations_; }
 
  protected:
   std::size_t rhsEvaluations_ = 0;
+  std::size_t factorizations_ = 0;
+
+ private:
+  State scratch_;
 };
 
-/// "rk4" or "symplectic_euler"; invalid_argument naming the value otherwise.
-std::unique_ptr<Integrator> makeIntegrator(std::string_view name);
+/// One of the names above (not "auto", which is the simulator's); invalid_argument naming the
+/// value and listing the names otherwise. The adaptive methods use the tolerances.
+std::unique_ptr<Integrator> makeIntegrator(std::string_view name, const Tolerances& tolerances = {});
+
+/// The names makeIntegrator knows, in the order reports list them.
+std::span<const std::string_view> integratorNames();
 
 }  // namespace membrane::physics

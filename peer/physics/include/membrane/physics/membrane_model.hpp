@@ -7,6 +7,8 @@
 // foundation that bounds the zero mode (uniform inflation) of the pure membrane, f the
 // forces (N). B and F are proportional to M, so K's modes stay the system's modes.
 
+#include <Eigen/SparseCore>
+
 #include <span>
 #include <vector>
 
@@ -34,16 +36,45 @@ class MembraneModel {
   const StiffnessStencil& stiffness() const { return K_; }
 
   /// a = M^-1 (-B v - (K + F) x + f); f may be empty (no forces). One sweep over the stencil.
+  /// With energy non-null, also *energy = energy(x, v), from the same sweep.
   void acceleration(std::span<const double> x, std::span<const double> v, std::span<const double> f,
-                    std::span<double> a) const;
+                    std::span<double> a, double* energy = nullptr) const;
 
   /// Kinetic plus elastic energy: v'Mv/2 + x'(K+F)x/2.
   double energy(std::span<const double> x, std::span<const double> v) const;
 
+  /// Diagonals of B and F (N s/m, N/m per node).
+  const std::vector<double>& dampingDiagonal() const { return damping_; }
+  const std::vector<double>& foundationDiagonal() const { return foundation_; }
+  /// K + F as a sparse matrix (both triangles), built from the stencil: the implicit methods'
+  /// and the mode solver's operator, equal to the sweep's.
+  const Eigen::SparseMatrix<double>& stiffnessMatrix() const { return KF_; }
+
+  /// Re-assembles K from a deformed surface on the same grid (M, B and F stay: mass is
+  /// conserved). runtime_error naming the node for a degenerate triangle; the model is
+  /// unchanged then.
+  void updateStiffness(const geometry::GridField& deformed);
+
+  /// What bounds an explicit method's step. B and F are proportional to M, so the
+  /// first-order system's eigenvalues are -zeta +- sqrt(zeta^2 - w^2) over the eigenvalues w^2
+  /// of M^-1 (K + F), zeta = damping / (2 density): real down to -2 zeta for the overdamped
+  /// modes, of modulus w at angle acos(zeta / w) from the negative real axis for the others.
+  /// w_max^2 comes from a power iteration (its Rayleigh quotient plus 2%), capped by
+  /// Gershgorin's bound.
+  struct Spectrum {
+    double omegaMaxSquared = 0;  // 1/s^2
+    double zeta = 0;             // 1/s
+  };
+  const Spectrum& spectrum() const { return spectrum_; }
+
  private:
+  void rebuildOperators();
+
   Material material_;
   StiffnessStencil K_;
   std::vector<double> mass_, inverseMass_, damping_, foundation_;
+  Eigen::SparseMatrix<double> KF_;
+  Spectrum spectrum_;
   mutable std::vector<double> scratch_;
 };
 

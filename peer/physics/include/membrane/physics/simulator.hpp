@@ -1,0 +1,115 @@
+#pragma once
+// One peer's simulation of the membrane (DESIGN.md, "Physics"): the model, an integrator, the
+// pokes, and what keeps a run honest:
+// - guards: after every step x and v are checked for NaN and infinity, and the energy against
+//   the physical bound E(t) <= E(t0) + W(t) (W the work done by the pokes; damping only takes
+//   energy away): more than kBlowUpFactor times that bound is a blow-up. Either stops the run
+//   with step, time and node, and rolls the state back to the last good step. Never silent.
+// - stiffness: RKF45 estimates the largest |eigenvalue| rho of the first-order system once per
+//   K; when its accepted steps sit at its stability boundary (h rho within 1/2 of it) for
+//   kStiffSteps steps in a row, the step is bound by stability, not accuracy. With stiff:
+//   auto (or the method "auto") the simulator then switches to implicit_bdf2 (L-stable,
+//   adaptive) and logs why; "auto" also switches when a guard fires, after rolling back, and
+//   when RKF45's step falls below min_step.
+// - K re-assembly every k steps from the deformed surface (rest + x along the rest normal).
+// - steps end exactly where a poke starts or stops (its force is a square pulse).
+
+#include <cstddef>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "membrane/geometry/grid_field.hpp"
+#include "membrane/physics/integrators.hpp"
+#include "membrane/physics/membrane_model.hpp"
+#include "membrane/physics/poke_loads.hpp"
+
+namespace membrane::physics {
+
+inline constexpr double kBlowUpFactor = 10;
+inline constexpr int kStiffSteps = 15;
+
+struct SimulationSettings {
+  std::string method = "rkf45";  // integratorNames() or "auto"
+  Tolerances tolerances{};       // adaptive methods (rkf45, implicit_bdf2, auto)
+  std::optional<double> dt;      // s: the step of fixed-step methods; the first step of adaptive ones.
+                                 // Absent: explicit fixed-step methods take 0.8 of their stability
+                                 // limit, the implicit ones 1e-2 s, adaptive ones start at 1e-3 s.
+  bool stiffAuto = true;         // switch rkf45 to implicit_bdf2 when stiffness is detected
+  int stiffnessUpdateSteps = 0;  // re-assemble K from the deformed surface every k steps; 0 = never
+};
+
+enum class RunOutcome {
+  Completed,         // reached the requested time
+  UnstableDetected,  // a guard fired; state rolled back to the last good step
+  BudgetExhausted,   // the step budget ran out first
+};
+std::string_view toString(RunOutcome outcome);
+
+struct RunReport {
+  RunOutcome outcome = RunOutcome::Completed;
+  std::string message;    // for UnstableDetected: what, step, time, node
+  std::size_t steps = 0;  // accepted steps in this call
+};
+
+struct SimulationStats {
+  std::size_t acceptedSteps = 0, rejectedSteps = 0, rhsEvaluations = 0, factorizations = 0, stiffnessAssemblies = 1;
+  double smallestStep = std::numeric_limits<double>::infinity(), largestStep = 0;
+  std::optional<double> switchedAt;  // simulated time of the switch to the implicit method
+};
+
+class Simulator {
+ public:
+  /// invalid_argument for a bad method name, setting, material or poke (naming it).
+  Simulator(const geometry::GridField& rest, const Material& material, SimulationSettings settings,
+            std::span<const protocol::Poke> pokes = {});
+  ~Simulator();
+
+  /// Advances to simulated time t (>= now), taking at most stepBudget more accepted steps.
+  RunReport advanceTo(double t, std::size_t stepBudget = std::numeric_limits<std::size_t>::max());
+
+  const State& state() const { return state_; }
+  /// Replaces the state (x, v of size() entries, finite); invalid_argument otherwise.
+  void setState(State state);
+  void addPoke(const protocol::Poke& poke) { loads_.add(poke); }
+
+  std::size_t size() const { return model_.size(); }
+  const MembraneModel& model() const { return model_; }
+  const SimulationStats& stats() const { return stats_; }
+  std::string_view method() const;  // the integrator running now (after a switch: the implicit one)
+  double energy() const { return model_.energy(state_.x, state_.v); }
+  /// rest + x along the rest normals, duplicates in sync.
+  geometry::GridField deformed() const;
+
+  /// Receives one line per event worth a log line (switches, re-assemblies, guard stops).
+  std::function<void(const std::string&)> log;
+
+ private:
+  void switchToImplicit(const std::string& why);
+  /// The guard: nullopt when `energy` (of s) is within kBlowUpFactor of the bound, else what
+  /// is wrong and where.
+  std::optional<std::string> checkEnergy(double energy, const State& s) const;
+
+  geometry::GridField rest_, normals_;
+  SimulationSettings settings_;
+  MembraneModel model_;
+  PokeLoads loads_;
+  std::unique_ptr<Integrator> integrator_;
+  State state_, previous_, next_;  // now, before the last accepted step, being computed
+  SimulationStats stats_;
+  bool started_ = false;
+  std::size_t retiredRhs_ = 0, retiredFactorizations_ = 0;  // of the integrators switched from
+  double dt_ = 0;               // the next step
+  double lastStep_ = 0;
+  double stableStep_ = 0;       // the integrator's stability limit for the model
+  double energyBound_ = 0;      // E(t0) + W since the last K assembly
+  double peakBound_ = 0;        // its largest value: the guard's reference
+  int stiffRun_ = 0;            // consecutive stability-bound steps
+  std::size_t stepsSinceAssembly_ = 0;
+  std::vector<double> f_;
+};
+
+}  // namespace membrane::physics

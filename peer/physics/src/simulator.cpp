@@ -1,0 +1,267 @@
+#include "membrane/physics/simulator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+#include <string>
+
+#include "membrane/geometry/surface.hpp"
+
+namespace membrane::physics {
+namespace {
+
+std::string seconds(double t) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.6g s", t);
+  return buffer;
+}
+
+std::string number(double value) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.4g", value);
+  return buffer;
+}
+
+std::string nodeName(const protocol::TetraGrid& grid, std::size_t id) {
+  const auto node = grid.canonicalNode(protocol::DistinctId(id));
+  return "node " + std::to_string(id) + " (grid " + std::to_string(node.r) + ", " + std::to_string(node.c) + ")";
+}
+
+}  // namespace
+
+std::string_view toString(RunOutcome outcome) {
+  switch (outcome) {
+    case RunOutcome::Completed: return "completed";
+    case RunOutcome::UnstableDetected: return "unstable_detected";
+    case RunOutcome::BudgetExhausted: return "budget_exhausted";
+  }
+  return "?";
+}
+
+Simulator::Simulator(const geometry::GridField& rest, const Material& material, SimulationSettings settings,
+                     std::span<const protocol::Poke> pokes)
+    : rest_(rest),
+      normals_(geometry::vertexNormals(rest)),
+      settings_(std::move(settings)),
+      model_(rest, material),
+      loads_(rest, pokes) {
+  if (settings_.dt && !(*settings_.dt > 0 && std::isfinite(*settings_.dt))) {
+    throw std::invalid_argument("integrator.dt must be positive and finite, got " + number(*settings_.dt));
+  }
+  if (settings_.stiffnessUpdateSteps < 0) {
+    throw std::invalid_argument("integrator.stiffness_update_steps must be >= 0, got " +
+                                std::to_string(settings_.stiffnessUpdateSteps));
+  }
+  const bool isAuto = settings_.method == "auto";
+  integrator_ = makeIntegrator(isAuto ? "rkf45" : settings_.method, settings_.tolerances);
+  const std::size_t n = model_.size();
+  state_ = {std::vector<double>(n, 0.0), std::vector<double>(n, 0.0), 0.0};
+  f_.assign(n, 0.0);
+  if (settings_.dt) {
+    dt_ = *settings_.dt;
+  } else if (integrator_->adaptive()) {
+    dt_ = std::min(settings_.tolerances.maxStep, 1e-3);
+  } else if (integrator_->implicit()) {
+    dt_ = 1e-2;
+  } else {
+    dt_ = 0.8 * integrator_->stableStep(model_.spectrum());
+  }
+  stableStep_ = integrator_->stableStep(model_.spectrum());
+}
+
+Simulator::~Simulator() = default;
+
+std::string_view Simulator::method() const { return integrator_->name(); }
+
+void Simulator::setState(State state) {
+  if (state.x.size() != size() || state.v.size() != size()) {
+    throw std::invalid_argument("setState: x and v need " + std::to_string(size()) + " entries");
+  }
+  for (std::size_t i = 0; i < size(); ++i) {
+    if (!std::isfinite(state.x[i]) || !std::isfinite(state.v[i])) {
+      throw std::invalid_argument("setState: x or v is not finite at " + nodeName(rest_.grid(), i));
+    }
+  }
+  if (!std::isfinite(state.t)) throw std::invalid_argument("setState: t is not finite");
+  state_ = std::move(state);
+  integrator_->restart();
+  energyBound_ = peakBound_ = energy();
+}
+
+geometry::GridField Simulator::deformed() const {
+  geometry::GridField out = rest_;
+  const auto& grid = rest_.grid();
+  for (std::size_t index = 0; index < grid.gridNodeCount(); ++index) {
+    const auto node = grid.node(index);
+    const double x = state_.x[grid.distinctId(node)];
+    double* p = out.at(node);
+    const double* normal = normals_.at(node);
+    for (int k = 0; k < 3; ++k) p[k] += x * normal[k];
+  }
+  return out;
+}
+
+void Simulator::switchToImplicit(const std::string& why) {
+  const double h = dt_;
+  retiredRhs_ += integrator_->rhsEvaluations();
+  retiredFactorizations_ += integrator_->factorizations();
+  integrator_ = makeIntegrator("implicit_bdf2", settings_.tolerances);
+  stableStep_ = integrator_->stableStep(model_.spectrum());
+  stats_.switchedAt = state_.t;
+  stiffRun_ = 0;
+  if (log) log("t = " + seconds(state_.t) + ": " + why + "; switching to implicit_bdf2 (first step " + seconds(h) + ")");
+}
+
+std::optional<std::string> Simulator::checkEnergy(double energy, const State& s) const {
+  const double limit = kBlowUpFactor * peakBound_;
+  if (energy <= limit || (limit == 0 && energy == 0)) return std::nullopt;
+  // Name the node: the first non-finite one, or the largest displacement.
+  std::size_t worst = 0;
+  for (std::size_t i = 0; i < s.x.size(); ++i) {
+    if (!std::isfinite(s.x[i]) || !std::isfinite(s.v[i])) {
+      return "x or v is not finite at " + nodeName(rest_.grid(), i);
+    }
+    if (std::abs(s.x[i]) > std::abs(s.x[worst])) worst = i;
+  }
+  if (!std::isfinite(energy)) return "the energy is not finite";
+  return "the energy " + number(energy) + " J exceeds " + number(kBlowUpFactor) + " x its bound " + number(peakBound_) +
+         " J (initial energy plus the pokes' work); largest |x| " + number(std::abs(s.x[worst])) + " m at " +
+         nodeName(rest_.grid(), worst);
+}
+
+RunReport Simulator::advanceTo(double t, std::size_t stepBudget) {
+  if (!std::isfinite(t) || t < state_.t) {
+    throw std::invalid_argument("advanceTo: " + number(t) + " s is not a finite time at or after now (" + seconds(state_.t) + ")");
+  }
+  RunReport report;
+  const bool isAuto = settings_.method == "auto";
+  const bool watchStiffness = isAuto || settings_.stiffAuto;
+  if (!started_) {
+    energyBound_ = peakBound_ = energy();
+    started_ = true;
+  }
+  previous_ = state_;
+  bool havePrevious = false;  // previous_ holds the state before the last accepted step
+  double previousWork = 0;
+  const double end = t;
+
+  // Rolls back to the state before the step that produced an over-energetic state.
+  auto rollBack = [&](const std::string& what, std::size_t stepNumber) {
+    const State& bad = state_;
+    const double badTime = bad.t;
+    if (havePrevious) {
+      std::swap(state_, previous_);
+      energyBound_ -= previousWork;
+    }
+    integrator_->restart();
+    return what + " at step " + std::to_string(stepNumber) + ", t = " + seconds(badTime) + " (" +
+           std::string(integrator_->name()) + ", dt " + seconds(lastStep_) + "); rolled back to t = " + seconds(state_.t);
+  };
+
+  while (end - state_.t > 1e-12 * std::max(1.0, std::abs(end))) {
+    if (report.steps >= stepBudget) {
+      report.outcome = RunOutcome::BudgetExhausted;
+      report.message = "step budget of " + std::to_string(stepBudget) + " spent at t = " + seconds(state_.t);
+      return report;
+    }
+    // Forces are constant until the next poke starts or stops.
+    const double now = state_.t;
+    const bool forced = loads_.forcesAt(now, f_);
+    double windowEnd = end;
+    if (const auto change = loads_.nextChange(now)) windowEnd = std::min(windowEnd, *change);
+    double h = dt_;
+    if (integrator_->adaptive()) h = std::min(h, settings_.tolerances.maxStep);
+    bool shortened = false;
+    if (windowEnd - now <= h * 1.01) {  // stretch or shorten the step to land on the window's end
+      h = windowEnd - now;
+      shortened = h < dt_;
+
+    }
+    const StepResult result = integrator_->attempt(model_, state_, next_, h, forced ? std::span<const double>(f_) : std::span<const double>{});
+    lastStep_ = h;
+    stats_.rhsEvaluations = retiredRhs_ + integrator_->rhsEvaluations();
+    stats_.factorizations = retiredFactorizations_ + integrator_->factorizations();
+    // The energy of the state this step started from: the guard on the last accepted step.
+    if (auto fault = checkEnergy(result.startEnergy, state_)) {
+      const std::string message = rollBack(*fault, stats_.acceptedSteps);
+      if (isAuto && !integrator_->implicit()) {
+        switchToImplicit("guard: " + message);
+        continue;
+      }
+      report.outcome = RunOutcome::UnstableDetected;
+      report.message = message;
+      if (log) log("t = " + seconds(state_.t) + ": " + message);
+      return report;
+    }
+    if (!result.accepted) {
+      ++stats_.rejectedSteps;
+      dt_ = result.nextDt;
+      if (dt_ < settings_.tolerances.minStep) {
+        const std::string message = "step size " + seconds(dt_) + " fell below min_step " + seconds(settings_.tolerances.minStep) +
+                                    " at t = " + seconds(state_.t) + " (" + std::string(integrator_->name()) + ")";
+        if (isAuto && !integrator_->implicit()) {
+          switchToImplicit(message);
+          dt_ = settings_.tolerances.minStep * 1e3;
+          continue;
+        }
+        report.outcome = RunOutcome::UnstableDetected;
+        report.message = message;
+        if (log) log(message);
+        return report;
+      }
+      continue;
+    }
+    // Accepted: rotate the buffers (previous <- state <- next) without copying.
+    double work = 0;
+    if (forced) {
+      for (std::size_t i = 0; i < size(); ++i) work += f_[i] * (next_.x[i] - state_.x[i]);
+    }
+    std::swap(previous_, state_);
+    std::swap(state_, next_);
+    havePrevious = true;
+    previousWork = work;
+    energyBound_ += work;
+    peakBound_ = std::max(peakBound_, energyBound_);
+    ++report.steps;
+    ++stats_.acceptedSteps;
+    stats_.smallestStep = std::min(stats_.smallestStep, h);
+    stats_.largestStep = std::max(stats_.largestStep, h);
+    if (integrator_->adaptive()) {
+      // A step shortened to meet a window's end keeps the proposed size's ladder.
+      dt_ = shortened ? std::min(dt_ * result.nextDt / h, settings_.tolerances.maxStep) : result.nextDt;
+    }
+
+    // Stiffness: RKF45's accepted steps at its stability boundary, kStiffSteps in a row.
+    if (watchStiffness && integrator_->name() == "rkf45" && !shortened) {
+      stiffRun_ = h >= 0.5 * stableStep_ ? stiffRun_ + 1 : 0;
+      if (stiffRun_ >= kStiffSteps) {
+        switchToImplicit("rkf45's step " + seconds(h) + " has stayed within a factor 2 of its stability limit " +
+                         seconds(stableStep_) + " (w_max " + number(std::sqrt(model_.spectrum().omegaMaxSquared)) +
+                         " rad/s) for " + std::to_string(kStiffSteps) + " steps: bound by stability, not accuracy");
+      }
+    }
+
+    if (settings_.stiffnessUpdateSteps > 0 && ++stepsSinceAssembly_ >= std::size_t(settings_.stiffnessUpdateSteps)) {
+      stepsSinceAssembly_ = 0;
+      model_.updateStiffness(deformed());
+      integrator_->modelChanged();
+      stableStep_ = integrator_->stableStep(model_.spectrum());
+      ++stats_.stiffnessAssemblies;
+      energyBound_ = peakBound_ = energy();  // a new K, a new energy: the bound starts again
+      havePrevious = false;
+    }
+  }
+  // The last state's energy, which no later step has checked.
+  if (auto fault = checkEnergy(energy(), state_)) {
+    const std::string message = rollBack(*fault, stats_.acceptedSteps);
+    report.outcome = RunOutcome::UnstableDetected;
+    report.message = message;
+    if (log) log("t = " + seconds(state_.t) + ": " + message);
+    return report;
+  }
+  state_.t = end;  // exactly, not within rounding
+  return report;
+}
+
+}  // namespace membrane::physics

@@ -1,0 +1,190 @@
+// The simulator: guards and rollback, the switch to the implicit method, pokes (checked by
+// the momentum they impart, a conservation law: K's rows sum to zero), energy behaviour,
+// K re-assembly and budgets.
+#include "membrane/physics/simulator.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numeric>
+#include <string>
+
+#include "membrane/geometry/sphere.hpp"
+
+namespace membrane::physics {
+namespace {
+
+double momentum(const Simulator& sim) {
+  double p = 0;
+  for (std::size_t i = 0; i < sim.size(); ++i) p += sim.model().mass()[i] * sim.state().v[i];
+  return p;
+}
+
+protocol::Poke poke(double force, double radius, double onset, double duration) {
+  protocol::Poke p;
+  p.level = 3;
+  p.face = 77;
+  p.barycentric = {0.2, 0.3, 0.5};
+  p.forceNewtons = force;
+  p.radius = radius;
+  p.onsetSeconds = onset;
+  p.durationSeconds = duration;
+  return p;
+}
+
+// A smooth start: x = a bump, v = 0.
+State bump(const Simulator& sim, double amplitude) {
+  State s{std::vector<double>(sim.size()), std::vector<double>(sim.size(), 0.0), 0.0};
+  const auto& grid = sim.model().stiffness().rings();
+  (void)grid;
+  for (std::size_t i = 0; i < sim.size(); ++i) s.x[i] = amplitude * std::sin(0.01 * double(i));
+  return s;
+}
+
+class EveryMethod : public ::testing::TestWithParam<const char*> {};
+
+// With no damping and no foundation, only the pokes change sum_i m_i v_i: a 2 N poke for
+// 0.25 s leaves momentum 0.5 N s. One-step methods get it exactly (their steps end where the
+// force jumps); BDF2 reaches back across the jump, so it is exact only to its accuracy.
+TEST_P(EveryMethod, PokeImpartsItsImpulse) {
+  SimulationSettings settings;
+  settings.method = GetParam();
+  settings.tolerances.absolute = settings.tolerances.relative = 1e-8;
+  if (settings.method == "rk4" || settings.method == "symplectic_euler" || settings.method == "implicit_euler") settings.dt = 2e-3;
+  const protocol::Poke p = poke(2.0, 0.3, 0.1, 0.25);
+  Simulator sim(geometry::spherePositions(4), {1.0, 1.0, 0.0, 0.0}, settings, std::span(&p, 1));
+  const RunReport r = sim.advanceTo(0.5);
+  ASSERT_EQ(r.outcome, RunOutcome::Completed) << r.message;
+  EXPECT_DOUBLE_EQ(sim.state().t, 0.5);
+  EXPECT_NEAR(momentum(sim), 0.5, settings.method == "implicit_bdf2" ? 1e-5 : 1e-9) << sim.method();
+  EXPECT_GT(r.steps, 10u);
+}
+
+// Damped, unforced: the energy never rises, step after step (implicit methods, RKF45).
+TEST_P(EveryMethod, DampedEnergyNeverRises) {
+  SimulationSettings settings;
+  settings.method = GetParam();
+  if (settings.method == "symplectic_euler") GTEST_SKIP() << "symplectic Euler keeps a modified energy, not this one";
+  if (settings.method != "implicit_bdf2" && settings.method != "rkf45" && settings.method != "auto") settings.dt = 2e-3;
+  Simulator sim(geometry::spherePositions(4), {1.0, 1.0, 0.5, 0.2}, settings);
+  sim.setState(bump(sim, 0.01));
+  double e = sim.energy();
+  const double e0 = e;
+  for (int k = 1; k <= 40; ++k) {
+    ASSERT_EQ(sim.advanceTo(0.05 * k).outcome, RunOutcome::Completed);
+    const double next = sim.energy();
+    EXPECT_LE(next, e * (1 + 1e-12)) << sim.method() << " at t = " << sim.state().t;
+    e = next;
+  }
+  EXPECT_LT(e, 0.9 * e0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Methods, EveryMethod,
+                         ::testing::Values("rkf45", "rk4", "symplectic_euler", "implicit_euler", "implicit_trapezoid", "implicit_bdf2", "auto"));
+
+// Undamped: the trapezoidal rule conserves the energy to rounding; RKF45's 4th-order formula
+// lets it grow slightly (expected: its region misses the imaginary axis), reported here.
+TEST(Simulator, UndampedEnergy) {
+  for (const char* method : {"implicit_trapezoid", "rkf45"}) {
+    SimulationSettings settings;
+    settings.method = method;
+    settings.stiffAuto = false;
+    if (std::string(method) == "implicit_trapezoid") settings.dt = 0.01;
+    settings.tolerances.absolute = settings.tolerances.relative = 1e-6;
+    Simulator sim(geometry::spherePositions(4), {1.0, 1.0, 0.0, 0.2}, settings);
+    sim.setState(bump(sim, 0.01));
+    const double e0 = sim.energy();
+    ASSERT_EQ(sim.advanceTo(5.0).outcome, RunOutcome::Completed);
+    const double drift = sim.energy() / e0 - 1;
+    std::printf("  %s: energy drift over 5 s %.3e (%zu steps)\n", method, drift, sim.stats().acceptedSteps);
+    if (std::string(method) == "implicit_trapezoid") EXPECT_LT(std::abs(drift), 1e-10);
+    else EXPECT_LT(std::abs(drift), 1e-2);
+  }
+}
+
+// A fixed explicit step above the stability limit: the guard stops the run, names the step,
+// time and node, and rolls back to a state within the energy bound.
+TEST(Simulator, GuardStopsAnUnstableRunAndRollsBack) {
+  for (const char* method : {"rk4", "symplectic_euler"}) {
+    SimulationSettings probe;
+    probe.method = method;
+    Simulator reference(geometry::spherePositions(4), {1.0, 1.0, 0.0, 0.0}, probe);
+    const double limit = makeIntegrator(method)->stableStep(reference.model().spectrum());
+    SimulationSettings settings = probe;
+    settings.dt = 1.5 * limit;
+    Simulator sim(geometry::spherePositions(4), {1.0, 1.0, 0.0, 0.0}, settings);
+    sim.setState(bump(sim, 0.01));
+    const double e0 = sim.energy();
+    std::string logged;
+    sim.log = [&](const std::string& line) { logged += line; };
+    const RunReport r = sim.advanceTo(20.0);
+    ASSERT_EQ(r.outcome, RunOutcome::UnstableDetected) << method;
+    EXPECT_NE(r.message.find("at step"), std::string::npos) << r.message;
+    EXPECT_NE(r.message.find("node"), std::string::npos) << r.message;
+    EXPECT_NE(r.message.find("rolled back"), std::string::npos) << r.message;
+    EXPECT_FALSE(logged.empty());
+    EXPECT_LE(sim.energy(), kBlowUpFactor * e0 * (1 + 1e-12)) << method;
+    for (double x : sim.state().x) ASSERT_TRUE(std::isfinite(x));
+    std::printf("  %s at 1.5x its limit %.3e s: %s\n", method, limit, r.message.c_str());
+  }
+}
+
+// Stiff: tension 1e4 makes w_max ~ 1e4 rad/s at level 4. RKF45 with stiff: auto notices and
+// switches to the implicit trapezoid; with "auto" a guard stop also switches.
+TEST(Simulator, SwitchesToImplicitWhenStiff) {
+  const protocol::Poke p = poke(1.0, 0.3, 0.0, 0.5);
+  SimulationSettings settings;
+  settings.method = "rkf45";
+  settings.tolerances.absolute = settings.tolerances.relative = 1e-4;
+  Simulator sim(geometry::spherePositions(4), {1e4, 1.0, 0.1, 0.0}, settings, std::span(&p, 1));
+  std::string logged;
+  sim.log = [&](const std::string& line) { logged += line + "\n"; };
+  const RunReport r = sim.advanceTo(1.0);
+  ASSERT_EQ(r.outcome, RunOutcome::Completed) << r.message;
+  ASSERT_TRUE(sim.stats().switchedAt.has_value());
+  EXPECT_EQ(sim.method(), "implicit_bdf2");
+  EXPECT_NE(logged.find("stability"), std::string::npos) << logged;
+  std::printf("  %s  %zu steps, %zu rejected, %zu factorisations\n", logged.c_str(), sim.stats().acceptedSteps,
+              sim.stats().rejectedSteps, sim.stats().factorizations);
+
+  settings.stiffAuto = false;
+  Simulator plain(geometry::spherePositions(4), {1e4, 1.0, 0.1, 0.0}, settings, std::span(&p, 1));
+  const RunReport budget = plain.advanceTo(1.0, sim.stats().acceptedSteps);
+  EXPECT_EQ(budget.outcome, RunOutcome::BudgetExhausted);
+  EXPECT_FALSE(plain.stats().switchedAt.has_value());
+}
+
+TEST(Simulator, ReassemblesStiffness) {
+  const protocol::Poke p = poke(5.0, 0.4, 0.0, 0.3);
+  SimulationSettings settings;
+  settings.method = "implicit_trapezoid";
+  settings.dt = 0.01;
+  settings.stiffnessUpdateSteps = 5;
+  Simulator sim(geometry::spherePositions(4), {1.0, 1.0, 0.5, 1.0}, settings, std::span(&p, 1));
+  ASSERT_EQ(sim.advanceTo(0.5).outcome, RunOutcome::Completed);
+  EXPECT_EQ(sim.stats().stiffnessAssemblies, 1u + 50u / 5u);
+  // The deformed surface moved where the poke pushed.
+  double largest = 0;
+  for (double x : sim.state().x) largest = std::max(largest, std::abs(x));
+  EXPECT_GT(largest, 1e-3);
+}
+
+TEST(Simulator, RejectsBadInput) {
+  const auto sphere = geometry::spherePositions(3);
+  SimulationSettings settings;
+  settings.method = "rk45";
+  EXPECT_THROW(Simulator(sphere, {}, settings), std::invalid_argument);
+  settings.method = "rk4";
+  settings.dt = -1;
+  EXPECT_THROW(Simulator(sphere, {}, settings), std::invalid_argument);
+  settings.dt = 1e-3;
+  Simulator sim(sphere, {}, settings);
+  State bad{std::vector<double>(sim.size(), 0.0), std::vector<double>(sim.size(), 0.0), 0.0};
+  bad.x[5] = std::nan("");
+  EXPECT_THROW(sim.setState(bad), std::invalid_argument);
+  EXPECT_THROW(sim.advanceTo(-1.0), std::invalid_argument);
+  EXPECT_THROW(sim.advanceTo(std::nan("")), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace membrane::physics
