@@ -14,9 +14,9 @@ using detail::ObjectReader;
 using nlohmann::json;
 
 constexpr std::array<std::string_view, 2> kCornerNames = {"zorin", "paper"};
-constexpr std::array<std::string_view, 6> kMethodNames = {"rkf45",         "rk4",
+constexpr std::array<std::string_view, 7> kMethodNames = {"rkf45",         "rk4",
                                                           "symplectic_euler", "implicit_euler",
-                                                          "implicit_trapezoid", "auto"};
+                                                          "implicit_trapezoid", "implicit_bdf2", "auto"};
 constexpr std::array<std::string_view, 2> kStiffNames = {"auto", "off"};
 constexpr std::array<std::string_view, 2> kRoleNames = {"actor", "viewer"};
 
@@ -44,7 +44,15 @@ SceneGeometry parseGeometry(const json& value, const std::string& path) {
   SceneGeometry geometry;
   geometry.source = detail::readString(object.required("source"), object.pathOf("source"), false);
   geometry.level = readLevel(object.required("level"), object.pathOf("level"));
+  readOptional(object, "sphere_base_level", geometry.sphereBaseLevel, readLevel);
   object.finish();
+  if (geometry.sphereBaseLevel && !geometry.isSphere()) {
+    throw SceneError(object.pathOf("sphere_base_level") + ": only for the source \"sphere\", not \"" + geometry.source + "\"");
+  }
+  if (geometry.sphereBaseLevel && *geometry.sphereBaseLevel > geometry.level) {
+    throw SceneError(object.pathOf("sphere_base_level") + ": " + std::to_string(*geometry.sphereBaseLevel) +
+                     " is above geometry.level (" + std::to_string(geometry.level) + ")");
+  }
   return geometry;
 }
 
@@ -199,6 +207,7 @@ nlohmann::json toJson(const Scene& scene) {
   out["name"] = scene.name;
   if (scene.description) out["description"] = *scene.description;
   out["geometry"] = {{"source", scene.geometry.source}, {"level", scene.geometry.level}};
+  if (scene.geometry.sphereBaseLevel) out["geometry"]["sphere_base_level"] = *scene.geometry.sphereBaseLevel;
   out["levels"] = {
       {"physics", scene.levels.physics}, {"network", scene.levels.network}, {"render", scene.levels.render}};
   out["subdivision"] = {{"corner", toString(scene.subdivision.corner)}};

@@ -1,6 +1,10 @@
 #include "membrane/geometry/sphere.hpp"
 
+#include "membrane/geometry/butterfly.hpp"
+
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 namespace membrane::geometry {
 namespace {
@@ -52,8 +56,9 @@ GridField tetrahedronPositions(int level) {
   return field;
 }
 
-GridField spherePositions(int level) {
-  GridField field = tetrahedronPositions(level);
+namespace {
+
+void projectOntoSphere(GridField& field) {
   const auto& grid = field.grid();
   for (int r = 0; r <= grid.n(); ++r) {
     for (int c = 0; c < 2 * grid.n(); ++c) {
@@ -64,6 +69,26 @@ GridField spherePositions(int level) {
     }
   }
   field.syncDuplicates();
+}
+
+}  // namespace
+
+GridField spherePositions(int level) {
+  GridField field = tetrahedronPositions(level);
+  projectOntoSphere(field);
+  return field;
+}
+
+GridField subdividedSpherePositions(int level, int baseLevel) {
+  if (baseLevel < protocol::kMinLevel || baseLevel > level || level > protocol::kMaxLevel) {
+    throw std::invalid_argument("subdividedSpherePositions: need 1 <= base level (" + std::to_string(baseLevel) +
+                                ") <= level (" + std::to_string(level) + ") <= " + std::to_string(protocol::kMaxLevel));
+  }
+  GridField field = spherePositions(baseLevel);
+  for (int l = baseLevel; l < level; ++l) {
+    field = subdivide(field, CornerRule::Zorin);
+    projectOntoSphere(field);
+  }
   return field;
 }
 

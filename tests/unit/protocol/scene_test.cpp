@@ -154,6 +154,7 @@ TEST(Scene, EveryIntegratorMethodIsSpelledAsInTheSchema) {
       {"symplectic_euler", IntegratorMethod::SymplecticEuler},
       {"implicit_euler", IntegratorMethod::ImplicitEuler},
       {"implicit_trapezoid", IntegratorMethod::ImplicitTrapezoid},
+      {"implicit_bdf2", IntegratorMethod::ImplicitBdf2},
       {"auto", IntegratorMethod::Auto}};
   for (const auto& [name, method] : methods) {
     json j = minimalScene();
@@ -174,7 +175,7 @@ TEST(Scene, MessagesNameTheFieldAndTheValue) {
   j["integrator"] = {{"method", "rk5"}};
   EXPECT_EQ(sceneError(j),
             "scene.integrator.method: unknown method \"rk5\" (one of rkf45, rk4, symplectic_euler, "
-            "implicit_euler, implicit_trapezoid, auto)");
+            "implicit_euler, implicit_trapezoid, implicit_bdf2, auto)");
 
   j = minimalScene();
   j["material"] = {{"bogus", 1}};
@@ -200,6 +201,10 @@ TEST(Scene, CrossFieldRulesTheSchemaCannotExpressAreChecked) {
   j = minimalScene();
   j["peers"] = {{"expected", 3}, {"roles", {"actor", "viewer"}}};
   EXPECT_TRUE(startsWith(sceneError(j), "scene.peers.roles: ")) << sceneError(j);
+
+  j = minimalScene();
+  j["geometry"]["sphere_base_level"] = j["geometry"]["level"].get<int>() + 1;
+  EXPECT_TRUE(startsWith(sceneError(j), "scene.geometry.sphere_base_level: ")) << sceneError(j);
 
   j = minimalScene();
   j["integrator"] = {{"min_step", 0.5}, {"max_step", 0.1}};

@@ -36,7 +36,7 @@ class SceneError : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
-enum class IntegratorMethod { Rkf45, Rk4, SymplecticEuler, ImplicitEuler, ImplicitTrapezoid, Auto };
+enum class IntegratorMethod { Rkf45, Rk4, SymplecticEuler, ImplicitEuler, ImplicitTrapezoid, ImplicitBdf2, Auto };
 /// Whether the integrator watches for stiffness and switches to an implicit method.
 enum class StiffnessDetection { Auto, Off };
 enum class PeerRole { Actor, Viewer };
@@ -52,6 +52,10 @@ struct SceneGeometry {
   /// "sphere", or the path of a mesh or .mgrid file relative to the scene file.
   std::string source;
   int level = 0;  // the level the geometry is built or re-meshed at
+  /// The sphere only: absent, central projection at `level`; else central projection at this
+  /// level, then subdivided with every node projected back onto the sphere after each level
+  /// (1 <= sphere_base_level <= level).
+  std::optional<int> sphereBaseLevel;
   bool isSphere() const { return source == kSphereSource; }
   friend bool operator==(const SceneGeometry&, const SceneGeometry&) = default;
 };

@@ -17,5 +17,11 @@ std::array<std::array<double, 3>, 4> tetrahedronCorners();
 GridField tetrahedronPositions(int level);
 /// The same, centrally projected onto the unit sphere. Duplicates equal bit for bit.
 GridField spherePositions(int level);
+/// The unit sphere built as the paper's peers refine it: central projection at baseLevel, then
+/// butterfly subdivision (Zorin's corner rule) with every node projected back onto the sphere
+/// after each level, up to level. Its triangles are more even than the central projection's
+/// (the largest frequency of the membrane on it is lower). invalid_argument unless
+/// 1 <= baseLevel <= level <= kMaxLevel.
+GridField subdividedSpherePositions(int level, int baseLevel = 2);
 
 }  // namespace membrane::geometry
