@@ -41,3 +41,23 @@ double GridField::maxDuplicateMismatch() const {
 }
 
 }  // namespace membrane::geometry
+
+namespace membrane::geometry {
+
+GridField restrictTo(const GridField& fine, int level) {
+  if (level < protocol::kMinLevel || level > fine.level()) {
+    throw std::invalid_argument("restrictTo: level " + std::to_string(level) + " is not between " +
+                                std::to_string(protocol::kMinLevel) + " and the field's level " + std::to_string(fine.level()));
+  }
+  GridField coarse(level, fine.components());
+  const int step = 1 << (fine.level() - level);
+  const auto& grid = coarse.grid();
+  for (int r = 0; r <= grid.n(); ++r) {
+    for (int c = 0; c <= 2 * grid.n(); ++c) {
+      std::copy_n(fine.at(protocol::GridNode{r * step, c * step}), fine.components(), coarse.at(protocol::GridNode{r, c}));
+    }
+  }
+  return coarse;
+}
+
+}  // namespace membrane::geometry

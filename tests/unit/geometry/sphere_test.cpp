@@ -4,8 +4,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
+#include "membrane/geometry/butterfly.hpp"
 #include "membrane/geometry/surface.hpp"
 
 namespace membrane::geometry {
@@ -63,6 +65,54 @@ TEST(Sphere, VolumeApproachesTheBall) {
     EXPECT_LT(error, previousError);
     previousError = error;
   }
+}
+
+}  // namespace
+}  // namespace membrane::geometry
+
+namespace membrane::geometry {
+namespace {
+
+// Butterfly subdivision interpolates: the coarse nodes keep their places, so restricting a
+// subdivided surface back to its level gives it back bit for bit.
+TEST(RestrictTo, UndoesSubdivision) {
+  const GridField coarse = spherePositions(3);
+  const GridField fine = subdivideTo(coarse, 6);
+  const GridField back = restrictTo(fine, 3);
+  ASSERT_EQ(back.level(), 3);
+  for (std::size_t i = 0; i < coarse.values().size(); ++i) ASSERT_EQ(back.values()[i], coarse.values()[i]) << i;
+  EXPECT_EQ(back.maxDuplicateMismatch(), 0.0);
+  EXPECT_THROW(restrictTo(fine, 7), std::invalid_argument);
+}
+
+// The refined-and-projected sphere: on the unit sphere, and its triangles more even than the
+// central projection's (ratio of the largest to the smallest triangle area).
+TEST(SubdividedSphere, IsOnTheSphereAndMoreEven) {
+  auto areaSpread = [](const GridField& f) {
+    double lo = 1e300, hi = 0;
+    for (protocol::FaceId face = 0; face < f.grid().triangleCount(); ++face) {
+      const auto t = f.grid().faceNodes(face);
+      const double* a = f.at(t[0]);
+      const double* b = f.at(t[1]);
+      const double* c = f.at(t[2]);
+      const double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, v[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+      const double n[3] = {u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]};
+      const double area = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+      lo = std::min(lo, area);
+      hi = std::max(hi, area);
+    }
+    return hi / lo;
+  };
+  const GridField refined = subdividedSpherePositions(6, 2);
+  const GridField central = spherePositions(6);
+  for (std::size_t i = 0; i < refined.values().size(); i += 3) {
+    const double* p = refined.values().data() + i;
+    ASSERT_NEAR(std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]), 1.0, 1e-14);
+  }
+  EXPECT_EQ(refined.maxDuplicateMismatch(), 0.0);
+  std::printf("  area ratio largest/smallest: refined %.2f, central %.2f\n", areaSpread(refined), areaSpread(central));
+  EXPECT_LT(areaSpread(refined), areaSpread(central));
+  EXPECT_THROW(subdividedSpherePositions(3, 4), std::invalid_argument);
 }
 
 }  // namespace

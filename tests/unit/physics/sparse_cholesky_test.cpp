@@ -145,7 +145,7 @@ TEST(SparseCholesky, SolvesInPlaceAndAfterAMove) {
   second.solve({x.data(), std::size_t(x.size())}, {x.data(), std::size_t(x.size())});
   EXPECT_LT(relativeResidual(A, x, b), 1e-12);
   EXPECT_THROW(solve(first, b), std::logic_error);  // NOLINT(bugprone-use-after-move): moved-from is empty
-  first.factorize(A);                                // and usable again
+  first.factorize(A);  // and usable again
   EXPECT_LT(relativeResidual(A, solve(first, b), b), 1e-12);
 }
 

@@ -46,3 +46,12 @@ class GridField {
 };
 
 }  // namespace membrane::geometry
+
+namespace membrane::geometry {
+
+/// The field on a coarser grid: the coarse grid's nodes are fine nodes (node (r, c) of level L
+/// is node (r, c) * 2^(G - L) of level G), so this samples, exactly. invalid_argument unless
+/// 1 <= level <= fine.level().
+GridField restrictTo(const GridField& fine, int level);
+
+}  // namespace membrane::geometry

@@ -25,8 +25,9 @@ class SparseCholesky {
   /// IMPORTANT: only the lower triangle is read; symmetry is not checked.
   /// invalid_argument for an empty or non-square matrix or a non-finite entry (naming row and
   /// column); runtime_error when A is not positive definite (CHOLMOD's status, the failing
-  /// column) or CHOLMOD fails otherwise. After a failure solve() throws until a factorize()
-  /// succeeds; the analysis is kept, so a retry with the same pattern only refactors.
+  /// column) or CHOLMOD fails otherwise. A rejected input leaves the object as it was; after
+  /// a failed factorisation solve() throws until a factorize() succeeds, and the analysis is
+  /// kept, so a retry with the same pattern only refactors.
   void factorize(const Eigen::SparseMatrix<double>& A);
 
   /// x = A^-1 b for the last factorised A (b and x may be the same); logic_error before any
