@@ -14,6 +14,11 @@ if(MEMBRANE_WITH_BENCH)
   add_test(NAME integration.bench_remesh_fields
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_remesh.py $<TARGET_FILE:membrane-peer>)
   set_tests_properties(integration.bench_remesh_fields PROPERTIES LABELS integration TIMEOUT 300)
+  add_test(NAME integration.bench_work_precision_fields
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_work_precision.py $<TARGET_FILE:membrane-peer>
+            ${CMAKE_CURRENT_BINARY_DIR}/bench-work-precision)
+  set_tests_properties(integration.bench_work_precision_fields PROPERTIES LABELS integration TIMEOUT 300
+                       ENVIRONMENT OPENBLAS_NUM_THREADS=1)
 endif()
 
 # Re-meshing through the command line: good and bad inputs, the report, memory on 200K faces.

@@ -9,12 +9,13 @@
 #ifdef MEMBRANE_WITH_BENCH
 #include "membrane/bench/remesh_bench.hpp"
 #include "membrane/bench/subdivide_bench.hpp"
+#include "membrane/bench/work_precision_bench.hpp"
 #endif
 
 namespace membrane::cli {
 
 int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err) {
-  CLI::App app{"membrane-peer: builds, subdivides and (in later versions) simulates and shares a membrane surface"};
+  CLI::App app{"membrane-peer: builds, subdivides, re-meshes and simulates a membrane surface (sharing it with other peers comes later)"};
   app.require_subcommand(1);
 
   SphereOptions sphere;
@@ -68,6 +69,19 @@ int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err) 
                       "run both lookups (exact and raster) on the same map and report their times and largest difference");
   remeshCmd->add_flag("!--no-progress", remesh.progress, "no progress bar (there is none when standard error is not a terminal)");
 
+  SimulateOptions simulate;
+  auto* simulateCmd = app.add_subcommand("simulate", "Run one scene on one peer (no sockets, no renderer) and print a JSON summary");
+  simulateCmd->add_option("scene", simulate.scene, "scene file (scenes/*.json)")->required()->check(CLI::ExistingFile);
+  simulateCmd->add_option("--seconds", simulate.seconds, "simulated time")->check(CLI::Range(0.0, 1e6))->capture_default_str();
+  simulateCmd->add_option("--level", simulate.level, "physics level (default: the scene's levels.physics)")
+      ->check(CLI::Range(protocol::kMinLevel, protocol::kMaxLevel));
+  simulateCmd->add_option("--frame", simulate.frame, "seconds of simulated time between trace lines")
+      ->check(CLI::Range(1e-6, 1e6))
+      ->capture_default_str();
+  simulateCmd->add_option("--trace", simulate.trace, "write JSON lines (t, method, steps, energy, max_abs_x) once per frame");
+  simulateCmd->add_option("--export", simulate.exportMesh, "write the deformed surface at the end (.ply, .obj)");
+  simulateCmd->add_flag("!--no-progress", simulate.progress, "no progress lines on standard error");
+
 #ifdef MEMBRANE_WITH_BENCH
   auto* benchCmd = app.add_subcommand("bench", "Benchmarks that compare membrane with the library a user would pick instead");
   benchCmd->require_subcommand(1);
@@ -96,6 +110,19 @@ int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err) 
           ->check(CLI::Range(protocol::kMinLevel, protocol::kMaxLevel))
           ->capture_default_str();
   remeshBenchCmd->add_flag("--quick", remeshBenchQuick, "small inputs and fewer samples: a smoke test for CI");
+
+  bool workPrecisionJson = false, workPrecisionQuick = false;
+  std::string workPrecisionCsv, workPrecisionPlot;
+  std::vector<std::string> workPrecisionProblems;
+  auto* workPrecisionCmd = benchCmd->add_subcommand(
+      "work-precision", "Error against run time for every integrator, with Boost.Odeint's rkf78, dopri5 and cash_karp54 "
+                        "as the peers, on discrete modes of the sphere (exact) and a poked non-spherical surface");
+  workPrecisionCmd->add_flag("--json", workPrecisionJson, "JSON lines on standard output (the only format)");
+  workPrecisionCmd->add_flag("--quick", workPrecisionQuick, "level-5 problems: a smoke test for CI");
+  workPrecisionCmd->add_option("--csv", workPrecisionCsv, "also write the points as CSV");
+  workPrecisionCmd->add_option("--plot", workPrecisionPlot, "also draw the work-precision diagram (PNG, with gnuplot)");
+  workPrecisionCmd->add_option("--problems", workPrecisionProblems, "problems to run (mode_l<L>, poked_blob, poked_blob_l<L>)")
+      ->delimiter(',');
 #endif
 
   try {
@@ -115,6 +142,7 @@ int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err) 
       return runSphere(sphere, out, err);
     }
     if (shapeCmd->parsed()) return runShape(shape, out, err);
+    if (simulateCmd->parsed()) return runSimulate(simulate, out, err);
     if (remeshCmd->parsed()) {
       remesh.lookup = remeshLookup == "raster" ? LookupMethod::Raster : LookupMethod::Exact;
       return runRemesh(remesh, out, err);
@@ -138,6 +166,15 @@ int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err) 
       if (remeshBenchLevelsOption->count() > 0) options.levels = remeshBenchLevels;
       (void)remeshBenchJson;
       bench::runRemeshBench(options, out, &err);
+      return kExitOk;
+    }
+    if (workPrecisionCmd->parsed()) {
+      auto options = bench::workPrecisionOptions(workPrecisionQuick ? bench::WorkPrecisionSize::Quick : bench::WorkPrecisionSize::Full);
+      if (!workPrecisionCsv.empty()) options.csvPath = workPrecisionCsv;
+      if (!workPrecisionPlot.empty()) options.plotPath = workPrecisionPlot;
+      if (!workPrecisionProblems.empty()) options.problems = workPrecisionProblems;
+      (void)workPrecisionJson;
+      bench::runWorkPrecisionBench(options, out, &err);
       return kExitOk;
     }
 #endif

@@ -1,6 +1,7 @@
 #include "membrane/physics/simulator.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -102,15 +103,51 @@ geometry::GridField Simulator::deformed() const {
   return out;
 }
 
-void Simulator::switchToImplicit(const std::string& why) {
-  const double h = dt_;
+void Simulator::replaceIntegrator(std::string_view name) {
   retiredRhs_ += integrator_->rhsEvaluations();
   retiredFactorizations_ += integrator_->factorizations();
-  integrator_ = makeIntegrator("implicit_bdf2", settings_.tolerances);
+  integrator_ = makeIntegrator(name, settings_.tolerances);
   stableStep_ = integrator_->stableStep(model_.spectrum());
-  stats_.switchedAt = state_.t;
   stiffRun_ = 0;
-  if (log) log("t = " + seconds(state_.t) + ": " + why + "; switching to implicit_bdf2 (first step " + seconds(h) + ")");
+}
+
+void Simulator::switchToImplicit(const std::string& why, bool onTrial) {
+  const double h = dt_;
+  replaceIntegrator("implicit_bdf2");
+  stats_.switchedAt = state_.t;
+  trial_ = onTrial ? std::optional<Trial>(Trial{state_.t, stats_.acceptedSteps, h}) : std::nullopt;
+  if (log) {
+    log("t = " + seconds(state_.t) + ": " + why + "; switching to implicit_bdf2 (first step " + seconds(h) + ")" +
+        (onTrial ? ", on trial for " + std::to_string(kTrialSteps) + " steps" : ""));
+  }
+}
+
+void Simulator::judgeTrial() {
+  if (!trial_) return;
+  const std::size_t steps = stats_.acceptedSteps - trial_->acceptedSteps;
+  // BDF2's step now (the one it proposes), against RKF45's: decided once BDF2 has settled
+  // (kTrialSteps steps), or early when it is already far ahead or still behind after 5.
+  const double gain = dt_ / trial_->explicitStep;
+  const bool keep = gain >= kStiffGain && steps >= 5;
+  const bool drop = (steps >= 5 && gain < 1) || (steps >= std::size_t(kTrialSteps) && gain < kStiffGain);
+  if (keep) {
+    if (log) log("t = " + seconds(state_.t) + ": implicit_bdf2 keeps: its step is " + seconds(dt_) + ", " + number(gain) + "x rkf45's");
+    trial_.reset();
+    return;
+  }
+  if (!drop) return;
+  // Not worth a solve per step: back to RKF45, and ask for a longer stiff run before trying again.
+  const double explicitStep = trial_->explicitStep, implicitStep = dt_;
+  trial_.reset();
+  replaceIntegrator("rkf45");
+  dt_ = explicitStep;
+  stats_.switchedAt.reset();
+  stiffRequired_ *= 4;
+  if (log) {
+    log("t = " + seconds(state_.t) + ": implicit_bdf2's step is " + seconds(implicitStep) + ", only " + number(gain) + "x rkf45's (" +
+        number(kStiffGain) + "x needed) after " + std::to_string(steps) + " steps: back to rkf45; the next switch needs " +
+        std::to_string(stiffRequired_) + " stability-bound steps");
+  }
 }
 
 std::optional<std::string> Simulator::checkEnergy(double energy, const State& s) const {
@@ -186,7 +223,7 @@ RunReport Simulator::advanceTo(double t, std::size_t stepBudget) {
     if (auto fault = checkEnergy(result.startEnergy, state_)) {
       const std::string message = rollBack(*fault, stats_.acceptedSteps);
       if (isAuto && !integrator_->implicit()) {
-        switchToImplicit("guard: " + message);
+        switchToImplicit("guard: " + message, /*onTrial=*/false);
         continue;
       }
       report.outcome = RunOutcome::UnstableDetected;
@@ -201,7 +238,7 @@ RunReport Simulator::advanceTo(double t, std::size_t stepBudget) {
         const std::string message = "step size " + seconds(dt_) + " fell below min_step " + seconds(settings_.tolerances.minStep) +
                                     " at t = " + seconds(state_.t) + " (" + std::string(integrator_->name()) + ")";
         if (isAuto && !integrator_->implicit()) {
-          switchToImplicit(message);
+          switchToImplicit(message, /*onTrial=*/false);
           dt_ = settings_.tolerances.minStep * 1e3;
           continue;
         }
@@ -232,15 +269,20 @@ RunReport Simulator::advanceTo(double t, std::size_t stepBudget) {
       dt_ = shortened ? std::min(dt_ * result.nextDt / h, settings_.tolerances.maxStep) : result.nextDt;
     }
 
-    // Stiffness: RKF45's accepted steps at its stability boundary, kStiffSteps in a row.
+    // Stiffness: RKF45's accepted steps within a factor 2 of its stability limit, many in a
+    // row. Its error estimate cannot say whether accuracy would allow more (at the boundary the
+    // stiff modes sit at the tolerance), so BDF2 goes on trial and keeps only if its steps turn
+    // out kStiffGain times longer.
     if (watchStiffness && integrator_->name() == "rkf45" && !shortened) {
       stiffRun_ = h >= 0.5 * stableStep_ ? stiffRun_ + 1 : 0;
-      if (stiffRun_ >= kStiffSteps) {
+      if (stiffRun_ >= stiffRequired_) {
         switchToImplicit("rkf45's step " + seconds(h) + " has stayed within a factor 2 of its stability limit " +
-                         seconds(stableStep_) + " (w_max " + number(std::sqrt(model_.spectrum().omegaMaxSquared)) +
-                         " rad/s) for " + std::to_string(kStiffSteps) + " steps: bound by stability, not accuracy");
+                             seconds(stableStep_) + " (w_max " + number(std::sqrt(model_.spectrum().omegaMaxSquared)) +
+                             " rad/s) for " + std::to_string(stiffRun_) + " steps: bound by stability",
+                         /*onTrial=*/true);
       }
     }
+    judgeTrial();
 
     if (settings_.stiffnessUpdateSteps > 0 && ++stepsSinceAssembly_ >= std::size_t(settings_.stiffnessUpdateSteps)) {
       stepsSinceAssembly_ = 0;

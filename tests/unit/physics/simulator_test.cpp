@@ -129,27 +129,29 @@ TEST(Simulator, GuardStopsAnUnstableRunAndRollsBack) {
   }
 }
 
-// Stiff: tension 1e4 makes w_max ~ 1e4 rad/s at level 4. RKF45 with stiff: auto notices and
-// switches to the implicit trapezoid; with "auto" a guard stop also switches.
+// Stiff: heavy damping (zeta = 500/s) makes every mode overdamped: fast components decay at
+// about -2 zeta, the slow ones at -w^2 / (2 zeta). RKF45's step is held by the fast ones while
+// its error estimate is tiny; with stiff: auto it switches to BDF2 and finishes in far fewer
+// steps than RKF45 alone could.
 TEST(Simulator, SwitchesToImplicitWhenStiff) {
   const protocol::Poke p = poke(1.0, 0.3, 0.0, 0.5);
   SimulationSettings settings;
   settings.method = "rkf45";
   settings.tolerances.absolute = settings.tolerances.relative = 1e-4;
-  Simulator sim(geometry::spherePositions(4), {1e4, 1.0, 0.1, 0.0}, settings, std::span(&p, 1));
+  Simulator sim(geometry::spherePositions(4), {1.0, 1.0, 1e3, 0.0}, settings, std::span(&p, 1));
   std::string logged;
   sim.log = [&](const std::string& line) { logged += line + "\n"; };
-  const RunReport r = sim.advanceTo(1.0);
+  const RunReport r = sim.advanceTo(2.0);
   ASSERT_EQ(r.outcome, RunOutcome::Completed) << r.message;
-  ASSERT_TRUE(sim.stats().switchedAt.has_value());
+  ASSERT_TRUE(sim.stats().switchedAt.has_value()) << logged;
   EXPECT_EQ(sim.method(), "implicit_bdf2");
   EXPECT_NE(logged.find("stability"), std::string::npos) << logged;
   std::printf("  %s  %zu steps, %zu rejected, %zu factorisations\n", logged.c_str(), sim.stats().acceptedSteps,
               sim.stats().rejectedSteps, sim.stats().factorizations);
 
   settings.stiffAuto = false;
-  Simulator plain(geometry::spherePositions(4), {1e4, 1.0, 0.1, 0.0}, settings, std::span(&p, 1));
-  const RunReport budget = plain.advanceTo(1.0, sim.stats().acceptedSteps);
+  Simulator plain(geometry::spherePositions(4), {1.0, 1.0, 1e3, 0.0}, settings, std::span(&p, 1));
+  const RunReport budget = plain.advanceTo(2.0, sim.stats().acceptedSteps);
   EXPECT_EQ(budget.outcome, RunOutcome::BudgetExhausted);
   EXPECT_FALSE(plain.stats().switchedAt.has_value());
 }

@@ -63,6 +63,20 @@ struct ShapeOptions {
 /// Writes one of the procedural genus-0 shapes (geometry/shapes.hpp): inputs to try remesh on.
 int runShape(const ShapeOptions& options, std::ostream& out, std::ostream& err);
 
+struct SimulateOptions {
+  std::filesystem::path scene;                       // a scene file (scenes/*.json)
+  double seconds = 1.0;                              // simulated time
+  std::optional<int> level;                          // the physics level; default the scene's levels.physics
+  double frame = 1.0 / 60;                           // s between trace lines (and progress checks)
+  std::optional<std::filesystem::path> trace;        // JSON lines: t, method, steps, energy, max_abs_x per frame
+  std::optional<std::filesystem::path> exportMesh;   // the deformed surface at the end (.ply, .obj)
+  bool progress = true;
+};
+
+/// Runs one scene on one peer (no sockets, no renderer) and prints a JSON summary. Exit 1 when
+/// a guard stopped the run (its message on err, the state rolled back), 2 for a bad scene.
+int runSimulate(const SimulateOptions& options, std::ostream& out, std::ostream& err);
+
 /// membrane-peer's whole command line; returns the exit status.
 int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err);
 

@@ -5,15 +5,20 @@
 //   the physical bound E(t) <= E(t0) + W(t) (W the work done by the pokes; damping only takes
 //   energy away): more than kBlowUpFactor times that bound is a blow-up. Either stops the run
 //   with step, time and node, and rolls the state back to the last good step. Never silent.
-// - stiffness: RKF45 estimates the largest |eigenvalue| rho of the first-order system once per
-//   K; when its accepted steps sit at its stability boundary (h rho within 1/2 of it) for
-//   kStiffSteps steps in a row, the step is bound by stability, not accuracy. With stiff:
-//   auto (or the method "auto") the simulator then switches to implicit_bdf2 (L-stable,
-//   adaptive) and logs why; "auto" also switches when a guard fires, after rolling back, and
-//   when RKF45's step falls below min_step.
+// - stiffness: the stability limit of RKF45's step comes from the model's spectrum (once per
+//   K). When its accepted steps sit within a factor 2 of that limit for kStiffSteps steps in a
+//   row, its step is bound by stability. Whether accuracy would allow longer steps its error
+//   estimate cannot say (at the boundary the stiff modes are held at the tolerance), so with
+//   stiff: auto (or the method "auto") the simulator switches to implicit_bdf2 (L-stable,
+//   adaptive) on trial and logs why: if BDF2's step grows to kStiffGain times RKF45's within
+//   kTrialSteps steps, it keeps; if not, or if it is still below RKF45's after 5, RKF45 returns (a poke's stiff modes ringing undamped are
+//   accuracy, not stiffness) and the next try needs 4x the stability-bound run. "auto" also
+//   switches, for good, when a guard fires (after rolling back) and when RKF45's step falls
+//   below min_step.
 // - K re-assembly every k steps from the deformed surface (rest + x along the rest normal).
 // - steps end exactly where a poke starts or stops (its force is a square pulse).
 
+#include <array>
 #include <cstddef>
 #include <functional>
 #include <limits>
@@ -31,6 +36,8 @@ namespace membrane::physics {
 
 inline constexpr double kBlowUpFactor = 10;
 inline constexpr int kStiffSteps = 15;
+inline constexpr double kStiffGain = 10;
+inline constexpr int kTrialSteps = 20;
 
 struct SimulationSettings {
   std::string method = "rkf45";  // integratorNames() or "auto"
@@ -88,7 +95,10 @@ class Simulator {
   std::function<void(const std::string&)> log;
 
  private:
-  void switchToImplicit(const std::string& why);
+  void replaceIntegrator(std::string_view name);
+  /// onTrial: BDF2's step must reach kStiffGain times RKF45's within kTrialSteps, or RKF45 returns.
+  void switchToImplicit(const std::string& why, bool onTrial);
+  void judgeTrial();
   /// The guard: nullopt when `energy` (of s) is within kBlowUpFactor of the bound, else what
   /// is wrong and where.
   std::optional<std::string> checkEnergy(double energy, const State& s) const;
@@ -108,6 +118,13 @@ class Simulator {
   double energyBound_ = 0;      // E(t0) + W since the last K assembly
   double peakBound_ = 0;        // its largest value: the guard's reference
   int stiffRun_ = 0;            // consecutive stability-bound steps
+  int stiffRequired_ = kStiffSteps;  // how many make a switch (grows after a failed trial)
+  struct Trial {
+    double since;                // simulated time of the switch
+    std::size_t acceptedSteps;   // stats_.acceptedSteps then
+    double explicitStep;         // RKF45's step then
+  };
+  std::optional<Trial> trial_;   // BDF2 on trial after a stiffness switch
   std::size_t stepsSinceAssembly_ = 0;
   std::vector<double> f_;
 };
