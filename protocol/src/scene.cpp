@@ -14,7 +14,7 @@ using detail::ObjectReader;
 using nlohmann::json;
 
 constexpr std::array<std::string_view, 2> kCornerNames = {"zorin", "paper"};
-constexpr std::array<std::string_view, 7> kMethodNames = {"rkf45",         "rk4",
+constexpr std::array<std::string_view, 9> kMethodNames = {"rkf45",         "rkf54",         "dopri5",        "rk4",
                                                           "symplectic_euler", "implicit_euler",
                                                           "implicit_trapezoid", "implicit_bdf2", "auto"};
 constexpr std::array<std::string_view, 2> kStiffNames = {"auto", "off"};

@@ -87,6 +87,7 @@ const Tableau<6>& rkf45Tableau() {
                             {25.0 / 216, 0, 1408.0 / 2565, 2197.0 / 4104, -1.0 / 5, 0}};
   return t;
 }
+constexpr std::array<double, 6> kRkf45Fifth{16.0 / 135, 0, 6656.0 / 12825, 28561.0 / 56430, -9.0 / 50, 2.0 / 55};
 constexpr std::array<double, 6> kRkf45Error{1.0 / 360, 0, -128.0 / 4275, -2197.0 / 75240, 1.0 / 50, 2.0 / 55};
 
 // Classical fourth-order Runge-Kutta on y = (x, v), y' = (v, a(x, v)).
@@ -156,57 +157,76 @@ class SymplecticEuler final : public Integrator {
   }
 };
 
-// Runge-Kutta-Fehlberg 4(5), adaptive; see the header for the error norm and what is propagated.
-class Rkf45 final : public Integrator {
+// An embedded Runge-Kutta pair in Nystrom form for y'' = a(x, y'). With the stage rates
+// V_j = v + h sum_k a_jk A_k, the stage positions are X_i = x + h c_i v + h^2 sum_k (a a)_ik A_k,
+// so only the stage accelerations A_k are stored and each stage reads x, v and the A_k once.
+// The propagated solution uses b, the error estimate e (the two solutions' difference). A
+// first-same-as-last pair (Dormand-Prince) evaluates its last stage at the new state, which is
+// the next step's first stage and gives the new state's energy for the guard.
+template <int S>
+struct EmbeddedPair {
+  std::string_view name;
+  Tableau<S> tableau;             // a, and b = the propagated weights
+  std::array<double, S> error{};  // e
+};
+
+template <int S, bool Fsal>
+class EmbeddedRk final : public Integrator {
  public:
-  explicit Rkf45(const Tolerances& tolerances) : tol_(tolerances) {}
-  std::string_view name() const override { return "rkf45"; }
+  EmbeddedRk(const EmbeddedPair<S>& pair, const Tolerances& tolerances) : pair_(pair), tol_(tolerances) {
+    const auto& a = pair.tableau.a;
+    for (std::size_t i = 0; i < S; ++i) {
+      for (std::size_t j = 0; j < S; ++j) c_[i] += a[i][j];
+      for (std::size_t k = 0; k < S; ++k) {
+        for (std::size_t j = 0; j < S; ++j) aa_[i][k] += a[i][j] * a[j][k];
+        bA_[k] += pair.tableau.b[i] * a[i][k];
+        eA_[k] += pair.error[i] * a[i][k];
+      }
+    }
+  }
+  std::string_view name() const override { return pair_.name; }
   bool adaptive() const override { return true; }
 
   StepResult attempt(const MembraneModel& model, const State& s, State& to, double dt, std::span<const double> f) override {
-    const auto& t = rkf45Tableau();
     const std::size_t n = model.size();
     if (X_.size() != n) {
       X_.assign(n, 0.0);
-      for (auto& w : V_) w.assign(n, 0.0);
+      V_.assign(n, 0.0);
       for (auto& w : A_) w.assign(n, 0.0);
+      haveLast_ = false;
     }
     resize(to, n);
     StepResult result{false, 0, dt, 0};
-    // Stage i at X = x + h sum_j a_ij V_j, V = v + h sum_j a_ij A_j; its slope is (V, a(X, V)).
-    model.acceleration(s.x, s.v, f, A_[0], &result.startEnergy);
-    std::copy(s.v.begin(), s.v.end(), V_[0].begin());
-    for (int i = 1; i < 6; ++i) {
-      const auto& row = t.a[std::size_t(i)];
-      auto& Vi = V_[std::size_t(i)];
-      for (std::size_t k = 0; k < n; ++k) {
-        double dx = 0, dv = 0;
-        for (int j = 0; j < i; ++j) {
-          dx += row[std::size_t(j)] * V_[std::size_t(j)][k];
-          dv += row[std::size_t(j)] * A_[std::size_t(j)][k];
-        }
-        X_[k] = s.x[k] + dt * dx;
-        Vi[k] = s.v[k] + dt * dv;
-      }
-      model.acceleration(X_, Vi, f, A_[std::size_t(i)]);
+    const double h = dt, h2 = dt * dt;
+    // Stage 1: the last step's final stage when this is the state it ended in (the same
+    // storage, which the simulator's buffer swaps keep, and the same time).
+    if (Fsal && haveLast_ && s.x.data() == lastX_ && s.v.data() == lastV_ && s.t == lastTime_) {
+      std::swap(A_[0], A_[S - 1]);
+      result.startEnergy = lastEnergy_;
+    } else {
+      model.acceleration(s.x, s.v, f, A_[0], &result.startEnergy);
+      ++rhsEvaluations_;
     }
-    rhsEvaluations_ += 6;
-    // The 4th-order solution and the RMS of the scaled error estimate over x and v.
-    double sum = 0;
-    for (std::size_t k = 0; k < n; ++k) {
-      double dx = 0, dv = 0, ex = 0, ev = 0;
-      for (int j = 0; j < 6; ++j) {
-        dx += t.b[std::size_t(j)] * V_[std::size_t(j)][k];
-        dv += t.b[std::size_t(j)] * A_[std::size_t(j)][k];
-        ex += kRkf45Error[std::size_t(j)] * V_[std::size_t(j)][k];
-        ev += kRkf45Error[std::size_t(j)] * A_[std::size_t(j)][k];
-      }
-      to.x[k] = s.x[k] + dt * dx;
-      to.v[k] = s.v[k] + dt * dv;
-      const double sx = tol_.absolute + tol_.relative * std::max(std::abs(s.x[k]), std::abs(to.x[k]));
-      const double sv = tol_.absolute + tol_.relative * std::max(std::abs(s.v[k]), std::abs(to.v[k]));
-      sum += (dt * ex / sx) * (dt * ex / sx) + (dt * ev / sv) * (dt * ev / sv);
+    haveLast_ = false;
+    const double* x = s.x.data();
+    const double* v = s.v.data();
+    for (std::size_t i = 1; i < kLast; ++i) {
+      combine(i, x, v, h, h2, n);
+      model.acceleration(X_, V_, f, A_[i]);
+      ++rhsEvaluations_;
     }
+    // The propagated solution.
+    double* __restrict xo = to.x.data();
+    double* __restrict vo = to.v.data();
+    propagate(x, v, xo, vo, h, h2, n);
+    double newEnergy = 0;
+    if (Fsal) {  // the last stage, at the new state
+      model.acceleration(to.x, to.v, f, A_[S - 1], &newEnergy);
+      ++rhsEvaluations_;
+    }
+    // The RMS of the scaled error estimate over x and v (both solutions' weights sum to 1, so
+    // the error has no v term in x).
+    const double sum = errorSum(x, v, xo, vo, h, h2, n);
     const double error = std::sqrt(sum / double(2 * n));
     result.error = error;
     // The estimate is O(h^5): the classical controller with safety 0.9, growth at most 5x, and
@@ -218,6 +238,13 @@ class Rkf45 final : public Integrator {
       grow = std::clamp(grow, 0.2, rejectedLast_ ? 1.0 : 5.0);
       result.nextDt = std::min(dt * grow, tol_.maxStep);
       rejectedLast_ = false;
+      if (Fsal) {
+        haveLast_ = true;
+        lastX_ = to.x.data();
+        lastV_ = to.v.data();
+        lastTime_ = to.t;
+        lastEnergy_ = newEnergy;
+      }
     } else {
       const double shrink = std::isfinite(error) ? std::max(0.1, 0.9 * std::pow(error, -0.25)) : 0.1;
       result.nextDt = dt * shrink;
@@ -225,18 +252,133 @@ class Rkf45 final : public Integrator {
     }
     return result;
   }
-  void restart() override { rejectedLast_ = false; }
-  double stableStep(const MembraneModel::Spectrum& s) const override { return rkStableStep(rkf45Tableau(), s); }
+  void restart() override {
+    rejectedLast_ = false;
+    haveLast_ = false;
+  }
+  void forcesChanged() override { haveLast_ = false; }
+  double stableStep(const MembraneModel::Spectrum& s) const override { return rkStableStep(pair_.tableau, s); }
 
  private:
+  static constexpr std::size_t kLast = Fsal ? S - 1 : S;  // stages at inner points
+
+  std::array<const double*, S> stages() const {
+    std::array<const double*, S> A;
+    for (std::size_t j = 0; j < S; ++j) A[j] = A_[j].data();
+    return A;
+  }
+  void propagate(const double* x, const double* v, double* __restrict xo, double* __restrict vo, double h, double h2,
+                 std::size_t n) const {
+    const auto A = stages();
+    const std::array<double, S>& b = pair_.tableau.b;
+    for (std::size_t k = 0; k < n; ++k) {
+      double dx = 0, dv = 0;
+      for (std::size_t j = 0; j < kLast; ++j) {
+        dx += bA_[j] * A[j][k];
+        dv += b[j] * A[j][k];
+      }
+      xo[k] = x[k] + h * v[k] + h2 * dx;
+      vo[k] = v[k] + h * dv;
+    }
+  }
+  // The sum of squares of the scaled error estimate over x and v (both solutions' weights sum
+  // to 1, so the error in x has no v term).
+  double errorSum(const double* x, const double* v, const double* xo, const double* vo, double h, double h2,
+                  std::size_t n) const {
+    const auto A = stages();
+    double sum = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      double ex = 0, ev = 0;
+      for (std::size_t j = 0; j < S; ++j) {
+        ex += eA_[j] * A[j][k];
+        ev += pair_.error[j] * A[j][k];
+      }
+      const double sx = tol_.absolute + tol_.relative * std::max(std::abs(x[k]), std::abs(xo[k]));
+      const double sv = tol_.absolute + tol_.relative * std::max(std::abs(v[k]), std::abs(vo[k]));
+      const double rx = h2 * ex / sx, rv = h * ev / sv;
+      sum += rx * rx + rv * rv;
+    }
+    return sum;
+  }
+
+  // X = x + h c_i v + h^2 sum_j aa_ij A_j and V = v + h sum_j a_ij A_j over the i earlier
+  // stages, with the count fixed at compile time so the loop vectorises.
+  template <std::size_t I>
+  void combineFixed(const double* x, const double* v, double h, double h2, std::size_t n) {
+    const auto& a = pair_.tableau.a[I];
+    const auto& aa = aa_[I];
+    std::array<const double*, I> A;
+    for (std::size_t j = 0; j < I; ++j) A[j] = A_[j].data();
+    double* __restrict X = X_.data();
+    double* __restrict V = V_.data();
+    const double hc = h * c_[I];
+    for (std::size_t k = 0; k < n; ++k) {
+      double dx = 0, dv = 0;
+      for (std::size_t j = 0; j < I; ++j) {
+        dx += aa[j] * A[j][k];
+        dv += a[j] * A[j][k];
+      }
+      X[k] = x[k] + hc * v[k] + h2 * dx;
+      V[k] = v[k] + h * dv;
+    }
+  }
+  void combine(std::size_t i, const double* x, const double* v, double h, double h2, std::size_t n) {
+    switch (i) {
+      case 1: return combineFixed<1>(x, v, h, h2, n);
+      case 2: return combineFixed<2>(x, v, h, h2, n);
+      case 3: return combineFixed<3>(x, v, h, h2, n);
+      case 4: return combineFixed<4>(x, v, h, h2, n);
+      case 5: return combineFixed<5>(x, v, h, h2, n);
+      case 6: if constexpr (S > 6) return combineFixed<6>(x, v, h, h2, n);
+    }
+    throw std::logic_error("embedded pair: no stage " + std::to_string(i));
+  }
+
+  EmbeddedPair<S> pair_;
   Tolerances tol_;
   bool rejectedLast_ = false;
-  std::vector<double> X_;
-  std::array<std::vector<double>, 6> V_, A_;
+  bool haveLast_ = false;
+  const double* lastX_ = nullptr;
+  const double* lastV_ = nullptr;
+  double lastTime_ = 0, lastEnergy_ = 0;
+  std::array<double, S> c_{}, bA_{}, eA_{};
+  std::array<std::array<double, S>, S> aa_{};
+  std::vector<double> X_, V_;
+  std::array<std::vector<double>, S> A_;
 };
 
-constexpr std::array<std::string_view, 6> kNames{"rkf45",          "rk4",          "symplectic_euler",
-                                                "implicit_euler", "implicit_trapezoid", "implicit_bdf2"};
+// Fehlberg's 4(5) pair, propagating the 4th-order solution (rkf45, as the paper) or the 5th
+// (rkf54, local extrapolation).
+EmbeddedPair<6> fehlberg(bool fifth) {
+  EmbeddedPair<6> p;
+  p.name = fifth ? "rkf54" : "rkf45";
+  p.tableau = rkf45Tableau();
+  if (fifth) p.tableau.b = kRkf45Fifth;
+  // e = b5 - b4; the sign does not matter to the norm.
+  p.error = kRkf45Error;
+  return p;
+}
+
+// Dormand and Prince's 5(4) pair: 5th order propagated, 7 stages of which the last is the
+// next step's first (6 evaluations a step).
+EmbeddedPair<7> dormandPrince() {
+  EmbeddedPair<7> p;
+  p.name = "dopri5";
+  p.tableau.a = {{{0, 0, 0, 0, 0, 0, 0},
+                  {1.0 / 5, 0, 0, 0, 0, 0, 0},
+                  {3.0 / 40, 9.0 / 40, 0, 0, 0, 0, 0},
+                  {44.0 / 45, -56.0 / 15, 32.0 / 9, 0, 0, 0, 0},
+                  {19372.0 / 6561, -25360.0 / 2187, 64448.0 / 6561, -212.0 / 729, 0, 0, 0},
+                  {9017.0 / 3168, -355.0 / 33, 46732.0 / 5247, 49.0 / 176, -5103.0 / 18656, 0, 0},
+                  {35.0 / 384, 0, 500.0 / 1113, 125.0 / 192, -2187.0 / 6784, 11.0 / 84, 0}}};
+  p.tableau.b = {35.0 / 384, 0, 500.0 / 1113, 125.0 / 192, -2187.0 / 6784, 11.0 / 84, 0};
+  const std::array<double, 7> b4{5179.0 / 57600, 0, 7571.0 / 16695, 393.0 / 640, -92097.0 / 339200, 187.0 / 2100, 1.0 / 40};
+  for (std::size_t i = 0; i < 7; ++i) p.error[i] = p.tableau.b[i] - b4[i];
+  return p;
+}
+
+constexpr std::array<std::string_view, 8> kNames{"rkf45",          "rkf54",          "dopri5",        "rk4",
+                                                "symplectic_euler", "implicit_euler", "implicit_trapezoid", "implicit_bdf2"};
 
 }  // namespace
 
@@ -260,7 +402,9 @@ std::unique_ptr<Integrator> makeIntegrator(std::string_view name, const Toleranc
   if (!(tolerances.minStep > 0) || !(tolerances.maxStep >= tolerances.minStep) || !std::isfinite(tolerances.maxStep)) {
     throw std::invalid_argument("tolerances: need 0 < min_step <= max_step, finite");
   }
-  if (name == "rkf45") return std::make_unique<Rkf45>(tolerances);
+  if (name == "rkf45") return std::make_unique<EmbeddedRk<6, false>>(fehlberg(false), tolerances);
+  if (name == "rkf54") return std::make_unique<EmbeddedRk<6, false>>(fehlberg(true), tolerances);
+  if (name == "dopri5") return std::make_unique<EmbeddedRk<7, true>>(dormandPrince(), tolerances);
   if (name == "rk4") return std::make_unique<Rk4>();
   if (name == "symplectic_euler") return std::make_unique<SymplecticEuler>();
   if (name == "implicit_euler") return detail::makeImplicitEuler();

@@ -87,6 +87,7 @@ void Simulator::setState(State state) {
   if (!std::isfinite(state.t)) throw std::invalid_argument("setState: t is not finite");
   state_ = std::move(state);
   integrator_->restart();
+  forcesValidUntil_ = -std::numeric_limits<double>::infinity();
   energyBound_ = peakBound_ = energy();
 }
 
@@ -204,9 +205,14 @@ RunReport Simulator::advanceTo(double t, std::size_t stepBudget) {
     }
     // Forces are constant until the next poke starts or stops.
     const double now = state_.t;
-    const bool forced = loads_.forcesAt(now, f_);
-    double windowEnd = end;
-    if (const auto change = loads_.nextChange(now)) windowEnd = std::min(windowEnd, *change);
+    if (now >= forcesValidUntil_ || now < forcesFrom_) {  // a new window of constant forces
+      forced_ = loads_.forcesAt(now, f_);
+      integrator_->forcesChanged();
+      forcesFrom_ = now;
+      forcesValidUntil_ = loads_.nextChange(now).value_or(std::numeric_limits<double>::infinity());
+    }
+    const bool forced = forced_;
+    const double windowEnd = std::min(end, forcesValidUntil_);
     double h = dt_;
     if (integrator_->adaptive()) h = std::min(h, settings_.tolerances.maxStep);
     bool shortened = false;

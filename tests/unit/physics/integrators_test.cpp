@@ -86,8 +86,16 @@ INSTANTIATE_TEST_SUITE_P(FixedStep, ObservedOrder,
                          [](const auto& info) { return std::string(info.param.method); });
 
 // RKF45 propagates its 4th-order solution and controls the 5th-order difference: steps scale
-// as tol^(1/5), so the global error of the 4th-order solution scales as tol^(4/5).
-TEST(Rkf45, ErrorFollowsTolerance) {
+// as tol^(1/5), so the global error of the 4th-order solution scales as tol^(4/5); RKF54
+// propagates the 5th-order one, whose error scales as tol^(5/5).
+struct ToleranceCase {
+  const char* method;
+  double exponent;
+};
+class ErrorAgainstTolerance : public ::testing::TestWithParam<ToleranceCase> {};
+
+TEST_P(ErrorAgainstTolerance, FollowsTheOrder) {
+  const auto [method, expected] = GetParam();
   const Material material{2.0, 0.5, 0.3, 1.5};
   const geometry::GridField sphere = geometry::spherePositions(3);
   const MembraneModel model(sphere, material);
@@ -99,7 +107,7 @@ TEST(Rkf45, ErrorFollowsTolerance) {
   for (const double tol : {1e-6, 1e-8, 1e-10, 1e-12}) {
     Tolerances tolerances;
     tolerances.absolute = tolerances.relative = tol;
-    auto integrator = makeIntegrator("rkf45", tolerances);
+    auto integrator = makeIntegrator(method, tolerances);
     State s{std::vector<double>(mode.u.data(), mode.u.data() + mode.u.size()), std::vector<double>(model.size(), 0.0), 0.0};
     State next;
     double dt = 1e-3;
@@ -123,10 +131,14 @@ TEST(Rkf45, ErrorFollowsTolerance) {
   }
   for (std::size_t k = 1; k < errors.size(); ++k) {
     const double exponent = std::log(errors[k - 1] / errors[k]) / std::log(100.0);
-    std::printf("  error ~ tolerance^%.3f\n", exponent);
-    EXPECT_NEAR(exponent, 0.8, 0.15) << k;
+    std::printf("  %s: error ~ tolerance^%.3f\n", method, exponent);
+    EXPECT_NEAR(exponent, expected, 0.2) << k;  // short runs: a little above the asymptotic order
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(Adaptive, ErrorAgainstTolerance,
+                         ::testing::Values(ToleranceCase{"rkf45", 0.8}, ToleranceCase{"rkf54", 1.0}, ToleranceCase{"dopri5", 1.0}),
+                         [](const auto& info) { return std::string(info.param.method); });
 
 TEST(MembraneModel, UndampedEnergyStaysBoundedUnderSymplecticEuler) {
   const geometry::GridField sphere = geometry::spherePositions(3);

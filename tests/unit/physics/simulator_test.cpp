@@ -80,7 +80,7 @@ TEST_P(EveryMethod, DampedEnergyNeverRises) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Methods, EveryMethod,
-                         ::testing::Values("rkf45", "rk4", "symplectic_euler", "implicit_euler", "implicit_trapezoid", "implicit_bdf2", "auto"));
+                         ::testing::Values("rkf45", "rkf54", "dopri5", "rk4", "symplectic_euler", "implicit_euler", "implicit_trapezoid", "implicit_bdf2", "auto"));
 
 // Undamped: the trapezoidal rule conserves the energy to rounding; RKF45's 4th-order formula
 // lets it grow slightly (expected: its region misses the imaginary axis), reported here.

@@ -150,6 +150,8 @@ TEST(Scene, EveryOptionRoundTrips) {
 TEST(Scene, EveryIntegratorMethodIsSpelledAsInTheSchema) {
   const std::vector<std::pair<std::string, IntegratorMethod>> methods = {
       {"rkf45", IntegratorMethod::Rkf45},
+      {"rkf54", IntegratorMethod::Rkf54},
+      {"dopri5", IntegratorMethod::Dopri5},
       {"rk4", IntegratorMethod::Rk4},
       {"symplectic_euler", IntegratorMethod::SymplecticEuler},
       {"implicit_euler", IntegratorMethod::ImplicitEuler},
@@ -174,7 +176,7 @@ TEST(Scene, MessagesNameTheFieldAndTheValue) {
   j = minimalScene();
   j["integrator"] = {{"method", "rk5"}};
   EXPECT_EQ(sceneError(j),
-            "scene.integrator.method: unknown method \"rk5\" (one of rkf45, rk4, symplectic_euler, "
+            "scene.integrator.method: unknown method \"rk5\" (one of rkf45, rkf54, dopri5, rk4, symplectic_euler, "
             "implicit_euler, implicit_trapezoid, implicit_bdf2, auto)");
 
   j = minimalScene();

@@ -36,7 +36,7 @@ class SceneError : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
-enum class IntegratorMethod { Rkf45, Rk4, SymplecticEuler, ImplicitEuler, ImplicitTrapezoid, ImplicitBdf2, Auto };
+enum class IntegratorMethod { Rkf45, Rkf54, Dopri5, Rk4, SymplecticEuler, ImplicitEuler, ImplicitTrapezoid, ImplicitBdf2, Auto };
 /// Whether the integrator watches for stiffness and switches to an implicit method.
 enum class StiffnessDetection { Auto, Off };
 enum class PeerRole { Actor, Viewer };

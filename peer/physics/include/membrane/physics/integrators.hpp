@@ -7,6 +7,10 @@
 //                       propagated (as Fehlberg and the paper do), the 5th-order one only
 //                       estimates the error; steps are accepted when the RMS of
 //                       (y5 - y4) / (abs + rel |y|) is at most 1.
+//   rkf54               the same pair propagating its 5th-order solution (local extrapolation):
+//                       the error then falls in proportion to the tolerance, not as tol^(4/5).
+//   dopri5              Dormand and Prince's 5(4) pair, 5th order propagated, first stage same
+//                       as last (6 evaluations a step); same error norm and controller.
 //   rk4                 classical fourth order, fixed step.
 //   symplectic_euler    v += h a(x, v); x += h v: first order, fixed step, energy bounded.
 //   implicit_euler      backward Euler: (M + hB + h^2 K') v1 = M v0 + h (f - K' x0), fixed step.
@@ -72,8 +76,11 @@ class Integrator {
 
   /// The model's K changed (re-assembled): drop what was computed from it.
   virtual void modelChanged() {}
-  /// Forget the step history (after a rollback or a change of forces).
+  /// Forget the step history (after a rollback or a new state).
   virtual void restart() {}
+  /// The forces f differ from the last step's (a poke started or stopped): drop what was
+  /// evaluated with them (dopri5's last stage).
+  virtual void forcesChanged() {}
 
   /// The largest step at which the method is stable on every mode of a model with this
   /// spectrum (MembraneModel::Spectrum); +infinity for the A-stable implicit methods.

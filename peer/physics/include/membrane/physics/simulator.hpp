@@ -81,7 +81,10 @@ class Simulator {
   const State& state() const { return state_; }
   /// Replaces the state (x, v of size() entries, finite); invalid_argument otherwise.
   void setState(State state);
-  void addPoke(const protocol::Poke& poke) { loads_.add(poke); }
+  void addPoke(const protocol::Poke& poke) {
+    loads_.add(poke);
+    forcesValidUntil_ = -std::numeric_limits<double>::infinity();
+  }
 
   std::size_t size() const { return model_.size(); }
   const MembraneModel& model() const { return model_; }
@@ -117,6 +120,9 @@ class Simulator {
   double stableStep_ = 0;       // the integrator's stability limit for the model
   double energyBound_ = 0;      // E(t0) + W since the last K assembly
   double peakBound_ = 0;        // its largest value: the guard's reference
+  // f_ holds the forces on [forcesFrom_, forcesValidUntil_): pokes change only at their ends.
+  double forcesFrom_ = 0, forcesValidUntil_ = -std::numeric_limits<double>::infinity();
+  bool forced_ = false;
   int stiffRun_ = 0;            // consecutive stability-bound steps
   int stiffRequired_ = kStiffSteps;  // how many make a switch (grows after a failed trial)
   struct Trial {
