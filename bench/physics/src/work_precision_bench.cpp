@@ -261,7 +261,14 @@ nlohmann::ordered_json problemLine(const BenchProblem& problem, const Reference&
                        {"seconds", reference.seconds},
                        {"steps", reference.steps}};
   if (problem.mode) {
-    line["mode"] = {{"index", problem.mode->index}, {"lambda", problem.mode->lambda}, {"residual", problem.mode->residual}};
+    // The spatial error, apart from the integrators': on the unit sphere the lowest l = 2 mode's
+    // continuous eigenvalue is T l (l + 1) / (rho R^2).
+    const double continuous = problem.material.tension * 6.0 / problem.material.density;
+    line["mode"] = {{"index", problem.mode->index},
+                    {"lambda", problem.mode->lambda},
+                    {"residual", problem.mode->residual},
+                    {"continuous_lambda_l2", continuous},
+                    {"spatial_error", (problem.mode->lambda - continuous) / continuous}};
   } else {
     line["mode"] = nullptr;
   }
