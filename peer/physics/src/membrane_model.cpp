@@ -100,20 +100,26 @@ void MembraneModel::acceleration(std::span<const double> x, std::span<const doub
   if (x.size() != n || v.size() != n || a.size() != n || (!f.empty() && f.size() != n)) {
     throw std::invalid_argument("acceleration: vectors must have " + std::to_string(n) + " entries");
   }
-  K_.apply(x, scratch_);
+  // One sweep: (K + F) x at each node, then the force and the acceleration (and the energy).
+  const double* xp = x.data();
   if (energy) {
     double e = 0;
     for (std::size_t i = 0; i < n; ++i) {
-      const double elastic = scratch_[i] + foundation_[i] * x[i];  // ((K + F) x)_i
+      const double elastic = K_.row(i, xp) + foundation_[i] * x[i];  // ((K + F) x)_i
       e += mass_[i] * v[i] * v[i] + x[i] * elastic;
       a[i] = inverseMass_[i] * ((f.empty() ? 0.0 : f[i]) - damping_[i] * v[i] - elastic);
     }
     *energy = 0.5 * e;
     return;
   }
+  if (f.empty()) {
+    for (std::size_t i = 0; i < n; ++i) {
+      a[i] = inverseMass_[i] * (-damping_[i] * v[i] - K_.row(i, xp) - foundation_[i] * x[i]);
+    }
+    return;
+  }
   for (std::size_t i = 0; i < n; ++i) {
-    const double force = (f.empty() ? 0.0 : f[i]) - damping_[i] * v[i] - scratch_[i] - foundation_[i] * x[i];
-    a[i] = inverseMass_[i] * force;
+    a[i] = inverseMass_[i] * (f[i] - damping_[i] * v[i] - K_.row(i, xp) - foundation_[i] * x[i]);
   }
 }
 

@@ -61,6 +61,7 @@ StiffnessStencil::StiffnessStencil(const geometry::GridField& positions, double 
       offDiagonal_[i][std::size_t(k)] = -w;
       diagonal_[i] += w;
     }
+    for (int k = ring.count; k < 6; ++k) rings_[i].ids[std::size_t(k)] = i;  // padding, weight 0
   }
 }
 
@@ -68,12 +69,7 @@ void StiffnessStencil::apply(std::span<const double> x, std::span<double> y) con
   if (x.size() != size() || y.size() != size()) {
     throw std::invalid_argument("K x: vectors must have " + std::to_string(size()) + " entries");
   }
-  for (std::size_t i = 0; i < size(); ++i) {
-    const auto& ring = rings_[i];
-    double sum = diagonal_[i] * x[i];
-    for (int k = 0; k < ring.count; ++k) sum += offDiagonal_[i][std::size_t(k)] * x[ring.ids[std::size_t(k)]];
-    y[i] = sum;
-  }
+  for (std::size_t i = 0; i < size(); ++i) y[i] = row(i, x.data());
 }
 
 Eigen::SparseMatrix<double> assembleStiffness(const geometry::GridField& positions, double tension) {

@@ -32,9 +32,19 @@ class StiffnessStencil {
   std::size_t size() const { return diagonal_.size(); }
   /// y = K x over the distinct nodes (both of size() entries).
   void apply(std::span<const double> x, std::span<double> y) const;
+  /// (K x)_i, unchecked: the sweep's kernel. Valence-3 rings are padded to six with weight 0
+  /// on the node itself, so every row is the same fixed-length loop.
+  double row(std::size_t i, const double* x) const {
+    const auto& w = offDiagonal_[i];
+    const auto& ids = rings_[i].ids;
+    double sum = diagonal_[i] * x[i];
+    for (std::size_t k = 0; k < 6; ++k) sum += w[k] * x[ids[k]];
+    return sum;
+  }
 
   const std::vector<double>& diagonal() const { return diagonal_; }
   const std::vector<std::array<double, 6>>& offDiagonal() const { return offDiagonal_; }
+  /// Each node's ring (its first `count` ids; the rest, padding, name the node itself).
   const std::vector<protocol::Neighbours>& rings() const { return rings_; }
 
  private:
