@@ -75,9 +75,8 @@ int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err) 
   simulateCmd->add_option("--seconds", simulate.seconds, "simulated time")->check(CLI::Range(0.0, 1e6))->capture_default_str();
   simulateCmd->add_option("--level", simulate.level, "physics level (default: the scene's levels.physics)")
       ->check(CLI::Range(protocol::kMinLevel, protocol::kMaxLevel));
-  simulateCmd->add_option("--frame", simulate.frame, "seconds of simulated time between trace lines")
-      ->check(CLI::Range(1e-6, 1e6))
-      ->capture_default_str();
+  simulateCmd->add_option("--frame", simulate.frame, "seconds of simulated time between trace lines (default 1/60, or the scene's dt if longer)")
+      ->check(CLI::Range(1e-6, 1e6));
   simulateCmd->add_option("--trace", simulate.trace, "write JSON lines (t, method, steps, energy, max_abs_x) once per frame");
   simulateCmd->add_option("--export", simulate.exportMesh, "write the deformed surface at the end (.ply, .obj)");
   simulateCmd->add_flag("!--no-progress", simulate.progress, "no progress lines on standard error");

@@ -111,10 +111,12 @@ int runSimulate(const SimulateOptions& o, std::ostream& out, std::ostream& err) 
   traceLine();
   const auto run = Clock::now();
   physics::RunReport report;
-  const int frames = std::max(1, int(std::ceil(o.seconds / o.frame - 1e-9)));
+  // A frame shorter than a fixed step would cut every step short: frames are then one step.
+  const double frame = o.frame.value_or(std::max(1.0 / 60, scene.integrator.dt.value_or(0.0)));
+  const int frames = std::max(1, int(std::ceil(o.seconds / frame - 1e-9)));
   int lastPercent = -1;
   for (int k = 1; k <= frames; ++k) {
-    const double t = std::min(o.seconds, k * o.frame);
+    const double t = std::min(o.seconds, k * frame);
     report = sim.advanceTo(t);
     traceLine();
     if (report.outcome != physics::RunOutcome::Completed) break;

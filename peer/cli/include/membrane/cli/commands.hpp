@@ -67,7 +67,7 @@ struct SimulateOptions {
   std::filesystem::path scene;                       // a scene file (scenes/*.json)
   double seconds = 1.0;                              // simulated time
   std::optional<int> level;                          // the physics level; default the scene's levels.physics
-  double frame = 1.0 / 60;                           // s between trace lines (and progress checks)
+  std::optional<double> frame;                       // s between trace lines; default 1/60 s, or the scene's dt if longer
   std::optional<std::filesystem::path> trace;        // JSON lines: t, method, steps, energy, max_abs_x per frame
   std::optional<std::filesystem::path> exportMesh;   // the deformed surface at the end (.ply, .obj)
   bool progress = true;
