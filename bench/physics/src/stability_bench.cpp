@@ -346,7 +346,7 @@ std::vector<StabilityCase> stabilityCases(StabilityBenchSize size) {
     c.value = level;
     c.level = level;
     c.surface = StabilitySurface::Sliver;
-    c.description = "level-" + std::to_string(level) + " sphere with 8 nodes moved 90% to 99.9% of the way onto an edge of their ring";
+    c.description = "level-" + std::to_string(level) + " sphere with 8 nodes moved 90% to 99.999% of the way onto an edge of their ring";
     all.push_back(c);
   }
   if (size == StabilityBenchSize::Full) return all;

@@ -9,6 +9,8 @@
 #ifdef MEMBRANE_WITH_BENCH
 #include "membrane/bench/remesh_bench.hpp"
 #include "membrane/bench/subdivide_bench.hpp"
+#include "membrane/bench/physics_bench.hpp"
+#include "membrane/bench/stability_bench.hpp"
 #include "membrane/bench/work_precision_bench.hpp"
 #endif
 
@@ -122,6 +124,27 @@ int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err) 
   workPrecisionCmd->add_option("--plot", workPrecisionPlot, "also draw the work-precision diagram (PNG, with gnuplot)");
   workPrecisionCmd->add_option("--problems", workPrecisionProblems, "problems to run (mode_l<L>, poked_blob, poked_blob_l<L>)")
       ->delimiter(',');
+
+  bool stabilityJson = false, stabilityQuick = false;
+  std::vector<std::string> stabilityCases, stabilityIntegrators;
+  auto* stabilityCmd = benchCmd->add_subcommand(
+      "stability", "Stiff and extreme cases (tension, density, damping, poke force, fixed step, level, sliver triangles) "
+                   "for every integrator: stable, unstable_detected, switched_to_implicit, budget_exhausted or failed");
+  stabilityCmd->add_flag("--json", stabilityJson, "JSON lines on standard output (the only format)");
+  stabilityCmd->add_flag("--quick", stabilityQuick, "the bounded subset the tests run");
+  stabilityCmd->add_option("--cases", stabilityCases, "only these cases (names as in the output)")->delimiter(',');
+  stabilityCmd->add_option("--integrators", stabilityIntegrators, "only these integrators")->delimiter(',');
+
+  bool physicsJson = false, physicsQuick = false;
+  std::vector<int> physicsLevels;
+  std::string physicsScene = "scenes/bench-sphere.json";
+  auto* physicsCmd = benchCmd->add_subcommand(
+      "physics", "The membrane sweep's speed against STREAM and Eigen's sparse product, and each integrator's realtime "
+                 "factor and error at t = 1 s, levels 6 to 9");
+  physicsCmd->add_flag("--json", physicsJson, "JSON lines on standard output (the only format)");
+  physicsCmd->add_flag("--quick", physicsQuick, "levels 6 and 7 only: a smoke test for CI");
+  physicsCmd->add_option("--levels", physicsLevels, "levels to run")->delimiter(',')->check(CLI::Range(3, 9));
+  physicsCmd->add_option("--scene", physicsScene, "the benchmark's scene")->check(CLI::ExistingFile)->capture_default_str();
 #endif
 
   try {
@@ -174,6 +197,22 @@ int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err) 
       if (!workPrecisionProblems.empty()) options.problems = workPrecisionProblems;
       (void)workPrecisionJson;
       bench::runWorkPrecisionBench(options, out, &err);
+      return kExitOk;
+    }
+    if (stabilityCmd->parsed()) {
+      auto options = bench::stabilityBenchOptions(stabilityQuick ? bench::StabilityBenchSize::Quick : bench::StabilityBenchSize::Full);
+      options.only = stabilityCases;
+      if (!stabilityIntegrators.empty()) options.integrators = stabilityIntegrators;
+      (void)stabilityJson;
+      bench::runStabilityBench(options, out, &err);
+      return kExitOk;
+    }
+    if (physicsCmd->parsed()) {
+      auto options = bench::physicsBenchOptions(physicsQuick ? bench::PhysicsBenchSize::Quick : bench::PhysicsBenchSize::Full);
+      if (!physicsLevels.empty()) options.levels = physicsLevels;
+      options.scene = physicsScene;
+      (void)physicsJson;
+      bench::runPhysicsBench(options, out, &err);
       return kExitOk;
     }
 #endif

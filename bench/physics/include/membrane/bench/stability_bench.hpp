@@ -8,8 +8,11 @@
 // (geometry::spherePositions), tension 1 N/m, density 1 kg/m^2, damping 0.1 N s/m^3, no
 // foundation, at rest, one poke of 1 N over 0.3 m (level 2, face 21, barycentric 0.25, 0.25,
 // 0.5: bench-sphere's) from 0 s for 0.2 s, 1 s simulated, a budget of 20,000 steps, fixed-step
-// methods at dt = 1e-2 s, adaptive ones at abs = rel = `tolerance` (first step 1e-3 s, max step
-// 0.1 s, the simulator's stiffness switch off except for "auto"). Names say what changed
+// methods at dt = 1e-2 s, adaptive ones at abs = rel = `tolerance` (1e-4, bench-sphere's and an
+// interactive run's; first step 1e-3 s, max step 0.1 s, the simulator's stiffness switch off
+// except for "auto"). At 1e-6, rkf45's steps on tension_1e6_l5 are bound by accuracy (the
+// fast transients of the poke, 1/5 of its stability limit), so "auto" never switches and spends
+// its budget there, while implicit_bdf2, which damps those transients, needs 46 steps. Names say what changed
 // (stabilityCases() lists them with what each stands for):
 //   base_l5; tension_<T>_l5 for T = 1e-2, 1e2, 1e4, 1e6 N/m; density_<rho>_l5 for 1e-6, 1e-4,
 //   1e-2, 1e2 kg/m^2; damping_0_l5, damping_1e4_l5; poke_<F>_l5 for 1e-3, 1e3, 1e6 N;
@@ -17,9 +20,9 @@
 //   dt_stable_l5 (no dt: explicit fixed-step methods take 0.8 of their stability limit, the
 //   implicit ones 1e-2 s); level_<L> for L = 4, 6, 7, 8, 9 (shorter durations and budgets above
 //   level 6: 0.5 s / 10,000 steps at 7, 0.2 s / 4,000 at 8, 0.05 s / 1,000 at 9); sliver_l5 and
-//   sliver_l6: the sphere with some nodes moved most of the way towards the middle of an
-//   opposite edge of their ring, leaving triangles with angles down to about 0.1 degree and up
-//   to about 179.7 degrees, none degenerate.
+//   sliver_l6: the sphere with 8 nodes moved 90% to 99.999% of the way towards the middle of
+//   an edge of their ring, leaving triangles with angles down to 0.0008 degrees and up to
+//   179.998 degrees, none degenerate (w_max 40 times the sphere's at level 5).
 // Explicit methods above their stability limit are expected to end unstable_detected.
 //
 // Outcomes: stable (Completed, no switch), switched_to_implicit (Completed after "auto"
@@ -90,7 +93,7 @@ struct StabilityBenchOptions {
   std::vector<std::string> only;  // case names to run; empty: all of `cases`
   std::vector<std::string> integrators{"rkf45", "rk4", "symplectic_euler", "implicit_euler", "implicit_trapezoid",
                                        "implicit_bdf2", "auto"};
-  double tolerance = 1e-6;  // abs = rel of the adaptive methods, in (0, 0.1]
+  double tolerance = 1e-4;  // abs = rel of the adaptive methods, in (0, 0.1]
 };
 
 /// The defaults of one size.
