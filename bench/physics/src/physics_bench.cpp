@@ -38,8 +38,8 @@ constexpr int kMaxRuns = 5;                  // ...or there are this many
 constexpr double kAccurate = 0.01;           // the rel_error of the level-8 target
 
 // Bytes per distinct node (see the header).
-constexpr std::size_t kSweepBytes = 3 * 8 + 8 + 6 * 8 + (4 + 6 * 4) + 3 * 8;  // 132
-constexpr std::size_t kStencilBytes = 28 + 8 + 48 + 8 + 8;  // 100
+constexpr std::size_t kSweepBytes = 3 * 8 + 6 * 8 + 6 * 2 + 8;  // 92
+constexpr std::size_t kStencilBytes = 2 * 8 + 6 * 8 + 6 * 2;     // 76
 
 // Keeps every result alive: the optimiser cannot drop work whose value is stored here.
 volatile double gSink = 0;

@@ -100,27 +100,24 @@ void MembraneModel::acceleration(std::span<const double> x, std::span<const doub
   if (x.size() != n || v.size() != n || a.size() != n || (!f.empty() && f.size() != n)) {
     throw std::invalid_argument("acceleration: vectors must have " + std::to_string(n) + " entries");
   }
-  // One sweep: (K + F) x at each node, then the force and the acceleration (and the energy).
+  // One sweep: (K x)_i at each node, then the acceleration. B and F are proportional to M, so
+  // M^-1 B and M^-1 F are the constants damping / density and foundation / density.
   const double* xp = x.data();
+  const double cb = material_.damping / material_.density, cf = material_.foundation / material_.density;
   if (energy) {
     double e = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      const double elastic = K_.row(i, xp) + foundation_[i] * x[i];  // ((K + F) x)_i
-      e += mass_[i] * v[i] * v[i] + x[i] * elastic;
-      a[i] = inverseMass_[i] * ((f.empty() ? 0.0 : f[i]) - damping_[i] * v[i] - elastic);
-    }
+    K_.sweep(xp, [&](std::size_t i, double Kx) {
+      e += mass_[i] * v[i] * v[i] + x[i] * (Kx + foundation_[i] * x[i]);
+      a[i] = inverseMass_[i] * ((f.empty() ? 0.0 : f[i]) - Kx) - cb * v[i] - cf * x[i];
+    });
     *energy = 0.5 * e;
     return;
   }
   if (f.empty()) {
-    for (std::size_t i = 0; i < n; ++i) {
-      a[i] = inverseMass_[i] * (-damping_[i] * v[i] - K_.row(i, xp) - foundation_[i] * x[i]);
-    }
+    K_.sweep(xp, [&](std::size_t i, double Kx) { a[i] = -inverseMass_[i] * Kx - cb * v[i] - cf * x[i]; });
     return;
   }
-  for (std::size_t i = 0; i < n; ++i) {
-    a[i] = inverseMass_[i] * (f[i] - damping_[i] * v[i] - K_.row(i, xp) - foundation_[i] * x[i]);
-  }
+  K_.sweep(xp, [&](std::size_t i, double Kx) { a[i] = inverseMass_[i] * (f[i] - Kx) - cb * v[i] - cf * x[i]; });
 }
 
 double MembraneModel::energy(std::span<const double> x, std::span<const double> v) const {

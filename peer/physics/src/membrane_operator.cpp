@@ -63,13 +63,24 @@ StiffnessStencil::StiffnessStencil(const geometry::GridField& positions, double 
     }
     for (int k = ring.count; k < 6; ++k) rings_[i].ids[std::size_t(k)] = i;  // padding, weight 0
   }
+  offsets_.resize(n);
+  for (std::size_t i = 0; i < n && !offsets_.empty(); ++i) {
+    for (std::size_t k = 0; k < 6; ++k) {
+      const std::int64_t offset = std::int64_t(rings_[i].ids[k]) - std::int64_t(i);
+      if (offset < INT16_MIN || offset > INT16_MAX) {
+        offsets_.clear();  // the general path
+        break;
+      }
+      offsets_[i][k] = std::int16_t(offset);
+    }
+  }
 }
 
 void StiffnessStencil::apply(std::span<const double> x, std::span<double> y) const {
   if (x.size() != size() || y.size() != size()) {
     throw std::invalid_argument("K x: vectors must have " + std::to_string(size()) + " entries");
   }
-  for (std::size_t i = 0; i < size(); ++i) y[i] = row(i, x.data());
+  sweep(x.data(), [&](std::size_t i, double Kx) { y[i] = Kx; });
 }
 
 Eigen::SparseMatrix<double> assembleStiffness(const geometry::GridField& positions, double tension) {

@@ -13,15 +13,15 @@
 //   sweep: MembraneModel::acceleration(x, v, no forces, a) on a smooth x and v, timed in
 //   batches of at least 1 ms, median over `sweepSamples` batches (taking turns with the
 //   stencil's and Eigen's batches below, so that a busy machine slows all three alike);
-//   ns_per_node_rhs = its time / distinct nodes. bytes_per_node = 132, what one sweep must
-//   move from memory: x, v and a (8 bytes each), K's diagonal (8) and 6 off-diagonal weights
-//   (48), the ring (6 int32 ids and the count beside them: 28), M^-1, B and F's diagonals (8
-//   each); each node's neighbours' x are counted once, with x (they are rows of the grid
-//   apart: in cache).
-//   The sweep is one fused pass (StiffnessStencil::row, then the rest of the node's
+//   ns_per_node_rhs = its time / distinct nodes. bytes_per_node = 92, what one sweep must
+//   move from memory: x, v and a (8 bytes each), 6 off-diagonal weights (48; the diagonal is
+//   their negated sum, not read), the ring as 6 int16 offsets (12) and M^-1's diagonal (8;
+//   M^-1 B and M^-1 F are constants); each node's neighbours' x are counted once, with x
+//   (they are rows of the grid apart: in cache).
+//   The sweep is one fused pass (StiffnessStencil::sweep, then the rest of the node's
 //   acceleration), so this is also what it moves.
 //   gbytes_per_s = bytes_per_node * distinct nodes / sweep time (1e9 bytes per second).
-//   stencil_ms: StiffnessStencil::apply alone (y = K x, 100 bytes a node), the same timing.
+//   stencil_ms: StiffnessStencil::apply alone (y = K x, 76 bytes a node), the same timing.
 //   eigen_spmv_ms: y = K x with K = model.stiffnessMatrix() copied into an
 //   Eigen::SparseMatrix<double, RowMajor>, the same timing (eigen_gbytes_per_s counts its
 //   values, inner and outer indices, x and y once).

@@ -14,6 +14,7 @@
 #include <Eigen/SparseCore>
 
 #include <array>
+#include <cstdint>
 #include <span>
 #include <vector>
 
@@ -32,14 +33,35 @@ class StiffnessStencil {
   std::size_t size() const { return diagonal_.size(); }
   /// y = K x over the distinct nodes (both of size() entries).
   void apply(std::span<const double> x, std::span<double> y) const;
-  /// (K x)_i, unchecked: the sweep's kernel. Valence-3 rings are padded to six with weight 0
-  /// on the node itself, so every row is the same fixed-length loop.
+  /// (K x)_i, unchecked, as sum_k K_ik (x_k - x_i) (K's rows sum to zero, so the constants
+  /// are its null space to the last bit). Valence-3 rings are padded to six with weight 0 on
+  /// the node itself, so every row is the same fixed-length loop.
   double row(std::size_t i, const double* x) const {
     const auto& w = offDiagonal_[i];
     const auto& ids = rings_[i].ids;
-    double sum = diagonal_[i] * x[i];
-    for (std::size_t k = 0; k < 6; ++k) sum += w[k] * x[ids[k]];
+    double sum = 0;
+    for (std::size_t k = 0; k < 6; ++k) sum += w[k] * (x[ids[k]] - x[i]);
     return sum;
+  }
+
+  /// Calls visit(i, (K x)_i) for every node in order: the sweep. Where every neighbour's id is
+  /// within 32767 of the node's (any grid up to level 11), the ring is read as 16-bit offsets,
+  /// 12 bytes a node instead of 24.
+  template <class Visit>
+  void sweep(const double* x, Visit&& visit) const {
+    const std::size_t n = size();
+    if (!offsets_.empty()) {
+      for (std::size_t i = 0; i < n; ++i) {
+        const auto& w = offDiagonal_[i];
+        const auto& o = offsets_[i];
+        const double* xi = x + i;
+        double sum = 0;
+        for (std::size_t k = 0; k < 6; ++k) sum += w[k] * (xi[o[k]] - *xi);
+        visit(i, sum);
+      }
+      return;
+    }
+    for (std::size_t i = 0; i < n; ++i) visit(i, row(i, x));
   }
 
   const std::vector<double>& diagonal() const { return diagonal_; }
@@ -51,6 +73,7 @@ class StiffnessStencil {
   std::vector<double> diagonal_;
   std::vector<std::array<double, 6>> offDiagonal_;
   std::vector<protocol::Neighbours> rings_;
+  std::vector<std::array<std::int16_t, 6>> offsets_;  // ring ids minus the node's; empty if one does not fit
 };
 
 /// The same K assembled triangle by triangle into a general sparse matrix (distinct nodes).
