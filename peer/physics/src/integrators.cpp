@@ -7,6 +7,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "implicit.hpp"
 
@@ -96,9 +97,7 @@ class Rk4 final : public Integrator {
   std::string_view name() const override { return "rk4"; }
   StepResult attempt(const MembraneModel& model, const State& s, State& to, double dt, std::span<const double> f) override {
     const std::size_t n = model.size();
-    if (x_.size() != n) {
-      for (auto* w : {&x_, &v_, &v2_, &v3_, &a1_, &a2_, &a3_, &a4_}) w->assign(n, 0.0);
-    }
+    if (x_.size() != n) prepare(model);
     resize(to, n);
     StepResult result{true, 0, dt, 0};
     model.acceleration(s.x, s.v, f, a1_, &result.startEnergy);
@@ -126,6 +125,9 @@ class Rk4 final : public Integrator {
     return result;
   }
   double stableStep(const MembraneModel::Spectrum& s) const override { return rkStableStep(rk4Tableau(), s); }
+  void prepare(const MembraneModel& model) override {
+    for (auto* w : {&x_, &v_, &v2_, &v3_, &a1_, &a2_, &a3_, &a4_}) w->assign(model.size(), 0.0);
+  }
 
  private:
   std::vector<double> x_, v_, v2_, v3_, a1_, a2_, a3_, a4_;
@@ -156,6 +158,20 @@ class SymplecticEuler final : public Integrator {
     return 2 * (std::sqrt(zeta * zeta + w2) - zeta) / w2;
   }
 };
+
+// sum of r[0..n) with four running sums (lanes a compiler can keep in vector registers).
+double blockedSum(const double* r, std::size_t n) {
+  double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  std::size_t k = 0;
+  for (; k + 4 <= n; k += 4) {
+    s0 += r[k];
+    s1 += r[k + 1];
+    s2 += r[k + 2];
+    s3 += r[k + 3];
+  }
+  for (; k < n; ++k) s0 += r[k];
+  return (s0 + s1) + (s2 + s3);
+}
 
 // An embedded Runge-Kutta pair in Nystrom form for y'' = a(x, y'). With the stage rates
 // V_j = v + h sum_k a_jk A_k, the stage positions are X_i = x + h c_i v + h^2 sum_k (a a)_ik A_k,
@@ -189,12 +205,7 @@ class EmbeddedRk final : public Integrator {
 
   StepResult attempt(const MembraneModel& model, const State& s, State& to, double dt, std::span<const double> f) override {
     const std::size_t n = model.size();
-    if (X_.size() != n) {
-      X_.assign(n, 0.0);
-      V_.assign(n, 0.0);
-      for (auto& w : A_) w.assign(n, 0.0);
-      haveLast_ = false;
-    }
+    if (X_.size() != n) prepare(model);
     resize(to, n);
     StepResult result{false, 0, dt, 0};
     const double h = dt, h2 = dt * dt;
@@ -252,6 +263,13 @@ class EmbeddedRk final : public Integrator {
     }
     return result;
   }
+  void prepare(const MembraneModel& model) override {
+    const std::size_t n = model.size();
+    X_.assign(n, 0.0);
+    V_.assign(n, 0.0);
+    for (auto& w : A_) w.assign(n, 0.0);
+    haveLast_ = false;
+  }
   void restart() override {
     rejectedLast_ = false;
     haveLast_ = false;
@@ -267,59 +285,60 @@ class EmbeddedRk final : public Integrator {
     for (std::size_t j = 0; j < S; ++j) A[j] = A_[j].data();
     return A;
   }
-  void propagate(const double* x, const double* v, double* __restrict xo, double* __restrict vo, double h, double h2,
-                 std::size_t n) const {
+  // sum_j c_j A_j[k] over the first sizeof...(J) stages, written out: with no inner loop left,
+  // the loop over k is the one the compiler vectorises. (Left to right, as a loop would add.)
+  template <std::size_t... J>
+  static double combination(const std::array<double, S>& c, const std::array<const double*, S>& A, std::size_t k,
+                            std::index_sequence<J...>) {
+    return (... + (c[J] * A[J][k]));
+  }
+
+  void propagate(const double* __restrict x, const double* __restrict v, double* __restrict xo, double* __restrict vo,
+                 double h, double h2, std::size_t n) const {
     const auto A = stages();
-    const std::array<double, S>& b = pair_.tableau.b;
+    const std::array<double, S> b = pair_.tableau.b, bA = bA_;
+    constexpr auto stagesUsed = std::make_index_sequence<kLast>{};
+#pragma GCC ivdep  // the stage vectors never alias the outputs (too many pointers for GCC's runtime checks)
     for (std::size_t k = 0; k < n; ++k) {
-      double dx = 0, dv = 0;
-      for (std::size_t j = 0; j < kLast; ++j) {
-        dx += bA_[j] * A[j][k];
-        dv += b[j] * A[j][k];
-      }
-      xo[k] = x[k] + h * v[k] + h2 * dx;
-      vo[k] = v[k] + h * dv;
+      xo[k] = x[k] + h * v[k] + h2 * combination(bA, A, k, stagesUsed);
+      vo[k] = v[k] + h * combination(b, A, k, stagesUsed);
     }
   }
   // The sum of squares of the scaled error estimate over x and v (both solutions' weights sum
-  // to 1, so the error in x has no v term).
-  double errorSum(const double* x, const double* v, const double* xo, const double* vo, double h, double h2,
-                  std::size_t n) const {
+  // to 1, so the error in x has no v term). Per node into a scratch array first (X_, free once
+  // the stages are done), then summed: a loop accumulating into one double cannot vectorise
+  // without reordering the sum.
+  double errorSum(const double* __restrict x, const double* __restrict v, const double* __restrict xo,
+                  const double* __restrict vo, double h, double h2, std::size_t n) {
     const auto A = stages();
-    double sum = 0;
+    const std::array<double, S> e = pair_.error, eA = eA_;
+    const double absolute = tol_.absolute, relative = tol_.relative;
+    double* __restrict r = X_.data();
+    constexpr auto all = std::make_index_sequence<S>{};
+#pragma GCC ivdep
     for (std::size_t k = 0; k < n; ++k) {
-      double ex = 0, ev = 0;
-      for (std::size_t j = 0; j < S; ++j) {
-        ex += eA_[j] * A[j][k];
-        ev += pair_.error[j] * A[j][k];
-      }
-      const double sx = tol_.absolute + tol_.relative * std::max(std::abs(x[k]), std::abs(xo[k]));
-      const double sv = tol_.absolute + tol_.relative * std::max(std::abs(v[k]), std::abs(vo[k]));
-      const double rx = h2 * ex / sx, rv = h * ev / sv;
-      sum += rx * rx + rv * rv;
+      const double sx = absolute + relative * std::max(std::abs(x[k]), std::abs(xo[k]));
+      const double sv = absolute + relative * std::max(std::abs(v[k]), std::abs(vo[k]));
+      const double rx = h2 * combination(eA, A, k, all) / sx, rv = h * combination(e, A, k, all) / sv;
+      r[k] = rx * rx + rv * rv;
     }
-    return sum;
+    return blockedSum(r, n);
   }
 
   // X = x + h c_i v + h^2 sum_j aa_ij A_j and V = v + h sum_j a_ij A_j over the i earlier
-  // stages, with the count fixed at compile time so the loop vectorises.
+  // stages, the count fixed at compile time.
   template <std::size_t I>
-  void combineFixed(const double* x, const double* v, double h, double h2, std::size_t n) {
-    const auto& a = pair_.tableau.a[I];
-    const auto& aa = aa_[I];
-    std::array<const double*, I> A;
-    for (std::size_t j = 0; j < I; ++j) A[j] = A_[j].data();
+  void combineFixed(const double* __restrict x, const double* __restrict v, double h, double h2, std::size_t n) {
+    const std::array<double, S> a = pair_.tableau.a[I], aa = aa_[I];
+    const auto A = stages();
     double* __restrict X = X_.data();
     double* __restrict V = V_.data();
     const double hc = h * c_[I];
+    constexpr auto earlier = std::make_index_sequence<I>{};
+#pragma GCC ivdep
     for (std::size_t k = 0; k < n; ++k) {
-      double dx = 0, dv = 0;
-      for (std::size_t j = 0; j < I; ++j) {
-        dx += aa[j] * A[j][k];
-        dv += a[j] * A[j][k];
-      }
-      X[k] = x[k] + hc * v[k] + h2 * dx;
-      V[k] = v[k] + h * dv;
+      X[k] = x[k] + hc * v[k] + h2 * combination(aa, A, k, earlier);
+      V[k] = v[k] + h * combination(a, A, k, earlier);
     }
   }
   void combine(std::size_t i, const double* x, const double* v, double h, double h2, std::size_t n) {

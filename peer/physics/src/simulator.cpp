@@ -58,6 +58,7 @@ Simulator::Simulator(const geometry::GridField& rest, const Material& material, 
   integrator_ = makeIntegrator(isAuto ? "rkf45" : settings_.method, settings_.tolerances);
   const std::size_t n = model_.size();
   state_ = {std::vector<double>(n, 0.0), std::vector<double>(n, 0.0), 0.0};
+  previous_ = next_ = state_;  // the step loop's buffers, allocated once
   f_.assign(n, 0.0);
   if (settings_.dt) {
     dt_ = *settings_.dt;
@@ -69,6 +70,7 @@ Simulator::Simulator(const geometry::GridField& rest, const Material& material, 
     dt_ = 0.8 * integrator_->stableStep(model_.spectrum());
   }
   stableStep_ = integrator_->stableStep(model_.spectrum());
+  integrator_->prepare(model_);
 }
 
 Simulator::~Simulator() = default;
@@ -108,6 +110,7 @@ void Simulator::replaceIntegrator(std::string_view name) {
   retiredRhs_ += integrator_->rhsEvaluations();
   retiredFactorizations_ += integrator_->factorizations();
   integrator_ = makeIntegrator(name, settings_.tolerances);
+  integrator_->prepare(model_);
   stableStep_ = integrator_->stableStep(model_.spectrum());
   stiffRun_ = 0;
 }
@@ -179,7 +182,9 @@ RunReport Simulator::advanceTo(double t, std::size_t stepBudget) {
     energyBound_ = peakBound_ = energy();
     started_ = true;
   }
-  previous_ = state_;
+  previous_.x.assign(state_.x.begin(), state_.x.end());  // into storage sized at construction
+  previous_.v.assign(state_.v.begin(), state_.v.end());
+  previous_.t = state_.t;
   bool havePrevious = false;  // previous_ holds the state before the last accepted step
   double previousWork = 0;
   const double end = t;

@@ -74,6 +74,9 @@ class Integrator {
   /// (fixed-step use: tests, references).
   void step(const MembraneModel& model, State& state, double dt, std::span<const double> f = {});
 
+  /// Allocates (and touches) the working vectors for this model's size, so that stepping
+  /// allocates nothing; attempt() does it on first use otherwise.
+  virtual void prepare(const MembraneModel& model) { (void)model; }
   /// The model's K changed (re-assembled): drop what was computed from it.
   virtual void modelChanged() {}
   /// Forget the step history (after a rollback or a new state).
