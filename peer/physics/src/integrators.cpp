@@ -287,9 +287,10 @@ class EmbeddedRk final : public Integrator {
   }
   // sum_j c_j A_j[k] over the first sizeof...(J) stages, written out: with no inner loop left,
   // the loop over k is the one the compiler vectorises. (Left to right, as a loop would add.)
+  // (Raw pointers: through std::array, GCC 12's -Warray-bounds mixes up the 6- and 7-stage
+  // instantiations once identical code is folded.)
   template <std::size_t... J>
-  static double combination(const std::array<double, S>& c, const std::array<const double*, S>& A, std::size_t k,
-                            std::index_sequence<J...>) {
+  static double combination(const double* c, const double* const* A, std::size_t k, std::index_sequence<J...>) {
     return (... + (c[J] * A[J][k]));
   }
 
@@ -300,8 +301,8 @@ class EmbeddedRk final : public Integrator {
     constexpr auto stagesUsed = std::make_index_sequence<kLast>{};
 #pragma GCC ivdep  // the stage vectors never alias the outputs (too many pointers for GCC's runtime checks)
     for (std::size_t k = 0; k < n; ++k) {
-      xo[k] = x[k] + h * v[k] + h2 * combination(bA, A, k, stagesUsed);
-      vo[k] = v[k] + h * combination(b, A, k, stagesUsed);
+      xo[k] = x[k] + h * v[k] + h2 * combination(bA.data(), A.data(), k, stagesUsed);
+      vo[k] = v[k] + h * combination(b.data(), A.data(), k, stagesUsed);
     }
   }
   // The sum of squares of the scaled error estimate over x and v (both solutions' weights sum
@@ -319,7 +320,7 @@ class EmbeddedRk final : public Integrator {
     for (std::size_t k = 0; k < n; ++k) {
       const double sx = absolute + relative * std::max(std::abs(x[k]), std::abs(xo[k]));
       const double sv = absolute + relative * std::max(std::abs(v[k]), std::abs(vo[k]));
-      const double rx = h2 * combination(eA, A, k, all) / sx, rv = h * combination(e, A, k, all) / sv;
+      const double rx = h2 * combination(eA.data(), A.data(), k, all) / sx, rv = h * combination(e.data(), A.data(), k, all) / sv;
       r[k] = rx * rx + rv * rv;
     }
     return blockedSum(r, n);
@@ -337,8 +338,8 @@ class EmbeddedRk final : public Integrator {
     constexpr auto earlier = std::make_index_sequence<I>{};
 #pragma GCC ivdep
     for (std::size_t k = 0; k < n; ++k) {
-      X[k] = x[k] + hc * v[k] + h2 * combination(aa, A, k, earlier);
-      V[k] = v[k] + h * combination(a, A, k, earlier);
+      X[k] = x[k] + hc * v[k] + h2 * combination(aa.data(), A.data(), k, earlier);
+      V[k] = v[k] + h * combination(a.data(), A.data(), k, earlier);
     }
   }
   void combine(std::size_t i, const double* x, const double* v, double h, double h2, std::size_t n) {
