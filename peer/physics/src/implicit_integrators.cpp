@@ -75,11 +75,23 @@ void resize(State& s, std::size_t n) {
   s.v.resize(n);
 }
 
-// Backward Euler: (M + hB + h^2 K') v1 = M v0 + h (f - K' x0), x1 = x0 + h v1.
-class ImplicitEuler final : public Integrator {
+// What the implicit methods share: A-stable, and factorisations that a new K invalidates.
+class ImplicitIntegrator : public Integrator {
  public:
-  std::string_view name() const override { return "implicit_euler"; }
   bool implicit() const override { return true; }
+  void modelChanged() override { cache_.clear(); }
+  double stableStep(const MembraneModel::Spectrum&) const override { return std::numeric_limits<double>::infinity(); }
+
+ protected:
+  explicit ImplicitIntegrator(std::size_t cached) : cache_(cached) {}
+  FactorCache cache_;
+};
+
+// Backward Euler: (M + hB + h^2 K') v1 = M v0 + h (f - K' x0), x1 = x0 + h v1.
+class ImplicitEuler final : public ImplicitIntegrator {
+ public:
+  ImplicitEuler() : ImplicitIntegrator(2) {}
+  std::string_view name() const override { return "implicit_euler"; }
   StepResult attempt(const MembraneModel& model, const State& s, State& to, double dt, std::span<const double> f) override {
     const std::size_t n = model.size();
     resize(to, n);
@@ -99,11 +111,8 @@ class ImplicitEuler final : public Integrator {
     ++rhsEvaluations_;  // one operator application per step, as a right-hand side costs
     return {true, 0, dt, 0.5 * (kinetic + dotProduct(s.x, Kx_))};
   }
-  void modelChanged() override { cache_.clear(); }
-  double stableStep(const MembraneModel::Spectrum&) const override { return std::numeric_limits<double>::infinity(); }
 
  private:
-  FactorCache cache_{2};
   std::vector<double> Kx_, rhs_;
 };
 
@@ -113,10 +122,10 @@ class ImplicitEuler final : public Integrator {
 // It conserves the energy of an undamped mode exactly and damps nothing numerically: stiff
 // modes a poke excites keep ringing (|R(infinity)| = 1), which is why the adaptive stiff
 // method is BDF2.
-class ImplicitTrapezoid final : public Integrator {
+class ImplicitTrapezoid final : public ImplicitIntegrator {
  public:
+  ImplicitTrapezoid() : ImplicitIntegrator(2) {}
   std::string_view name() const override { return "implicit_trapezoid"; }
-  bool implicit() const override { return true; }
 
   StepResult attempt(const MembraneModel& model, const State& s, State& to, double dt, std::span<const double> f) override {
     const std::size_t n = model.size();
@@ -141,11 +150,8 @@ class ImplicitTrapezoid final : public Integrator {
     to.t = s.t + dt;
     return {true, 0, dt, 0.5 * (kinetic + dotProduct(s.x, Kx_))};
   }
-  void modelChanged() override { cache_.clear(); }
-  double stableStep(const MembraneModel::Spectrum&) const override { return std::numeric_limits<double>::infinity(); }
 
  private:
-  FactorCache cache_{2};
   std::vector<double> Kx_, Kv_, rhs_;
 };
 
@@ -158,11 +164,10 @@ class ImplicitTrapezoid final : public Integrator {
 // still pass, so steps stay on powers of two times the first and the factorisations, one per
 // (h, w), are reused. The first step after a (re)start is backward Euler, the second BDF2
 // without an estimate.
-class ImplicitBdf2 final : public Integrator {
+class ImplicitBdf2 final : public ImplicitIntegrator {
  public:
-  explicit ImplicitBdf2(const Tolerances& tolerances) : tol_(tolerances) {}
+  explicit ImplicitBdf2(const Tolerances& tolerances) : ImplicitIntegrator(6), tol_(tolerances) {}
   std::string_view name() const override { return "implicit_bdf2"; }
-  bool implicit() const override { return true; }
   bool adaptive() const override { return true; }
 
   StepResult attempt(const MembraneModel& model, const State& s, State& to, double dt, std::span<const double> f) override {
@@ -238,13 +243,10 @@ class ImplicitBdf2 final : public Integrator {
     return result;
   }
 
-  void modelChanged() override { cache_.clear(); }
   void restart() override { history_ = 0; }
-  double stableStep(const MembraneModel::Spectrum&) const override { return std::numeric_limits<double>::infinity(); }
 
  private:
   Tolerances tol_;
-  FactorCache cache_{6};
   int history_ = 0;       // past points kept: 0 (a start), 1 (back1), 2 (back1 and back2)
   double end_ = 0;        // where the last accepted step ended: the next step's start
   State back1_, back2_;   // the solution one and two accepted steps before the last

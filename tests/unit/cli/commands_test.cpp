@@ -1,5 +1,6 @@
 // membrane-peer's command line, called in-process: exit statuses, messages, output.
 #include "membrane/cli/commands.hpp"
+#include "run_command.hpp"
 #include "membrane/protocol/mgrid.hpp"
 
 #include <gtest/gtest.h>
@@ -12,20 +13,6 @@
 
 namespace membrane::cli {
 namespace {
-
-struct CommandRun {
-  int status;
-  std::string out, err;
-};
-
-CommandRun run(std::vector<std::string> args) {
-  args.insert(args.begin(), "membrane-peer");
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  std::ostringstream out, err;
-  const int status = runPeerCommand(int(argv.size()), argv.data(), out, err);
-  return {status, out.str(), err.str()};
-}
 
 TEST(PeerCommand, HelpListsTheCommands) {
   const CommandRun r = run({"--help"});

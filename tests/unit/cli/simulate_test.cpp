@@ -1,6 +1,7 @@
 // membrane-peer simulate, called in-process: the summary, the trace, the export, bad scenes
 // and a run the guard stops.
 #include "membrane/cli/commands.hpp"
+#include "run_command.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -14,20 +15,6 @@
 
 namespace membrane::cli {
 namespace {
-
-struct CommandRun {
-  int status;
-  std::string out, err;
-};
-
-CommandRun run(std::vector<std::string> args) {
-  args.insert(args.begin(), "membrane-peer");
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  std::ostringstream out, err;
-  const int status = runPeerCommand(int(argv.size()), argv.data(), out, err);
-  return {status, out.str(), err.str()};
-}
 
 const std::filesystem::path kSource = MEMBRANE_SOURCE_DIR;
 

@@ -10,20 +10,12 @@
 
 #include "membrane/geometry/butterfly.hpp"
 #include "membrane/geometry/sphere.hpp"
+#include "test_surfaces.hpp"
 
 namespace membrane::physics {
 namespace {
 
-geometry::GridField lumpySurface(int level) {
-  // Not a sphere, so no symmetry hides a wrong weight: stretched, then subdivided from level 3.
-  geometry::GridField coarse = geometry::spherePositions(3);
-  for (std::size_t i = 0; i < coarse.values().size(); i += 3) {
-    coarse.values()[i] *= 1.6;
-    coarse.values()[i + 1] *= 0.7;
-    coarse.values()[i + 2] *= 1.0 + 0.2 * coarse.values()[i];
-  }
-  return geometry::subdivideTo(coarse, level);
-}
+using test_surfaces::lumpySurface;
 
 TEST(StiffnessStencil, AgreesWithTheSparseAssembly) {
   std::mt19937_64 rng(3);

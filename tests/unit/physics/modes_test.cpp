@@ -14,6 +14,7 @@
 
 #include "membrane/geometry/butterfly.hpp"
 #include "membrane/geometry/sphere.hpp"
+#include "test_surfaces.hpp"
 #include "membrane/physics/membrane_model.hpp"
 
 namespace membrane::physics {
@@ -23,16 +24,7 @@ using Eigen::Index;
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
-geometry::GridField lumpySurface(int level) {
-  // Not a sphere, so no eigenvalue is degenerate by symmetry (as in membrane_operator_test).
-  geometry::GridField coarse = geometry::spherePositions(3);
-  for (std::size_t i = 0; i < coarse.values().size(); i += 3) {
-    coarse.values()[i] *= 1.6;
-    coarse.values()[i + 1] *= 0.7;
-    coarse.values()[i + 2] *= 1.0 + 0.2 * coarse.values()[i];
-  }
-  return geometry::subdivideTo(coarse, level);
-}
+using test_surfaces::lumpySurface;
 
 Modes modesOf(const MembraneModel& model, const ModeOptions& options) {
   return lowestModes(model.stiffnessMatrix(), model.mass(), options);

@@ -35,8 +35,6 @@ protocol::Poke poke(double force, double radius, double onset, double duration) 
 // A smooth start: x = a bump, v = 0.
 State bump(const Simulator& sim, double amplitude) {
   State s{std::vector<double>(sim.size()), std::vector<double>(sim.size(), 0.0), 0.0};
-  const auto& grid = sim.model().stiffness().rings();
-  (void)grid;
   for (std::size_t i = 0; i < sim.size(); ++i) s.x[i] = amplitude * std::sin(0.01 * double(i));
   return s;
 }

@@ -15,6 +15,7 @@
 
 #include "membrane/geometry/butterfly.hpp"
 #include "membrane/geometry/sphere.hpp"
+#include "test_surfaces.hpp"
 #include "membrane/physics/membrane_model.hpp"
 
 namespace membrane::physics {
@@ -22,16 +23,7 @@ namespace {
 
 using Matrix = Eigen::SparseMatrix<double>;
 
-geometry::GridField lumpySurface(int level) {
-  // Not a sphere: stretched, then subdivided from level 3 (as in membrane_operator_test).
-  geometry::GridField coarse = geometry::spherePositions(3);
-  for (std::size_t i = 0; i < coarse.values().size(); i += 3) {
-    coarse.values()[i] *= 1.6;
-    coarse.values()[i + 1] *= 0.7;
-    coarse.values()[i + 2] *= 1.0 + 0.2 * coarse.values()[i];
-  }
-  return geometry::subdivideTo(coarse, level);
-}
+using test_surfaces::lumpySurface;
 
 // M + c (K + F), the implicit methods' matrix (c = h^2 for implicit Euler).
 Matrix implicitMatrix(const MembraneModel& model, double c) {
