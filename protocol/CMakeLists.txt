@@ -10,5 +10,6 @@ membrane_library(protocol
     src/mgrid.cpp
     src/poke.cpp
     src/scene.cpp
+    src/partition.cpp
   PUBLIC_DEPS nlohmann_json::nlohmann_json
   PRIVATE_DEPS ZLIB::ZLIB)

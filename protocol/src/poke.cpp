@@ -5,11 +5,11 @@
 #include <limits>
 #include <stdexcept>
 
-#include "json_fields.hpp"
+#include "membrane/protocol/json_fields.hpp"
 
 namespace membrane::protocol {
 
-using detail::formatNumber;
+using json_fields::formatNumber;
 
 namespace {
 
@@ -72,37 +72,37 @@ nlohmann::json toJson(const Poke& poke) {
 }
 
 Poke pokeFromJson(const nlohmann::json& json, std::string_view where) {
-  detail::ObjectReader object(json, std::string(where));
+  json_fields::ObjectReader object(json, std::string(where));
   Poke poke;
   // Types and representable ranges here; what the values mean is validate()'s.
-  poke.level = int(detail::readInteger(object.required("level"), object.pathOf("level"), kMinLevel, kMaxLevel));
+  poke.level = int(json_fields::readInteger(object.required("level"), object.pathOf("level"), kMinLevel, kMaxLevel));
   const nlohmann::json& face = object.required("face");
-  const std::optional<std::int64_t> faceIndex = detail::asInteger(face);
+  const std::optional<std::int64_t> faceIndex = json_fields::asInteger(face);
   if (!faceIndex || *faceIndex < 0) {
-    detail::fieldError(object.pathOf("face"), "must be an integer >= 0, got " + detail::describe(face));
+    json_fields::fieldError(object.pathOf("face"), "must be an integer >= 0, got " + json_fields::describe(face));
   }
   if (std::uint64_t(*faceIndex) >= faceCount(poke.level)) {
-    detail::fieldError(object.pathOf("face"), notAFace(detail::describe(face), poke.level));
+    json_fields::fieldError(object.pathOf("face"), notAFace(json_fields::describe(face), poke.level));
   }
   poke.face = FaceId(*faceIndex);
   const std::string barycentricPath = object.pathOf("barycentric");
-  const nlohmann::json& weights = detail::readArray(object.required("barycentric"), barycentricPath);
+  const nlohmann::json& weights = json_fields::readArray(object.required("barycentric"), barycentricPath);
   if (weights.size() != poke.barycentric.size()) {
-    detail::fieldError(barycentricPath, "must hold 3 weights, got " + std::to_string(weights.size()));
+    json_fields::fieldError(barycentricPath, "must hold 3 weights, got " + std::to_string(weights.size()));
   }
   for (std::size_t i = 0; i < poke.barycentric.size(); ++i) {
-    poke.barycentric[i] = detail::readNumber(weights[i], detail::indexPath(barycentricPath, i));
+    poke.barycentric[i] = json_fields::readNumber(weights[i], json_fields::indexPath(barycentricPath, i));
   }
-  poke.forceNewtons = detail::readNumber(object.required("force_n"), object.pathOf("force_n"));
+  poke.forceNewtons = json_fields::readNumber(object.required("force_n"), object.pathOf("force_n"));
   poke.radius = 0;
   if (const auto* radius = object.optional("radius_m")) {
-    poke.radius = detail::readNumber(*radius, object.pathOf("radius_m"));
+    poke.radius = json_fields::readNumber(*radius, object.pathOf("radius_m"));
   }
   poke.onsetSeconds = 0;
   if (const auto* onset = object.optional("onset_s")) {
-    poke.onsetSeconds = detail::readNumber(*onset, object.pathOf("onset_s"));
+    poke.onsetSeconds = json_fields::readNumber(*onset, object.pathOf("onset_s"));
   }
-  poke.durationSeconds = detail::readNumber(object.required("duration_s"), object.pathOf("duration_s"));
+  poke.durationSeconds = json_fields::readNumber(object.required("duration_s"), object.pathOf("duration_s"));
   object.finish();
   if (std::optional<std::string> error = validate(poke, where)) throw std::invalid_argument(*error);
   return poke;

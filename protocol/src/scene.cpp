@@ -5,12 +5,12 @@
 #include <limits>
 #include <sstream>
 
-#include "json_fields.hpp"
+#include "membrane/protocol/json_fields.hpp"
 
 namespace membrane::protocol {
 namespace {
 
-using detail::ObjectReader;
+using json_fields::ObjectReader;
 using nlohmann::json;
 
 constexpr std::array<std::string_view, 2> kCornerNames = {"zorin", "paper"};
@@ -23,15 +23,15 @@ constexpr std::array<std::string_view, 2> kRoleNames = {"actor", "viewer"};
 template <typename Enum, std::size_t Size>
 Enum readEnum(const json& value, const std::string& path, std::string_view what,
               const std::array<std::string_view, Size>& names) {
-  return Enum(detail::readChoice(value, path, what, std::vector<std::string_view>(names.begin(), names.end())));
+  return Enum(json_fields::readChoice(value, path, what, std::vector<std::string_view>(names.begin(), names.end())));
 }
 
 int readLevel(const json& value, const std::string& path) {
-  return int(detail::readInteger(value, path, kMinLevel, kMaxLevel));
+  return int(json_fields::readInteger(value, path, kMinLevel, kMaxLevel));
 }
 
-double readPositive(const json& value, const std::string& path) { return detail::readPositive(value, path, true); }
-double readNonNegative(const json& value, const std::string& path) { return detail::readPositive(value, path, false); }
+double readPositive(const json& value, const std::string& path) { return json_fields::readPositive(value, path, true); }
+double readNonNegative(const json& value, const std::string& path) { return json_fields::readPositive(value, path, false); }
 
 /// If the object has the field, into = read(value, its path); else into keeps its default.
 template <typename T, typename Read>
@@ -42,7 +42,7 @@ void readOptional(ObjectReader& object, std::string_view key, T& into, Read read
 SceneGeometry parseGeometry(const json& value, const std::string& path) {
   ObjectReader object(value, path);
   SceneGeometry geometry;
-  geometry.source = detail::readString(object.required("source"), object.pathOf("source"), false);
+  geometry.source = json_fields::readString(object.required("source"), object.pathOf("source"), false);
   geometry.level = readLevel(object.required("level"), object.pathOf("level"));
   readOptional(object, "sphere_base_level", geometry.sphereBaseLevel, readLevel);
   object.finish();
@@ -105,21 +105,21 @@ IntegratorSettings parseIntegrator(const json& value, const std::string& path) {
     return readEnum<StiffnessDetection>(field, fieldPath, "stiffness setting", kStiffNames);
   });
   readOptional(object, "stiffness_update_steps", integrator.stiffnessUpdateSteps, [](const json& field, const std::string& fieldPath) {
-    return int(detail::readInteger(field, fieldPath, 0, std::numeric_limits<int>::max()));
+    return int(json_fields::readInteger(field, fieldPath, 0, std::numeric_limits<int>::max()));
   });
   object.finish();
   if (integrator.minStep > integrator.maxStep) {
-    throw SceneError(object.pathOf("min_step") + ": " + detail::formatNumber(integrator.minStep) + " s is above max_step (" +
-                     detail::formatNumber(integrator.maxStep) + " s)");
+    throw SceneError(object.pathOf("min_step") + ": " + json_fields::formatNumber(integrator.minStep) + " s is above max_step (" +
+                     json_fields::formatNumber(integrator.maxStep) + " s)");
   }
   return integrator;
 }
 
 std::vector<Poke> parsePokes(const json& value, const std::string& path) {
-  const json& array = detail::readArray(value, path);
+  const json& array = json_fields::readArray(value, path);
   std::vector<Poke> pokes;
   pokes.reserve(array.size());
-  for (std::size_t i = 0; i < array.size(); ++i) pokes.push_back(pokeFromJson(array[i], detail::indexPath(path, i)));
+  for (std::size_t i = 0; i < array.size(); ++i) pokes.push_back(pokeFromJson(array[i], json_fields::indexPath(path, i)));
   return pokes;
 }
 
@@ -127,16 +127,16 @@ PeerSettings parsePeers(const json& value, const std::string& path) {
   ObjectReader object(value, path);
   PeerSettings peers;
   readOptional(object, "expected", peers.expected, [](const json& field, const std::string& fieldPath) {
-    return int(detail::readInteger(field, fieldPath, 1, std::numeric_limits<int>::max()));
+    return int(json_fields::readInteger(field, fieldPath, 1, std::numeric_limits<int>::max()));
   });
   if (const json* v = object.optional("roles")) {
     const std::string rolesPath = object.pathOf("roles");
-    const json& roles = detail::readArray(*v, rolesPath);
+    const json& roles = json_fields::readArray(*v, rolesPath);
     for (std::size_t i = 0; i < roles.size(); ++i) {
-      peers.roles.push_back(readEnum<PeerRole>(roles[i], detail::indexPath(rolesPath, i), "role", kRoleNames));
+      peers.roles.push_back(readEnum<PeerRole>(roles[i], json_fields::indexPath(rolesPath, i), "role", kRoleNames));
     }
     if (peers.roles.size() != std::size_t(peers.expected)) {
-      detail::fieldError(rolesPath, std::to_string(peers.roles.size()) + " roles for " +
+      json_fields::fieldError(rolesPath, std::to_string(peers.roles.size()) + " roles for " +
                                         std::to_string(peers.expected) + " expected peers (give one role per peer)");
     }
   }
@@ -148,7 +148,7 @@ Scene parse(const json& value) {
   ObjectReader object(value, "scene");
   Scene scene;
   const auto readString = [](const json& field, const std::string& fieldPath) {
-    return detail::readString(field, fieldPath);
+    return json_fields::readString(field, fieldPath);
   };
   scene.name = readString(object.required("name"), object.pathOf("name"));
   readOptional(object, "description", scene.description, readString);
@@ -159,7 +159,7 @@ Scene parse(const json& value) {
   readOptional(object, "integrator", scene.integrator, parseIntegrator);
   readOptional(object, "pokes", scene.pokes, parsePokes);
   readOptional(object, "peers", scene.peers, parsePeers);
-  readOptional(object, "observe", scene.observe, detail::readBoolean);
+  readOptional(object, "observe", scene.observe, json_fields::readBoolean);
   object.finish();
   return scene;
 }

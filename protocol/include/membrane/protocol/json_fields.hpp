@@ -1,5 +1,5 @@
 #pragma once
-// Private to protocol/: reading JSON objects field by field with errors that name the field's
+// Shared by protocol/ and the coordinator's request checks: reading JSON objects field by field with errors that name the field's
 // path ("scene.material.tension: must be a number > 0, got -1"). Every error is a
 // std::invalid_argument whose message starts with "<path>: ".
 
@@ -15,7 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
-namespace membrane::protocol::detail {
+namespace membrane::protocol::json_fields {
 
 using nlohmann::json;
 
@@ -174,4 +174,4 @@ class ObjectReader {
   std::vector<std::string_view> known_;
 };
 
-}  // namespace membrane::protocol::detail
+}  // namespace membrane::protocol::json_fields
