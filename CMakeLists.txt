@@ -12,7 +12,8 @@ add_subdirectory(server)
 if(MEMBRANE_WITH_BENCH)
   add_subdirectory(bench)
 endif()
-add_subdirectory(peer/cli)   # last: the command links the benchmarks when they are built
+add_subdirectory(peer/cli)   # after bench/: the commands link the benchmarks when they are built
+add_subdirectory(server/cli)
 
 if(MEMBRANE_BUILD_TESTS)
   enable_testing()

@@ -25,3 +25,35 @@ endif()
 add_test(NAME integration.remesh_cli
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_remesh_cli.py $<TARGET_FILE:membrane-peer>)
 set_tests_properties(integration.remesh_cli PROPERTIES LABELS integration TIMEOUT 600)
+
+# The coordinator's API, black-box over loopback: every route and error of server/api/openapi.yaml
+# with responses validated against it (python3-jsonschema, -yaml, -websockets), restart
+# persistence and heartbeat timeouts; then a user's walk-through with curl only.
+if(TARGET membrane-coordinator)
+  add_test(NAME integration.coordinator_api
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_coordinator_api.py $<TARGET_FILE:membrane-coordinator>
+            ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/coordinator-api $<TARGET_FILE:membrane-peer>)
+  set_tests_properties(integration.coordinator_api PROPERTIES LABELS integration TIMEOUT 180)
+  add_test(NAME integration.coordinator_curl
+    COMMAND /bin/bash ${CMAKE_CURRENT_SOURCE_DIR}/coordinator_curl_test.sh $<TARGET_FILE:membrane-coordinator>
+            ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/coordinator-curl $<TARGET_FILE:membrane-peer>)
+  set_tests_properties(integration.coordinator_curl PROPERTIES LABELS integration TIMEOUT 180)
+endif()
+
+# bench partition through the coordinator's command: every field, consistent figures, and our
+# plans within the balance and cut targets (deterministic); timing is the bench's to report.
+if(MEMBRANE_WITH_BENCH)
+  add_test(NAME integration.bench_partition_fields
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_partition.py $<TARGET_FILE:membrane-coordinator>)
+  set_tests_properties(integration.bench_partition_fields PROPERTIES LABELS integration TIMEOUT 300)
+endif()
+
+# The coordinator's load benchmark (bench/coordinator_load.sh), short: wrk against it and against
+# nginx with the same bytes, and WebSocket observers; fails on a missing field, a failed request or
+# a missed event, never on latency (the bench reports those targets; this machine is shared).
+# Exit 77 (skipped): wrk, nginx or python3-websockets is not installed.
+if(TARGET membrane-coordinator)
+  add_test(NAME integration.coordinator_load_quick
+    COMMAND bash ${PROJECT_SOURCE_DIR}/bench/coordinator_load.sh --quick --check --coordinator $<TARGET_FILE:membrane-coordinator>)
+  set_tests_properties(integration.coordinator_load_quick PROPERTIES LABELS integration TIMEOUT 180 SKIP_RETURN_CODE 77)
+endif()

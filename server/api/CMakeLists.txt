@@ -1,0 +1,21 @@
+# server/api: the coordinator's state and request handling (no sockets). The OpenAPI document
+# is compiled in, so GET /api/v1/openapi.yaml serves exactly the file the tests check against.
+find_package(Boost 1.74 REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+
+set(openapi_file ${CMAKE_CURRENT_SOURCE_DIR}/openapi.yaml)
+set(openapi_cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cpp)
+add_custom_command(
+  OUTPUT ${openapi_cpp}
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${openapi_file} -DOUTPUT=${openapi_cpp} -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_text.cmake
+  DEPENDS ${openapi_file} ${CMAKE_CURRENT_SOURCE_DIR}/embed_text.cmake
+  COMMENT "Embedding openapi.yaml")
+
+membrane_library(api
+  SOURCES src/coordinator.cpp src/request_target.cpp src/static_files.cpp src/tokens.cpp ${openapi_cpp}
+  PUBLIC_DEPS membrane::protocol Boost::headers
+  PRIVATE_DEPS membrane::planner membrane::store nlohmann_json::nlohmann_json PkgConfig::SODIUM)
+# Beast's string_view is std::string_view, as everywhere else in membrane (Beast's own switch).
+target_compile_definitions(membrane_api PUBLIC BOOST_BEAST_USE_STD_STRING_VIEW=1)

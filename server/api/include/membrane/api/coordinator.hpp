@@ -1,0 +1,121 @@
+#pragma once
+// server/api: the coordinator's state and its request handling, without sockets (STYLE.md,
+// "Servers": a pure handle(request) -> response that tests call directly). server/http owns the
+// sockets and calls in here; this folder may use protocol/, server/planner and server/store.
+//
+// Sessions, peers, partitions and the event log live in memory, guarded by one mutex, and every
+// change is written through to the store (SQLite under --data) before the response leaves, so a
+// restart loses nothing that was acknowledged. The API contract is server/api/openapi.yaml.
+//
+// WebSockets: server/http asks authorizeWebSocket() whether an upgrade request may proceed, then
+// attach()es the accepted connection as an EventSink. The coordinator pushes each message to the
+// sinks of its session as one shared immutable string; a sink queues it without blocking.
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <variant>
+
+#include <boost/beast/http/message.hpp>
+#include <boost/beast/http/string_body.hpp>
+
+namespace membrane::api {
+
+using Request = boost::beast::http::request<boost::beast::http::string_body>;
+using Response = boost::beast::http::response<boost::beast::http::string_body>;
+using Clock = std::chrono::steady_clock;
+
+/// Request bodies: JSON routes take at most this much, geometry uploads kMaxGeometryBytes.
+inline constexpr std::uint64_t kMaxJsonBodyBytes = 1u << 20;
+inline constexpr std::uint64_t kMaxGeometryBytes = 64u << 20;
+inline constexpr std::uint32_t kMaxHeaderBytes = 8u << 10;
+inline constexpr std::size_t kMaxPeersPerSession = 64;
+inline constexpr std::size_t kMaxSessions = 10000;
+inline constexpr double kDefaultHeartbeatTimeoutSeconds = 2;
+
+/// The body limit of a request target (the geometry route takes more).
+std::uint64_t bodyLimit(std::string_view target);
+
+/// A JSON error response as every route gives it: {"error": {"status", "code", "message", "field"?}}.
+Response errorResponse(unsigned status, std::string_view code, std::string_view message,
+                       std::string_view field = {}, unsigned version = 11, bool keepAlive = true);
+
+/// One WebSocket connection as the coordinator sees it.
+class EventSink {
+ public:
+  virtual ~EventSink() = default;
+  /// IMPORTANT: called with the coordinator's lock held: must not block nor call back in.
+  virtual void deliver(std::shared_ptr<const std::string> message) = 0;
+  /// Closes the connection after what is queued (session deleted, peer dropped, shutdown).
+  virtual void close() = 0;
+};
+
+/// What an accepted upgrade request is for.
+struct WebSocketRoute {
+  enum class Kind { Events, Control } kind = Kind::Events;
+  std::string sessionId;
+  std::uint32_t peerId = 0;      // Control only
+  std::uint64_t replayAfter = 0; // Events: replay the logged events after this seq (?after=)
+  bool replay = false;
+};
+
+/// Counters server/http adds to; the coordinator reports them in /metrics.
+struct ConnectionMetrics {
+  std::atomic<std::uint64_t> webSocketClients{0};
+  std::atomic<std::uint64_t> eventsDropped{0};
+  std::atomic<std::uint64_t> bytesRelayed{0};
+  std::atomic<std::uint64_t> httpConnections{0};
+};
+
+struct CoordinatorOptions {
+  std::filesystem::path dataDir;             // the SQLite file lives here
+  std::optional<std::filesystem::path> webuiDir;  // static files for every target outside the API
+};
+
+class Coordinator {
+ public:
+  /// Opens the store under dataDir and restores every session, peer, partition and the event
+  /// counters; restored peers are disconnected and get one heartbeat timeout to come back.
+  /// std::runtime_error when the store cannot be opened.
+  explicit Coordinator(CoordinatorOptions options);
+  ~Coordinator();
+  Coordinator(const Coordinator&) = delete;
+  Coordinator& operator=(const Coordinator&) = delete;
+
+  /// Every plain HTTP request (the API, /healthz, /metrics, static files). Thread-safe; never
+  /// throws: a fault inside is a 500 with the reason.
+  Response handle(const Request& request);
+
+  /// Whether an upgrade request may become a WebSocket: the route, or the error response to send.
+  std::variant<WebSocketRoute, Response> authorizeWebSocket(const Request& request);
+  /// Registers an accepted connection and sends it its hello (and the replay); false when what it
+  /// was for is gone (session deleted, peer dropped) since authorizeWebSocket.
+  bool attach(const WebSocketRoute& route, const std::shared_ptr<EventSink>& sink);
+  /// The connection closed. A peer's control connection closing drops the peer at once, except
+  /// during shutdown (peers reconnect to the restarted coordinator).
+  void detach(const std::shared_ptr<EventSink>& sink);
+  /// A text message from a peer's control connection ({"type": "heartbeat", "stats": {...}}).
+  /// Returns an error text for the peer when the message is not understood.
+  std::optional<std::string> onControlMessage(const std::shared_ptr<EventSink>& sink, std::string_view text);
+
+  /// Drops every peer silent for longer than its session's heartbeat timeout; server/http calls
+  /// it from a timer. Returns how many were dropped.
+  std::size_t expireSilentPeers(Clock::time_point now = Clock::now());
+
+  /// From now on closing connections drop nobody; closes every WebSocket sink.
+  void beginShutdown();
+  /// Writes the store's log into its main file (WAL checkpoint).
+  void flush();
+
+  ConnectionMetrics& connectionMetrics();
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace membrane::api

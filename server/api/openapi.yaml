@@ -1,0 +1,1212 @@
+# The membrane coordinator's REST and WebSocket API, version 1: the contract that
+# server/api implements and tests/integration/check_coordinator_api.py checks every response
+# against. Schemas are JSON Schema 2020-12 (OpenAPI 3.1). components/schemas/Scene, Level and
+# Poke copy scenes/scene.schema.json; the API test fails when the two drift apart.
+openapi: 3.1.0
+info:
+  title: membrane coordinator
+  version: 1.0.0
+  summary: Sessions, peers, partitions, pokes and events of shared deformable surfaces.
+  description: |
+    The control plane of membrane (DESIGN.md, "Parts"): it keeps sessions (a scene and its
+    geometry), the peers that join them, the partition of the surface's tiles among the
+    actors, and a per-session event log. It never simulates.
+
+    **Encoding.** Every body is JSON (`application/json`, UTF-8; a request body with a content
+    type that is not JSON is 415) except the geometry
+    (`application/octet-stream`, a `.mgrid` file), `/metrics` (Prometheus text) and this
+    document (YAML). Times are RFC 3339 UTC strings with milliseconds
+    (`2026-12-13T17:40:00.123Z`). Session ids are 16 lowercase hex characters; peer ids are
+    integers from 1, counted per session. Request objects reject unknown fields.
+
+    **Authentication.** Writes need a bearer token, `Authorization: Bearer <token>` (64
+    lowercase hex characters); the WebSocket routes also take `?token=<token>`. Creating a
+    session returns its owner token; joining a peer returns that peer's token. Every GET route
+    is open to observers without a token. A write without a token is 401 `unauthorized`; a
+    token that is not one the route accepts is 403 `forbidden`. A request with a token for a
+    session or peer that does not exist is 404 `not_found`.
+
+    **Errors.** Every 4xx and 5xx response has the body
+    `{"error": {"status", "code", "message", "field"?}}` (schema Error). `field` names the
+    request field at fault when there is one: a dotted path into the body
+    (`scene.material.tension`, `scene.pokes[0].face`, `role`), a query parameter (`after`) or
+    `body` for the body as a whole (a geometry file the decoder rejects). Codes:
+    `invalid_json` (400, the body is not JSON), `invalid_field` (400), `invalid_target` (400 on
+    any route: a request target with bad escapes, empty, `.` or `..` segments), `unauthorized` (401),
+    `forbidden` (403), `not_found` (404: also every path under /api that this document does
+    not describe), `method_not_allowed` (405, with an `Allow` header listing the methods this
+    document gives the path), `conflict` (409), `payload_too_large` (413),
+    `unsupported_media_type` (415: a JSON body sent as another content type, geometry sent as
+    anything but application/octet-stream), `upgrade_required` (426: a WebSocket-only route
+    without an upgrade), `internal` (500).
+
+    **Limits.** JSON bodies at most 1 MiB (1048576 bytes), geometry at most 64 MiB, request
+    headers at most 8 KiB, each over its limit 413 `payload_too_large`. At most 64 peers per
+    session and 10000 sessions (409 `conflict` beyond). Heartbeat stats at most 32 entries.
+
+    **Liveness.** A peer silent (no heartbeat, no control message) for longer than its
+    session's `heartbeat_timeout_s` is dropped (event `peer_timed_out`); closing a peer's
+    control WebSocket drops it at once (event `peer_left`, reason `disconnected`). Every join
+    or drop of an actor re-plans the partition (event `partition_changed`).
+
+    **Persistence.** Everything acknowledged is on disk (SQLite under `--data`) before the
+    response leaves: a restarted coordinator has the same sessions, peers, geometry,
+    partitions and event log; restored peers are disconnected and get one heartbeat timeout
+    to come back.
+  license:
+    name: see the repository
+servers:
+  - url: http://127.0.0.1:8080
+    description: membrane-coordinator --listen 127.0.0.1:8080
+security: []
+tags:
+  - name: service
+  - name: sessions
+  - name: peers
+  - name: partition
+  - name: events
+
+paths:
+  /healthz:
+    get:
+      tags: [service]
+      operationId: getHealth
+      summary: Liveness and counts.
+      responses:
+        '200':
+          description: The coordinator is up.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Health'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /metrics:
+    get:
+      tags: [service]
+      operationId: getMetrics
+      summary: Prometheus metrics (text exposition format 0.0.4).
+      description: |
+        Gauges `membrane_sessions`, `membrane_peers`, `membrane_websocket_clients`; counters
+        `membrane_http_requests_total{route,method,status}` (route is the path template, e.g.
+        `/api/v1/sessions/{id}`), `membrane_events_total`, `membrane_events_dropped_total`,
+        `membrane_relayed_bytes_total`.
+      responses:
+        '200':
+          description: The metrics.
+          content:
+            text/plain; version=0.0.4:
+              schema: {type: string}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /api/v1/openapi.yaml:
+    get:
+      tags: [service]
+      operationId: getOpenApi
+      summary: This document.
+      responses:
+        '200':
+          description: The OpenAPI document, byte for byte server/api/openapi.yaml.
+          content:
+            application/yaml:
+              schema: {type: string}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /api/v1/sessions:
+    post:
+      tags: [sessions]
+      operationId: createSession
+      summary: Create a session from a scene.
+      description: |
+        Anyone may create a session; the response holds its owner token, the only way to
+        delete it, upload its geometry or join peers. The scene is checked as membrane-peer
+        checks a scene file (scenes/scene.schema.json and the checks C++ adds); a fault is 400
+        `invalid_field` with `field` = `scene.` and the scene's field path. The log starts with
+        `session_created`.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/CreateSessionRequest'}
+      responses:
+        '201':
+          description: Created.
+          headers:
+            Location:
+              description: /api/v1/sessions/{id}
+              schema: {type: string, pattern: '^/api/v1/sessions/[0-9a-f]{16}$'}
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/CreateSessionResponse'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '500': {$ref: '#/components/responses/Internal'}
+    get:
+      tags: [sessions]
+      operationId: listSessions
+      summary: Every session, oldest first.
+      responses:
+        '200':
+          description: The sessions.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/SessionList'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /api/v1/sessions/{id}:
+    parameters:
+      - $ref: '#/components/parameters/SessionIdParam'
+    get:
+      tags: [sessions]
+      operationId: getSession
+      summary: One session with its scene and peers.
+      responses:
+        '200':
+          description: The session.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Session'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '500': {$ref: '#/components/responses/Internal'}
+    delete:
+      tags: [sessions]
+      operationId: deleteSession
+      summary: Delete a session, its peers, geometry and log (owner token).
+      description: |
+        Event WebSockets of the session receive `session_deleted` and are closed; peers'
+        control WebSockets are closed.
+      security:
+        - bearer: []
+      responses:
+        '204': {description: Deleted.}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /api/v1/sessions/{id}/geometry:
+    parameters:
+      - $ref: '#/components/parameters/SessionIdParam'
+    put:
+      tags: [sessions]
+      operationId: putGeometry
+      summary: Upload (or replace) the session's .mgrid geometry (owner token).
+      description: |
+        The body is a `.mgrid` file (protocol/include/membrane/protocol/mgrid.hpp) whose level
+        is the scene's `geometry.level`. A file the decoder rejects, or one of another level,
+        is 400 `invalid_field` with `field` = `body` and the decoder's message. A content type
+        other than `application/octet-stream` is 415. Logs `geometry_uploaded`.
+      security:
+        - bearer: []
+      requestBody:
+        required: true
+        content:
+          application/octet-stream:
+            schema: {type: string, contentEncoding: binary, maxLength: 67108864}
+      responses:
+        '204': {description: Stored.}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '500': {$ref: '#/components/responses/Internal'}
+    get:
+      tags: [sessions]
+      operationId: getGeometry
+      summary: The geometry as uploaded, byte for byte.
+      responses:
+        '200':
+          description: The .mgrid file.
+          content:
+            application/octet-stream:
+              schema: {type: string, contentEncoding: binary}
+        '404':
+          description: No such session, or no geometry uploaded yet.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Error'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /api/v1/sessions/{id}/peers:
+    parameters:
+      - $ref: '#/components/parameters/SessionIdParam'
+    post:
+      tags: [peers]
+      operationId: joinPeer
+      summary: Join a peer (owner token).
+      description: |
+        The response holds the new peer's token, the session key peers authenticate UDP
+        packets with, the other peers and the partition (re-planned when the peer is an
+        actor). `point_of_interest` is for actors only (400 on a viewer). Logs `peer_joined`,
+        and `partition_changed` for an actor. 409 when the session has 64 peers, or when
+        another peer of the session has the same endpoint (field `endpoint`).
+      security:
+        - bearer: []
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/JoinPeerRequest'}
+      responses:
+        '201':
+          description: Joined.
+          headers:
+            Location:
+              description: /api/v1/sessions/{id}/peers/{peer}
+              schema: {type: string, pattern: '^/api/v1/sessions/[0-9a-f]{16}/peers/[1-9][0-9]*$'}
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/JoinPeerResponse'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /api/v1/sessions/{id}/peers/{peer}:
+    parameters:
+      - $ref: '#/components/parameters/SessionIdParam'
+      - $ref: '#/components/parameters/PeerIdParam'
+    delete:
+      tags: [peers]
+      operationId: leavePeer
+      summary: A peer leaves (its own token, or the owner's).
+      description: Logs `peer_left` with reason `left`, and `partition_changed` for an actor.
+      security:
+        - bearer: []
+      responses:
+        '204': {description: Left.}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /api/v1/sessions/{id}/peers/{peer}/heartbeat:
+    parameters:
+      - $ref: '#/components/parameters/SessionIdParam'
+      - $ref: '#/components/parameters/PeerIdParam'
+    post:
+      tags: [peers]
+      operationId: heartbeat
+      summary: The peer is alive (that peer's token), optionally with its stats.
+      description: |
+        Stats (at most 32 numbers) replace the peer's `stats` and are streamed as a `stats`
+        event (not logged). The response tells the peer whether its partition is stale.
+      security:
+        - bearer: []
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/HeartbeatRequest'}
+      responses:
+        '200':
+          description: Noted.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/HeartbeatResponse'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /api/v1/sessions/{id}/peers/{peer}/control:
+    parameters:
+      - $ref: '#/components/parameters/SessionIdParam'
+      - $ref: '#/components/parameters/PeerIdParam'
+    get:
+      tags: [peers]
+      operationId: peerControl
+      summary: The peer's control WebSocket (that peer's token).
+      description: |
+        A WebSocket only (RFC 6455 upgrade); the token comes in the Authorization header or as
+        `?token=`. The coordinator sends ControlMessage texts: first `hello` with the peer's
+        partition, then `partition` on every re-plan, `poke` for each poke routed to this peer,
+        and every event of the session. The peer may send PeerControlMessage texts
+        (`heartbeat`, which counts as a heartbeat; one not understood gets an `error` message
+        back). Closing the socket drops the peer at once (`peer_left`, reason `disconnected`). A request that is not an upgrade is 426
+        `upgrade_required`.
+      security:
+        - bearer: []
+        - tokenQuery: []
+      parameters:
+        - $ref: '#/components/parameters/TokenQueryParam'
+      x-websocket:
+        server-messages: {$ref: '#/components/schemas/ControlMessage'}
+        client-messages: {$ref: '#/components/schemas/PeerControlMessage'}
+      responses:
+        '101': {description: Switching Protocols; ControlMessage texts follow.}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '426': {$ref: '#/components/responses/UpgradeRequired'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /api/v1/sessions/{id}/partition:
+    parameters:
+      - $ref: '#/components/parameters/SessionIdParam'
+    get:
+      tags: [partition]
+      operationId: getPartition
+      summary: The session's current partition.
+      responses:
+        '200':
+          description: The partition.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Partition'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '500': {$ref: '#/components/responses/Internal'}
+    post:
+      tags: [partition]
+      operationId: moveInterest
+      summary: Move an actor's point of interest and re-plan (that actor's token, or the owner's).
+      description: |
+        Returns the new partition (a higher version) and logs `partition_changed`. 409 when
+        the peer is a viewer; 404 when it is not a peer of the session.
+      security:
+        - bearer: []
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/MoveInterestRequest'}
+      responses:
+        '200':
+          description: Re-planned.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Partition'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /api/v1/sessions/{id}/pokes:
+    parameters:
+      - $ref: '#/components/parameters/SessionIdParam'
+    post:
+      tags: [partition]
+      operationId: poke
+      summary: Poke the surface (the owner's or any peer's token).
+      description: |
+        The poke goes to the actor that owns the tile of the poke's nearest node on the physics
+        grid: sent to that actor's control WebSocket and logged as a `poke` event. The poke
+        is checked as a scene's poke is (face on its level, barycentric weights summing to 1).
+        409 when the session has no actor.
+      security:
+        - bearer: []
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/Poke'}
+      responses:
+        '202':
+          description: Routed.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/PokeRouted'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /api/v1/sessions/{id}/events:
+    parameters:
+      - $ref: '#/components/parameters/SessionIdParam'
+    get:
+      tags: [events]
+      operationId: getEvents
+      summary: The session's event log, or (as a WebSocket) its live stream.
+      description: |
+        Plain GET: the persisted log, events with seq > `after`, oldest first, at most `limit`.
+        `stats` events are never logged.
+
+        With `Upgrade: websocket`: the live stream (no token needed). The first message is
+        `hello` with the log's last seq; with `?after=` the logged events after that seq are
+        replayed next (at most 1000); then every event as it happens (stats included). A client that reads too
+        slowly loses the oldest queued messages and is told with `dropped`. The stream closes
+        after `session_deleted`.
+      parameters:
+        - name: after
+          in: query
+          description: Only events with a larger seq (default 0, every event).
+          schema: {type: integer, minimum: 0}
+        - name: limit
+          in: query
+          description: At most this many events (default 1000, at most 10000).
+          schema: {type: integer, minimum: 1, maximum: 10000}
+      x-websocket:
+        server-messages: {$ref: '#/components/schemas/EventStreamMessage'}
+      responses:
+        '101': {description: Switching Protocols; EventStreamMessage texts follow.}
+        '200':
+          description: The logged events.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/EventList'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+components:
+  securitySchemes:
+    bearer:
+      type: http
+      scheme: bearer
+      description: An owner or peer token, 64 lowercase hex characters.
+    tokenQuery:
+      type: apiKey
+      in: query
+      name: token
+      description: The WebSocket routes only, for clients that cannot set headers (browsers).
+
+  parameters:
+    SessionIdParam:
+      name: id
+      in: path
+      required: true
+      description: The session id (anything else is 404).
+      schema: {$ref: '#/components/schemas/SessionId'}
+    PeerIdParam:
+      name: peer
+      in: path
+      required: true
+      description: The peer id within the session (anything else is 404).
+      schema: {$ref: '#/components/schemas/PeerId'}
+    TokenQueryParam:
+      name: token
+      in: query
+      description: The peer's token, instead of the Authorization header.
+      schema: {$ref: '#/components/schemas/Token'}
+
+  responses:
+    BadRequest:
+      description: '`invalid_json` (the body is not JSON) or `invalid_field` (`field` names it).'
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+    Unauthorized:
+      description: '`unauthorized`: no bearer token.'
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+    Forbidden:
+      description: '`forbidden`: the token is not one this route accepts here.'
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+    NotFound:
+      description: '`not_found`: no such session or peer.'
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+    MethodNotAllowed:
+      description: '`method_not_allowed`: a method this document does not give the path; `Allow` lists those it does.'
+      headers:
+        Allow:
+          schema: {type: string}
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+    Conflict:
+      description: '`conflict`: the request is valid but the session''s state forbids it (see the route).'
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+    PayloadTooLarge:
+      description: '`payload_too_large`: a JSON body over 1 MiB, geometry over 64 MiB or headers over 8 KiB.'
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+    UnsupportedMediaType:
+      description: '`unsupported_media_type`: JSON bodies must be JSON (application/json), geometry application/octet-stream.'
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+    UpgradeRequired:
+      description: '`upgrade_required`: this route is a WebSocket; send an RFC 6455 upgrade.'
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+    Internal:
+      description: '`internal`: a fault of the coordinator; the message says what.'
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+
+  schemas:
+    # ---- scalars
+    SessionId:
+      type: string
+      pattern: '^[0-9a-f]{16}$'
+    PeerId:
+      type: integer
+      minimum: 1
+      maximum: 4294967295
+    Token:
+      type: string
+      pattern: '^[0-9a-f]{64}$'
+    Time:
+      description: RFC 3339, UTC, milliseconds.
+      type: string
+      format: date-time
+      pattern: '^[0-9]{4}-[0-9]{2}-[0-9]{2}T[0-9]{2}:[0-9]{2}:[0-9]{2}\.[0-9]{3}Z$'
+    Endpoint:
+      description: The peer's UDP address, host:port with an IPv4 address or a bracketed IPv6 one.
+      type: string
+      pattern: '^([0-9]{1,3}(\.[0-9]{1,3}){3}|\[[0-9A-Fa-f:.]+\]):[0-9]{1,5}$'
+    Role:
+      enum: [actor, viewer]
+    Seq:
+      type: integer
+      minimum: 1
+    Stats:
+      description: A peer's figures by name (frame rate, step time, ...), at most 32.
+      type: object
+      maxProperties: 32
+      additionalProperties: {type: number}
+    PointOfInterest:
+      description: The face an actor works on; the planner gives it the tiles around it.
+      type: object
+      additionalProperties: false
+      required: [level, face]
+      properties:
+        level: {$ref: '#/components/schemas/Level'}
+        face: {type: integer, minimum: 0, maximum: 16777215}
+
+    Error:
+      type: object
+      additionalProperties: false
+      required: [error]
+      properties:
+        error:
+          type: object
+          additionalProperties: false
+          required: [status, code, message]
+          properties:
+            status: {type: integer, minimum: 400, maximum: 599}
+            code:
+              enum: [invalid_json, invalid_field, invalid_target, unauthorized, forbidden, not_found,
+                     method_not_allowed, conflict, payload_too_large, unsupported_media_type, upgrade_required,
+                     internal]
+            message: {type: string, minLength: 1}
+            field: {type: string, minLength: 1}
+
+    Health:
+      type: object
+      additionalProperties: false
+      required: [status, sessions, peers, uptime_s]
+      properties:
+        status: {const: ok}
+        sessions: {type: integer, minimum: 0}
+        peers: {type: integer, minimum: 0}
+        uptime_s: {type: number, minimum: 0}
+
+    # ---- sessions
+    CreateSessionRequest:
+      type: object
+      additionalProperties: false
+      required: [scene]
+      properties:
+        scene: {$ref: '#/components/schemas/Scene'}
+        heartbeat_timeout_s:
+          description: Seconds of silence after which a peer is dropped.
+          type: number
+          minimum: 0.1
+          maximum: 3600
+          default: 2
+    CreateSessionResponse:
+      type: object
+      additionalProperties: false
+      required: [session, owner_token]
+      properties:
+        session: {$ref: '#/components/schemas/Session'}
+        owner_token: {$ref: '#/components/schemas/Token'}
+    Session:
+      type: object
+      additionalProperties: false
+      required: [id, name, created_at, heartbeat_timeout_s, scene, has_geometry, peers, partition_version]
+      properties:
+        id: {$ref: '#/components/schemas/SessionId'}
+        name: {description: The scene's name., type: string}
+        created_at: {$ref: '#/components/schemas/Time'}
+        heartbeat_timeout_s: {type: number, minimum: 0.1, maximum: 3600}
+        scene: {$ref: '#/components/schemas/Scene'}
+        has_geometry: {type: boolean}
+        peers:
+          type: array
+          maxItems: 64
+          items: {$ref: '#/components/schemas/Peer'}
+        partition_version: {type: integer, minimum: 0}
+    SessionSummary:
+      type: object
+      additionalProperties: false
+      required: [id, name, created_at, peer_count, has_geometry]
+      properties:
+        id: {$ref: '#/components/schemas/SessionId'}
+        name: {type: string}
+        created_at: {$ref: '#/components/schemas/Time'}
+        peer_count: {type: integer, minimum: 0, maximum: 64}
+        has_geometry: {type: boolean}
+    SessionList:
+      type: object
+      additionalProperties: false
+      required: [sessions]
+      properties:
+        sessions:
+          type: array
+          items: {$ref: '#/components/schemas/SessionSummary'}
+
+    # ---- peers
+    Peer:
+      type: object
+      additionalProperties: false
+      required: [id, role, endpoint, joined_at, last_seen_at, connected, point_of_interest, stats]
+      properties:
+        id: {$ref: '#/components/schemas/PeerId'}
+        role: {$ref: '#/components/schemas/Role'}
+        endpoint: {$ref: '#/components/schemas/Endpoint'}
+        joined_at: {$ref: '#/components/schemas/Time'}
+        last_seen_at: {$ref: '#/components/schemas/Time'}
+        connected: {description: Whether its control WebSocket is open., type: boolean}
+        point_of_interest:
+          oneOf:
+            - {$ref: '#/components/schemas/PointOfInterest'}
+            - {type: 'null'}
+        stats:
+          description: Its last heartbeat's stats; null before any.
+          oneOf:
+            - {$ref: '#/components/schemas/Stats'}
+            - {type: 'null'}
+    JoinPeerRequest:
+      type: object
+      additionalProperties: false
+      required: [role, endpoint]
+      properties:
+        role: {$ref: '#/components/schemas/Role'}
+        endpoint: {$ref: '#/components/schemas/Endpoint'}
+        point_of_interest: {$ref: '#/components/schemas/PointOfInterest'}
+    JoinPeerResponse:
+      type: object
+      additionalProperties: false
+      required: [peer, peer_token, session_key, peers, partition]
+      properties:
+        peer: {$ref: '#/components/schemas/Peer'}
+        peer_token: {$ref: '#/components/schemas/Token'}
+        session_key:
+          description: The key of the session's packet MACs (hex of 32 bytes), the same for every peer.
+          type: string
+          pattern: '^[0-9a-f]{64}$'
+        peers:
+          description: The session's other peers.
+          type: array
+          maxItems: 63
+          items: {$ref: '#/components/schemas/Peer'}
+        partition: {$ref: '#/components/schemas/Partition'}
+    HeartbeatRequest:
+      type: object
+      additionalProperties: false
+      properties:
+        stats: {$ref: '#/components/schemas/Stats'}
+    HeartbeatResponse:
+      type: object
+      additionalProperties: false
+      required: [partition_version, heartbeat_timeout_s]
+      properties:
+        partition_version: {type: integer, minimum: 0}
+        heartbeat_timeout_s: {type: number, minimum: 0.1, maximum: 3600}
+
+    # ---- partitions and pokes
+    Partition:
+      description: |
+        protocol/include/membrane/protocol/partition.hpp: owners[i] is the actor that simulates
+        tile i of depth tile_depth (both quad-tree roots, row-major: 2 * 4^tile_depth tiles);
+        actors and owners are empty when the session has no actor.
+      type: object
+      additionalProperties: false
+      required: [version, level, tile_depth, actors, owners, imbalance, cut_edges, fragments, planning_ms]
+      properties:
+        version: {type: integer, minimum: 0}
+        level: {$ref: '#/components/schemas/Level'}
+        tile_depth: {type: integer, minimum: 0, maximum: 11}
+        actors:
+          type: array
+          uniqueItems: true
+          items: {$ref: '#/components/schemas/PeerId'}
+        owners:
+          type: array
+          items: {$ref: '#/components/schemas/PeerId'}
+        imbalance: {type: number, minimum: 0}
+        cut_edges: {type: integer, minimum: 0}
+        fragments: {type: integer, minimum: 0}
+        planning_ms: {type: number, minimum: 0}
+    PartitionSummary:
+      description: A Partition without its owners (what partition_changed events carry).
+      type: object
+      additionalProperties: false
+      required: [version, level, tile_depth, actors, imbalance, cut_edges, fragments, planning_ms]
+      properties:
+        version: {type: integer, minimum: 0}
+        level: {$ref: '#/components/schemas/Level'}
+        tile_depth: {type: integer, minimum: 0, maximum: 11}
+        actors:
+          type: array
+          uniqueItems: true
+          items: {$ref: '#/components/schemas/PeerId'}
+        imbalance: {type: number, minimum: 0}
+        cut_edges: {type: integer, minimum: 0}
+        fragments: {type: integer, minimum: 0}
+        planning_ms: {type: number, minimum: 0}
+    MoveInterestRequest:
+      type: object
+      additionalProperties: false
+      required: [peer_id, point_of_interest]
+      properties:
+        peer_id: {$ref: '#/components/schemas/PeerId'}
+        point_of_interest: {$ref: '#/components/schemas/PointOfInterest'}
+    PokeRouted:
+      type: object
+      additionalProperties: false
+      required: [routed_to, node, tile, delivered]
+      properties:
+        routed_to: {description: The actor that applies it., $ref: '#/components/schemas/PeerId'}
+        node: {description: The distinct node of the physics grid nearest the poke., type: integer, minimum: 0}
+        tile:
+          description: |
+            The tile (of the partition's tile_depth d) that owns the node, as its code
+            (protocol/include/membrane/protocol/tiles.hpp, TileId::code: 2 (4^d - 1) / 3 + root 4^d + row 2^d
+            + col): owners[tile - 2 (4^d - 1) / 3] is routed_to.
+          type: integer
+          minimum: 0
+        delivered: {description: Whether the actor's control WebSocket was open to take it., type: boolean}
+
+    # ---- events
+    EventList:
+      type: object
+      additionalProperties: false
+      required: [events]
+      properties:
+        events:
+          type: array
+          maxItems: 10000
+          items: {$ref: '#/components/schemas/Event'}
+    Event:
+      description: |
+        One entry of a session's log (seq counts from 1 per session) or of its stream. `stats`
+        events are streamed only, never logged.
+      oneOf:
+        - {$ref: '#/components/schemas/SessionCreatedEvent'}
+        - {$ref: '#/components/schemas/GeometryUploadedEvent'}
+        - {$ref: '#/components/schemas/SessionDeletedEvent'}
+        - {$ref: '#/components/schemas/PeerJoinedEvent'}
+        - {$ref: '#/components/schemas/PeerLeftEvent'}
+        - {$ref: '#/components/schemas/PeerTimedOutEvent'}
+        - {$ref: '#/components/schemas/PartitionChangedEvent'}
+        - {$ref: '#/components/schemas/PokeEvent'}
+        - {$ref: '#/components/schemas/StatsEvent'}
+      discriminator:
+        propertyName: type
+        mapping:
+          session_created: '#/components/schemas/SessionCreatedEvent'
+          geometry_uploaded: '#/components/schemas/GeometryUploadedEvent'
+          session_deleted: '#/components/schemas/SessionDeletedEvent'
+          peer_joined: '#/components/schemas/PeerJoinedEvent'
+          peer_left: '#/components/schemas/PeerLeftEvent'
+          peer_timed_out: '#/components/schemas/PeerTimedOutEvent'
+          partition_changed: '#/components/schemas/PartitionChangedEvent'
+          poke: '#/components/schemas/PokeEvent'
+          stats: '#/components/schemas/StatsEvent'
+    SessionCreatedEvent:
+      type: object
+      additionalProperties: false
+      required: [seq, time, type, session]
+      properties:
+        seq: {$ref: '#/components/schemas/Seq'}
+        time: {$ref: '#/components/schemas/Time'}
+        type: {const: session_created}
+        session: {$ref: '#/components/schemas/SessionSummary'}
+    GeometryUploadedEvent:
+      type: object
+      additionalProperties: false
+      required: [seq, time, type, level]
+      properties:
+        seq: {$ref: '#/components/schemas/Seq'}
+        time: {$ref: '#/components/schemas/Time'}
+        type: {const: geometry_uploaded}
+        level: {$ref: '#/components/schemas/Level'}
+    SessionDeletedEvent:
+      type: object
+      additionalProperties: false
+      required: [seq, time, type]
+      properties:
+        seq: {$ref: '#/components/schemas/Seq'}
+        time: {$ref: '#/components/schemas/Time'}
+        type: {const: session_deleted}
+    PeerJoinedEvent:
+      type: object
+      additionalProperties: false
+      required: [seq, time, type, peer]
+      properties:
+        seq: {$ref: '#/components/schemas/Seq'}
+        time: {$ref: '#/components/schemas/Time'}
+        type: {const: peer_joined}
+        peer: {$ref: '#/components/schemas/Peer'}
+    PeerLeftEvent:
+      type: object
+      additionalProperties: false
+      required: [seq, time, type, peer_id, reason]
+      properties:
+        seq: {$ref: '#/components/schemas/Seq'}
+        time: {$ref: '#/components/schemas/Time'}
+        type: {const: peer_left}
+        peer_id: {$ref: '#/components/schemas/PeerId'}
+        reason:
+          description: '`left`: DELETE of the peer; `disconnected`: its control WebSocket closed.'
+          enum: [left, disconnected]
+    PeerTimedOutEvent:
+      type: object
+      additionalProperties: false
+      required: [seq, time, type, peer_id]
+      properties:
+        seq: {$ref: '#/components/schemas/Seq'}
+        time: {$ref: '#/components/schemas/Time'}
+        type: {const: peer_timed_out}
+        peer_id: {$ref: '#/components/schemas/PeerId'}
+    PartitionChangedEvent:
+      type: object
+      additionalProperties: false
+      required: [seq, time, type, partition]
+      properties:
+        seq: {$ref: '#/components/schemas/Seq'}
+        time: {$ref: '#/components/schemas/Time'}
+        type: {const: partition_changed}
+        partition: {$ref: '#/components/schemas/PartitionSummary'}
+    PokeEvent:
+      type: object
+      additionalProperties: false
+      required: [seq, time, type, poke, routed_to]
+      properties:
+        seq: {$ref: '#/components/schemas/Seq'}
+        time: {$ref: '#/components/schemas/Time'}
+        type: {const: poke}
+        poke: {$ref: '#/components/schemas/Poke'}
+        routed_to: {$ref: '#/components/schemas/PeerId'}
+    StatsEvent:
+      type: object
+      additionalProperties: false
+      required: [seq, time, type, peer_id, stats]
+      properties:
+        seq: {$ref: '#/components/schemas/Seq'}
+        time: {$ref: '#/components/schemas/Time'}
+        type: {const: stats}
+        peer_id: {$ref: '#/components/schemas/PeerId'}
+        stats: {$ref: '#/components/schemas/Stats'}
+
+    # ---- WebSocket messages
+    EventStreamMessage:
+      description: A text message of the events WebSocket.
+      oneOf:
+        - {$ref: '#/components/schemas/EventsHello'}
+        - {$ref: '#/components/schemas/Dropped'}
+        - {$ref: '#/components/schemas/Event'}
+    EventsHello:
+      type: object
+      additionalProperties: false
+      required: [type, session, last_seq]
+      properties:
+        type: {const: hello}
+        session: {$ref: '#/components/schemas/SessionId'}
+        last_seq: {description: The log's last seq (0 for none)., type: integer, minimum: 0}
+    Dropped:
+      description: This client read too slowly; its oldest `count` queued messages were dropped.
+      type: object
+      additionalProperties: false
+      required: [type, count]
+      properties:
+        type: {const: dropped}
+        count: {type: integer, minimum: 1}
+    ControlMessage:
+      description: A text message the coordinator sends on a peer's control WebSocket.
+      oneOf:
+        - {$ref: '#/components/schemas/ControlHello'}
+        - {$ref: '#/components/schemas/ControlPartition'}
+        - {$ref: '#/components/schemas/ControlPoke'}
+        - {$ref: '#/components/schemas/ControlError'}
+        - {$ref: '#/components/schemas/Dropped'}
+        - {$ref: '#/components/schemas/Event'}
+    ControlHello:
+      type: object
+      additionalProperties: false
+      required: [type, peer_id, partition]
+      properties:
+        type: {const: hello}
+        peer_id: {$ref: '#/components/schemas/PeerId'}
+        partition: {$ref: '#/components/schemas/Partition'}
+    ControlPartition:
+      type: object
+      additionalProperties: false
+      required: [type, partition]
+      properties:
+        type: {const: partition}
+        partition: {$ref: '#/components/schemas/Partition'}
+    ControlPoke:
+      description: A poke for this peer to apply.
+      type: object
+      additionalProperties: false
+      required: [type, poke]
+      properties:
+        type: {const: poke}
+        poke: {$ref: '#/components/schemas/Poke'}
+    ControlError:
+      description: The reply to a message from the peer that was not understood; the connection stays open.
+      type: object
+      additionalProperties: false
+      required: [type, message]
+      properties:
+        type: {const: error}
+        message: {type: string, minLength: 1}
+    PeerControlMessage:
+      description: A text message a peer sends on its control WebSocket.
+      oneOf:
+        - type: object
+          additionalProperties: false
+          required: [type]
+          properties:
+            type: {const: heartbeat}
+            stats: {$ref: '#/components/schemas/Stats'}
+
+    # ---- the scene (a copy of scenes/scene.schema.json, its $defs as Level and Poke)
+    Scene:
+      description: 'A scene as a scene file holds it (scenes/scene.schema.json, protocol/include/membrane/protocol/scene.hpp).
+        Beyond this schema the coordinator checks what JSON Schema cannot, as membrane-peer does: a poke''s
+        face exists on its level, its barycentric weights sum to 1, peers.roles has one role per expected
+        peer, integrator.min_step <= integrator.max_step, geometry.sphere_base_level <= geometry.level.'
+      type: object
+      additionalProperties: false
+      required:
+      - name
+      - geometry
+      - levels
+      properties:
+        name:
+          type: string
+        description:
+          type: string
+        geometry:
+          type: object
+          additionalProperties: false
+          required:
+          - source
+          - level
+          properties:
+            source:
+              description: '"sphere", or the path of a mesh or .mgrid file relative to the scene file'
+              type: string
+              minLength: 1
+            level:
+              description: the level the geometry is built or re-meshed at
+              $ref: '#/components/schemas/Level'
+            sphere_base_level:
+              description: 'the sphere only: central projection at this level, then subdivided and projected
+                back onto the sphere after each level up to level (C++ checks it is at most level)'
+              $ref: '#/components/schemas/Level'
+        levels:
+          type: object
+          additionalProperties: false
+          required:
+          - physics
+          properties:
+            physics:
+              $ref: '#/components/schemas/Level'
+            network:
+              description: 'default: physics'
+              $ref: '#/components/schemas/Level'
+            render:
+              description: 'default: physics'
+              $ref: '#/components/schemas/Level'
+        subdivision:
+          type: object
+          additionalProperties: false
+          properties:
+            corner:
+              description: butterfly rule at the four valence-3 vertices
+              enum:
+              - zorin
+              - paper
+              default: zorin
+        material:
+          type: object
+          additionalProperties: false
+          properties:
+            tension:
+              description: N/m
+              type: number
+              exclusiveMinimum: 0
+              default: 1
+            density:
+              description: kg/m^2
+              type: number
+              exclusiveMinimum: 0
+              default: 1
+            damping:
+              type: number
+              minimum: 0
+              default: 0.1
+            foundation:
+              description: stiffness per area, N/m^3
+              type: number
+              minimum: 0
+              default: 0
+        integrator:
+          type: object
+          additionalProperties: false
+          properties:
+            method:
+              enum:
+              - rkf45
+              - rkf54
+              - dopri5
+              - rk4
+              - symplectic_euler
+              - implicit_euler
+              - implicit_trapezoid
+              - implicit_bdf2
+              - auto
+              default: rkf45
+            tolerance:
+              description: 'adaptive methods: the absolute (m, m/s) and relative tolerance'
+              type: number
+              exclusiveMinimum: 0
+              default: 1.0e-06
+            abs_tolerance:
+              description: 'default: tolerance'
+              type: number
+              exclusiveMinimum: 0
+            rel_tolerance:
+              description: 'default: tolerance'
+              type: number
+              exclusiveMinimum: 0
+            min_step:
+              description: s, adaptive methods; C++ also checks min_step <= max_step
+              type: number
+              exclusiveMinimum: 0
+              default: 1.0e-09
+            max_step:
+              description: s, adaptive methods
+              type: number
+              exclusiveMinimum: 0
+              default: 0.1
+            dt:
+              description: 's, fixed-step methods (adaptive ones: the first step)'
+              type: number
+              exclusiveMinimum: 0
+            stiff:
+              description: 'auto: rkf45 switches to implicit_trapezoid when its step is bound by stability'
+              enum:
+              - auto
+              - 'off'
+              default: auto
+            stiffness_update_steps:
+              description: re-assemble K from the deformed surface every k steps; 0 = never
+              type: integer
+              minimum: 0
+              maximum: 2147483647
+              default: 0
+        pokes:
+          type: array
+          items:
+            $ref: '#/components/schemas/Poke'
+        peers:
+          type: object
+          additionalProperties: false
+          properties:
+            expected:
+              type: integer
+              minimum: 1
+              maximum: 2147483647
+              default: 1
+            roles:
+              description: 'one role per expected peer; absent: every peer is an actor'
+              type: array
+              items:
+                enum:
+                - actor
+                - viewer
+        observe:
+          type: boolean
+          default: false
+    Level:
+      type: integer
+      minimum: 1
+      maximum: 11
+    Poke:
+      description: protocol/include/membrane/protocol/poke.hpp
+      type: object
+      additionalProperties: false
+      required:
+      - level
+      - face
+      - barycentric
+      - force_n
+      - duration_s
+      properties:
+        level:
+          description: the grid level that face refers to
+          $ref: '#/components/schemas/Level'
+        face:
+          description: 0 .. 4 * 4^level - 1
+          type: integer
+          minimum: 0
+          maximum: 16777215
+        barycentric:
+          description: weights of the face's three nodes, summing to 1
+          type: array
+          items:
+            type: number
+            minimum: 0
+          minItems: 3
+          maxItems: 3
+        force_n:
+          description: N along the outward normal; negative pulls inward
+          type: number
+        radius_m:
+          type: number
+          minimum: 0
+          default: 0
+        onset_s:
+          type: number
+          minimum: 0
+          default: 0
+        duration_s:
+          type: number
+          exclusiveMinimum: 0

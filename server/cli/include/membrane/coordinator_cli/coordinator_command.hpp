@@ -1,0 +1,15 @@
+#pragma once
+// server/cli: the membrane-coordinator command. main.cpp only calls this, so the tests run
+// the same code users do.
+//
+//   membrane-coordinator --listen 127.0.0.1:8080 --data DIR [--webui DIR] [--threads N]
+//   membrane-coordinator bench partition [--json] [--quick] [--levels 6,7] [--actors 2,4]
+
+#include <iosfwd>
+
+namespace membrane::coordinator_cli {
+
+/// Exit status: 0 after a graceful stop, 1 when the server could not start, 2 for bad arguments.
+int runCoordinatorCommand(int argc, char** argv, std::ostream& out, std::ostream& err);
+
+}  // namespace membrane::coordinator_cli

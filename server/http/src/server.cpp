@@ -1,0 +1,462 @@
+#include "membrane/http/server.hpp"
+
+#include <array>
+#include <deque>
+#include <iostream>
+#include <mutex>
+#include <optional>
+#include <stdexcept>
+#include <thread>
+#include <unordered_map>
+#include <vector>
+
+#include <boost/asio/bind_executor.hpp>
+#include <boost/asio/dispatch.hpp>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/asio/signal_set.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/strand.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+
+namespace membrane::http {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace bhttp = boost::beast::http;
+namespace websocket = boost::beast::websocket;
+using tcp = asio::ip::tcp;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+/// The one place connection faults are reported: a closed or timed-out connection is routine.
+void fail(const beast::error_code& ec, const char* what) {
+  if (ec == asio::error::operation_aborted || ec == websocket::error::closed || ec == bhttp::error::end_of_stream ||
+      ec == beast::error::timeout || ec == asio::error::eof || ec == asio::error::connection_reset ||
+      ec == asio::error::broken_pipe || ec == asio::error::not_connected) {
+    return;
+  }
+  std::cerr << "coordinator: " << what << ": " << ec.message() << "\n";
+}
+
+class Registry;
+
+/// A WebSocket: an event stream or a peer's control connection. Bounded queue, one write in flight.
+class WebSocketSession : public api::EventSink, public std::enable_shared_from_this<WebSocketSession> {
+ public:
+  WebSocketSession(beast::tcp_stream&& stream, api::Coordinator& coordinator, api::WebSocketRoute route,
+                   std::size_t queueLimit)
+      : ws_(std::move(stream)), coordinator_(coordinator), route_(std::move(route)), queueLimit_(queueLimit) {
+    coordinator_.connectionMetrics().webSocketClients++;
+  }
+  ~WebSocketSession() override { coordinator_.connectionMetrics().webSocketClients--; }
+
+  void run(api::Request request) {
+    beast::get_lowest_layer(ws_).expires_never();
+    ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+    ws_.read_message_max(64 * 1024);
+    ws_.async_accept(request, beast::bind_front_handler(&WebSocketSession::onAccept, shared_from_this()));
+  }
+
+  void deliver(std::shared_ptr<const std::string> message) override {
+    asio::post(ws_.get_executor(), [self = shared_from_this(), message = std::move(message)]() mutable {
+      self->enqueue(std::move(message));
+    });
+  }
+
+  void close() override {
+    asio::post(ws_.get_executor(), [self = shared_from_this()] {
+      self->closing_ = true;
+      if (!self->writing_) self->doClose();
+    });
+  }
+
+ private:
+  void onAccept(beast::error_code ec) {
+    if (ec) return fail(ec, "websocket accept");
+    accepted_ = true;
+    if (!coordinator_.attach(route_, shared_from_this())) {
+      closing_ = true;
+      closeCode_ = websocket::close_code::policy_error;
+      doClose();
+      return;
+    }
+    doRead();
+  }
+
+  void doRead() { ws_.async_read(buffer_, beast::bind_front_handler(&WebSocketSession::onRead, shared_from_this())); }
+
+  void onRead(beast::error_code ec, std::size_t) {
+    if (ec) {
+      if (ec != websocket::error::closed) fail(ec, "websocket read");
+      finish();
+      return;
+    }
+    if (route_.kind == api::WebSocketRoute::Kind::Control && ws_.got_text()) {
+      const std::string text = beast::buffers_to_string(buffer_.data());
+      if (auto reply = coordinator_.onControlMessage(shared_from_this(), text)) {
+        enqueue(std::make_shared<const std::string>(std::move(*reply)));
+      }
+    }
+    buffer_.consume(buffer_.size());
+    doRead();
+  }
+
+  void enqueue(std::shared_ptr<const std::string> message) {
+    if (closing_ || finished_) return;
+    queue_.push_back(std::move(message));
+    if (queue_.size() > queueLimit_) {
+      queue_.pop_front();  // the oldest goes; the client is told how many before the next one
+      ++droppedUnsent_;
+      coordinator_.connectionMetrics().eventsDropped++;
+    }
+    if (!writing_ && accepted_) doWrite();
+  }
+
+  void doWrite() {
+    if (droppedUnsent_ > 0) {
+      current_ = std::make_shared<const std::string>("{\"type\":\"dropped\",\"count\":" + std::to_string(droppedUnsent_) + "}");
+      droppedUnsent_ = 0;
+    } else if (!queue_.empty()) {
+      current_ = std::move(queue_.front());
+      queue_.pop_front();
+    } else {
+      writing_ = false;
+      if (closing_) doClose();
+      return;
+    }
+    writing_ = true;
+    ws_.text(true);
+    ws_.async_write(asio::buffer(*current_), beast::bind_front_handler(&WebSocketSession::onWrite, shared_from_this()));
+  }
+
+  void onWrite(beast::error_code ec, std::size_t bytes) {
+    if (ec) {
+      fail(ec, "websocket write");
+      writing_ = false;
+      finish();
+      return;
+    }
+    coordinator_.connectionMetrics().bytesRelayed += bytes;
+    doWrite();
+  }
+
+  void doClose() {
+    if (closeSent_ || finished_ || !accepted_) return;
+    closeSent_ = true;
+    ws_.async_close(closeCode_, [self = shared_from_this()](beast::error_code ec) {
+      if (ec) fail(ec, "websocket close");
+    });
+  }
+
+  void finish() {
+    if (finished_) return;
+    finished_ = true;
+    queue_.clear();
+    coordinator_.detach(shared_from_this());
+  }
+
+  websocket::stream<beast::tcp_stream> ws_;
+  api::Coordinator& coordinator_;
+  api::WebSocketRoute route_;
+  std::size_t queueLimit_;
+  beast::flat_buffer buffer_;
+  std::deque<std::shared_ptr<const std::string>> queue_;
+  std::shared_ptr<const std::string> current_;
+  std::uint64_t droppedUnsent_ = 0;
+  bool accepted_ = false;
+  bool writing_ = false;
+  bool closing_ = false;
+  bool closeSent_ = false;
+  bool finished_ = false;
+  websocket::close_reason closeCode_{websocket::close_code::going_away};
+};
+
+class HttpSession;
+
+/// The open HTTP connections, so that a stop can close the idle ones.
+class Registry {
+ public:
+  void add(HttpSession* key, std::weak_ptr<HttpSession> session) {
+    std::lock_guard lock(mutex_);
+    sessions_[key] = std::move(session);
+  }
+  void remove(HttpSession* key) {
+    std::lock_guard lock(mutex_);
+    sessions_.erase(key);
+  }
+  std::vector<std::shared_ptr<HttpSession>> all() {
+    std::lock_guard lock(mutex_);
+    std::vector<std::shared_ptr<HttpSession>> out;
+    for (auto& [key, weak] : sessions_) {
+      if (auto s = weak.lock()) out.push_back(std::move(s));
+    }
+    return out;
+  }
+
+ private:
+  std::mutex mutex_;
+  std::unordered_map<HttpSession*, std::weak_ptr<HttpSession>> sessions_;
+};
+
+class HttpSession : public std::enable_shared_from_this<HttpSession> {
+ public:
+  HttpSession(tcp::socket&& socket, api::Coordinator& coordinator, const ServerOptions& options, Registry& registry,
+              std::atomic<bool>& stopping)
+      : stream_(std::move(socket)), coordinator_(coordinator), options_(options), registry_(registry), stopping_(stopping) {
+    coordinator_.connectionMetrics().httpConnections++;
+  }
+  ~HttpSession() {
+    registry_.remove(this);
+    coordinator_.connectionMetrics().httpConnections--;
+  }
+
+  void run() {
+    registry_.add(this, weak_from_this());
+    asio::dispatch(stream_.get_executor(), beast::bind_front_handler(&HttpSession::doRead, shared_from_this()));
+  }
+
+  /// Graceful stop: an idle connection closes now, a busy one after its response.
+  void shutdown() {
+    asio::post(stream_.get_executor(), [self = shared_from_this()] {
+      if (!self->busy_) {
+        beast::error_code ec;
+        self->stream_.socket().shutdown(tcp::socket::shutdown_both, ec);
+        self->stream_.close();
+      }
+    });
+  }
+
+ private:
+  void doRead() {
+    if (stopping_) return closeAfterWrite();
+    busy_ = false;
+    parser_.emplace();
+    parser_->header_limit(api::kMaxHeaderBytes);
+    // The route's own limit is applied once the target is known (onHeader); this one only
+    // keeps the header parser from refusing a large geometry upload before that.
+    parser_->body_limit(api::kMaxGeometryBytes);
+    stream_.expires_after(options_.readTimeout);
+    bhttp::async_read_header(stream_, buffer_, *parser_,
+                             beast::bind_front_handler(&HttpSession::onHeader, shared_from_this()));
+  }
+
+  void onHeader(beast::error_code ec, std::size_t) {
+    busy_ = true;
+    if (ec == bhttp::error::end_of_stream) return closeAfterWrite();
+    if (ec == bhttp::error::body_limit) {
+      return reply(api::errorResponse(413, "payload_too_large", "the body is over the limit of " +
+                                                                    std::to_string(api::kMaxGeometryBytes) + " bytes",
+                                      {}, 11, false));
+    }
+    if (ec == bhttp::error::header_limit) {
+      // 413 rather than 431 so that every size limit reads the same to clients (the API's contract).
+      return reply(api::errorResponse(413, "payload_too_large", "the request's header is over 8 KiB", {}, 11, false));
+    }
+    if (ec) {
+      if (ec != beast::error::timeout && ec != asio::error::operation_aborted) {
+        return reply(api::errorResponse(400, "invalid_request", "not an HTTP/1.1 request: " + ec.message(), {}, 11, false));
+      }
+      fail(ec, "read header");
+      return closeAfterWrite();
+    }
+    const auto& header = parser_->get();
+    const std::uint64_t limit = api::bodyLimit(header.target());
+    if (const auto length = parser_->content_length(); length && *length > limit) {
+      return reply(api::errorResponse(413, "payload_too_large",
+                                      "the body of " + std::to_string(*length) + " bytes is over this route's limit of " +
+                                          std::to_string(limit),
+                                      {}, header.version(), false));
+    }
+    parser_->body_limit(limit);
+    stream_.expires_after(options_.readTimeout);
+    bhttp::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&HttpSession::onRead, shared_from_this()));
+  }
+
+  void onRead(beast::error_code ec, std::size_t) {
+    if (ec == bhttp::error::body_limit) {
+      return reply(api::errorResponse(413, "payload_too_large", "the body is over this route's limit of " +
+                                                                    std::to_string(api::bodyLimit(parser_->get().target())) + " bytes",
+                                      {}, 11, false));
+    }
+    if (ec) {
+      if (ec != beast::error::timeout && ec != asio::error::operation_aborted && ec != bhttp::error::end_of_stream) {
+        return reply(api::errorResponse(400, "invalid_request", "the request could not be read: " + ec.message(), {}, 11, false));
+      }
+      fail(ec, "read");
+      return closeAfterWrite();
+    }
+    api::Request request = parser_->release();
+    if (websocket::is_upgrade(request)) {
+      auto decision = coordinator_.authorizeWebSocket(request);
+      if (auto* route = std::get_if<api::WebSocketRoute>(&decision)) {
+        registry_.remove(this);
+        std::make_shared<WebSocketSession>(std::move(stream_), coordinator_, std::move(*route), options_.webSocketQueueLimit)
+            ->run(std::move(request));
+        return;
+      }
+      return reply(std::move(std::get<api::Response>(decision)));
+    }
+    reply(coordinator_.handle(request));
+  }
+
+  void reply(api::Response response) {
+    if (stopping_) response.keep_alive(false);
+    response_ = std::make_shared<api::Response>(std::move(response));
+    stream_.expires_after(options_.readTimeout);
+    bhttp::async_write(stream_, *response_, beast::bind_front_handler(&HttpSession::onWrite, shared_from_this()));
+  }
+
+  void onWrite(beast::error_code ec, std::size_t) {
+    const bool keepAlive = response_ && response_->keep_alive();
+    response_.reset();
+    if (ec) return fail(ec, "write");
+    if (!keepAlive) return closeAfterWrite();
+    doRead();
+  }
+
+  /// Half-closes, then reads and discards what the client still sends (a body we refused) for
+  /// a moment: closing with unread bytes would reset the connection and lose our response.
+  void closeAfterWrite() {
+    beast::error_code ec;
+    stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
+    if (ec) return;
+    stream_.expires_after(std::chrono::seconds(1));
+    linger();
+  }
+
+  void linger() {
+    stream_.async_read_some(asio::buffer(discard_), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (!ec) self->linger();
+    });
+  }
+
+  beast::tcp_stream stream_;
+  api::Coordinator& coordinator_;
+  const ServerOptions& options_;
+  Registry& registry_;
+  std::atomic<bool>& stopping_;
+  beast::flat_buffer buffer_;
+  std::optional<bhttp::request_parser<bhttp::string_body>> parser_;
+  std::shared_ptr<api::Response> response_;
+  std::array<char, 4096> discard_{};
+  bool busy_ = false;
+};
+
+}  // namespace
+
+struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
+  Impl(api::Coordinator& c, ServerOptions o)
+      : coordinator(c), options(std::move(o)), io(std::max(1, options.threads)), acceptor(asio::make_strand(io)),
+        signals(io), expiry(io), deadline(io) {}
+
+  api::Coordinator& coordinator;
+  ServerOptions options;
+  asio::io_context io;
+  tcp::acceptor acceptor;
+  asio::signal_set signals;
+  asio::steady_timer expiry;
+  asio::steady_timer deadline;  // polls for the last connection during a stop
+  Registry registry;
+  std::atomic<bool> stopping{false};
+  std::once_flag stopOnce;
+
+  void doAccept() {
+    acceptor.async_accept(asio::make_strand(io), [self = shared_from_this()](beast::error_code ec, tcp::socket socket) {
+      if (ec) {
+        if (!self->stopping) fail(ec, "accept");
+        if (self->stopping || ec == asio::error::operation_aborted) return;
+      } else {
+        beast::error_code ignored;
+        socket.set_option(tcp::no_delay(true), ignored);
+        std::make_shared<HttpSession>(std::move(socket), self->coordinator, self->options, self->registry, self->stopping)->run();
+      }
+      self->doAccept();
+    });
+  }
+
+  void scheduleExpiry() {
+    expiry.expires_after(options.expiryInterval);
+    expiry.async_wait([self = shared_from_this()](beast::error_code ec) {
+      if (ec || self->stopping) return;
+      self->coordinator.expireSilentPeers();
+      self->scheduleExpiry();
+    });
+  }
+
+  /// The stop is over when the last connection has gone (then the loop runs out of work and
+  /// run() returns), or at the deadline, whatever is left.
+  void waitForConnections(Clock::time_point until) {
+    const auto& metrics = coordinator.connectionMetrics();
+    if (metrics.httpConnections == 0 && metrics.webSocketClients == 0) return;
+    if (Clock::now() > until) {
+      io.stop();
+      return;
+    }
+    deadline.expires_after(std::chrono::milliseconds(10));
+    deadline.async_wait([self = shared_from_this(), until](beast::error_code ec) {
+      if (!ec) self->waitForConnections(until);
+    });
+  }
+
+  void beginStop() {
+    std::call_once(stopOnce, [this] {
+      stopping = true;
+      asio::post(acceptor.get_executor(), [self = shared_from_this()] {
+        beast::error_code ec;
+        self->acceptor.close(ec);
+        self->signals.cancel(ec);
+        self->expiry.cancel();
+        self->waitForConnections(Clock::now() + std::chrono::seconds(5));
+      });
+      coordinator.beginShutdown();
+      for (const auto& session : registry.all()) session->shutdown();
+    });
+  }
+};
+
+Server::Server(api::Coordinator& coordinator, ServerOptions options)
+    : impl_(std::make_shared<Impl>(coordinator, std::move(options))) {
+  Impl& m = *impl_;
+  beast::error_code ec;
+  const auto address = asio::ip::make_address(m.options.address, ec);
+  if (ec) throw std::runtime_error("--listen: \"" + m.options.address + "\" is not an IP address (" + ec.message() + ")");
+  const tcp::endpoint endpoint{address, m.options.port};
+  const std::string where = m.options.address + ":" + std::to_string(m.options.port);
+  m.acceptor.open(endpoint.protocol(), ec);
+  if (!ec) m.acceptor.set_option(asio::socket_base::reuse_address(true), ec);
+  if (!ec) m.acceptor.bind(endpoint, ec);
+  if (!ec) m.acceptor.listen(asio::socket_base::max_listen_connections, ec);
+  if (ec) throw std::runtime_error("cannot listen on " + where + ": " + ec.message());
+}
+
+Server::~Server() {
+  impl_->beginStop();
+  impl_->io.stop();
+}
+
+boost::asio::ip::tcp::endpoint Server::endpoint() const { return impl_->acceptor.local_endpoint(); }
+
+void Server::run() {
+  Impl& m = *impl_;
+  if (m.options.handleSignals) {
+    m.signals.add(SIGINT);
+    m.signals.add(SIGTERM);
+    m.signals.async_wait([self = impl_](beast::error_code ec, int) {
+      if (!ec) self->beginStop();
+    });
+  }
+  m.doAccept();
+  m.scheduleExpiry();
+  std::vector<std::thread> threads;
+  for (int i = 1; i < m.options.threads; ++i) threads.emplace_back([&m] { m.io.run(); });
+  m.io.run();
+  for (auto& t : threads) t.join();
+}
+
+void Server::stop() { impl_->beginStop(); }
+
+}  // namespace membrane::http

@@ -1,0 +1,302 @@
+// The coordinator over real sockets on loopback, with a Beast client: HTTP keep-alive, both
+// WebSocket routes, a slow client's bounded queue, limits, timeouts, hostile bytes, and the
+// graceful stop.
+#include "membrane/http/server.hpp"
+
+#include <gtest/gtest.h>
+
+#include <thread>
+
+#include <boost/asio/connect.hpp>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/read.hpp>
+#include <boost/asio/write.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+
+#include "coordinator_test_support.hpp"
+
+namespace membrane::api::test {
+namespace {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace websocket = beast::websocket;
+using tcp = asio::ip::tcp;
+using bhttp::verb;
+
+/// A coordinator serving on a free loopback port from a thread of its own.
+class Running {
+ public:
+  explicit Running(const std::filesystem::path& data, http::ServerOptions options = {}) : coordinator_({data, std::nullopt}) {
+    options.address = "127.0.0.1";
+    options.port = 0;
+    options.handleSignals = false;
+    server_ = std::make_unique<http::Server>(coordinator_, options);
+    port_ = server_->endpoint().port();
+    thread_ = std::thread([this] { server_->run(); });
+  }
+  ~Running() { stop(); }
+  void stop() {
+    if (!thread_.joinable()) return;
+    server_->stop();
+    thread_.join();
+    coordinator_.flush();
+  }
+  std::uint16_t port() const { return port_; }
+  Coordinator& coordinator() { return coordinator_; }
+
+ private:
+  Coordinator coordinator_;
+  std::unique_ptr<http::Server> server_;
+  std::uint16_t port_ = 0;
+  std::thread thread_;
+};
+
+/// One keep-alive HTTP connection.
+class Client {
+ public:
+  explicit Client(std::uint16_t port) : stream_(io_) { stream_.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port)); }
+  Response send(verb method, const std::string& target, const std::string& body = {}, const std::string& token = {},
+                const std::string& type = "application/json") {
+    Request request = makeRequest(method, target, body, token, type);
+    request.keep_alive(true);
+    bhttp::write(stream_, request);
+    Response response;
+    bhttp::response_parser<bhttp::string_body> parser;
+    parser.body_limit(128u << 20);
+    bhttp::read(stream_, buffer_, parser);
+    return parser.release();
+  }
+  beast::tcp_stream& stream() { return stream_; }
+
+ private:
+  asio::io_context io_;
+  beast::tcp_stream stream_;
+  beast::flat_buffer buffer_;
+};
+
+/// A WebSocket client (blocking reads with a deadline).
+class Socket {
+ public:
+  Socket(std::uint16_t port, const std::string& target, int receiveBuffer = 0) : ws_(io_) {
+    auto& socket = beast::get_lowest_layer(ws_);
+    socket.socket().open(tcp::v4());
+    if (receiveBuffer > 0) socket.socket().set_option(asio::socket_base::receive_buffer_size(receiveBuffer));
+    socket.connect(tcp::endpoint(asio::ip::make_address("127.0.0.1"), port));
+    ws_.handshake("127.0.0.1", target);
+  }
+  json read() {
+    beast::get_lowest_layer(ws_).expires_after(std::chrono::seconds(10));
+    beast::flat_buffer buffer;
+    ws_.read(buffer);
+    return json::parse(beast::buffers_to_string(buffer.data()));
+  }
+  /// Reads until a message of the type arrives; the ones before it are kept in `skipped`.
+  json readType(const std::string& type, std::vector<json>* skipped = nullptr) {
+    for (;;) {
+      json m = read();
+      if (m["type"] == type) return m;
+      if (skipped) skipped->push_back(m);
+    }
+  }
+  void write(const std::string& text) { ws_.write(asio::buffer(text)); }
+  void close() { ws_.close(websocket::close_code::normal); }
+  websocket::stream<beast::tcp_stream>& ws() { return ws_; }
+
+ private:
+  asio::io_context io_;
+  websocket::stream<beast::tcp_stream> ws_;
+};
+
+struct Session {
+  std::string id, owner;
+};
+
+Session create(Client& client, double heartbeat = 2) {
+  const Response r = client.send(verb::post, "/api/v1/sessions", sessionBody(heartbeat));
+  EXPECT_EQ(r.result_int(), 201) << r.body();
+  return {bodyOf(r)["session"]["id"], bodyOf(r)["owner_token"]};
+}
+
+json joinPeer(Client& client, const Session& s, int port, const std::string& role = "actor") {
+  const Response r = client.send(verb::post, "/api/v1/sessions/" + s.id + "/peers",
+                                 json{{"role", role}, {"endpoint", "127.0.0.1:" + std::to_string(port)}}.dump(), s.owner);
+  EXPECT_EQ(r.result_int(), 201) << r.body();
+  return bodyOf(r);
+}
+
+TEST(CoordinatorEndToEnd, EventsAndControlOverWebSockets) {
+  ScratchDir dir;
+  Running server(dir.path());
+  Client client(server.port());
+  const Session s = create(client);
+  EXPECT_EQ(client.send(verb::get, "/api/v1/sessions/" + s.id).result_int(), 200) << "keep-alive: a second request";
+
+  Socket events(server.port(), "/api/v1/sessions/" + s.id + "/events");
+  const json hello = events.read();
+  EXPECT_EQ(hello["type"], "hello");
+  EXPECT_EQ(hello["session"], s.id);
+
+  const json a = joinPeer(client, s, 41000);
+  const json b = joinPeer(client, s, 41001);
+  const auto aId = a["peer"]["id"].get<int>();
+  EXPECT_EQ(events.readType("peer_joined")["peer"]["id"], aId);
+  EXPECT_EQ(events.readType("partition_changed")["partition"]["actors"], json::array({aId}));
+
+  Socket control(server.port(), "/api/v1/sessions/" + s.id + "/peers/" + std::to_string(aId) + "/control?token=" +
+                                    a["peer_token"].get<std::string>());
+  const json controlHello = control.read();
+  EXPECT_EQ(controlHello["type"], "hello");
+  EXPECT_EQ(controlHello["partition"]["actors"].size(), 2u);
+
+  // A poke at a's own point lands on a's control socket at once.
+  const json plan = bodyOf(client.send(verb::get, "/api/v1/sessions/" + s.id + "/partition"));
+  const json poke = {{"level", 6}, {"face", 0}, {"barycentric", {1, 0, 0}}, {"force_n", 2}, {"duration_s", 0.2}};
+  const Response routed = client.send(verb::post, "/api/v1/sessions/" + s.id + "/pokes", poke.dump(), s.owner);
+  ASSERT_EQ(routed.result_int(), 202) << routed.body();
+  if (bodyOf(routed)["routed_to"] == aId) {
+    EXPECT_EQ(control.readType("poke")["poke"]["force_n"], 2.0);
+  }
+  // A heartbeat sent over the control socket is an event for observers.
+  control.write(R"({"type":"heartbeat","stats":{"fps":59.5}})");
+  EXPECT_EQ(events.readType("stats")["stats"]["fps"], 59.5);
+  control.write("not json");
+  EXPECT_EQ(control.readType("error")["type"], "error");
+
+  // Closing the control socket drops a at once; its tiles go to b.
+  control.close();
+  const json left = events.readType("peer_left");
+  EXPECT_EQ(left["peer_id"], aId);
+  EXPECT_EQ(left["reason"], "disconnected");
+  EXPECT_EQ(events.readType("partition_changed")["partition"]["actors"], json::array({b["peer"]["id"]}));
+
+  // A refused upgrade is an HTTP error before the handshake.
+  EXPECT_THROW(Socket(server.port(), "/api/v1/sessions/" + s.id + "/peers/" + std::to_string(aId) + "/control?token=x"),
+               beast::system_error);
+  EXPECT_THROW(Socket(server.port(), "/api/v1/sessions/ffffffffffffffff/events"), beast::system_error);
+}
+
+TEST(CoordinatorEndToEnd, ASlowClientLosesTheOldestEventsAndIsToldHowMany) {
+  ScratchDir dir;
+  http::ServerOptions options;
+  options.webSocketQueueLimit = 8;
+  Running server(dir.path(), options);
+  Client client(server.port());
+  const Session s = create(client, 60);
+  const json a = joinPeer(client, s, 41000);
+  const std::string heartbeat = "/api/v1/sessions/" + s.id + "/peers/" + std::to_string(a["peer"]["id"].get<int>()) + "/heartbeat";
+
+  Socket slow(server.port(), "/api/v1/sessions/" + s.id + "/events", 4096);
+  const json hello = slow.read();
+  const std::uint64_t first = hello["last_seq"].get<std::uint64_t>() + 1;
+  // Large events, many of them, while the client reads nothing: the socket buffers fill, the
+  // queue overflows.
+  json stats = json::object();
+  for (int k = 0; k < 32; ++k) stats["counter_with_a_long_name_to_make_the_event_big_" + std::to_string(k)] = k * 1.5;
+  const std::string body = json{{"stats", stats}}.dump();
+  constexpr int kEvents = 3000;
+  for (int i = 0; i < kEvents; ++i) ASSERT_EQ(client.send(verb::post, heartbeat, body, a["peer_token"]).result_int(), 200);
+  const std::uint64_t last = first + kEvents - 1;
+
+  std::uint64_t received = 0;
+  std::uint64_t dropped = 0;
+  std::uint64_t previous = 0;
+  for (;;) {
+    const json m = slow.read();
+    if (m["type"] == "dropped") {
+      dropped += m["count"].get<std::uint64_t>();
+      continue;
+    }
+    ASSERT_EQ(m["type"], "stats");
+    const auto seq = m["seq"].get<std::uint64_t>();
+    EXPECT_GT(seq, previous) << "in order";
+    previous = seq;
+    ++received;
+    if (seq == last) break;
+  }
+  EXPECT_GT(dropped, 0u) << "the queue overflowed";
+  EXPECT_EQ(received + dropped, std::uint64_t(kEvents)) << "every event was either delivered or counted as dropped";
+  const std::string metrics = client.send(verb::get, "/metrics").body();
+  EXPECT_NE(metrics.find("membrane_events_dropped_total " + std::to_string(dropped)), std::string::npos) << metrics;
+}
+
+TEST(CoordinatorEndToEnd, LimitsTimeoutsAndHostileBytes) {
+  ScratchDir dir;
+  http::ServerOptions options;
+  options.readTimeout = std::chrono::milliseconds(300);
+  Running server(dir.path(), options);
+  {
+    Client client(server.port());
+    const Response r = client.send(verb::post, "/api/v1/sessions", std::string((1u << 20) + 1, ' '));
+    EXPECT_EQ(r.result_int(), 413);
+    EXPECT_EQ(bodyOf(r)["error"]["code"], "payload_too_large");
+  }
+  {
+    Client client(server.port());
+    Request request = makeRequest(verb::get, "/healthz");
+    request.set("X-Filler", std::string(9000, 'x'));
+    bhttp::write(client.stream(), request);
+    beast::flat_buffer buffer;
+    Response response;
+    bhttp::read(client.stream(), buffer, response);
+    EXPECT_EQ(response.result_int(), 413);
+  }
+  {
+    // Not HTTP at all.
+    Client client(server.port());
+    asio::write(client.stream(), asio::buffer(std::string("\x16\x03\x01 hello tls?\r\n\r\n")));
+    beast::flat_buffer buffer;
+    Response response;
+    bhttp::read(client.stream(), buffer, response);
+    EXPECT_EQ(response.result_int(), 400);
+  }
+  {
+    // Silent after connecting: the server hangs up after its read timeout.
+    Client client(server.port());
+    const auto start = std::chrono::steady_clock::now();
+    char byte;
+    beast::error_code ec;
+    client.stream().expires_after(std::chrono::seconds(5));
+    client.stream().read_some(asio::buffer(&byte, 1), ec);
+    EXPECT_TRUE(ec == asio::error::eof || ec == asio::error::connection_reset) << ec.message();
+    EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(3));
+  }
+  Client client(server.port());
+  EXPECT_EQ(client.send(verb::get, "/healthz").result_int(), 200) << "still serving";
+}
+
+TEST(CoordinatorEndToEnd, GracefulStopClosesSocketsAndKeepsPeers) {
+  ScratchDir dir;
+  std::string sessionId;
+  int peerId = 0;
+  {
+    Running server(dir.path());
+    Client client(server.port());
+    const Session s = create(client);
+    sessionId = s.id;
+    const json a = joinPeer(client, s, 41000);
+    peerId = a["peer"]["id"];
+    Socket control(server.port(), "/api/v1/sessions/" + s.id + "/peers/" + std::to_string(peerId) + "/control?token=" +
+                                      a["peer_token"].get<std::string>());
+    control.read();
+    std::thread stopper([&] { server.stop(); });
+    beast::error_code ec;
+    beast::flat_buffer buffer;
+    beast::get_lowest_layer(control.ws()).expires_after(std::chrono::seconds(10));
+    control.ws().read(buffer, ec);
+    EXPECT_EQ(ec, websocket::error::closed);
+    EXPECT_EQ(control.ws().reason().code, websocket::close_code::going_away);
+    stopper.join();
+  }
+  Running again(dir.path());
+  Client client(again.port());
+  const json session = bodyOf(client.send(verb::get, "/api/v1/sessions/" + sessionId));
+  ASSERT_EQ(session["peers"].size(), 1u) << "the stop dropped nobody";
+  EXPECT_EQ(session["peers"][0]["id"], peerId);
+}
+
+}  // namespace
+}  // namespace membrane::api::test

@@ -1,0 +1,100 @@
+#pragma once
+// Shared by the coordinator's tests: requests built in memory, a recording EventSink, a scratch
+// data directory, and a scene body.
+
+#include <chrono>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <boost/beast/http.hpp>
+#include <nlohmann/json.hpp>
+
+#include "membrane/api/coordinator.hpp"
+
+namespace membrane::api::test {
+
+using nlohmann::json;
+namespace bhttp = boost::beast::http;
+
+inline const std::filesystem::path kSourceDir = MEMBRANE_SOURCE_DIR;
+
+/// A fresh directory under the system's temporary one, removed at the end of the test.
+class ScratchDir {
+ public:
+  ScratchDir() {
+    std::random_device seed;
+    path_ = std::filesystem::temp_directory_path() / ("membrane-coordinator-" + std::to_string(seed()) + std::to_string(seed()));
+    std::filesystem::create_directories(path_);
+  }
+  ~ScratchDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+inline Request makeRequest(bhttp::verb method, const std::string& target, const std::string& body = {},
+                           const std::string& token = {}, const std::string& contentType = "application/json") {
+  Request request{method, target, 11};
+  request.set(bhttp::field::host, "127.0.0.1");
+  if (!token.empty()) request.set(bhttp::field::authorization, "Bearer " + token);
+  if (!body.empty()) {
+    request.set(bhttp::field::content_type, contentType);
+    request.body() = body;
+  }
+  request.prepare_payload();
+  return request;
+}
+
+inline json bodyOf(const Response& response) { return json::parse(response.body()); }
+
+/// The scene of scenes/sphere.json (level 6), with `heartbeat` as the session's timeout.
+inline std::string sessionBody(double heartbeat = 2, int level = 6) {
+  json scene = {{"name", "test sphere"},
+                {"geometry", {{"source", "sphere"}, {"level", level}}},
+                {"levels", {{"physics", level}, {"network", level}, {"render", level}}}};
+  return json{{"scene", scene}, {"heartbeat_timeout_s", heartbeat}}.dump();
+}
+
+/// Records what the coordinator sends to one WebSocket.
+class RecordingSink : public EventSink {
+ public:
+  void deliver(std::shared_ptr<const std::string> message) override {
+    std::lock_guard lock(mutex_);
+    messages_.push_back(json::parse(*message));
+  }
+  void close() override {
+    std::lock_guard lock(mutex_);
+    closed_ = true;
+  }
+  std::vector<json> messages() const {
+    std::lock_guard lock(mutex_);
+    return messages_;
+  }
+  bool closed() const {
+    std::lock_guard lock(mutex_);
+    return closed_;
+  }
+  /// The messages of one type.
+  std::vector<json> ofType(const std::string& type) const {
+    std::vector<json> out;
+    for (const json& m : messages()) {
+      if (m.value("type", "") == type) out.push_back(m);
+    }
+    return out;
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  std::vector<json> messages_;
+  bool closed_ = false;
+};
+
+}  // namespace membrane::api::test
