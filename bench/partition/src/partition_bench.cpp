@@ -146,7 +146,8 @@ std::vector<planner::PointOfInterest> benchInterests(const planner::PartitionPla
     const int half = (range.lowerRight.r - range.upperLeft.r) / 2;
     const int r = range.upperLeft.r + half;
     const int c = range.upperLeft.c + half;
-    interests.push_back({planner.level(), protocol::FaceId(2 * (std::size_t(r) * std::size_t(2 * grid.n()) + std::size_t(c)))});
+    const std::size_t cell = std::size_t(r) * std::size_t(2 * grid.n()) + std::size_t(c);
+    interests.push_back({planner.level(), protocol::FaceId(2 * cell)});  // the cell's first triangle
   }
   return interests;
 }

@@ -7,7 +7,8 @@
 // point of interest each, a spread set of faces fixed by a seed (benchInterests); our
 // PartitionPlanner::plan against METIS_PartGraphRecursive for 2 parts, METIS_PartGraphKway
 // for more, with vwgt, adjwgt, ufactor 50 (5%) and a fixed seed (METIS ignores points of
-// interest; for one actor it is not called: metis_method "none", metis_ms 0). Both assignments are judged by planner::evaluate, the same definitions for both.
+// interest; for one actor it is not called: metis_method "none", metis_ms 0). Both
+// assignments are judged by planner::evaluate, the same definitions for both.
 // planning_ms is the median of the plans' own planningMs, metis_ms the median steady_clock
 // time of the METIS call alone (graph arrays prepared beforehand), over `repeats` runs each.
 //
