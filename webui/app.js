@@ -61,6 +61,7 @@ async function showSession(id) {
 }
 
 function openSession(id) {
+  history.replaceState(null, "", `#${id}`);  // a link to the page opens this session again
   for (const row of document.querySelectorAll("#sessions tbody tr")) row.classList.toggle("selected", row.dataset.id === id);
   document.getElementById("session").hidden = false;
   document.getElementById("events").replaceChildren();
@@ -82,4 +83,5 @@ function openSession(id) {
 
 showHealth();
 showSessions().catch((error) => { document.getElementById("no-sessions").textContent = error.message; });
+if (/^#[0-9a-f]{16}$/.test(location.hash)) openSession(location.hash.slice(1));
 setInterval(() => { showHealth(); showSessions().catch(() => {}); }, 5000);
