@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <random>
+#include <tuple>
 #include <set>
 #include <thread>
 
@@ -487,6 +489,69 @@ TEST(Coordinator, HealthMetricsOpenApiAndStaticFiles) {
     EXPECT_EQ(r.body().find("no\n"), std::string::npos);
   }
   EXPECT_EQ(c.handle(makeRequest(verb::post, "/index.html", "x")).result_int(), 405);
+}
+
+// Hostile input: valid requests with their targets, methods, tokens and bodies mutated at random
+// (fixed seed). Every answer is a response the API describes (never a 500) with a JSON error body
+// for every 4xx, and the coordinator still answers correctly afterwards.
+TEST(Coordinator, MutatedRequestsNeverCrashNorFailInternally) {
+  ScratchDir dir;
+  Coordinator c({dir.path(), std::nullopt});
+  const Created s = createSession(c);
+  const Joined a = join(c, s, "actor", 40000, 10);
+  const std::string sid = s.id;
+  const std::string pid = std::to_string(a.id);
+  const std::vector<std::tuple<verb, std::string, std::string>> seeds = {
+      {verb::post, "/api/v1/sessions", sessionBody()},
+      {verb::post, "/api/v1/sessions/" + sid + "/peers", R"({"role":"viewer","endpoint":"127.0.0.1:5","point_of_interest":null})"},
+      {verb::post, "/api/v1/sessions/" + sid + "/peers/" + pid + "/heartbeat", R"({"stats":{"fps":60,"tiles":3}})"},
+      {verb::post, "/api/v1/sessions/" + sid + "/partition", R"({"peer_id":1,"point_of_interest":{"level":6,"face":77}})"},
+      {verb::post, "/api/v1/sessions/" + sid + "/pokes",
+       R"({"level":6,"face":12,"barycentric":[0.2,0.3,0.5],"force_n":1,"radius_m":0.1,"duration_s":0.5})"},
+      {verb::get, "/api/v1/sessions/" + sid + "/events?after=2&limit=5", ""},
+      {verb::get, "/api/v1/sessions/" + sid, ""},
+  };
+  const std::vector<verb> methods = {verb::get, verb::post, verb::put, verb::delete_, verb::patch, verb::head, verb::options};
+  const std::string alphabet = "{}[]\":,0123456789.-+eE truefalsnul\\/%?&=#\x01\xff\xc3\xa9";
+  std::mt19937 random(20261213);
+  const auto pick = [&](std::size_t n) { return std::size_t(random() % n); };
+  std::size_t byStatus[600] = {};
+  for (int round = 0; round < 4000; ++round) {
+    auto [method, target, body] = seeds[pick(seeds.size())];
+    const int mutations = 1 + int(pick(4));
+    for (int m = 0; m < mutations; ++m) {
+      switch (pick(7)) {
+        case 0: method = methods[pick(methods.size())]; break;
+        case 1:
+          if (!target.empty()) target[pick(target.size())] = alphabet[pick(alphabet.size())];
+          break;
+        case 2:
+          if (!body.empty()) body[pick(body.size())] = alphabet[pick(alphabet.size())];
+          break;
+        case 3:
+          if (!body.empty()) body.erase(pick(body.size()), 1 + pick(8));
+          break;
+        case 4: body.insert(body.empty() ? 0 : pick(body.size()), std::string(1 + pick(3), alphabet[pick(alphabet.size())])); break;
+        case 5: target += pick(2) ? "/x" : "?after=-1&limit=99999999999999999999"; break;
+        default: body = body.substr(0, pick(body.size() + 1)); break;
+      }
+    }
+    // DELETE with a real token would end the session or the peer the other requests use.
+    std::string token = pick(3) == 0 ? std::string() : pick(2) ? s.owner : a.token;
+    if (method == verb::delete_ && !token.empty()) token = std::string(64, 'f');
+    const Response r = c.handle(makeRequest(method, target, body, token));
+    ASSERT_LT(r.result_int(), 500u) << r.body() << " for " << target << " " << body;
+    ++byStatus[r.result_int()];
+    if (r.result_int() >= 400) {
+      const json error = json::parse(r.body(), nullptr, false);
+      ASSERT_TRUE(error.is_object() && error.contains("error")) << r.body();
+      EXPECT_EQ(error["error"]["status"], r.result_int());
+    }
+  }
+  EXPECT_GT(byStatus[400], 100u) << "the mutations reach the field checks";
+  EXPECT_GT(byStatus[200] + byStatus[201] + byStatus[202], 50u) << "and some still pass them";
+  EXPECT_EQ(c.handle(makeRequest(verb::get, "/api/v1/sessions/" + sid)).result_int(), 200);
+  EXPECT_EQ(c.handle(makeRequest(verb::get, "/healthz")).result_int(), 200);
 }
 
 }  // namespace
