@@ -174,6 +174,10 @@ struct SessionState {
   std::uint64_t lastSeq = 0;
   bool hasGeometry = false;
   std::vector<std::shared_ptr<EventSink>> observers;
+  /// GET /sessions/{id}'s body, serialised once per change (observers poll it; building the JSON
+  /// tree for every request was most of the route's time). Every change of the session or its
+  /// peers goes through publish(), heard() or a control connection, which reset it.
+  mutable std::shared_ptr<const std::string> body;
 };
 
 struct SinkInfo {
@@ -296,6 +300,7 @@ struct Coordinator::State {
 
   /// Records (unless `logged` is false) and streams one event of a session to its observers and peers.
   void publish(SessionState& s, std::string_view type, json fields, bool logged = true) {
+    s.body.reset();
     json event = {{"seq", ++s.lastSeq}, {"time", formatTime(nowMs())}, {"type", type}};
     for (auto& [key, value] : fields.items()) event[key] = std::move(value);
     auto text = std::make_shared<const std::string>(event.dump(-1, ' ', false, json::error_handler_t::replace));
@@ -396,6 +401,16 @@ struct Coordinator::State {
     }
     Response response = jsonResponse(request, 201, {{"session", sessionJson(stored)}, {"owner_token", ownerToken}});
     response.set(http::field::location, "/api/v1/sessions/" + stored.record.id);
+    return response;
+  }
+
+  Response getSession(const Request& request, const SessionState& s) const {
+    if (!s.body) s.body = std::make_shared<const std::string>(sessionJson(s).dump(-1, ' ', false, json::error_handler_t::replace));
+    Response response{http::status::ok, request.version()};
+    response.set(http::field::content_type, "application/json");
+    response.keep_alive(request.keep_alive());
+    response.body() = *s.body;
+    response.prepare_payload();
     return response;
   }
 
@@ -535,6 +550,7 @@ struct Coordinator::State {
   }
 
   void heard(SessionState& s, PeerState& p, const json* stats) {
+    s.body.reset();
     p.lastSeen = Clock::now();
     p.record.lastSeenAtMs = nowMs();
     if (stats) {
@@ -723,7 +739,7 @@ struct Coordinator::State {
     }
     if (seg.size() == 4) {
       route = "/api/v1/sessions/{id}";
-      if (get) return jsonResponse(request, 200, sessionJson(session(seg[3])));
+      if (get) return getSession(request, session(seg[3]));
       if (method == http::verb::delete_) return deleteSession(request, session(seg[3]));
       return methodNotAllowed(request, "GET, DELETE");
     }
@@ -915,6 +931,7 @@ bool Coordinator::attach(const WebSocketRoute& route, const std::shared_ptr<Even
   std::shared_ptr<EventSink> previous = std::move(p.control);
   if (previous) st.sinks.erase(previous.get());
   p.control = sink;
+  s.body.reset();
   p.lastSeen = Clock::now();
   p.record.lastSeenAtMs = nowMs();
   try {
@@ -946,6 +963,7 @@ void Coordinator::detach(const std::shared_ptr<EventSink>& sink) {
   if (p == s->second.peers.end() || p->second.control != sink) return;
   if (st.shuttingDown) {
     p->second.control.reset();
+    s->second.body.reset();
     return;
   }
   try {

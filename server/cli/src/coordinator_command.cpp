@@ -75,12 +75,13 @@ int runCoordinatorCommand(int argc, char** argv, std::ostream& out, std::ostream
   std::string listen = "127.0.0.1:8080";
   std::string data;
   std::string webui;
-  int threads = 2;
+  int threads = 1;
   app.add_option("--listen", listen, "HOST:PORT to listen on (port 0: any free port, printed at start)")
       ->capture_default_str();
   app.add_option("--data", data, "directory of the SQLite state (created if missing)");
   app.add_option("--webui", webui, "directory of the web UI's static files, served outside /api")->check(CLI::ExistingDirectory);
-  app.add_option("--threads", threads, "I/O threads")->check(CLI::Range(1, 64))->capture_default_str();
+  app.add_option("--threads", threads,
+                 "I/O threads (requests are served under one lock: more threads only help with many slow clients)")->check(CLI::Range(1, 64))->capture_default_str();
   app.require_subcommand(0, 1);
 
 #ifdef MEMBRANE_WITH_BENCH

@@ -351,7 +351,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
 struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   Impl(api::Coordinator& c, ServerOptions o)
       : coordinator(c), options(std::move(o)), io(std::max(1, options.threads)), acceptor(asio::make_strand(io)),
-        signals(io), expiry(io), deadline(io) {}
+        signals(io), expiry(io), deadline(io), acceptPause(io) {}
 
   api::Coordinator& coordinator;
   ServerOptions options;
@@ -360,6 +360,7 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   asio::signal_set signals;
   asio::steady_timer expiry;
   asio::steady_timer deadline;  // polls for the last connection during a stop
+  asio::steady_timer acceptPause;
   Registry registry;
   std::atomic<bool> stopping{false};
   std::once_flag stopOnce;
@@ -367,8 +368,14 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   void doAccept() {
     acceptor.async_accept(asio::make_strand(io), [self = shared_from_this()](beast::error_code ec, tcp::socket socket) {
       if (ec) {
-        if (!self->stopping) fail(ec, "accept");
         if (self->stopping || ec == asio::error::operation_aborted) return;
+        fail(ec, "accept");
+        // Out of descriptors (or memory): retrying at once would spin; connections queue meanwhile.
+        self->acceptPause.expires_after(std::chrono::milliseconds(100));
+        self->acceptPause.async_wait([self](beast::error_code waitEc) {
+          if (!waitEc && !self->stopping) self->doAccept();
+        });
+        return;
       } else {
         beast::error_code ignored;
         socket.set_option(tcp::no_delay(true), ignored);
@@ -410,6 +417,7 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
         self->acceptor.close(ec);
         self->signals.cancel(ec);
         self->expiry.cancel();
+        self->acceptPause.cancel();
         self->waitForConnections(Clock::now() + std::chrono::seconds(5));
       });
       coordinator.beginShutdown();
