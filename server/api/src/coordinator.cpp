@@ -1,6 +1,7 @@
 #include "membrane/api/coordinator.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <ctime>
 #include <map>
@@ -63,13 +64,17 @@ protocol::PeerRole roleFromString(const std::string& role) {
   return role == "viewer" ? protocol::PeerRole::Viewer : protocol::PeerRole::Actor;
 }
 
-Response jsonResponse(const Request& request, unsigned status, const json& body) {
+Response bodyResponse(const Request& request, unsigned status, std::string_view contentType, std::string body) {
   Response response{http::status(status), request.version()};
-  response.set(http::field::content_type, "application/json");
+  response.set(http::field::content_type, contentType);
   response.keep_alive(request.keep_alive());
-  response.body() = body.dump(-1, ' ', false, json::error_handler_t::replace);
+  response.body() = std::move(body);
   response.prepare_payload();
   return response;
+}
+
+Response jsonResponse(const Request& request, unsigned status, const json& body) {
+  return bodyResponse(request, status, "application/json", body.dump(-1, ' ', false, json::error_handler_t::replace));
 }
 
 Response emptyResponse(const Request& request, unsigned status) {
@@ -85,23 +90,12 @@ bool isHex(std::string_view text, std::size_t length) {
          });
 }
 
-std::optional<PeerId> parsePeerId(std::string_view text) {
-  if (text.empty() || text.size() > 9 || text.front() == '0') return std::nullopt;
-  PeerId id = 0;
-  for (char ch : text) {
-    if (ch < '0' || ch > '9') return std::nullopt;
-    id = id * 10 + PeerId(ch - '0');
-  }
-  return id;
-}
-
-std::optional<std::uint64_t> parseCount(const std::string& text) {
-  if (text.empty() || text.size() > 18) return std::nullopt;
-  std::uint64_t value = 0;
-  for (char ch : text) {
-    if (ch < '0' || ch > '9') return std::nullopt;
-    value = value * 10 + std::uint64_t(ch - '0');
-  }
+/// A whole text of decimal digits (no sign, no spaces) that fits the type.
+template <class Unsigned = std::uint64_t>
+std::optional<Unsigned> parseDecimal(std::string_view text) {
+  Unsigned value = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || ec != std::errc() || end != text.data() + text.size()) return std::nullopt;
   return value;
 }
 
@@ -132,7 +126,7 @@ std::string readEndpoint(const json& value, const std::string& path) {
   if (bracketed) host = host.substr(1, host.size() - 2);
   boost::system::error_code ec;
   const auto address = boost::asio::ip::make_address(host, ec);
-  const auto portNumber = parseCount(port);
+  const auto portNumber = parseDecimal(port);
   if (ec || (address.is_v6() != bracketed) || !portNumber || *portNumber < 1 || *portNumber > 65535) {
     jf::fieldError(path, "must be host:port with an IPv4 address or a bracketed IPv6 one and a port 1..65535, got " +
                              jf::describe(value));
@@ -224,7 +218,7 @@ struct Coordinator::State {
   }
 
   PeerState& peer(SessionState& s, const std::string& idText) {
-    const auto id = parsePeerId(idText);
+    const auto id = parseDecimal<PeerId>(idText);
     const auto found = id ? s.peers.find(*id) : s.peers.end();
     if (found == s.peers.end()) fail(404, "not_found", "no peer " + idText + " in session " + s.record.id);
     return found->second;
@@ -406,12 +400,7 @@ struct Coordinator::State {
 
   Response getSession(const Request& request, const SessionState& s) const {
     if (!s.body) s.body = std::make_shared<const std::string>(sessionJson(s).dump(-1, ' ', false, json::error_handler_t::replace));
-    Response response{http::status::ok, request.version()};
-    response.set(http::field::content_type, "application/json");
-    response.keep_alive(request.keep_alive());
-    response.body() = *s.body;
-    response.prepare_payload();
-    return response;
+    return bodyResponse(request, 200, "application/json", *s.body);
   }
 
   Response listSessions(const Request& request) const {
@@ -462,12 +451,8 @@ struct Coordinator::State {
   Response getGeometry(const Request& request, const SessionState& s) const {
     std::optional<std::vector<std::byte>> bytes = s.hasGeometry ? store.geometry(s.record.id) : std::nullopt;
     if (!bytes) fail(404, "not_found", "session " + s.record.id + " has no geometry yet");
-    Response response{http::status::ok, request.version()};
-    response.set(http::field::content_type, "application/octet-stream");
-    response.keep_alive(request.keep_alive());
-    response.body().assign(reinterpret_cast<const char*>(bytes->data()), bytes->size());
-    response.prepare_payload();
-    return response;
+    return bodyResponse(request, 200, "application/octet-stream",
+                        std::string(reinterpret_cast<const char*>(bytes->data()), bytes->size()));
   }
 
   Response joinPeer(const Request& request, SessionState& s) {
@@ -622,8 +607,7 @@ struct Coordinator::State {
     const protocol::TetraGrid grid(s.plan.level);
     const protocol::DistinctId node = planner::nearestNode(grid, poke.level, poke.face, poke.barycentric);
     const protocol::TileId tile = protocol::TileTree(grid).ownerAt(s.plan.tileDepth, node);
-    const std::uint32_t first = std::uint32_t(2 * ((std::uint64_t(1) << (2 * s.plan.tileDepth)) - 1) / 3);
-    const PeerId owner = s.plan.owners.at(tile.code() - first);
+    const PeerId owner = s.plan.owners.at(plannerFor(s.plan.level).graph().indexOf(tile));
     PeerState& target = s.peers.at(owner);
     const bool delivered = target.control != nullptr;
     const json pokeJson = protocol::toJson(poke);
@@ -636,12 +620,12 @@ struct Coordinator::State {
     std::uint64_t after = 0;
     std::size_t limit = 1000;
     if (const auto a = target.query.find("after"); a != target.query.end()) {
-      const auto v = parseCount(a->second);
+      const auto v = parseDecimal(a->second);
       if (!v) fail(400, "invalid_field", "after: must be an integer >= 0, got \"" + a->second + "\"", "after");
       after = *v;
     }
     if (const auto l = target.query.find("limit"); l != target.query.end()) {
-      const auto v = parseCount(l->second);
+      const auto v = parseDecimal(l->second);
       if (!v || *v < 1 || *v > 10000) fail(400, "invalid_field", "limit: must be an integer from 1 to 10000, got \"" + l->second + "\"", "limit");
       limit = std::size_t(*v);
     }
@@ -682,12 +666,7 @@ struct Coordinator::State {
         << "# HELP membrane_relayed_bytes_total Bytes sent to WebSocket clients.\n"
         << "# TYPE membrane_relayed_bytes_total counter\n"
         << "membrane_relayed_bytes_total " << connections.bytesRelayed.load() << "\n";
-    Response response{http::status::ok, request.version()};
-    response.set(http::field::content_type, "text/plain; version=0.0.4; charset=utf-8");
-    response.keep_alive(request.keep_alive());
-    response.body() = out.str();
-    response.prepare_payload();
-    return response;
+    return bodyResponse(request, 200, "text/plain; version=0.0.4; charset=utf-8", out.str());
   }
 
   // --- dispatch ------------------------------------------------------------------------------
@@ -723,12 +702,7 @@ struct Coordinator::State {
     if (seg.size() == 3 && seg[2] == "openapi.yaml") {
       route = "/api/v1/openapi.yaml";
       if (!get) return methodNotAllowed(request, "GET");
-      Response response{http::status::ok, request.version()};
-      response.set(http::field::content_type, "application/yaml");
-      response.keep_alive(request.keep_alive());
-      response.body() = kMembraneOpenApiYaml;
-      response.prepare_payload();
-      return response;
+      return bodyResponse(request, 200, "application/yaml", kMembraneOpenApiYaml);
     }
     if (seg[2] != "sessions") fail(404, "not_found", "no route " + target.path);
     if (seg.size() == 3) {
@@ -823,7 +797,7 @@ Coordinator::Coordinator(CoordinatorOptions options) : state_(std::make_unique<S
     s.record = record;
     s.sceneJson = json::parse(record.sceneJson);
     s.scene = protocol::parseScene(s.sceneJson);
-    s.hasGeometry = st.store.hasGeometry(record.id);
+    s.hasGeometry = snapshot.sessionsWithGeometry.count(record.id) != 0;
     if (const auto seq = snapshot.lastEventSeq.find(record.id); seq != snapshot.lastEventSeq.end()) s.lastSeq = seq->second;
     if (const auto plan = snapshot.partitionJson.find(record.id); plan != snapshot.partitionJson.end()) {
       s.plan = protocol::partitionPlanFromJson(json::parse(plan->second));
@@ -851,10 +825,10 @@ Response Coordinator::handle(const Request& request) {
   State& st = *state_;
   std::string route = "invalid";
   Response response;
+  std::lock_guard lock(st.mutex);  // one lock for the route and its count in /metrics
   try {
     const std::optional<RequestTarget> target = parseTarget(request.target());
     if (!target) fail(400, "invalid_target", "the request target is not an absolute path with valid escapes");
-    std::lock_guard lock(st.mutex);
     response = st.dispatch(request, *target, route);
   } catch (const ApiError& error) {
     response = errorResponse(error.status, error.code, error.what(), error.field, request.version(), request.keep_alive());
@@ -862,7 +836,6 @@ Response Coordinator::handle(const Request& request) {
     response = errorResponse(500, "internal", std::string("the coordinator failed: ") + error.what(), {},
                              request.version(), request.keep_alive());
   }
-  std::lock_guard lock(st.mutex);
   ++st.requests[{route, std::string(request.method_string()), response.result_int()}];
   return response;
 }
@@ -880,7 +853,7 @@ std::variant<WebSocketRoute, Response> Coordinator::authorizeWebSocket(const Req
       route.kind = WebSocketRoute::Kind::Events;
       route.sessionId = st.session(seg[3]).record.id;
       if (const auto a = target->query.find("after"); a != target->query.end()) {
-        const auto v = parseCount(a->second);
+        const auto v = parseDecimal(a->second);
         if (!v) fail(400, "invalid_field", "after: must be an integer >= 0, got \"" + a->second + "\"", "after");
         route.replay = true;
         route.replayAfter = *v;

@@ -12,11 +12,10 @@
 
 #include "coordinator_test_support.hpp"
 #include "membrane/api/request_target.hpp"
-#include "membrane/planner/nearest_node.hpp"
+#include "membrane/planner/partition_planner.hpp"
 #include "membrane/protocol/mgrid.hpp"
 #include "membrane/protocol/partition.hpp"
 #include "membrane/protocol/tetra_grid.hpp"
-#include "membrane/protocol/tiles.hpp"
 
 namespace membrane::api::test {
 namespace {
@@ -52,6 +51,21 @@ Joined join(Coordinator& c, const Created& s, const std::string& role, int port,
 }
 
 json errorOf(const Response& r) { return bodyOf(r).at("error"); }
+
+/// A valid .mgrid file of a level: each node's position made from its distinct id, so that
+/// seam duplicates agree as the decoder demands.
+std::string mgridBytes(int level) {
+  const protocol::TetraGrid tetra(level);
+  protocol::Mgrid grid;
+  grid.level = level;
+  grid.positions.resize(3 * tetra.gridNodeCount());
+  for (std::size_t i = 0; i < tetra.gridNodeCount(); ++i) {
+    const auto id = tetra.distinctId(tetra.node(i));
+    for (int k = 0; k < 3; ++k) grid.positions[3 * i + std::size_t(k)] = double(id) * 0.01 + k;
+  }
+  const auto bytes = protocol::encodeMgrid(grid);
+  return std::string(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+}
 
 TEST(RequestTarget, SplitsAndRefusesWhatNoRouteMeans) {
   const auto t = parseTarget("/api/v1/sessions/ab%20c?after=3&x=a+b");
@@ -228,11 +242,7 @@ TEST(Coordinator, PartitionRequestsMoveThePointOfInterest) {
   EXPECT_EQ(plan.version, before + 1);
 
   // The tile of the new point is a's.
-  const protocol::TetraGrid grid(6);
-  const auto faceNode = planner::nearestNode(grid, 6, 12000, {1.0 / 3, 1.0 / 3, 1.0 / 3});
-  const protocol::TileId tile = protocol::TileTree(grid).ownerAt(plan.tileDepth, faceNode);
-  const std::uint32_t first = 2 * ((1u << (2 * plan.tileDepth)) - 1) / 3;
-  EXPECT_EQ(plan.owners.at(tile.code() - first), a.id);
+  EXPECT_EQ(plan.owners.at(planner::PartitionPlanner(6).tileOf({6, 12000})), a.id);
 
   EXPECT_EQ(ask(a.id, 5, b.token).result_int(), 403);
   EXPECT_EQ(ask(v.id, 5, v.token).result_int(), 409);
@@ -284,16 +294,7 @@ TEST(Coordinator, GeometryRoundTripsAndIsChecked) {
   const std::string route = "/api/v1/sessions/" + s.id + "/geometry";
   EXPECT_EQ(c.handle(makeRequest(verb::get, route)).result_int(), 404);
 
-  protocol::Mgrid grid;
-  grid.level = 3;
-  const protocol::TetraGrid tetra(3);
-  grid.positions.resize(3 * tetra.gridNodeCount());
-  for (std::size_t i = 0; i < tetra.gridNodeCount(); ++i) {
-    const auto id = tetra.distinctId(tetra.node(i));
-    for (int k = 0; k < 3; ++k) grid.positions[3 * i + std::size_t(k)] = double(id) * 0.01 + k;
-  }
-  const auto bytes = protocol::encodeMgrid(grid);
-  const std::string body(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  const std::string body = mgridBytes(3);
   EXPECT_EQ(c.handle(makeRequest(verb::put, route, body, s.owner, "application/json")).result_int(), 415);
   EXPECT_EQ(c.handle(makeRequest(verb::put, route, body, {}, "application/octet-stream")).result_int(), 401);
   std::string corrupt = body;
@@ -413,11 +414,7 @@ TEST(Coordinator, RestartLosesNothingAndPeersCarryOn) {
     s = createSession(c, 2, 3);
     a = join(c, s, "actor", 40000, 3);
     b = join(c, s, "viewer", 40001);
-    protocol::Mgrid grid;
-    grid.level = 3;
-    grid.positions.assign(3 * protocol::TetraGrid(3).gridNodeCount(), 0.25);
-    const auto bytes = protocol::encodeMgrid(grid);
-    geometry.assign(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+    geometry = mgridBytes(3);
     ASSERT_EQ(c.handle(makeRequest(verb::put, "/api/v1/sessions/" + s.id + "/geometry", geometry, s.owner,
                                    "application/octet-stream"))
                   .result_int(),
