@@ -671,7 +671,9 @@ class ApiTest:
         times = [e["time"] for e in events]
         check(times == sorted(times), f"{where}: event times not in order: {times}")
 
-    def wait_for(self, predicate, timeout, what):
+    async def until(self, predicate, timeout, what):
+        """wait_for for coroutines: the event loop goes on meanwhile, so the websockets a test holds
+        keep flushing what it sent and reading what arrives (a blocking wait there can stall them)."""
         deadline = time.monotonic() + timeout
         while True:
             value = predicate()
@@ -679,7 +681,7 @@ class ApiTest:
                 return value
             if time.monotonic() > deadline:
                 fail(f"{what}: not within {timeout} s")
-            time.sleep(0.05)
+            await asyncio.sleep(0.05)
 
     # -- sections
 
@@ -1496,7 +1498,7 @@ class ApiTest:
             check(seen["peer_joined"]["peer"]["id"] == b["peer"]["id"], f"peer_joined {seen['peer_joined']}")
             ok("a second actor's join: partition message with the new plan and the session's events on the control socket")
             await ws.send(json.dumps({"type": "heartbeat", "stats": {"fps": 30}}))
-            self.wait_for(lambda: self.session(sid)["peers"][0]["stats"] == {"fps": 30}, 2, "stats sent on the control socket")
+            await self.until(lambda: self.session(sid)["peers"][0]["stats"] == {"fps": 30}, 2, "stats sent on the control socket")
             ok("a heartbeat message on the control socket updates the peer's stats")
             for bad in ("not json", json.dumps({"type": "dance"}), json.dumps({"type": "heartbeat", "stats": {"fps": "x"}}),
                         json.dumps({"type": "heartbeat", "colour": 1})):
@@ -1512,11 +1514,11 @@ class ApiTest:
                 check(hello_b["type"] == "hello" and hello_b["peer_id"] == b["peer"]["id"], f"hello for b {hello_b}")
             ok("control WebSocket with ?token= opens")
             # wb closed: b is dropped at once.
-            self.wait_for(lambda: len(self.session(sid)["peers"]) == 1, 1.5, "peer b dropped when its control socket closed")
+            await self.until(lambda: len(self.session(sid)["peers"]) == 1, 1.5, "peer b dropped when its control socket closed")
             message, _ = await self.recv_until(ws, "ControlMessage", lambda m: m["type"] == "partition", "a partition after b left")
             check(message["partition"]["actors"] == [a["peer"]["id"]], f"actors after b left: {message['partition']['actors']}")
             before_close = time.monotonic()
-        self.wait_for(lambda: self.session(sid)["peers"] == [], 1.5, "peer a dropped when its control socket closed")
+        await self.until(lambda: self.session(sid)["peers"] == [], 1.5, "peer a dropped when its control socket closed")
         dropped_after = time.monotonic() - before_close
         ev = self.events(sid)
         left = [e for e in ev if e["type"] == "peer_left"]
@@ -1605,9 +1607,9 @@ class ApiTest:
         for i in range(sent):
             await ctrl.send(json.dumps({"type": "heartbeat", "stats": {**stats, "n": i}}))
         metrics = lambda: re.search(r"^membrane_events_dropped_total (\S+)$", c.call("GET", "/metrics", expect=200).body.decode(), re.M)
-        self.wait_for(lambda: float(metrics().group(1)) > 0, 20, "membrane_events_dropped_total above 0 while a client does not read")
+        await self.until(lambda: float(metrics().group(1)) > 0, 20, "membrane_events_dropped_total above 0 while a client does not read")
         # Every heartbeat is a stats event; the last one tells when the flood is over.
-        self.wait_for(lambda: self.session(sid)["peers"][0]["stats"].get("n") == sent - 1, 20, "the last heartbeat of the flood")
+        await self.until(lambda: self.session(sid)["peers"][0]["stats"].get("n") == sent - 1, 20, "the last heartbeat of the flood")
         flood_s = time.monotonic() - started
         received, dropped, last_n = 0, 0, -1
         while last_n != sent - 1:

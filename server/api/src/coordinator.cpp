@@ -156,6 +156,9 @@ struct PeerState {
   std::optional<planner::PointOfInterest> interest;
   json stats;  // null or an object of numbers
   Clock::time_point lastSeen;
+  /// Heard since its record was last written: heartbeats are kept in memory and written by
+  /// saveHeard() from the server's timer, so a peer that heartbeats fast costs no commit each.
+  bool unsaved = false;
   std::shared_ptr<EventSink> control;
 };
 
@@ -542,8 +545,25 @@ struct Coordinator::State {
       p.stats = *stats;
       p.record.statsJson = stats->dump();
     }
-    store.putPeer(p.record);  // last_seen_at survives a restart too
+    p.unsaved = true;  // written by saveHeard(): last_seen_at and stats survive a restart too
     if (stats) publish(s, "stats", {{"peer_id", p.record.id}, {"stats", *stats}}, false);
+  }
+
+  /// Writes every peer heard since its last write, in one transaction; a failed store is tried
+  /// again on the next call.
+  std::size_t saveHeard() {
+    std::vector<PeerState*> heard;
+    for (auto& [id, s] : sessions) {
+      for (auto& [pid, p] : s.peers) {
+        if (p.unsaved) heard.push_back(&p);
+      }
+    }
+    if (heard.empty()) return 0;
+    store.transaction([&] {
+      for (const PeerState* p : heard) store.putPeer(p->record);
+    });
+    for (PeerState* p : heard) p->unsaved = false;
+    return heard.size();
   }
 
   Response heartbeat(const Request& request, SessionState& s, PeerState& p) {
@@ -907,11 +927,7 @@ bool Coordinator::attach(const WebSocketRoute& route, const std::shared_ptr<Even
   s.body.reset();
   p.lastSeen = Clock::now();
   p.record.lastSeenAtMs = nowMs();
-  try {
-    st.store.putPeer(p.record);
-  } catch (const std::exception&) {
-    // Only last_seen_at would be stale after a restart; the connection itself is fine.
-  }
+  p.unsaved = true;
   st.sinks[sink.get()] = {route.kind, s.record.id, p.record.id};
   sink->deliver(std::make_shared<const std::string>(
       json{{"type", "hello"}, {"peer_id", p.record.id}, {"partition", protocol::toJson(s.plan)}}.dump()));
@@ -1012,8 +1028,18 @@ void Coordinator::beginShutdown() {
   for (const auto& sink : closing) sink->close();
 }
 
+std::size_t Coordinator::saveHeard() {
+  std::lock_guard lock(state_->mutex);
+  try {
+    return state_->saveHeard();
+  } catch (const std::exception&) {
+    return 0;  // the store failed; the peers stay unsaved and the next call tries again
+  }
+}
+
 void Coordinator::flush() {
   std::lock_guard lock(state_->mutex);
+  state_->saveHeard();
   state_->store.checkpoint();
 }
 

@@ -390,6 +390,7 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
     expiry.async_wait([self = shared_from_this()](beast::error_code ec) {
       if (ec || self->stopping) return;
       self->coordinator.expireSilentPeers();
+      self->coordinator.saveHeard();
       self->scheduleExpiry();
     });
   }

@@ -401,6 +401,44 @@ TEST(Coordinator, ClosingTheControlConnectionDropsThePeerAtOnce) {
   EXPECT_EQ(events->messages().back()["type"], "session_deleted");
 }
 
+// Heartbeats change memory only; saveHeard() (the server's timer) writes every peer heard since
+// its last call in one go, so what a process that dies without flush() loses is one interval.
+TEST(Coordinator, HeartbeatsAreWrittenBySaveHeard) {
+  ScratchDir dir;
+  Created s;
+  Joined a;
+  Joined b;
+  const auto heartbeat = [&](Coordinator& c, const Joined& p, double fps) {
+    const std::string target = "/api/v1/sessions/" + s.id + "/peers/" + std::to_string(p.id) + "/heartbeat";
+    ASSERT_EQ(c.handle(makeRequest(verb::post, target, json{{"stats", {{"fps", fps}}}}.dump(), p.token)).result_int(), 200);
+  };
+  const auto statsOf = [&](Coordinator& c) {
+    const json session = bodyOf(c.handle(makeRequest(verb::get, "/api/v1/sessions/" + s.id)));
+    return std::vector<json>{session["peers"][0]["stats"], session["peers"][1]["stats"]};
+  };
+  {
+    Coordinator c({dir.path(), std::nullopt});
+    s = createSession(c);
+    a = join(c, s, "actor", 40000);
+    b = join(c, s, "viewer", 40001);
+    EXPECT_EQ(c.saveHeard(), 0u) << "nobody was heard since joining";
+    for (int i = 0; i < 100; ++i) heartbeat(c, a, i);
+    heartbeat(c, b, 5);
+    EXPECT_EQ(c.saveHeard(), 2u) << "101 heartbeats of two peers: two writes";
+    EXPECT_EQ(c.saveHeard(), 0u);
+    heartbeat(c, a, 1000);  // never saved: the process "dies" without flush()
+    EXPECT_EQ(statsOf(c), (std::vector<json>{{{"fps", 1000}}, {{"fps", 5}}}));
+  }
+  {
+    Coordinator c({dir.path(), std::nullopt});
+    EXPECT_EQ(statsOf(c), (std::vector<json>{{{"fps", 99}}, {{"fps", 5}}})) << "the last saved heartbeat, not the unsaved one";
+    heartbeat(c, a, 7);
+    c.flush();  // a clean stop writes them
+  }
+  Coordinator c({dir.path(), std::nullopt});
+  EXPECT_EQ(statsOf(c), (std::vector<json>{{{"fps", 7}}, {{"fps", 5}}}));
+}
+
 TEST(Coordinator, RestartLosesNothingAndPeersCarryOn) {
   ScratchDir dir;
   Created s;

@@ -108,7 +108,11 @@ class Coordinator {
 
   /// From now on closing connections drop nobody; closes every WebSocket sink.
   void beginShutdown();
-  /// Writes the store's log into its main file (WAL checkpoint).
+  /// Writes what heartbeats changed (last_seen_at, stats) for every peer heard since the last
+  /// call, in one transaction; server/http calls it from the same timer, so a crash loses at
+  /// most one interval of it. Returns how many peers were written.
+  std::size_t saveHeard();
+  /// saveHeard(), then writes the store's log into its main file (WAL checkpoint).
   void flush();
 
   ConnectionMetrics& connectionMetrics();

@@ -23,7 +23,7 @@ struct ServerOptions {
   std::uint16_t port = 8080;                       // 0: any free port (see endpoint())
   int threads = 1;  // the coordinator's state has one lock; on 2 cores a second thread costs more than it gives
   std::chrono::milliseconds readTimeout{30000};    // a request's header and body, and keep-alive idleness
-  std::chrono::milliseconds expiryInterval{100};   // how often silent peers are looked for
+  std::chrono::milliseconds expiryInterval{100};   // how often silent peers are dropped and heartbeats written
   std::size_t webSocketQueueLimit = 256;           // messages queued for one slow client
   bool handleSignals = true;                       // SIGINT and SIGTERM stop the server
 };
