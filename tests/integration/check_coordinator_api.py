@@ -801,6 +801,17 @@ class ApiTest:
         port = self.server.start()
         self.c = Client(self.d, port)
         ok(f"coordinator listening on 127.0.0.1:{port} (data {self.server.data_dir})")
+        # A second coordinator on the same --data would keep its own copy of the state and
+        # overwrite the first's rows: it is refused, and the first is untouched.
+        second = subprocess.run([self.server.binary, "--listen", "127.0.0.1:0", "--data", self.server.data_dir],
+                                capture_output=True, timeout=15, stdin=subprocess.DEVNULL)
+        err = second.stderr.decode(errors="replace")
+        check(second.returncode == 1, f"a second coordinator on the same --data exited {second.returncode}: {err!r}")
+        check(f"in use by another coordinator (pid {self.server.proc.pid})" in err and self.server.data_dir in err,
+              f"a second coordinator's error does not name the directory and the first's pid: {err!r}")
+        check(b"listening" not in second.stdout, f"the second coordinator listened: {second.stdout!r}")
+        self.c.call("GET", "/healthz", expect=200)
+        ok(f"a second coordinator on the same --data exits 1: {err.strip()}")
 
     def section_service(self):
         c = self.c

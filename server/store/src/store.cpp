@@ -3,10 +3,15 @@
 // operations, every one of them SQL with bound parameters.
 #include "membrane/store/store.hpp"
 
+#include <fcntl.h>
 #include <sqlite3.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 #include <string_view>
@@ -257,13 +262,61 @@ void checkInt64(std::uint64_t value, const char* field) {
                                 std::to_string(value) + " exceeds 2^63 - 1 (SQLite integers are signed)");
 }
 
+/// dataDir/coordinator.lock, held (flock, exclusive) while a Store has the directory open: two
+/// coordinators on one directory would each keep their own state in memory and overwrite each
+/// other's rows. The kernel drops the lock when the process ends, however it ends; the file
+/// stays and holds the pid of the last holder, for the message.
+class DirectoryLock {
+ public:
+  explicit DirectoryLock(const std::filesystem::path& dataDir) : path_(dataDir / "coordinator.lock") {
+    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw error("cannot open", errno);
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      const int code = errno;
+      std::string holder = readHolder();
+      ::close(fd_);
+      if (code == EWOULDBLOCK) {
+        throw std::runtime_error("membrane::store: '" + dataDir.string() + "' is in use by another coordinator" +
+                                 (holder.empty() ? "" : " (pid " + holder + ")") +
+                                 "; stop it or give this one another data directory");
+      }
+      throw error("cannot lock", code);
+    }
+    const std::string pid = std::to_string(::getpid()) + "\n";
+    if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, pid.data(), pid.size(), 0) != static_cast<ssize_t>(pid.size())) {
+      const int code = errno;
+      ::close(fd_);
+      throw error("cannot write", code);
+    }
+  }
+  ~DirectoryLock() { ::close(fd_); }
+  DirectoryLock(const DirectoryLock&) = delete;
+  DirectoryLock& operator=(const DirectoryLock&) = delete;
+
+ private:
+  std::runtime_error error(const char* what, int code) const {
+    return std::runtime_error("membrane::store: " + std::string(what) + " '" + path_.string() + "': " + std::strerror(code));
+  }
+  std::string readHolder() const {
+    char text[32] = {};
+    const ssize_t n = ::pread(fd_, text, sizeof text - 1, 0);
+    std::string pid(text, n > 0 ? static_cast<std::size_t>(n) : 0);
+    while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
+    return pid.find_first_not_of("0123456789") == std::string::npos ? pid : std::string();
+  }
+
+  std::filesystem::path path_;
+  int fd_ = -1;
+};
+
 }  // namespace
 
 struct Store::Impl {
+  DirectoryLock lock;  // first in, last out: the database is closed before the lock goes
   Connection db;
   int depth = 0;  // nesting of transaction(): 0 none, 1 BEGIN, > 1 savepoints inside it
 
-  explicit Impl(std::filesystem::path file) : db(std::move(file)) {
+  explicit Impl(const std::filesystem::path& dataDir) : lock(dataDir), db(dataDir / kFileName) {
     db.prepare("open (foreign_keys)", {}, "PRAGMA foreign_keys = ON").run();
     // Read before anything writes: a file that is not ours is refused as it was found. This is
     // the first read of the file, where one that is not SQLite fails.
@@ -366,7 +419,7 @@ Store::Store(const std::filesystem::path& dataDir) {
   if (ec)
     throw std::runtime_error("membrane::store: cannot create data directory '" + dataDir.string() +
                              "': " + ec.message());
-  impl_ = std::make_unique<Impl>(dataDir / kFileName);
+  impl_ = std::make_unique<Impl>(dataDir);
 }
 
 Store::~Store() = default;

@@ -11,8 +11,9 @@
 #include <algorithm>
 #include <cstring>
 #include <functional>
-#include <limits>
 #include <fstream>
+#include <limits>
+#include <optional>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -425,6 +426,21 @@ TEST_F(StoreTest, RefusesADataDirectoryThatIsAFile) {
   std::ofstream(dataDir()) << "not a directory";
   const std::string message = errorOf([&] { Store store(dataDir()); });
   EXPECT_NE(message.find(dataDir().string()), std::string::npos) << message;
+}
+
+TEST_F(StoreTest, OneStoreADirectoryAtATime) {
+  std::optional<Store> first(std::in_place, dataDir());
+  const std::string message = errorOf([&] { Store second(dataDir()); });
+  EXPECT_NE(message.find(dataDir().string()), std::string::npos) << message;
+  EXPECT_NE(message.find("in use by another coordinator (pid " + std::to_string(::getpid()) + ")"), std::string::npos)
+      << message;
+  first->putSession(session("0000000000000001", 1));  // the refused one touched nothing
+  EXPECT_EQ(first->load().sessions.size(), 1u);
+  first.reset();
+  // The lock went with the first; the file with its pid stays and does not stop the next one.
+  EXPECT_TRUE(fs::exists(dataDir() / "coordinator.lock"));
+  Store again(dataDir());
+  EXPECT_EQ(again.load().sessions.size(), 1u);
 }
 
 TEST_F(StoreTest, LargeGeometryRoundTripsBitForBit) {

@@ -91,7 +91,9 @@ class Store {
   /// Opens (creating) dataDir/coordinator.sqlite, creating dataDir if missing. WAL mode,
   /// synchronous=NORMAL (a commit survives a crash of the process, not necessarily of the
   /// machine), foreign keys on, a 5 s busy timeout. std::runtime_error naming the file when it
-  /// is not an SQLite database or its schema version is newer than kSchemaVersion.
+  /// is not an SQLite database or its schema version is newer than kSchemaVersion, or when
+  /// another Store (in this process or another) has dataDir open: it holds
+  /// dataDir/coordinator.lock while it lives.
   explicit Store(const std::filesystem::path& dataDir);
   /// Checkpoints the WAL into the database (wal_checkpoint(TRUNCATE)) and closes; never throws.
   ~Store();
