@@ -56,4 +56,9 @@ if(TARGET membrane-coordinator)
   add_test(NAME integration.coordinator_load_quick
     COMMAND bash ${PROJECT_SOURCE_DIR}/bench/coordinator_load.sh --quick --check --coordinator $<TARGET_FILE:membrane-coordinator>)
   set_tests_properties(integration.coordinator_load_quick PROPERTIES LABELS integration TIMEOUT 180 SKIP_RETURN_CODE 77)
+  # bench/coordinator_geometry_stall.py at level 8: every field, every transfer byte for byte.
+  add_test(NAME integration.coordinator_geometry_stall_quick
+    COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/bench/coordinator_geometry_stall.py --quick --check
+            --coordinator $<TARGET_FILE:membrane-coordinator> --peer $<TARGET_FILE:membrane-peer>)
+  set_tests_properties(integration.coordinator_geometry_stall_quick PROPERTIES LABELS integration TIMEOUT 120 SKIP_RETURN_CODE 77)
 endif()
