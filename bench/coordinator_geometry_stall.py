@@ -203,8 +203,8 @@ http {{ access_log off; types {{ }} default_type application/octet-stream; keepa
                 ours = statistics.median(runs_of("membrane", op))
                 theirs = runs_of("nginx", op)
                 summary = {"bench": "coordinator_geometry_stall_summary", "op": op, "level": level,
-                           "membrane_probe_max_ms": ours,
-                           "nginx_probe_max_ms": statistics.median(theirs) if theirs else None,
+                           "membrane_probe_max_ms": round(ours, 2),
+                           "nginx_probe_max_ms": round(statistics.median(theirs), 2) if theirs else None,
                            "ratio": round(ours / statistics.median(theirs), 1) if theirs else None}
                 lines.append(summary)
                 print(json.dumps(summary), flush=True)
