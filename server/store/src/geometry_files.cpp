@@ -114,8 +114,10 @@ bool GeometryFiles::exists(const std::string& sessionId) const {
 }
 
 void GeometryFiles::remove(const std::string& sessionId) {
+  // Without the writers' lock: a delete (under the coordinator's state lock) must not wait for
+  // an upload's write. An upload that renames after this recreates the file; its caller finds
+  // the session gone and removes it again.
   const std::filesystem::path path = pathOf(sessionId);
-  std::lock_guard lock(writing_);
   if (::unlink(path.c_str()) != 0 && errno != ENOENT) failIo("cannot remove", path, errno);
 }
 

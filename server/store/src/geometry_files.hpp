@@ -21,8 +21,8 @@ class GeometryFiles {
   /// Creates the directory if missing. std::runtime_error naming it when that fails.
   explicit GeometryFiles(std::filesystem::path directory);
 
-  /// Every call is safe from any thread, concurrently with the others: writes take turns on an
-  /// internal lock, reads take none. std::invalid_argument for a session id that is not a file
+  /// Every call is safe from any thread, concurrently with the others: writes (and list) take
+  /// turns on an internal lock; reads and remove take none. std::invalid_argument for a session id that is not a file
   /// name (anything but [0-9A-Za-z_-]); std::runtime_error naming the file for I/O errors.
   void write(const std::string& sessionId, std::span<const std::byte> bytes);
   std::optional<std::vector<std::byte>> read(const std::string& sessionId) const;
