@@ -626,6 +626,7 @@ struct Coordinator::State {
       store.putPeer(p.record);
       replan(s);
     });
+    p.unsaved = false;  // the whole record, last_seen_at and stats included, is written
     return jsonResponse(request, 200, protocol::toJson(s.plan));
   }
 

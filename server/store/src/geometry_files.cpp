@@ -21,14 +21,19 @@ constexpr std::string_view kTemporarySuffix = ".mgrid.tmp";
 }
 
 /// Closes on every path out; close errors after a successful fsync cannot lose data.
+/// missingIsFine: a file that does not exist is not an error, and present() says so.
 class File {
  public:
-  File(const std::filesystem::path& path, int flags, std::string_view what) : fd_(::open(path.c_str(), flags | O_CLOEXEC, 0644)) {
-    if (fd_ < 0) failIo(what, path, errno);
+  File(const std::filesystem::path& path, int flags, std::string_view what, bool missingIsFine = false)
+      : fd_(::open(path.c_str(), flags | O_CLOEXEC, 0644)) {
+    if (fd_ < 0 && !(missingIsFine && errno == ENOENT)) failIo(what, path, errno);
   }
-  ~File() { ::close(fd_); }
+  ~File() {
+    if (fd_ >= 0) ::close(fd_);
+  }
   File(const File&) = delete;
   File& operator=(const File&) = delete;
+  bool present() const { return fd_ >= 0; }
   int fd() const { return fd_; }
 
  private:
@@ -56,29 +61,22 @@ void GeometryFiles::write(const std::string& sessionId, std::span<const std::byt
   const std::filesystem::path path = pathOf(sessionId);
   const std::filesystem::path temporary = directory_ / (sessionId + std::string(kTemporarySuffix));
   std::lock_guard lock(writing_);  // one temporary name a session: writers take turns
-  {
-    File file(temporary, O_WRONLY | O_CREAT | O_TRUNC, "cannot create");
-    std::size_t done = 0;
-    while (done < bytes.size()) {
-      const ssize_t n = ::write(file.fd(), bytes.data() + done, bytes.size() - done);
-      if (n < 0 && errno == EINTR) continue;
-      if (n < 0) {
-        const int code = errno;
-        ::unlink(temporary.c_str());
-        failIo("cannot write", temporary, code);
+  try {
+    {
+      File file(temporary, O_WRONLY | O_CREAT | O_TRUNC, "cannot create");
+      std::size_t done = 0;
+      while (done < bytes.size()) {
+        const ssize_t n = ::write(file.fd(), bytes.data() + done, bytes.size() - done);
+        if (n < 0 && errno == EINTR) continue;
+        if (n < 0) failIo("cannot write", temporary, errno);
+        done += static_cast<std::size_t>(n);
       }
-      done += static_cast<std::size_t>(n);
+      if (::fsync(file.fd()) != 0) failIo("cannot sync", temporary, errno);
     }
-    if (::fsync(file.fd()) != 0) {
-      const int code = errno;
-      ::unlink(temporary.c_str());
-      failIo("cannot sync", temporary, code);
-    }
-  }
-  if (::rename(temporary.c_str(), path.c_str()) != 0) {
-    const int code = errno;
-    ::unlink(temporary.c_str());
-    failIo("cannot rename to", path, code);
+    if (::rename(temporary.c_str(), path.c_str()) != 0) failIo("cannot rename to", path, errno);
+  } catch (...) {
+    ::unlink(temporary.c_str());  // the old file, if any, is untouched
+    throw;
   }
   // The rename itself is durable once the directory is synced.
   File dir(directory_, O_RDONLY | O_DIRECTORY, "cannot open");
@@ -87,19 +85,14 @@ void GeometryFiles::write(const std::string& sessionId, std::span<const std::byt
 
 std::optional<std::vector<std::byte>> GeometryFiles::read(const std::string& sessionId) const {
   const std::filesystem::path path = pathOf(sessionId);
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0 && errno == ENOENT) return std::nullopt;
-  if (fd < 0) failIo("cannot open", path, errno);
-  struct Closer {
-    int fd;
-    ~Closer() { ::close(fd); }
-  } closer{fd};
+  const File file(path, O_RDONLY, "cannot open", true);
+  if (!file.present()) return std::nullopt;
   struct stat info {};
-  if (::fstat(fd, &info) != 0) failIo("cannot stat", path, errno);
+  if (::fstat(file.fd(), &info) != 0) failIo("cannot stat", path, errno);
   std::vector<std::byte> bytes(static_cast<std::size_t>(info.st_size));
   std::size_t done = 0;
   while (done < bytes.size()) {
-    const ssize_t n = ::read(fd, bytes.data() + done, bytes.size() - done);
+    const ssize_t n = ::read(file.fd(), bytes.data() + done, bytes.size() - done);
     if (n < 0 && errno == EINTR) continue;
     if (n < 0) failIo("cannot read", path, errno);
     if (n == 0) throw std::runtime_error("membrane::store: '" + path.string() + "' shrank while it was read");

@@ -386,14 +386,14 @@ struct Store::Impl {
   }
 
   void begin() {
-    marks.push_back(removeAfterCommit.size());
     if (depth == 0) {
       // IMMEDIATE: take the write lock now, so no statement inside fails with SQLITE_BUSY.
       db.prepare("begin transaction", {}, "BEGIN IMMEDIATE").run();
     } else {
       db.prepare("begin transaction", {}, "SAVEPOINT nested").run();
     }
-    ++depth;
+    ++depth;  // only once it began: a failed BEGIN leaves depth and marks as they were
+    marks.push_back(removeAfterCommit.size());
   }
   void commit() {
     if (depth == 1) {
