@@ -1,7 +1,7 @@
 # server/: membrane-coordinator, the control plane (DESIGN.md, "Parts"). Depends on protocol/ only;
 # nothing here includes peer/. One folder (and library target) per concern:
 #   planner/  partition planning over the tile graph (pure, no I/O)
-#   store/    persistence: SQLite for sessions, peers, partitions and the event log; files for geometry
+#   store/    SQLite persistence of sessions, geometry, peers, partitions and the event log
 #   api/      the coordinator's state and handle_request: routes, tokens, JSON checks (no sockets)
 #   http/     Boost.Beast: listener, HTTP and WebSocket connections, static files, signals
 #   cli/      the membrane-coordinator command (added from the top level, after bench/)

@@ -49,11 +49,10 @@ info:
     control WebSocket drops it at once (event `peer_left`, reason `disconnected`). Every join
     or drop of an actor re-plans the partition (event `partition_changed`).
 
-    **Persistence.** Everything acknowledged is on disk under `--data` (SQLite, and one file a
-    geometry) before the response leaves, but for heartbeats: a peer's `last_seen_at` and
-    stats are written every 100 ms, so a crash loses at most that much of them (a graceful
-    stop loses nothing). A restarted coordinator has the same sessions, peers, geometry,
-    partitions and event log; restored peers are disconnected and get one heartbeat timeout
+    **Persistence.** Everything acknowledged is on disk (SQLite under `--data`) before the
+    response leaves, but for heartbeats: a peer's `last_seen_at` and stats are written every
+    100 ms, so a crash loses at most that much of them (a graceful stop loses nothing). A
+    restarted coordinator has the same sessions, peers, geometry, partitions and event log; restored peers are disconnected and get one heartbeat timeout
     to come back.
   license:
     name: see the repository

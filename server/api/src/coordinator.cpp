@@ -427,48 +427,33 @@ struct Coordinator::State {
     return emptyResponse(request, 204);
   }
 
-  // The geometry routes check the caller under the lock, then let it go while they decode and
-  // write or read up to 64 MiB (the store's geometry calls are safe without it), and take it
-  // again to record the result: the other routes wait for the lock only as long as usual.
-  // The session may be deleted meanwhile; it is looked up again by id.
-
-  Response putGeometry(const Request& request, SessionState& s, std::unique_lock<std::mutex>& lock) {
+  Response putGeometry(const Request& request, SessionState& s) {
     requireOwner(authorize(s, bearer(request)), "uploading geometry");
     const auto type = request[http::field::content_type];
     if (type != "application/octet-stream") {
       fail(415, "unsupported_media_type",
            "geometry is a .mgrid file sent as application/octet-stream, not " + (type.empty() ? std::string("no type") : std::string(type)));
     }
-    const std::string id = s.record.id;
-    const int level = s.scene.geometry.level;
-    lock.unlock();
-    const std::span<const std::byte> bytes{reinterpret_cast<const std::byte*>(request.body().data()), request.body().size()};
-    const protocol::MgridDecodeResult decoded = protocol::decodeMgrid(bytes);
+    const auto* bytes = reinterpret_cast<const std::byte*>(request.body().data());
+    const protocol::MgridDecodeResult decoded = protocol::decodeMgrid({bytes, request.body().size()});
     if (!decoded) fail(400, "invalid_field", "the body is not a valid .mgrid file: " + decoded.error, "body");
-    if (decoded.grid->level != level) {
+    if (decoded.grid->level != s.scene.geometry.level) {
       fail(400, "invalid_field",
            "the .mgrid file is of level " + std::to_string(decoded.grid->level) + ", the scene's geometry.level is " +
-               std::to_string(level),
+               std::to_string(s.scene.geometry.level),
            "body");
     }
-    store.putGeometry(id, bytes);
-    lock.lock();
-    const auto found = sessions.find(id);
-    if (found == sessions.end()) {
-      store.removeGeometry(id);
-      fail(404, "not_found", "session " + id + " was deleted during the upload");
-    }
-    found->second.hasGeometry = true;
-    publish(found->second, "geometry_uploaded", {{"level", level}});
+    store.transaction([&] {
+      store.putGeometry(s.record.id, {bytes, request.body().size()});
+      s.hasGeometry = true;
+      publish(s, "geometry_uploaded", {{"level", decoded.grid->level}});
+    });
     return emptyResponse(request, 204);
   }
 
-  Response getGeometry(const Request& request, const SessionState& s, std::unique_lock<std::mutex>& lock) const {
-    const std::string id = s.record.id;
-    if (!s.hasGeometry) fail(404, "not_found", "session " + id + " has no geometry yet");
-    lock.unlock();
-    const std::optional<std::vector<std::byte>> bytes = store.geometry(id);
-    if (!bytes) fail(404, "not_found", "session " + id + " was deleted or has no geometry");
+  Response getGeometry(const Request& request, const SessionState& s) const {
+    std::optional<std::vector<std::byte>> bytes = s.hasGeometry ? store.geometry(s.record.id) : std::nullopt;
+    if (!bytes) fail(404, "not_found", "session " + s.record.id + " has no geometry yet");
     return bodyResponse(request, 200, "application/octet-stream",
                         std::string(reinterpret_cast<const char*>(bytes->data()), bytes->size()));
   }
@@ -716,8 +701,7 @@ struct Coordinator::State {
   }
 
   /// Routes one request; `route` gets the route's template for the metrics.
-  Response dispatch(const Request& request, const RequestTarget& target, std::string& route,
-                    std::unique_lock<std::mutex>& lock) {
+  Response dispatch(const Request& request, const RequestTarget& target, std::string& route) {
     const auto& seg = target.segments;
     const http::verb method = request.method();
     const bool get = method == http::verb::get || method == http::verb::head;
@@ -757,8 +741,8 @@ struct Coordinator::State {
     const std::string& what = seg[4];
     if (seg.size() == 5 && what == "geometry") {
       route = "/api/v1/sessions/{id}/geometry";
-      if (method == http::verb::put) return putGeometry(request, session(seg[3]), lock);
-      if (get) return getGeometry(request, session(seg[3]), lock);
+      if (method == http::verb::put) return putGeometry(request, session(seg[3]));
+      if (get) return getGeometry(request, session(seg[3]));
       return methodNotAllowed(request, "GET, PUT");
     }
     if (seg.size() == 5 && what == "peers") {
@@ -805,13 +789,13 @@ struct Coordinator::State {
   }
 };
 
-bool isGeometryTarget(std::string_view target) {
-  const std::string_view path = target.substr(0, target.find('?'));
+std::uint64_t bodyLimit(std::string_view target) {
+  const auto query = target.find('?');
+  const std::string_view path = target.substr(0, query);
   constexpr std::string_view kGeometry = "/geometry";
-  return path.size() > kGeometry.size() && path.substr(path.size() - kGeometry.size()) == kGeometry;
+  const bool geometry = path.size() > kGeometry.size() && path.substr(path.size() - kGeometry.size()) == kGeometry;
+  return geometry ? kMaxGeometryBytes : kMaxJsonBodyBytes;
 }
-
-std::uint64_t bodyLimit(std::string_view target) { return isGeometryTarget(target) ? kMaxGeometryBytes : kMaxJsonBodyBytes; }
 
 Response errorResponse(unsigned status, std::string_view code, std::string_view message, std::string_view field,
                        unsigned version, bool keepAlive) {
@@ -862,18 +846,17 @@ Response Coordinator::handle(const Request& request) {
   State& st = *state_;
   std::string route = "invalid";
   Response response;
-  std::unique_lock lock(st.mutex);  // held for the route (the geometry routes let it go a while)
+  std::lock_guard lock(st.mutex);  // one lock for the route and its count in /metrics
   try {
     const std::optional<RequestTarget> target = parseTarget(request.target());
     if (!target) fail(400, "invalid_target", "the request target is not an absolute path with valid escapes");
-    response = st.dispatch(request, *target, route, lock);
+    response = st.dispatch(request, *target, route);
   } catch (const ApiError& error) {
     response = errorResponse(error.status, error.code, error.what(), error.field, request.version(), request.keep_alive());
   } catch (const std::exception& error) {
     response = errorResponse(500, "internal", std::string("the coordinator failed: ") + error.what(), {},
                              request.version(), request.keep_alive());
   }
-  if (!lock.owns_lock()) lock.lock();
   ++st.requests[{route, std::string(request.method_string()), response.result_int()}];
   return response;
 }

@@ -12,13 +12,11 @@
 
 #include <boost/asio/bind_executor.hpp>
 #include <boost/asio/dispatch.hpp>
-#include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/post.hpp>
 #include <boost/asio/signal_set.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <boost/asio/strand.hpp>
-#include <boost/asio/thread_pool.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
@@ -207,13 +205,8 @@ class Registry {
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
  public:
   HttpSession(tcp::socket&& socket, api::Coordinator& coordinator, const ServerOptions& options, Registry& registry,
-              std::atomic<bool>& stopping, asio::thread_pool::executor_type longRequests)
-      : stream_(std::move(socket)),
-        coordinator_(coordinator),
-        options_(options),
-        registry_(registry),
-        stopping_(stopping),
-        longRequests_(longRequests) {
+              std::atomic<bool>& stopping)
+      : stream_(std::move(socket)), coordinator_(coordinator), options_(options), registry_(registry), stopping_(stopping) {
     coordinator_.connectionMetrics().httpConnections++;
   }
   ~HttpSession() {
@@ -307,17 +300,6 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       }
       return reply(std::move(std::get<api::Response>(decision)));
     }
-    if (api::isGeometryTarget(request.target())) {
-      // Up to 64 MiB decoded and written, or read: on the long-request thread, and the reply
-      // back on this connection's strand. The work guard keeps run() from returning meanwhile.
-      auto work = asio::make_work_guard(stream_.get_executor());
-      asio::post(longRequests_, [self = shared_from_this(), request = std::move(request), work = std::move(work)]() mutable {
-        api::Response response = self->coordinator_.handle(request);
-        asio::post(self->stream_.get_executor(),
-                   [self, response = std::move(response), work = std::move(work)]() mutable { self->reply(std::move(response)); });
-      });
-      return;
-    }
     reply(coordinator_.handle(request));
   }
 
@@ -357,7 +339,6 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   const ServerOptions& options_;
   Registry& registry_;
   std::atomic<bool>& stopping_;
-  asio::thread_pool::executor_type longRequests_;
   beast::flat_buffer buffer_;
   std::optional<bhttp::request_parser<bhttp::string_body>> parser_;
   std::shared_ptr<api::Response> response_;
@@ -370,7 +351,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
 struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   Impl(api::Coordinator& c, ServerOptions o)
       : coordinator(c), options(std::move(o)), io(std::max(1, options.threads)), acceptor(asio::make_strand(io)),
-        signals(io), expiry(io), deadline(io), acceptPause(io), longRequests(1) {}
+        signals(io), expiry(io), deadline(io), acceptPause(io) {}
 
   api::Coordinator& coordinator;
   ServerOptions options;
@@ -380,9 +361,6 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   asio::steady_timer expiry;
   asio::steady_timer deadline;  // polls for the last connection during a stop
   asio::steady_timer acceptPause;
-  /// One thread for the geometry routes (see api::isGeometryTarget); after io, so that it is
-  /// joined before the loop and its handlers go.
-  asio::thread_pool longRequests;
   Registry registry;
   std::atomic<bool> stopping{false};
   std::once_flag stopOnce;
@@ -401,9 +379,7 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
       } else {
         beast::error_code ignored;
         socket.set_option(tcp::no_delay(true), ignored);
-        std::make_shared<HttpSession>(std::move(socket), self->coordinator, self->options, self->registry, self->stopping,
-                                      self->longRequests.get_executor())
-            ->run();
+        std::make_shared<HttpSession>(std::move(socket), self->coordinator, self->options, self->registry, self->stopping)->run();
       }
       self->doAccept();
     });

@@ -3,8 +3,6 @@
 // operations, every one of them SQL with bound parameters.
 #include "membrane/store/store.hpp"
 
-#include "geometry_files.hpp"
-
 #include <fcntl.h>
 #include <sqlite3.h>
 #include <sys/file.h>
@@ -28,8 +26,7 @@ constexpr auto kInt64Max = static_cast<std::uint64_t>(std::numeric_limits<std::i
 
 // Schema version 1 (kSchemaVersion). STRICT tables reject values of the wrong type; the CHECKs
 // keep the unsigned fields in range, so reading them back needs no test. Children of a session
-// name it by foreign key: a peer, partition or event of an unknown session is refused. Geometry
-// is in files (GeometryFiles), out of the database's write lock.
+// name it by foreign key: a peer, geometry, partition or event of an unknown session is refused.
 // sessions.event_count is the length of the session's log, so that trimming it to
 // kMaxEventsPerSession costs an index probe rather than a count of 10000 rows per append.
 constexpr const char* kSchema[] = {
@@ -44,6 +41,10 @@ constexpr const char* kSchema[] = {
   next_peer_id        INTEGER NOT NULL CHECK (next_peer_id BETWEEN 0 AND 4294967295),
   partition_version   INTEGER NOT NULL CHECK (partition_version >= 0),
   event_count         INTEGER NOT NULL DEFAULT 0 CHECK (event_count >= 0)
+) STRICT)sql",
+    R"sql(CREATE TABLE geometry (
+  session_id TEXT NOT NULL PRIMARY KEY REFERENCES sessions (id) ON DELETE CASCADE,
+  mgrid      BLOB NOT NULL
 ) STRICT)sql",
     R"sql(CREATE TABLE peers (
   session_id             TEXT NOT NULL REFERENCES sessions (id) ON DELETE CASCADE,
@@ -71,9 +72,9 @@ constexpr const char* kSchema[] = {
   PRIMARY KEY (session_id, seq)
 ) STRICT, WITHOUT ROWID)sql",
     // PRAGMA takes no bound parameter; the literal must follow kSchemaVersion.
-    "PRAGMA user_version = 2",
+    "PRAGMA user_version = 1",
 };
-static_assert(kSchemaVersion == 2, "kSchema writes user_version 2");
+static_assert(kSchemaVersion == 1, "kSchema writes user_version 1");
 
 class Connection;
 
@@ -122,6 +123,13 @@ class Statement {
     check(sqlite3_bind_double(stmt_, index, value));
     return *this;
   }
+  // IMPORTANT: not copied (64 MiB geometry): bytes must outlive this Statement.
+  Statement& bindBlob(int index, std::span<const std::byte> bytes) {
+    const void* data = bytes.data() != nullptr ? static_cast<const void*>(bytes.data()) : "";
+    check(sqlite3_bind_blob64(stmt_, index, data, bytes.size(), SQLITE_STATIC));
+    return *this;
+  }
+
   /// True when a row is ready.
   bool step() {
     const int rc = sqlite3_step(stmt_);
@@ -306,15 +314,9 @@ class DirectoryLock {
 struct Store::Impl {
   DirectoryLock lock;  // first in, last out: the database is closed before the lock goes
   Connection db;
-  GeometryFiles files;
   int depth = 0;  // nesting of transaction(): 0 none, 1 BEGIN, > 1 savepoints inside it
-  /// Geometry files of deleted sessions, removed once the outermost transaction commits (a
-  /// rollback keeps them); marks[d] is how many there were when depth d + 1 began.
-  std::vector<std::string> removeAfterCommit;
-  std::vector<std::size_t> marks;
 
-  explicit Impl(const std::filesystem::path& dataDir)
-      : lock(dataDir), db(dataDir / kFileName), files(dataDir / kGeometryDirectory) {
+  explicit Impl(const std::filesystem::path& dataDir) : lock(dataDir), db(dataDir / kFileName) {
     db.prepare("open (foreign_keys)", {}, "PRAGMA foreign_keys = ON").run();
     // Read before anything writes: a file that is not ours is refused as it was found. This is
     // the first read of the file, where one that is not SQLite fails.
@@ -332,14 +334,12 @@ struct Store::Impl {
                                  "' to WAL mode (journal_mode is '" + got + "')");
     }
     db.prepare("open (synchronous)", {}, "PRAGMA synchronous = NORMAL").run();
-    // Debian builds SQLite with SECURE_DELETE, which zeroes every freed page: deleting a session
-    // (and migrating schema 1's geometry out) would write every freed page again. FAST zeroes
-    // only what costs no extra I/O.
+    // Debian builds SQLite with SECURE_DELETE, which zeroes every freed page: deleting a 64 MiB
+    // geometry would write 64 MiB more. FAST zeroes only what costs no extra I/O.
     db.prepare("open (secure_delete)", {}, "PRAGMA secure_delete = FAST").run();
-    // Give the WAL's space back after checkpoints (schema 1's geometry made it grow to 64 MiB).
+    // A 64 MiB geometry upload grows the WAL to 64 MiB; give the space back after checkpoints.
     db.prepare("open (journal_size_limit)", {}, "PRAGMA journal_size_limit = 8388608").run();
     if (version == 0) createSchema();
-    if (version == 1) migrateGeometryToFiles();
   }
 
   ~Impl() {
@@ -371,20 +371,6 @@ struct Store::Impl {
     });
   }
 
-  /// Schema 1 kept geometry in a table; schema 2 in files. The files are written before the
-  /// table goes, in the same transaction as the drop: an interrupted migration runs again.
-  void migrateGeometryToFiles() {
-    transaction([&] {
-      {
-        auto rows = db.prepare("open (migrate geometry)", {}, "SELECT session_id, mgrid FROM geometry");
-        while (rows.step()) files.write(rows.text(0), rows.blob(1));
-      }
-      db.exec("open (migrate geometry)", "DROP TABLE geometry");
-      db.exec("open (migrate geometry)", "PRAGMA user_version = 2");
-    });
-    db.exec("open (vacuum after the migration)", "VACUUM");  // the blobs' pages back to the disk
-  }
-
   void begin() {
     if (depth == 0) {
       // IMMEDIATE: take the write lock now, so no statement inside fails with SQLITE_BUSY.
@@ -392,8 +378,7 @@ struct Store::Impl {
     } else {
       db.prepare("begin transaction", {}, "SAVEPOINT nested").run();
     }
-    ++depth;  // only once it began: a failed BEGIN leaves depth and marks as they were
-    marks.push_back(removeAfterCommit.size());
+    ++depth;
   }
   void commit() {
     if (depth == 1) {
@@ -402,18 +387,6 @@ struct Store::Impl {
       db.prepare("commit", {}, "RELEASE nested").run();
     }
     --depth;
-    marks.pop_back();
-    if (depth == 0) {
-      std::vector<std::string> gone;
-      gone.swap(removeAfterCommit);
-      for (const std::string& id : gone) {
-        try {
-          files.remove(id);
-        } catch (const std::exception&) {
-          // Committed already; a file left behind is an orphan that load() removes.
-        }
-      }
-    }
   }
   void rollback() noexcept {
     if (depth == 0) return;
@@ -426,8 +399,6 @@ struct Store::Impl {
       sqlite3_exec(db.handle(), "ROLLBACK TO nested; RELEASE nested", nullptr, nullptr, nullptr);
     }
     --depth;
-    removeAfterCommit.resize(marks.back());
-    marks.pop_back();
   }
   template <class F>
   void transaction(F&& f) {
@@ -474,7 +445,7 @@ void Store::putSession(const SessionRecord& s) {
                "heartbeat_timeout_s, created_at_ms, next_peer_id, partition_version) "
                "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9) "
                // An upsert, not INSERT OR REPLACE: REPLACE deletes the row first, and the
-               // cascade would take the session's peers, partition and events with it.
+               // cascade would take the session's peers, geometry and events with it.
                "ON CONFLICT (id) DO UPDATE SET name = excluded.name, "
                "scene_json = excluded.scene_json, owner_token_hash = excluded.owner_token_hash, "
                "session_key = excluded.session_key, "
@@ -501,8 +472,8 @@ void Store::deleteSession(const std::string& id) {
     impl.db.prepare("deleteSession", id, "DELETE FROM events WHERE session_id = ?1").bind(1, id).run();
     impl.db.prepare("deleteSession", id, "DELETE FROM peers WHERE session_id = ?1").bind(1, id).run();
     impl.db.prepare("deleteSession", id, "DELETE FROM partitions WHERE session_id = ?1").bind(1, id).run();
+    impl.db.prepare("deleteSession", id, "DELETE FROM geometry WHERE session_id = ?1").bind(1, id).run();
     impl.db.prepare("deleteSession", id, "DELETE FROM sessions WHERE id = ?1").bind(1, id).run();
-    impl.removeAfterCommit.push_back(id);
   });
 }
 
@@ -511,16 +482,30 @@ void Store::putGeometry(const std::string& sessionId, std::span<const std::byte>
     throw std::invalid_argument("membrane::store: geometry of session '" + sessionId + "' has " +
                                 std::to_string(mgrid.size()) + " bytes, more than " +
                                 std::to_string(kMaxGeometryBytes));
-  impl().files.write(sessionId, mgrid);
+  impl()
+      .db
+      .prepare("putGeometry", sessionId,
+               "INSERT INTO geometry (session_id, mgrid) VALUES (?1, ?2) "
+               "ON CONFLICT (session_id) DO UPDATE SET mgrid = excluded.mgrid")
+      .bind(1, sessionId)
+      .bindBlob(2, mgrid)
+      .run();
 }
 
 std::optional<std::vector<std::byte>> Store::geometry(const std::string& sessionId) const {
-  return impl().files.read(sessionId);
+  auto query = impl().db.prepare("geometry", sessionId,
+                                 "SELECT mgrid FROM geometry WHERE session_id = ?1");
+  query.bind(1, sessionId);
+  if (!query.step()) return std::nullopt;
+  return query.blob(0);
 }
 
-bool Store::hasGeometry(const std::string& sessionId) const { return impl().files.exists(sessionId); }
-
-void Store::removeGeometry(const std::string& sessionId) { impl().files.remove(sessionId); }
+bool Store::hasGeometry(const std::string& sessionId) const {
+  auto query = impl().db.prepare("hasGeometry", sessionId,
+                                 "SELECT 1 FROM geometry WHERE session_id = ?1");
+  query.bind(1, sessionId);
+  return query.step();
+}
 
 void Store::putPeer(const PeerRecord& p) {
   impl()
@@ -640,7 +625,7 @@ std::vector<EventRecord> Store::events(const std::string& sessionId, std::uint64
 Snapshot Store::load() const {
   Impl& impl = this->impl();
   Snapshot snapshot;
-  // One transaction: the four reads see one state of the file.
+  // One transaction: the five reads see one state of the file.
   impl.transaction([&] {
     {
       auto query = impl.db.prepare(
@@ -681,15 +666,11 @@ Snapshot Store::load() const {
                                    "SELECT session_id, plan_json FROM partitions");
       while (query.step()) snapshot.partitionJson.emplace(query.text(0), query.text(1));
     }
-  });
-  // A file without its session is what a delete or an upload cut short by a crash left.
-  for (const std::string& id : impl.files.list()) {
-    if (snapshot.lastEventSeq.count(id) != 0) {
-      snapshot.sessionsWithGeometry.insert(id);
-    } else {
-      impl.files.remove(id);
+    {
+      auto query = impl.db.prepare("load (geometry)", {}, "SELECT session_id FROM geometry");
+      while (query.step()) snapshot.sessionsWithGeometry.insert(query.text(0));
     }
-  }
+  });
   return snapshot;
 }
 

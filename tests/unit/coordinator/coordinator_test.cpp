@@ -4,9 +4,7 @@
 
 #include <gtest/gtest.h>
 
-#include <filesystem>
 #include <fstream>
-#include <map>
 #include <random>
 #include <tuple>
 #include <set>
@@ -287,44 +285,6 @@ TEST(Coordinator, PokesGoToTheActorThatOwnsThePokedNode) {
   bad["face"] = -1;
   EXPECT_EQ(errorOf(c.handle(makeRequest(verb::post, pokes, bad.dump(), s.owner)))["field"], "face");
   EXPECT_EQ(c.handle(makeRequest(verb::post, pokes, poke.dump())).result_int(), 401);
-}
-
-// The geometry routes let the state's lock go while they decode and write or read; uploads
-// racing the session's deletion (and readers racing both) never get a 500, never leave a file
-// behind, and a 204 means the geometry was there until the delete.
-TEST(Coordinator, GeometryRacingTheSessionsDeletionLeavesNothing) {
-  ScratchDir dir;
-  auto c = std::make_unique<Coordinator>(CoordinatorOptions{dir.path(), std::nullopt});
-  const std::string body = mgridBytes(7);
-  std::map<unsigned, int> statuses;
-  for (int round = 0; round < 12; ++round) {
-    const Created s = createSession(*c, 2, 7);
-    const std::string route = "/api/v1/sessions/" + s.id + "/geometry";
-    unsigned put = 0;
-    unsigned got = 0;
-    unsigned deleted = 0;
-    std::thread uploader([&] { put = c->handle(makeRequest(verb::put, route, body, s.owner, "application/octet-stream")).result_int(); });
-    std::thread reader([&] {
-      const Response r = c->handle(makeRequest(verb::get, route));
-      got = r.result_int();
-      if (got == 200) {
-        EXPECT_EQ(r.body(), body);
-      }
-    });
-    if (round % 2 == 1) std::this_thread::sleep_for(std::chrono::milliseconds(round));  // also let some finish first
-    deleted = c->handle(makeRequest(verb::delete_, "/api/v1/sessions/" + s.id, {}, s.owner)).result_int();
-    uploader.join();
-    reader.join();
-    EXPECT_EQ(deleted, 204u);
-    EXPECT_TRUE(put == 204 || put == 404) << put;
-    EXPECT_TRUE(got == 200 || got == 404) << got;
-    ++statuses[put];
-    EXPECT_FALSE(std::filesystem::exists(dir.path() / "geometry" / (s.id + ".mgrid"))) << "round " << round;
-  }
-  EXPECT_EQ(statuses[204] + statuses[404], 12);
-  c.reset();
-  Coordinator again({dir.path(), std::nullopt});  // the directory holds nothing of them
-  EXPECT_TRUE(bodyOf(again.handle(makeRequest(verb::get, "/api/v1/sessions")))["sessions"].empty());
 }
 
 TEST(Coordinator, GeometryRoundTripsAndIsChecked) {

@@ -9,17 +9,14 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cstring>
 #include <functional>
 #include <fstream>
 #include <limits>
 #include <optional>
 #include <random>
-#include <set>
 #include <stdexcept>
 #include <string>
-#include <thread>
 #include <vector>
 
 namespace fs = std::filesystem;
@@ -65,15 +62,6 @@ class RawDb {
     if (sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, nullptr) != SQLITE_OK)
       throw std::runtime_error("RawDb: " + sql + ": " + sqlite3_errmsg(db_));
   }
-  void insertBlob(const std::string& sql, const std::vector<std::byte>& blob) {
-    sqlite3_stmt* stmt = nullptr;
-    if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &stmt, nullptr) != SQLITE_OK)
-      throw std::runtime_error("RawDb: " + sql + ": " + sqlite3_errmsg(db_));
-    sqlite3_bind_blob64(stmt, 1, blob.data(), blob.size(), SQLITE_TRANSIENT);
-    const int rc = sqlite3_step(stmt);
-    sqlite3_finalize(stmt);
-    if (rc != SQLITE_DONE) throw std::runtime_error("RawDb: " + sql + ": " + sqlite3_errmsg(db_));
-  }
 
  private:
   sqlite3* db_ = nullptr;
@@ -94,7 +82,6 @@ class StoreTest : public ::testing::Test {
   }
   fs::path dataDir() const { return dir_ / "data"; }
   fs::path dbFile() const { return dataDir() / kFileName; }
-  fs::path geometryFile(const std::string& id) const { return dataDir() / kGeometryDirectory / (id + ".mgrid"); }
 
   fs::path dir_;
 };
@@ -288,35 +275,16 @@ TEST_F(StoreTest, DeleteSessionRemovesEverythingOfIt) {
   store.putGeometry(f.b.id, f.mgrid);
   store.appendEvent(event(f.b.id, 1));
   RawDb raw(dbFile());
-  const char* tables[] = {"sessions", "peers", "partitions", "events"};
-  const std::int64_t before[] = {1, 2, 1, 5};
-  for (std::size_t i = 0; i < 4; ++i) EXPECT_EQ(raw.count(tables[i], f.a.id), before[i]) << tables[i];
-  EXPECT_TRUE(fs::exists(geometryFile(f.a.id)));
+  const char* tables[] = {"sessions", "geometry", "peers", "partitions", "events"};
+  const std::int64_t before[] = {1, 1, 2, 1, 5};
+  for (std::size_t i = 0; i < 5; ++i) EXPECT_EQ(raw.count(tables[i], f.a.id), before[i]) << tables[i];
 
   store.deleteSession(f.a.id);
   for (const char* table : tables) EXPECT_EQ(raw.count(table, f.a.id), 0) << table;
-  EXPECT_FALSE(fs::exists(geometryFile(f.a.id)));
   // The other session is untouched.
-  const std::int64_t other[] = {1, 1, 0, 1};
-  for (std::size_t i = 0; i < 4; ++i) EXPECT_EQ(raw.count(tables[i], f.b.id), other[i]) << tables[i];
-  EXPECT_EQ(store.geometry(f.b.id), f.mgrid);
+  const std::int64_t other[] = {1, 1, 1, 0, 1};
+  for (std::size_t i = 0; i < 5; ++i) EXPECT_EQ(raw.count(tables[i], f.b.id), other[i]) << tables[i];
   EXPECT_FALSE(store.geometry(f.a.id).has_value());
-
-  // Inside a transaction that rolls back, the session and its geometry file stay.
-  struct Boom {};
-  EXPECT_THROW(store.transaction([&] {
-    store.deleteSession(f.b.id);
-    throw Boom{};
-  }),
-               Boom);
-  EXPECT_EQ(store.geometry(f.b.id), f.mgrid);
-  // In a nested one that commits, the file goes when the outermost commits.
-  store.transaction([&] {
-    store.transaction([&] { store.deleteSession(f.b.id); });
-    EXPECT_TRUE(fs::exists(geometryFile(f.b.id)));
-  });
-  EXPECT_FALSE(fs::exists(geometryFile(f.b.id)));
-  store.putSession(f.b);
 
   store.deleteSession(f.a.id);  // absent: no-op
   store.deleteSession("no such session");
@@ -378,6 +346,7 @@ TEST_F(StoreTest, TransactionCommitsAllOrNothing) {
   struct Boom {};
   EXPECT_THROW(store.transaction([&] {
     store.putSession(f.a);
+    store.putGeometry(f.a.id, f.mgrid);
     store.putPeer(f.a1);
     store.putPartition(f.a.id, 7, f.plan);
     store.appendEvent(event(f.a.id, 1));
@@ -386,7 +355,7 @@ TEST_F(StoreTest, TransactionCommitsAllOrNothing) {
                Boom);
   expectSnapshot(store.load(), Snapshot{});
   RawDb raw(dbFile());
-  for (const char* table : {"sessions", "peers", "partitions", "events"})
+  for (const char* table : {"sessions", "geometry", "peers", "partitions", "events"})
     EXPECT_EQ(raw.count(table, f.a.id), 0) << table;
 
   // A failing statement rolls back too (peer of an unknown session), and the store goes on.
@@ -551,7 +520,6 @@ TEST_F(StoreTest, CommittedDataSurvivesACrashLikeExit) {
   fs::create_directories(mainOnly);
   fs::copy_file(dbFile(), crashed / kFileName);
   fs::copy_file(wal, crashed / (std::string(kFileName) + "-wal"));
-  fs::copy(dataDir() / kGeometryDirectory, crashed / kGeometryDirectory);
   fs::copy_file(dbFile(), mainOnly / kFileName);
 
   {
@@ -573,6 +541,7 @@ TEST_F(StoreTest, ChildOfAnUnknownSessionIsRefusedNamingIt) {
   EXPECT_NE(message.find(dbFile().string()), std::string::npos) << message;
   EXPECT_NE(message.find("FOREIGN KEY"), std::string::npos) << message;
   EXPECT_THROW(store.appendEvent(event("0000000000000bad", 1)), std::runtime_error);
+  EXPECT_THROW(store.putGeometry("0000000000000bad", randomBytes(8, 5)), std::runtime_error);
   EXPECT_THROW(store.putPartition("0000000000000bad", 1, "{}"), std::runtime_error);
 
   store.putSession(session("0000000000000001", 1));
@@ -584,84 +553,6 @@ TEST_F(StoreTest, ChildOfAnUnknownSessionIsRefusedNamingIt) {
     s.lastEventSeq = {{"0000000000000001", 1}};
     return s;
   }());
-}
-
-// Geometry is a file with no foreign key: the caller checks the session, and load() removes a
-// file whose session is gone (an upload that raced a delete, or a crash between the two).
-TEST_F(StoreTest, GeometryOfAnUnknownSessionIsRemovedAtLoad) {
-  Store store(dataDir());
-  store.putSession(session("0000000000000001", 1));
-  store.putGeometry("0000000000000001", randomBytes(8, 4));
-  store.putGeometry("0000000000000bad", randomBytes(8, 5));
-  std::ofstream(dataDir() / kGeometryDirectory / "0000000000000001.mgrid.tmp") << "cut short";
-  EXPECT_TRUE(store.hasGeometry("0000000000000bad"));
-  EXPECT_EQ(store.load().sessionsWithGeometry, std::set<std::string>{"0000000000000001"});
-  EXPECT_FALSE(store.hasGeometry("0000000000000bad"));
-  EXPECT_FALSE(fs::exists(dataDir() / kGeometryDirectory / "0000000000000001.mgrid.tmp"));
-  EXPECT_EQ(store.geometry("0000000000000001"), randomBytes(8, 4));
-  // An id that is not a file name never reaches the file system.
-  for (const std::string& id : std::vector<std::string>{"", "../x", "a/b", ".", "a.b", std::string(65, 'a')})
-    EXPECT_THROW(store.putGeometry(id, randomBytes(8, 5)), std::invalid_argument) << id;
-  EXPECT_EQ(std::distance(fs::directory_iterator(dataDir() / kGeometryDirectory), fs::directory_iterator()), 1);
-}
-
-// Readers on other threads, while one thread replaces the geometry again and again, get one
-// whole version or the other: never a mix, a short read, or nothing.
-TEST_F(StoreTest, GeometryReadersSeeOneWholeVersionDuringReplacements) {
-  Store store(dataDir());
-  const std::string id = "00000000000000dd";
-  store.putSession(session(id, 1));
-  const auto first = randomBytes(std::size_t{1} << 20, 6);
-  const auto second = randomBytes((std::size_t{1} << 20) + 4096, 7);
-  store.putGeometry(id, first);
-  std::atomic<bool> done{false};
-  std::atomic<int> reads{0};
-  std::atomic<int> bad{0};
-  std::vector<std::thread> readers;
-  for (int r = 0; r < 2; ++r) {
-    readers.emplace_back([&] {
-      while (!done) {
-        const auto got = store.geometry(id);
-        if (!got || (*got != first && *got != second)) ++bad;
-        ++reads;
-      }
-    });
-  }
-  for (int i = 0; i < 40; ++i) store.putGeometry(id, i % 2 == 0 ? second : first);
-  done = true;
-  for (auto& t : readers) t.join();
-  EXPECT_EQ(bad.load(), 0) << "of " << reads.load() << " reads";
-  EXPECT_GT(reads.load(), 0);
-  EXPECT_EQ(store.geometry(id), first);
-}
-
-// A data directory written by schema 1 (geometry in a table) opens with every geometry moved
-// into its file, byte for byte, the table gone, and the version 2.
-TEST_F(StoreTest, SchemaOneGeometryMovesIntoFiles) {
-  const auto mgrid = randomBytes(std::size_t{3} << 20, 8);
-  {
-    Store store(dataDir());
-    store.putSession(session("0000000000000001", 1));
-    store.putSession(session("0000000000000002", 2));
-  }
-  {
-    RawDb raw(dbFile());
-    raw.exec("CREATE TABLE geometry (session_id TEXT NOT NULL PRIMARY KEY REFERENCES sessions (id) ON DELETE CASCADE, "
-             "mgrid BLOB NOT NULL) STRICT");
-    raw.insertBlob("INSERT INTO geometry VALUES ('0000000000000001', ?1)", mgrid);
-    raw.exec("PRAGMA user_version = 1");
-  }
-  {
-    Store store(dataDir());
-    EXPECT_EQ(store.geometry("0000000000000001"), mgrid);
-    EXPECT_FALSE(store.hasGeometry("0000000000000002"));
-    EXPECT_EQ(store.load().sessionsWithGeometry, std::set<std::string>{"0000000000000001"});
-  }
-  RawDb raw(dbFile());
-  EXPECT_EQ(raw.text("PRAGMA user_version"), "2");
-  EXPECT_EQ(raw.text("SELECT count(*) FROM sqlite_schema WHERE name = 'geometry'"), "0");
-  Store again(dataDir());
-  EXPECT_EQ(again.geometry("0000000000000001"), mgrid);
 }
 
 TEST_F(StoreTest, ValuesSqliteCannotHoldAreCallerMistakes) {

@@ -39,10 +39,6 @@ inline constexpr double kDefaultHeartbeatTimeoutSeconds = 2;
 
 /// The body limit of a request target (the geometry route takes more).
 std::uint64_t bodyLimit(std::string_view target);
-/// Whether the target is the geometry route's (or looks like it: a path ending in /geometry).
-/// Its requests move up to 64 MiB through the store; server/http hands them to a thread of
-/// their own, so that the I/O thread goes on with everybody else meanwhile.
-bool isGeometryTarget(std::string_view target);
 
 /// A JSON error response as every route gives it: {"error": {"status", "code", "message", "field"?}}.
 Response errorResponse(unsigned status, std::string_view code, std::string_view message,

@@ -27,11 +27,8 @@ namespace membrane::store {
 
 /// The file inside the data directory.
 inline constexpr const char* kFileName = "coordinator.sqlite";
-/// The folder inside the data directory with one <session id>.mgrid a session with geometry.
-inline constexpr const char* kGeometryDirectory = "geometry";
-/// The schema this build writes, kept in PRAGMA user_version; a newer file is refused. Version 1
-/// kept geometry in a table; opening one moves it into files.
-inline constexpr int kSchemaVersion = 2;
+/// The schema this build writes, kept in PRAGMA user_version; a newer file is refused.
+inline constexpr int kSchemaVersion = 1;
 /// The event log of a session keeps only its newest events (by seq).
 inline constexpr std::size_t kMaxEventsPerSession = 10000;
 /// The largest geometry (.mgrid) accepted, as the API's upload limit.
@@ -115,18 +112,10 @@ class Store {
   /// absent.
   void deleteSession(const std::string& id);
 
-  /// The geometry lives in dataDir/geometry/<session id>.mgrid, not in the database: these three
-  /// may be called from any thread, also while another thread uses the Store's other calls, and
-  /// take no lock of the database (a 50 MB write through SQLite held its write lock for half a
-  /// second). A replacement is written whole, synced and renamed over the old file: a reader gets
-  /// the old bytes or the new ones. putGeometry does not check that the session exists (the
-  /// caller does, and load() removes files of sessions that do not); std::invalid_argument
-  /// above kMaxGeometryBytes or for an id that is not a file name.
+  /// Inserts or replaces; std::invalid_argument above kMaxGeometryBytes.
   void putGeometry(const std::string& sessionId, std::span<const std::byte> mgrid);
   std::optional<std::vector<std::byte>> geometry(const std::string& sessionId) const;
   bool hasGeometry(const std::string& sessionId) const;
-  /// No-op if absent (deleteSession removes it too, once its transaction commits).
-  void removeGeometry(const std::string& sessionId);
 
   /// Inserts or updates.
   void putPeer(const PeerRecord& peer);
@@ -145,7 +134,6 @@ class Store {
   std::vector<EventRecord> events(const std::string& sessionId, std::uint64_t afterSeq,
                                   std::size_t limit) const;
 
-  /// Everything, read in one transaction; also removes geometry files whose session is gone.
   Snapshot load() const;
 
   /// Runs f in one transaction (BEGIN IMMEDIATE ... COMMIT) and returns what it returns; an
