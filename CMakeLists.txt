@@ -5,15 +5,14 @@ project(membrane VERSION 0.1.0 DESCRIPTION "Real-time deformable closed surfaces
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(MembraneOptions)
 
-# The parts of DESIGN.md. protocol/ depends on nothing of ours; peer/ and server/ on protocol/.
+# The parts of DESIGN.md. protocol/ depends on nothing of ours; peer/ and server/ on protocol/;
+# bench/ (membrane-bench) on whatever it measures. The shipped programs link nothing of bench/.
 add_subdirectory(protocol)
 add_subdirectory(peer)
 add_subdirectory(server)
 if(MEMBRANE_WITH_BENCH)
   add_subdirectory(bench)
 endif()
-add_subdirectory(peer/cli)   # after bench/: the commands link the benchmarks when they are built
-add_subdirectory(server/cli)
 
 if(MEMBRANE_BUILD_TESTS)
   enable_testing()

@@ -4,8 +4,9 @@
 #   store/    SQLite persistence of sessions, geometry, peers, partitions and the event log
 #   api/      the coordinator's state and handle_request: routes, tokens, JSON checks (no sockets)
 #   http/     Boost.Beast: listener, HTTP and WebSocket connections, static files, signals
-#   cli/      the membrane-coordinator command (added from the top level, after bench/)
+#   cli/      the membrane-coordinator command
 add_subdirectory(planner)
 add_subdirectory(store)
 add_subdirectory(api)
 add_subdirectory(http)
+add_subdirectory(cli)

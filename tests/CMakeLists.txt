@@ -1,4 +1,4 @@
-# Tests mirror the source tree. Labels (DESIGN.md): unit, integration, browser, container, stability.
+# Labels (DESIGN.md): unit, integration, browser, container, stability.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
@@ -14,15 +14,22 @@ function(membrane_test name)
     DISCOVERY_TIMEOUT 120)
 endfunction()
 
+# tests/unit/<part>/<folder> follows the source tree; tests/integration runs real processes and
+# sockets on loopback; tests/browser drives webui/ in Chromium.
 add_subdirectory(unit/protocol)
-add_subdirectory(unit/geometry)
-add_subdirectory(unit/cli)
-add_subdirectory(unit/physics)
-add_subdirectory(unit/planner)
-add_subdirectory(unit/store)
-add_subdirectory(unit/coordinator)
+add_subdirectory(unit/peer/geometry)
+add_subdirectory(unit/peer/remesh)
+add_subdirectory(unit/peer/physics)
+if(MEMBRANE_WITH_RENDER)
+  add_subdirectory(unit/peer/render)
+endif()
+add_subdirectory(unit/peer/session)
+add_subdirectory(unit/peer/cli)
+add_subdirectory(unit/server/planner)
+add_subdirectory(unit/server/store)
+add_subdirectory(unit/server/api)
+if(MEMBRANE_WITH_BENCH)
+  add_subdirectory(unit/bench)
+endif()
 add_subdirectory(integration)
 add_subdirectory(browser)
-if(MEMBRANE_WITH_RENDER)
-  add_subdirectory(unit/render)
-endif()

@@ -10,5 +10,5 @@ membrane_library(physics_bench
     src/work_precision_bench.cpp
     src/stability_bench.cpp
     src/physics_bench.cpp
-  PUBLIC_DEPS membrane::physics membrane::bench
-  PRIVATE_DEPS nlohmann_json::nlohmann_json Boost::headers)
+  PUBLIC_DEPS membrane::physics membrane::stream_triad
+  PRIVATE_DEPS membrane::session nlohmann_json::nlohmann_json Boost::headers)

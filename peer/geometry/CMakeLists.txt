@@ -1,5 +1,6 @@
+# peer/geometry: grid fields, the regular sphere, butterfly subdivision, surfaces, export.
+# Uses protocol/ only (and assimp, privately, to write meshes).
 find_package(assimp REQUIRED)
-find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 membrane_library(geometry
   SOURCES
@@ -10,15 +11,8 @@ membrane_library(geometry
     src/butterfly_kernels_avx2.cpp
     src/surface.cpp
     src/mesh_export.cpp
-    src/import.cpp
-    src/shapes.cpp
-    src/surface_distance.cpp
-    src/sphere_map.cpp
-    src/domain_embedding.cpp
-    src/sphere_lookup.cpp
-    src/remesh.cpp
   PUBLIC_DEPS membrane::protocol
-  PRIVATE_DEPS assimp::assimp Eigen3::Eigen)
+  PRIVATE_DEPS assimp::assimp)
 # The butterfly passes are the hot loop of this part: -O3 for both builds of them, and AVX2
 # (without FMA: -ffp-contract=off holds and the bits match the baseline) for the second,
 # which Subdivider runs only on CPUs that have it.

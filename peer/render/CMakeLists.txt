@@ -1,4 +1,5 @@
-# peer/render: off-screen GL (OSMesa) and what is drawn with it. Uses peer/geometry only.
+# peer/render: off-screen GL (OSMesa) and what is drawn with it. Uses peer/geometry, and
+# peer/remesh for the raster lookup's contract (remesh::LookupFunction).
 # OSMesa stays private: consumers see GL-free headers and link nothing of it themselves.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OSMesa REQUIRED IMPORTED_TARGET osmesa)
@@ -11,7 +12,7 @@ membrane_library(render
   SOURCES
     src/offscreen_context.cpp
     src/raster_lookup.cpp
-  PUBLIC_DEPS membrane::geometry
+  PUBLIC_DEPS membrane::geometry membrane::remesh
   PRIVATE_DEPS PkgConfig::OSMesa)
 # System include: GL headers are not ours to keep warning-free.
 target_include_directories(membrane_render SYSTEM PRIVATE ${MEMBRANE_GL_INCLUDE_DIR})

@@ -4,9 +4,5 @@ membrane_library(coordinator_cli
   SOURCES src/coordinator_command.cpp
   PUBLIC_DEPS membrane::http
   PRIVATE_DEPS CLI11::CLI11)
-if(MEMBRANE_WITH_BENCH)
-  target_link_libraries(membrane_coordinator_cli PRIVATE membrane::partition_bench)
-  target_compile_definitions(membrane_coordinator_cli PRIVATE MEMBRANE_WITH_BENCH=1)
-endif()
 add_executable(membrane-coordinator src/main.cpp)
 target_link_libraries(membrane-coordinator PRIVATE membrane::coordinator_cli membrane::options)

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Runs `membrane-coordinator bench partition --json --quick` and checks each JSON line: one per
+"""Runs `membrane-bench partition --json --quick` and checks each JSON line: one per
 case (levels 6 and 7, 2, 3, 4 and 8 actors), every field the issue names with its type, sizes
 that match the tile quad-tree, figures consistent with each other and the target flags with the
 figures. Our plans must meet the balance and cut targets (both deterministic: fixed points of
@@ -19,8 +19,8 @@ def fail(message):
 
 
 def main():
-    coordinator = sys.argv[1]
-    run = subprocess.run([coordinator, "bench", "partition", "--json", "--quick"],
+    bench = sys.argv[1]
+    run = subprocess.run([bench, "partition", "--json", "--quick"],
                          capture_output=True, text=True, timeout=240)
     if run.returncode != 0:
         fail("exit %d: %s" % (run.returncode, run.stderr))

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Runs `membrane-peer bench remesh --json --quick` and checks each JSON line: every table the
+"""Runs `membrane-bench remesh --json --quick` and checks each JSON line: every table the
 issue asks for is there for every input, the fields are present and consistent with each other
 (grid sizes, Hausdorff >= RMS, targets computed from the figures beside them), no triangle is
 folded anywhere, the error falls as the level rises, and exact and raster lookup are compared.
@@ -110,8 +110,8 @@ def check_lookup(d, case):
 
 
 def main():
-    peer = sys.argv[1]
-    run = subprocess.run([peer, "bench", "remesh", "--json", "--quick"], capture_output=True, text=True, timeout=280)
+    bench = sys.argv[1]
+    run = subprocess.run([bench, "remesh", "--json", "--quick"], capture_output=True, text=True, timeout=280)
     if run.returncode != 0:
         fail("exit %d: %s" % (run.returncode, run.stderr))
     lines = [json.loads(line) for line in run.stdout.splitlines() if line.strip()]

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Runs `membrane-peer bench subdivide --json` on small levels and checks each JSON line: the
+"""Runs `membrane-bench subdivide --json` on small levels and checks each JSON line: the
 fields the issue names are there, sizes match the grid's formulas, ours matches OpenMesh off
 the corner edges, and the numbers are consistent with each other (speedup, bandwidth)."""
 import json
@@ -17,8 +17,8 @@ def fail(message):
 
 
 def main():
-    peer = sys.argv[1]
-    run = subprocess.run([peer, "bench", "subdivide", "--json", "--levels", "3", "5", "--repetitions", "5"],
+    bench = sys.argv[1]
+    run = subprocess.run([bench, "subdivide", "--json", "--levels", "3", "5", "--repetitions", "5"],
                          capture_output=True, text=True, timeout=240)
     if run.returncode != 0:
         fail("exit %d: %s" % (run.returncode, run.stderr))

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Runs `membrane-peer bench work-precision --json --quick --csv F --plot F.png` and checks its
+"""Runs `membrane-bench work-precision --json --quick --csv F --plot F.png` and checks its
 lines: each problem's line (material, no foundation, reference), every integrator (ours and
 Boost.Odeint's) at five or more settings with the fields the issue names, counts that agree with
 each other (odeint's evaluations per try), errors that fall as the tolerance or step does, and
@@ -184,7 +184,7 @@ def check_csv(path, points):
 
 
 def main():
-    peer, outdir = sys.argv[1], sys.argv[2]
+    bench, outdir = sys.argv[1], sys.argv[2]
     os.makedirs(outdir, exist_ok=True)
     csv_path = os.path.join(outdir, "work-precision.csv")
     png_path = os.path.join(outdir, "work-precision.png")
@@ -192,7 +192,7 @@ def main():
         if os.path.exists(p):
             os.remove(p)
     plot = shutil.which("gnuplot") is not None
-    command = [peer, "bench", "work-precision", "--json", "--quick", "--csv", csv_path]
+    command = [bench, "work-precision", "--json", "--quick", "--csv", csv_path]
     if plot:
         command += ["--plot", png_path]
     else:

@@ -17,11 +17,11 @@
 
 #include <nlohmann/json.hpp>
 
-#include "membrane/geometry/sphere.hpp"
 #include "membrane/geometry/vec3.hpp"
 #include "membrane/physics/integrators.hpp"
 #include "membrane/physics/simulator.hpp"
 #include "membrane/protocol/scene.hpp"
+#include "membrane/session/local_session.hpp"
 
 namespace membrane::bench {
 namespace {
@@ -209,8 +209,6 @@ std::string settingText(const PhysicsBenchMethod& m) {
   return "dt " + number(*m.dt, "%g") + " s";
 }
 
-physics::Material toPhysics(const protocol::Material& m) { return {m.tension, m.density, m.damping, m.foundation}; }
-
 struct LevelFigures {
   int level = 0;
   std::size_t gridNodes = 0, distinctNodes = 0;
@@ -257,17 +255,18 @@ void runPhysicsBench(const PhysicsBenchOptions& options, std::ostream& jsonLines
     throw std::invalid_argument("bench physics: scene " + options.scene.string() + ": geometry.source is \"" +
                                 scene.geometry.source + "\"; the bench runs the sphere only");
   }
-  const physics::Material material = toPhysics(scene.material);
-
+  const physics::Material material = session::material(scene.material);
 
   std::vector<std::pair<int, RunFigures>> runs;
   nlohmann::ordered_json halfStream = nlohmann::ordered_json::object(), beatsEigen = nlohmann::ordered_json::object();
   nlohmann::ordered_json streamByLevel = nlohmann::ordered_json::object();
 
   for (const int level : options.levels) {
-    const geometry::GridField rest = scene.geometry.sphereBaseLevel
-                                         ? geometry::subdividedSpherePositions(level, std::min(*scene.geometry.sphereBaseLevel, level))
-                                         : geometry::spherePositions(level);
+    // The scene's sphere, built the scene's way at this level.
+    protocol::Scene atThisLevel = scene;
+    atThisLevel.geometry.level = level;
+    if (scene.geometry.sphereBaseLevel) atThisLevel.geometry.sphereBaseLevel = std::min(*scene.geometry.sphereBaseLevel, level);
+    const geometry::GridField rest = session::sceneGeometry(atThisLevel, options.scene);
     const physics::MembraneModel model(rest, material);
     const std::size_t n = model.size();
     LevelFigures figures;

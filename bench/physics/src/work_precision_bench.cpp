@@ -431,7 +431,7 @@ std::string gnuplotScript(const std::string& pngPath, const std::vector<std::str
   const int rows = (panels + columns - 1) / columns;
   std::ostringstream s;
   s << std::setprecision(10);
-  s << "# membrane-peer bench work-precision: max error at the final time against run time.\n";
+  s << "# membrane-bench work-precision: max error at the final time against run time.\n";
   // The data first: one block per problem and integrator, seconds then max error.
   for (int pi = 0; pi < panels; ++pi) {
     for (std::size_t mi = 0; mi < list.size(); ++mi) {

@@ -16,12 +16,12 @@
 
 #include <nlohmann/json.hpp>
 
-#include "membrane/geometry/remesh.hpp"
-#include "membrane/geometry/shapes.hpp"
-#include "membrane/geometry/sphere_lookup.hpp"
-#include "membrane/geometry/sphere_map.hpp"
 #include "membrane/geometry/surface.hpp"
-#include "membrane/geometry/surface_distance.hpp"
+#include "membrane/remesh/remesh.hpp"
+#include "membrane/remesh/shapes.hpp"
+#include "membrane/remesh/sphere_lookup.hpp"
+#include "membrane/remesh/sphere_map.hpp"
+#include "membrane/remesh/surface_distance.hpp"
 #ifdef MEMBRANE_WITH_RENDER
 #include "membrane/render/raster_lookup.hpp"
 #endif
@@ -82,42 +82,42 @@ std::vector<Input> makeInputs(RemeshBenchSize size) {
     inputs.push_back({std::move(name), std::move(shape), std::move(mesh), level, target, smooth});
   };
   if (full) {
-    add("paper_size", "bentTube(36, 30)", geometry::bentTube(36, 30), 6, Target::PaperSize, false);
-    add("large", "bentTube(400, 120)", geometry::bentTube(400, 120), 7, Target::Large, false);
-    add("ellipsoid_10_1_1", "ellipsoid(10, 1, 1, 5)", geometry::ellipsoid(10, 1, 1, 5), 7, Target::None, true);
-    add("blob", "starBlob(0.5, 5)", geometry::starBlob(0.5, 5), 7, Target::None, true);
-    add("uneven_blob", "uneven(starBlob(0.5, 5), 0.3)", geometry::uneven(geometry::starBlob(0.5, 5), 0.3), 7,
+    add("paper_size", "bentTube(36, 30)", remesh::bentTube(36, 30), 6, Target::PaperSize, false);
+    add("large", "bentTube(400, 120)", remesh::bentTube(400, 120), 7, Target::Large, false);
+    add("ellipsoid_10_1_1", "ellipsoid(10, 1, 1, 5)", remesh::ellipsoid(10, 1, 1, 5), 7, Target::None, true);
+    add("blob", "starBlob(0.5, 5)", remesh::starBlob(0.5, 5), 7, Target::None, true);
+    add("uneven_blob", "uneven(starBlob(0.5, 5), 0.3)", remesh::uneven(remesh::starBlob(0.5, 5), 0.3), 7,
         Target::None, false);
-    add("bent_tube", "bentTube(48, 30)", geometry::bentTube(48, 30), 7, Target::None, false);
+    add("bent_tube", "bentTube(48, 30)", remesh::bentTube(48, 30), 7, Target::None, false);
   } else {
-    add("paper_size", "bentTube(12, 12)", geometry::bentTube(12, 12), 4, Target::PaperSize, false);
-    add("large", "bentTube(48, 24)", geometry::bentTube(48, 24), 5, Target::Large, false);
-    add("ellipsoid_10_1_1", "ellipsoid(10, 1, 1, 3)", geometry::ellipsoid(10, 1, 1, 3), 5, Target::None, true);
-    add("blob", "starBlob(0.5, 3)", geometry::starBlob(0.5, 3), 5, Target::None, true);
-    add("uneven_blob", "uneven(starBlob(0.5, 2), 0.3)", geometry::uneven(geometry::starBlob(0.5, 2), 0.3), 5,
+    add("paper_size", "bentTube(12, 12)", remesh::bentTube(12, 12), 4, Target::PaperSize, false);
+    add("large", "bentTube(48, 24)", remesh::bentTube(48, 24), 5, Target::Large, false);
+    add("ellipsoid_10_1_1", "ellipsoid(10, 1, 1, 3)", remesh::ellipsoid(10, 1, 1, 3), 5, Target::None, true);
+    add("blob", "starBlob(0.5, 3)", remesh::starBlob(0.5, 3), 5, Target::None, true);
+    add("uneven_blob", "uneven(starBlob(0.5, 2), 0.3)", remesh::uneven(remesh::starBlob(0.5, 2), 0.3), 5,
         Target::None, false);
-    add("bent_tube", "bentTube(24, 16)", geometry::bentTube(24, 16), 5, Target::None, false);
+    add("bent_tube", "bentTube(24, 16)", remesh::bentTube(24, 16), 5, Target::None, false);
   }
   return inputs;
 }
 
-// Runs of geometry::remesh: at least minRuns, then more up to maxRuns while all of them
+// Runs of remesh::remesh: at least minRuns, then more up to maxRuns while all of them
 // together took less than budgetSeconds. Keeps the last result (every run gives the same).
 struct TimedRemesh {
-  geometry::RemeshResult result;
+  remesh::RemeshResult result;
   std::vector<double> seconds;
-  geometry::RemeshStageSeconds stages;  // medians over the runs
+  remesh::RemeshStageSeconds stages;  // medians over the runs
 };
 
-TimedRemesh timeRemesh(const Input& input, const geometry::RemeshOptions& options, int minRuns, int maxRuns,
+TimedRemesh timeRemesh(const Input& input, const remesh::RemeshOptions& options, int minRuns, int maxRuns,
                        double budgetSeconds) {
   std::vector<double> seconds, meshToSphere, domainToSphere, lookup;
-  std::optional<geometry::RemeshResult> last;
+  std::optional<remesh::RemeshResult> last;
   double total = 0;
   while (int(seconds.size()) < minRuns || (int(seconds.size()) < maxRuns && total < budgetSeconds)) {
     const auto start = Clock::now();
     try {
-      last = geometry::remesh(input.mesh, options);
+      last = remesh::remesh(input.mesh, options);
     } catch (const std::exception& e) {
       throw std::runtime_error("remesh bench: " + input.name + " (" + input.shape + ") at level " +
                                std::to_string(options.level) + ", fidelity " + general(options.domain.fidelity) +
@@ -134,20 +134,20 @@ TimedRemesh timeRemesh(const Input& input, const geometry::RemeshOptions& option
 
 // What a result leaves: its distance to the input, area uniformity, folds on the sphere.
 struct Quality {
-  geometry::SurfaceDistance distance;
+  remesh::SurfaceDistance distance;
   double areaUniformity = 0;
   std::size_t foldedInput = 0;  // input triangles folded on the parameter sphere
   std::size_t foldedGrid = 0;   // grid triangles folded on the parameter sphere
   std::size_t folded() const { return foldedInput + foldedGrid; }
 };
 
-Quality measure(const Input& input, const geometry::RemeshResult& result, std::size_t samples) {
+Quality measure(const Input& input, const remesh::RemeshResult& result, std::size_t samples) {
   Quality q;
-  q.distance = geometry::surfaceDistance(input.mesh, geometry::toSurfaceMesh(result.positions), samples);
-  q.areaUniformity = geometry::areaUniformity(result.positions);
-  q.foldedInput = geometry::countFolded(input.mesh.triangles, result.sphereMap.points);
+  q.distance = remesh::surfaceDistance(input.mesh, geometry::toSurfaceMesh(result.positions), samples);
+  q.areaUniformity = remesh::areaUniformity(result.positions);
+  q.foldedInput = remesh::countFolded(input.mesh.triangles, result.sphereMap.points);
   const geometry::SurfaceMesh gridOnSphere = geometry::toSurfaceMesh(result.gridOnSphere);
-  q.foldedGrid = geometry::countFolded(gridOnSphere.triangles, gridOnSphere.vertices);
+  q.foldedGrid = remesh::countFolded(gridOnSphere.triangles, gridOnSphere.vertices);
   return q;
 }
 
@@ -172,7 +172,7 @@ class InputRuns {
     if (const auto it = done_.find(key); it != done_.end() && int(it->second.timed.seconds.size()) >= minRuns) {
       return it->second;
     }
-    geometry::RemeshOptions remeshOptions;
+    remesh::RemeshOptions remeshOptions;
     remeshOptions.level = level;
     remeshOptions.domain.fidelity = fidelity;
     const double budget = minRuns >= options_.repetitions ? 0.0 : kSweepBudgetSeconds;
@@ -202,7 +202,7 @@ double maxPositionDifference(const geometry::GridField& a, const geometry::GridF
 #endif
 
 // folded_triangles and its parts; domain_folded_triangles is the domain embedding's own count.
-void putFolded(Json& line, const Quality& q, const geometry::RemeshResult& result) {
+void putFolded(Json& line, const Quality& q, const remesh::RemeshResult& result) {
   line["folded_triangles"] = q.folded();
   line["folded_input_on_sphere"] = q.foldedInput;
   line["folded_grid_on_sphere"] = q.foldedGrid;
@@ -245,13 +245,13 @@ void validate(const RemeshBenchOptions& options) {
 }
 
 // kind "case"; returns the case's result for the lookup comparison.
-const geometry::RemeshResult& runCase(const RemeshBenchOptions& options, InputRuns& runs, std::ostream& jsonLines,
+const remesh::RemeshResult& runCase(const RemeshBenchOptions& options, InputRuns& runs, std::ostream& jsonLines,
                                       std::ostream* progress) {
   const bool full = options.size == RemeshBenchSize::Full;
   const Input& input = runs.input();
   const Measurement& m = runs.get(input.level, 0.0, options.repetitions);
   const TimedRemesh& timed = m.timed;
-  const geometry::RemeshResult& result = timed.result;
+  const remesh::RemeshResult& result = timed.result;
   const Quality& q = m.quality;
   const double seconds = m.seconds();
 
@@ -277,7 +277,7 @@ const geometry::RemeshResult& runCase(const RemeshBenchOptions& options, InputRu
   line["stage_seconds"] = {{"mesh_to_sphere", timed.stages.meshToSphere},
                            {"domain_to_sphere", timed.stages.domainToSphere},
                            {"lookup", timed.stages.lookup}};
-  line["path"] = std::string(geometry::toString(result.sphereMap.path));
+  line["path"] = std::string(remesh::toString(result.sphereMap.path));
   line["sphere_map_sweeps"] = result.sphereMap.sweeps;
   putFolded(line, q, result);
   line["hausdorff"] = q.distance.relativeHausdorff();
@@ -293,7 +293,7 @@ const geometry::RemeshResult& runCase(const RemeshBenchOptions& options, InputRu
               << " vertices, " << input.mesh.triangles.size() << " faces) -> level " << input.level << ": "
               << fixed(seconds, 3) << " s (median of " << timed.seconds.size() << "; sphere map "
               << fixed(timed.stages.meshToSphere, 3) << ", domain " << fixed(timed.stages.domainToSphere, 3)
-              << ", lookup " << fixed(timed.stages.lookup, 3) << "), path " << geometry::toString(result.sphereMap.path)
+              << ", lookup " << fixed(timed.stages.lookup, 3) << "), path " << remesh::toString(result.sphereMap.path)
               << ", hausdorff " << general(q.distance.relativeHausdorff()) << ", rms "
               << general(q.distance.relativeRms()) << ", folded " << q.folded() << "\n";
   }
@@ -301,7 +301,7 @@ const geometry::RemeshResult& runCase(const RemeshBenchOptions& options, InputRu
 }
 
 // kind "lookup": both lookup functions alone, on the case's sphere map and grid.
-void runLookup(const RemeshBenchOptions& options, const Input& input, const geometry::RemeshResult& result,
+void runLookup(const RemeshBenchOptions& options, const Input& input, const remesh::RemeshResult& result,
                std::ostream& jsonLines, std::ostream* progress) {
   const std::vector<geometry::Vec3>& onSphere = result.sphereMap.points;
   const geometry::GridField& grid = result.gridOnSphere;
@@ -310,11 +310,11 @@ void runLookup(const RemeshBenchOptions& options, const Input& input, const geom
   std::optional<geometry::GridField> exact;
   for (int k = 0; k < options.repetitions; ++k) {
     const auto start = Clock::now();
-    exact = geometry::lookupExact(input.mesh, onSphere, grid);
+    exact = remesh::lookupExact(input.mesh, onSphere, grid);
     exactSeconds.push_back(secondsSince(start));
   }
-  const geometry::SurfaceDistance exactDistance =
-      geometry::surfaceDistance(input.mesh, geometry::toSurfaceMesh(*exact), options.distanceSamples);
+  const remesh::SurfaceDistance exactDistance =
+      remesh::surfaceDistance(input.mesh, geometry::toSurfaceMesh(*exact), options.distanceSamples);
 
   Json line = header("lookup", input);
   line["level"] = input.level;
@@ -325,7 +325,7 @@ void runLookup(const RemeshBenchOptions& options, const Input& input, const geom
 #ifdef MEMBRANE_WITH_RENDER
   const render::RasterLookupOptions rasterOptions{};
   // A fresh function per input, so that raster_first_seconds always includes making its context.
-  const geometry::LookupFunction raster = render::rasterLookupFunction(rasterOptions);
+  const remesh::LookupFunction raster = render::rasterLookupFunction(rasterOptions);
   auto start = Clock::now();
   std::optional<geometry::GridField> rastered = raster(input.mesh, onSphere, grid);
   const double firstSeconds = secondsSince(start);
@@ -336,8 +336,8 @@ void runLookup(const RemeshBenchOptions& options, const Input& input, const geom
     rasterSeconds.push_back(secondsSince(start));
   }
   const double maxDifference = maxPositionDifference(*exact, *rastered) / exactDistance.diagonal;
-  const geometry::SurfaceDistance rasterDistance =
-      geometry::surfaceDistance(input.mesh, geometry::toSurfaceMesh(*rastered), options.distanceSamples);
+  const remesh::SurfaceDistance rasterDistance =
+      remesh::surfaceDistance(input.mesh, geometry::toSurfaceMesh(*rastered), options.distanceSamples);
   line["raster_available"] = true;
   line["raster_width"] = rasterOptions.width;
   line["raster_height"] = rasterOptions.height;
@@ -387,7 +387,7 @@ void runLevels(const RemeshBenchOptions& options, InputRuns& runs, std::ostream&
     line["rms_distance"] = q.distance.relativeRms();
     line["area_uniformity"] = q.areaUniformity;
     putFolded(line, q, timed.result);
-    line["path"] = std::string(geometry::toString(timed.result.sphereMap.path));
+    line["path"] = std::string(remesh::toString(timed.result.sphereMap.path));
     jsonLines << line.dump() << '\n' << std::flush;
 
     if (progress) {
@@ -448,7 +448,7 @@ void runRemeshBench(const RemeshBenchOptions& options, std::ostream& jsonLines, 
   const std::vector<Input> inputs = makeInputs(options.size);
   for (const Input& input : inputs) {
     InputRuns runs(input, options);
-    const geometry::RemeshResult& result = runCase(options, runs, jsonLines, progress);
+    const remesh::RemeshResult& result = runCase(options, runs, jsonLines, progress);
     runLookup(options, input, result, jsonLines, progress);
     runLevels(options, runs, jsonLines, progress);
     runFidelity(options, runs, jsonLines, progress);

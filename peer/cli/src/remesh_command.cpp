@@ -10,11 +10,11 @@
 #include <string>
 
 #include "membrane/cli/commands.hpp"
-#include "membrane/geometry/import.hpp"
 #include "membrane/geometry/mesh_export.hpp"
-#include "membrane/geometry/remesh.hpp"
-#include "membrane/geometry/surface_distance.hpp"
 #include "membrane/protocol/mgrid.hpp"
+#include "membrane/remesh/import.hpp"
+#include "membrane/remesh/remesh.hpp"
+#include "membrane/remesh/surface_distance.hpp"
 #ifdef MEMBRANE_WITH_RENDER
 #include "membrane/render/raster_lookup.hpp"
 #endif
@@ -72,32 +72,32 @@ int runRemesh(const RemeshCommandOptions& o, std::ostream& out, std::ostream& er
 #endif
   ProgressBar bar(err, o.progress);
   const auto total = Clock::now();
-  geometry::ImportedMesh imported;
+  remesh::ImportedMesh imported;
   auto start = Clock::now();
   try {
     bar.show("import", 0.0);
-    imported = geometry::importMesh(o.input);
-  } catch (const geometry::MeshError& e) {
+    imported = remesh::importMesh(o.input);
+  } catch (const remesh::MeshError& e) {
     bar.finish();
     err << e.what() << "\n";
     return kExitUsage;
   }
   const double importSeconds = secondsSince(start);
 
-  geometry::RemeshOptions options;
+  remesh::RemeshOptions options;
   options.level = o.level;
   options.domain.fidelity = o.fidelity;
 #ifdef MEMBRANE_WITH_RENDER
   if (o.lookup == LookupMethod::Raster) options.lookup = render::rasterLookupFunction();
 #endif
   options.progress = [&](std::string_view stage, double fraction) { bar.show(stage, 0.05 + 0.75 * fraction); };
-  geometry::RemeshResult result{geometry::GridField(o.level, 3), geometry::GridField(o.level, 3), {}, {}, {}};
+  remesh::RemeshResult result{geometry::GridField(o.level, 3), geometry::GridField(o.level, 3), {}, {}, {}};
   try {
-    result = geometry::remesh(imported.mesh, options);
+    result = remesh::remesh(imported.mesh, options);
     bar.show("measuring the error", 0.85);
     start = Clock::now();
     const geometry::SurfaceMesh grid = geometry::toSurfaceMesh(result.positions);
-    const geometry::SurfaceDistance distance = geometry::surfaceDistance(imported.mesh, grid, o.distanceSamples);
+    const remesh::SurfaceDistance distance = remesh::surfaceDistance(imported.mesh, grid, o.distanceSamples);
     const double distanceSeconds = secondsSince(start);
 
     bar.show("writing", 0.95);
@@ -120,13 +120,13 @@ int runRemesh(const RemeshCommandOptions& o, std::ostream& out, std::ostream& er
     report["distinct_nodes"] = result.positions.grid().distinctNodeCount();
     report["lookup"] = o.lookup == LookupMethod::Exact ? "exact" : "raster";
     report["fidelity"] = o.fidelity;
-    report["path"] = std::string(geometry::toString(result.sphereMap.path));
+    report["path"] = std::string(remesh::toString(result.sphereMap.path));
     report["relaxation_sweeps"] = result.sphereMap.sweeps;
     report["folded_triangles"] = result.sphereMap.foldedTriangles;
     report["hausdorff"] = distance.relativeHausdorff();
     report["rms_distance"] = distance.relativeRms();
     report["distance_samples"] = distance.samples;
-    report["area_uniformity"] = geometry::areaUniformity(result.positions);
+    report["area_uniformity"] = remesh::areaUniformity(result.positions);
     report["sphere_area_uniformity"] = result.domain.areaUniformity;
     report["seconds"] = secondsSince(total);
     report["stage_seconds"] = {{"import", importSeconds},
@@ -138,8 +138,8 @@ int runRemesh(const RemeshCommandOptions& o, std::ostream& out, std::ostream& er
     if (o.compareLookups) {
 #ifdef MEMBRANE_WITH_RENDER
       bar.show("comparing the lookups", 0.97);
-      const geometry::LookupFunction exact = geometry::lookupExact, raster = render::rasterLookupFunction();
-      auto timed = [&](const geometry::LookupFunction& f, double& seconds) {
+      const remesh::LookupFunction exact = remesh::lookupExact, raster = render::rasterLookupFunction();
+      auto timed = [&](const remesh::LookupFunction& f, double& seconds) {
         const auto begin = Clock::now();
         geometry::GridField g = f(imported.mesh, result.sphereMap.points, result.gridOnSphere);
         seconds = secondsSince(begin);
@@ -174,7 +174,7 @@ int runRemesh(const RemeshCommandOptions& o, std::ostream& out, std::ostream& er
                   "(of the diagonal), area uniformity %.3f\nwrote %s\n",
                   o.input.string().c_str(), imported.mesh.vertices.size(), imported.mesh.triangles.size(), o.level,
                   result.positions.grid().gridNodeCount(), double(report["seconds"]),
-                  std::string(geometry::toString(result.sphereMap.path)).c_str(), distance.relativeHausdorff(),
+                  std::string(remesh::toString(result.sphereMap.path)).c_str(), distance.relativeHausdorff(),
                   distance.relativeRms(), double(report["area_uniformity"]), o.output.string().c_str());
     out << line;
   } catch (const std::invalid_argument& e) {

@@ -3,7 +3,7 @@
 
 #include "membrane/cli/commands.hpp"
 #include "membrane/geometry/mesh_export.hpp"
-#include "membrane/geometry/shapes.hpp"
+#include "membrane/remesh/shapes.hpp"
 
 namespace membrane::cli {
 
@@ -16,13 +16,13 @@ int runShape(const ShapeOptions& o, std::ostream& out, std::ostream& err) {
     return kExitUsage;
   }
   if (o.name == "ellipsoid") {
-    mesh = geometry::ellipsoid(o.axes[0], o.axes[1], o.axes[2], o.detail);
+    mesh = remesh::ellipsoid(o.axes[0], o.axes[1], o.axes[2], o.detail);
   } else if (o.name == "blob") {
-    mesh = geometry::starBlob(o.depth, o.detail, o.seed);
+    mesh = remesh::starBlob(o.depth, o.detail, o.seed);
   } else if (o.name == "tube") {
-    mesh = geometry::bentTube(16 * std::max(1, o.detail), 4 * std::max(2, o.detail));
+    mesh = remesh::bentTube(16 * std::max(1, o.detail), 4 * std::max(2, o.detail));
   } else if (o.name == "uneven-blob") {
-    mesh = geometry::uneven(geometry::starBlob(o.depth, o.detail, o.seed), 0.3, o.seed);
+    mesh = remesh::uneven(remesh::starBlob(o.depth, o.detail, o.seed), 0.3, o.seed);
   } else {
     err << "membrane-peer shape: unknown shape \"" << o.name << "\" (ellipsoid, blob, tube, uneven-blob)\n";
     return kExitUsage;

@@ -1,7 +1,7 @@
 // membrane-peer simulate SCENE --seconds S: one scene on one peer, with no sockets and no
-// renderer (issue 4, section 7). The scene's geometry is built (sphere), read (.mgrid) or
-// re-meshed (any mesh), brought to the physics level, and simulated with the scene's material,
-// integrator and pokes; --trace writes one JSON line per frame, the summary goes to stdout.
+// renderer (issue 4, section 7). session::LocalSession builds the scene's surface (sphere, .mgrid
+// or any mesh re-meshed) at the physics level and its simulator; this command advances it frame
+// by frame: --trace writes one JSON line per frame, the summary goes to stdout.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -12,15 +12,11 @@
 #include <nlohmann/json.hpp>
 
 #include "membrane/cli/commands.hpp"
-#include "membrane/geometry/butterfly.hpp"
-#include "membrane/geometry/import.hpp"
 #include "membrane/geometry/mesh_export.hpp"
-#include "membrane/geometry/remesh.hpp"
-#include "membrane/geometry/sphere.hpp"
 #include "membrane/geometry/surface.hpp"
 #include "membrane/physics/simulator.hpp"
-#include "membrane/protocol/mgrid.hpp"
 #include "membrane/protocol/scene.hpp"
+#include "membrane/session/local_session.hpp"
 
 namespace membrane::cli {
 namespace {
@@ -28,43 +24,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 double since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
-
-// The scene's surface at its geometry level.
-geometry::GridField sceneGeometry(const protocol::Scene& scene, const std::filesystem::path& sceneFile, std::ostream& err) {
-  const auto& g = scene.geometry;
-  if (g.isSphere()) {
-    return g.sphereBaseLevel ? geometry::subdividedSpherePositions(g.level, *g.sphereBaseLevel) : geometry::spherePositions(g.level);
-  }
-  const std::filesystem::path path = *protocol::geometryPath(scene, sceneFile);
-  if (path.extension() == ".mgrid") {
-    const protocol::Mgrid mgrid = protocol::readMgrid(path);
-    if (mgrid.level != g.level) {
-      throw std::invalid_argument(path.string() + ": the grid is level " + std::to_string(mgrid.level) +
-                                  ", the scene's geometry.level says " + std::to_string(g.level));
-    }
-    geometry::GridField field(mgrid.level, 3);
-    std::copy(mgrid.positions.begin(), mgrid.positions.end(), field.values().begin());
-    return field;
-  }
-  err << "simulate: re-meshing " << path.string() << " at level " << g.level << "\n";
-  const geometry::ImportedMesh imported = geometry::importMesh(path);
-  geometry::RemeshOptions options;
-  options.level = g.level;
-  return geometry::remesh(imported.mesh, options).positions;
-}
-
-physics::SimulationSettings simulationSettings(const protocol::IntegratorSettings& s) {
-  physics::SimulationSettings out;
-  out.method = std::string(protocol::toString(s.method));
-  out.tolerances.absolute = s.absolute();
-  out.tolerances.relative = s.relative();
-  out.tolerances.minStep = s.minStep;
-  out.tolerances.maxStep = s.maxStep;
-  out.dt = s.dt;
-  out.stiffAuto = s.stiff == protocol::StiffnessDetection::Auto;
-  out.stiffnessUpdateSteps = s.stiffnessUpdateSteps;
-  return out;
-}
 
 double largestDisplacement(const physics::State& s) {
   double m = 0;
@@ -75,17 +34,11 @@ double largestDisplacement(const physics::State& s) {
 }  // namespace
 
 int runSimulate(const SimulateOptions& o, std::ostream& out, std::ostream& err) {
-  const protocol::Scene scene = protocol::loadScene(o.scene);
-  const auto start = Clock::now();
-  geometry::GridField surface = sceneGeometry(scene, o.scene, err);
-  const int level = o.level.value_or(scene.levels.physics);
-  if (level > surface.level()) surface = geometry::subdivideTo(surface, level, scene.subdivision.corner);
-  else if (level < surface.level()) surface = geometry::restrictTo(surface, level);
-  const double setupSeconds = since(start);
-
-  const physics::Material material{scene.material.tension, scene.material.density, scene.material.damping, scene.material.foundation};
-  physics::Simulator sim(surface, material, simulationSettings(scene.integrator), scene.pokes);
-  sim.log = [&](const std::string& line) { err << "simulate: " << line << "\n"; };
+  session::LocalSession local(protocol::loadScene(o.scene), o.scene,
+                              {.level = o.level, .log = [&](const std::string& line) { err << "simulate: " << line << "\n"; }});
+  const protocol::Scene& scene = local.scene();
+  const int level = local.level();
+  physics::Simulator& sim = local.simulator();
 
   std::ofstream trace;
   if (o.trace) {
@@ -142,7 +95,7 @@ int runSimulate(const SimulateOptions& o, std::ostream& out, std::ostream& err) 
                          {"stiffness_assemblies", stats.stiffnessAssemblies},
                          {"energy", sim.energy()},
                          {"max_abs_x", largestDisplacement(sim.state())},
-                         {"setup_seconds", setupSeconds},
+                         {"setup_seconds", local.setupSeconds()},
                          {"seconds", runSeconds},
                          {"realtime_factor", runSeconds > 0 ? sim.state().t / runSeconds : 0.0}};
   if (stats.switchedAt) summary["switched_at"] = *stats.switchedAt;

@@ -359,7 +359,7 @@ geometry::GridField lookupRaster(const geometry::SurfaceMesh& input, const std::
   return RasterLookup()(input, onSphere, gridOnSphere);
 }
 
-geometry::LookupFunction rasterLookupFunction(RasterLookupOptions options) {
+remesh::LookupFunction rasterLookupFunction(RasterLookupOptions options) {
   // std::function needs a copyable target: the copies share the one lookup (and context).
   auto lookup = std::make_shared<RasterLookup>(options);
   return [lookup](const geometry::SurfaceMesh& input, const std::vector<Vec3>& onSphere,

@@ -1,23 +1,23 @@
 #pragma once
-// bench/remesh: geometry::remesh (issue 3, section 6) on procedural genus-0 inputs from
-// geometry/shapes.hpp: its run time against the targets, the geometric error it leaves, and
+// bench/remesh: remesh::remesh (issue 3, section 6) on procedural genus-0 inputs from
+// remesh/shapes.hpp: its run time against the targets, the geometric error it leaves, and
 // the exact lookup against the paper's raster one (peer/render, when built with
-// MEMBRANE_WITH_RENDER). Uses peer/geometry, and peer/render for the raster lookup only.
+// MEMBRANE_WITH_RENDER). Uses peer/remesh, and peer/render for the raster lookup only.
 //
 // One JSON object per line, each with bench "remesh", kind (the table it belongs to) and
 // input (the name of the input, below). Errors are symmetric sampled distances relative to the
-// input's bounding-box diagonal (geometry::surfaceDistance: hausdorff, rms_distance).
-// folded_triangles counts, recomputed here with geometry::countFolded, the input's triangles
+// input's bounding-box diagonal (remesh::surfaceDistance: hausdorff, rms_distance).
+// folded_triangles counts, recomputed here with remesh::countFolded, the input's triangles
 // folded on the parameter sphere plus the grid's triangles folded on it; beside it on every
 // line that has it: folded_input_on_sphere, folded_grid_on_sphere (the two parts) and
 // domain_folded_triangles (DomainEmbeddingReport::foldedTriangles, the embedder's own count).
 //
 // kind "case", one per input at its case level:
 //   shape, input_vertices, input_faces, level, grid_nodes, runs, seconds / min_seconds (median
-//   / best of `runs` >= 3 calls of geometry::remesh, the distance measurement not included),
+//   / best of `runs` >= 3 calls of remesh::remesh, the distance measurement not included),
 //   stage_seconds {mesh_to_sphere, domain_to_sphere, lookup} (medians of
 //   RemeshResult::seconds), path, sphere_map_sweeps, folded_triangles, hausdorff,
-//   rms_distance, distance_samples, area_uniformity (geometry::areaUniformity of the result),
+//   rms_distance, distance_samples, area_uniformity (remesh::areaUniformity of the result),
 //   sphere_area_uniformity (RemeshResult::domain.areaUniformity), and targets:
 //   {"folded_zero"} on every input, {"seconds_lt_0.5"} on paper_size, {"seconds_lt_5"} on
 //   large, {"hausdorff_le_0.01"} on the smooth shapes; each computed from the measurement, and

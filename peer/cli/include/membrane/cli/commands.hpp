@@ -10,14 +10,10 @@
 #include <optional>
 #include <string>
 
+#include "membrane/cli/exit_status.hpp"
 #include "membrane/geometry/butterfly.hpp"
 
 namespace membrane::cli {
-
-/// Exit statuses: 0 success, 1 failure while running, 2 bad usage or bad input.
-inline constexpr int kExitOk = 0;
-inline constexpr int kExitFailure = 1;
-inline constexpr int kExitUsage = 2;
 
 struct SphereOptions {
   int level = 6;              // the sphere is built here (central projection of the grid)
@@ -60,7 +56,7 @@ struct ShapeOptions {
   std::uint32_t seed = 1;
 };
 
-/// Writes one of the procedural genus-0 shapes (geometry/shapes.hpp): inputs to try remesh on.
+/// Writes one of the procedural genus-0 shapes (remesh/shapes.hpp): inputs to try remesh on.
 int runShape(const ShapeOptions& options, std::ostream& out, std::ostream& err);
 
 struct SimulateOptions {

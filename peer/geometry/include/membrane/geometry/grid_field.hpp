@@ -1,8 +1,8 @@
 #pragma once
 // peer/geometry: the surface on the tetrahedral grid and what is computed from it alone:
-// the regular sphere, butterfly subdivision, normals, export. It knows nothing of physics,
-// the network or rendering; it uses protocol/ (the grid), Eigen-free plain arrays, and assimp
-// only for export.
+// grid fields, the regular sphere, butterfly subdivision, surfaces and normals, export. It
+// knows nothing of re-meshing (peer/remesh), physics, the network or rendering; it uses
+// protocol/ (the grid), plain arrays (no Eigen) and assimp, for export only.
 //
 // This header: GridField, any per-node field (positions: 3 components, a scalar: 1) stored on
 // every node of the (N+1) x (2N+1) grid, duplicated seam nodes included, row-major, the
@@ -12,6 +12,7 @@
 #include <span>
 #include <vector>
 
+#include "membrane/geometry/vec3.hpp"
 #include "membrane/protocol/tetra_grid.hpp"
 
 namespace membrane::geometry {
@@ -53,5 +54,11 @@ namespace membrane::geometry {
 /// is node (r, c) * 2^(G - L) of level G), so this samples, exactly. invalid_argument unless
 /// 1 <= level <= fine.level().
 GridField restrictTo(const GridField& fine, int level);
+
+/// The position (or any 3 components) of a distinct node of a field.
+inline Vec3 load(const GridField& f, protocol::DistinctId id) {
+  const double* p = f.at(id);
+  return {p[0], p[1], p[2]};
+}
 
 }  // namespace membrane::geometry

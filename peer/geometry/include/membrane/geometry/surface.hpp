@@ -6,10 +6,9 @@
 #include <vector>
 
 #include "membrane/geometry/grid_field.hpp"
+#include "membrane/geometry/vec3.hpp"
 
 namespace membrane::geometry {
-
-using Vec3 = std::array<double, 3>;
 
 struct SurfaceMesh {
   std::vector<Vec3> vertices;              // one per distinct node, in DistinctId order

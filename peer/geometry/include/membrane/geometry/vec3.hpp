@@ -1,22 +1,17 @@
 #pragma once
-// Small 3-vector arithmetic on Vec3 (std::array<double, 3>), one definition for every part
-// that computes on positions (geometry, physics).
+// Vec3 (a position, normal or any 3 components) and its small arithmetic: one definition for
+// every part that computes on positions (geometry, remesh, physics, render). Depends on nothing.
 
+#include <array>
 #include <cmath>
 
-#include "membrane/geometry/grid_field.hpp"
-#include "membrane/geometry/surface.hpp"
-
 namespace membrane::geometry {
+
+using Vec3 = std::array<double, 3>;
 
 inline Vec3 operator+(const Vec3& a, const Vec3& b) { return {a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }
 inline Vec3 operator-(const Vec3& a, const Vec3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
 inline Vec3 operator*(double s, const Vec3& a) { return {s * a[0], s * a[1], s * a[2]}; }
-/// The position (or any 3 components) of a distinct node of a field.
-inline Vec3 load(const GridField& f, protocol::DistinctId id) {
-  const double* p = f.at(id);
-  return {p[0], p[1], p[2]};
-}
 inline double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 inline Vec3 cross(const Vec3& a, const Vec3& b) {
   return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};

@@ -1,6 +1,8 @@
 #pragma once
-// peer/physics: the membrane's finite elements and (in later work) its integrators. Uses
-// peer/geometry's grid fields only; knows nothing of the network or rendering.
+// peer/physics: the membrane's finite elements (this header; the equation of motion in
+// membrane_model.hpp), its integrators (integrators.hpp), the CHOLMOD wrapper and the discrete
+// modes, pokes as loads, and the simulator with its guards (simulator.hpp). Uses peer/geometry's
+// grid fields and Eigen; knows nothing of re-meshing, the network or rendering.
 //
 // This header: the operators of M dv/dt = -B v - K x + f for x, the displacement of each
 // distinct node along its rest normal (DESIGN.md, "Physics"):

@@ -2,9 +2,10 @@
 // peer/render: off-screen OpenGL and what is drawn with it: the context below (OSMesa behind
 // it: software rasterisation by llvmpipe, no display and no GPU needed, so it runs on headless
 // CI), the paper's raster lookup of the re-meshing pipeline (raster_lookup.hpp), and later the
-// frames a peer renders for observers. It may use peer/geometry (and protocol/ through it);
-// never physics or the network. OSMesa and GL stay private to this library: no public header
-// here includes a GL header, and nothing outside links OSMesa.
+// frames a peer renders for observers. It may use peer/geometry and peer/remesh (the
+// lookup's contract), and protocol/ through them; never physics or the network. OSMesa and
+// GL stay private to this library: no public header here includes a GL header, and nothing
+// outside links OSMesa.
 //
 // This header: OffscreenContext, one OSMesa context drawing into a buffer it owns.
 

@@ -3,7 +3,7 @@
 // the (theta, phi) chart of the sphere, each triangle drawn with its 3D positions as float
 // vertex colours, so that GL's linear (Gouraud) interpolation in the chart stands for the
 // barycentric interpolation; every grid node then reads the buffer at its own (theta, phi),
-// bilinearly. Same contract as geometry::lookupExact (geometry::LookupFunction).
+// bilinearly. Same contract as remesh::lookupExact (remesh::LookupFunction).
 //
 // Chart: phi = atan2(y, x) in [-pi, pi] across the columns, theta = acos(z) in [0, pi] up the
 // rows; pixel (i, j) holds the point at its centre, phi = -pi + (i + 1/2) dphi,
@@ -32,8 +32,8 @@
 #include <vector>
 
 #include "membrane/geometry/grid_field.hpp"
-#include "membrane/geometry/sphere_lookup.hpp"
 #include "membrane/geometry/surface.hpp"
+#include "membrane/remesh/sphere_lookup.hpp"
 
 namespace membrane::render {
 
@@ -87,9 +87,9 @@ class RasterLookup {
   std::unique_ptr<OffscreenContext> context_;  // made at the first lookup
 };
 
-/// lookupRaster as a geometry::LookupFunction (the name alone is overloaded, so it does not
+/// lookupRaster as a remesh::LookupFunction (the name alone is overloaded, so it does not
 /// convert to std::function by itself). Copies of the function share one RasterLookup, so one
 /// context: call them from one thread at a time.
-geometry::LookupFunction rasterLookupFunction(RasterLookupOptions options = {});
+remesh::LookupFunction rasterLookupFunction(RasterLookupOptions options = {});
 
 }  // namespace membrane::render

@@ -3,7 +3,6 @@
 // the same code users do.
 //
 //   membrane-coordinator --listen 127.0.0.1:8080 --data DIR [--webui DIR] [--threads N]
-//   membrane-coordinator bench partition [--json] [--quick] [--levels 6,7] [--actors 2,4]
 
 #include <iosfwd>
 

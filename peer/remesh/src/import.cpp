@@ -1,0 +1,379 @@
+#include "membrane/remesh/import.hpp"
+
+#include <assimp/Importer.hpp>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <numeric>
+#include <system_error>
+#include <utility>
+#include <vector>
+
+#include "membrane/geometry/vec3.hpp"
+
+namespace membrane::remesh {
+
+using namespace geometry;  // grid fields, meshes and Vec3 arithmetic
+
+namespace {
+
+using protocol::Triangle;
+using Index = protocol::DistinctId;
+constexpr Index kNoVertex = std::numeric_limits<Index>::max();  // an index no mesh has
+
+
+// "1 boundary edge", "37 boundary edges".
+std::string counted(std::size_t n, const char* one, const char* many) { return std::to_string(n) + " " + (n == 1 ? one : many); }
+
+// Union-find with path halving; the sets are small integers.
+class DisjointSets {
+ public:
+  explicit DisjointSets(std::size_t n) : parent_(n) { std::iota(parent_.begin(), parent_.end(), std::uint32_t{0}); }
+  std::uint32_t find(std::uint32_t x) {
+    while (parent_[x] != x) x = parent_[x] = parent_[parent_[x]];
+    return x;
+  }
+  void join(std::uint32_t a, std::uint32_t b) {
+    a = find(a);
+    b = find(b);
+    if (a != b) parent_[std::max(a, b)] = std::min(a, b);
+  }
+
+ private:
+  std::vector<std::uint32_t> parent_;
+};
+
+// The weld's ids of positions: open addressing over ids into the mesh's own vertex list.
+// Exactly equal positions only, as bits, through double (exact for assimp's float) and
+// + 0.0, which makes -0 and +0 one position.
+class PositionIndex {
+ public:
+  PositionIndex(std::vector<Vec3>& vertices, std::size_t expected) : vertices_(vertices) { rehash(expected); }
+
+  Index idOf(const aiVector3D& p) {
+    const Vec3 q{double(p.x) + 0.0, double(p.y) + 0.0, double(p.z) + 0.0};
+    if (2 * (vertices_.size() + 1) > slots_.size()) rehash(2 * vertices_.size());
+    for (std::size_t s = slotOf(q);; s = (s + 1) & (slots_.size() - 1)) {
+      if (slots_[s] == kNoVertex) {
+        slots_[s] = Index(vertices_.size());
+        vertices_.push_back(q);
+        return slots_[s];
+      }
+      if (same(vertices_[slots_[s]], q)) return slots_[s];
+    }
+  }
+
+ private:
+  static std::array<std::uint64_t, 3> bits(const Vec3& p) {
+    return {std::bit_cast<std::uint64_t>(p[0]), std::bit_cast<std::uint64_t>(p[1]), std::bit_cast<std::uint64_t>(p[2])};
+  }
+  static bool same(const Vec3& a, const Vec3& b) { return bits(a) == bits(b); }  // NaN too, bit for bit
+  std::size_t slotOf(const Vec3& p) const {
+    std::uint64_t h = 0;
+    for (const std::uint64_t b : bits(p)) {
+      h = (h ^ b) * 0x9E3779B97F4A7C15ull;
+      h ^= h >> 29;
+    }
+    return std::size_t(h) & (slots_.size() - 1);
+  }
+  void rehash(std::size_t count) {
+    std::size_t size = 1024;
+    while (size < 2 * count + 2) size *= 2;
+    slots_.assign(size, kNoVertex);
+    for (Index id = 0; id < vertices_.size(); ++id) {
+      std::size_t s = slotOf(vertices_[id]);
+      while (slots_[s] != kNoVertex) s = (s + 1) & (size - 1);
+      slots_[s] = id;
+    }
+  }
+
+  std::vector<Vec3>& vertices_;
+  std::vector<Index> slots_;  // kNoVertex: empty
+};
+
+// How many vertices of a mesh differ in position or in some other attribute: the vertices
+// as the file stores them (an OBJ's "v" lines with their uv and normal combinations, an
+// STL's face corners, each with its face's normal), where a reader may have given every face
+// corner its own copy. This is what assimp's JoinIdenticalVertices would leave, counted
+// without paying for that step (seconds on a million STL corners). `position`: the weld's
+// id of each vertex's position.
+std::size_t distinctVertices(const aiMesh& in, const std::vector<Index>& position, std::vector<std::uint32_t>& stamp, std::uint32_t pass) {
+  std::vector<std::pair<const unsigned char*, std::size_t>> attributes;  // array, bytes per vertex
+  const auto add = [&](const void* array, std::size_t bytes) {
+    if (array != nullptr) attributes.emplace_back(static_cast<const unsigned char*>(array), bytes);
+  };
+  add(in.mNormals, sizeof(aiVector3D));
+  add(in.mTangents, sizeof(aiVector3D));
+  add(in.mBitangents, sizeof(aiVector3D));
+  for (unsigned c = 0; c < AI_MAX_NUMBER_OF_TEXTURECOORDS; ++c) add(in.mTextureCoords[c], sizeof(aiVector3D));
+  for (unsigned c = 0; c < AI_MAX_NUMBER_OF_COLOR_SETS; ++c) add(in.mColors[c], sizeof(aiColor4D));
+  const unsigned n = in.mNumVertices;
+  if (attributes.empty()) {  // positions alone: count each weld id once per pass
+    std::size_t count = 0;
+    for (unsigned i = 0; i < n; ++i) {
+      if (stamp[position[i]] != pass) {
+        stamp[position[i]] = pass;
+        ++count;
+      }
+    }
+    return count;
+  }
+  const auto compare = [&](unsigned a, unsigned b) {
+    if (position[a] != position[b]) return position[a] < position[b] ? -1 : 1;
+    for (const auto& [array, bytes] : attributes) {
+      if (const int c = std::memcmp(array + a * bytes, array + b * bytes, bytes)) return c;
+    }
+    return 0;
+  };
+  std::vector<unsigned> order(n);
+  std::iota(order.begin(), order.end(), 0u);
+  std::sort(order.begin(), order.end(), [&](unsigned a, unsigned b) { return compare(a, b) < 0; });
+  std::size_t count = n > 0 ? 1 : 0;
+  for (unsigned k = 1; k < n; ++k) count += compare(order[k - 1], order[k]) != 0;
+  return count;
+}
+
+// Every mesh the scene's nodes place, moved by its node's transform (as assimp's
+// PreTransformVertices does, in float), as one mesh: vertices at exactly the same position
+// joined, points and lines left out. Indices a mesh does not have become kNoVertex, which the
+// validation names. Meshes no node places are not part of the scene.
+class Welder {
+ public:
+  Welder(const aiScene& scene, const std::string& name) : scene_(scene), name_(name), ids_(mesh_.vertices, expectedVertices(scene)) {}
+
+  SurfaceMesh weld(std::size_t& verticesRead) {
+    if (scene_.mRootNode != nullptr) visit(*scene_.mRootNode, aiMatrix4x4(), 0);
+    verticesRead = verticesRead_;
+    return std::move(mesh_);
+  }
+
+ private:
+  static std::size_t expectedVertices(const aiScene& scene) {
+    std::size_t count = 0;
+    for (unsigned m = 0; m < scene.mNumMeshes; ++m) count += scene.mMeshes[m] != nullptr ? scene.mMeshes[m]->mNumVertices : 0;
+    return count;
+  }
+
+  void visit(const aiNode& node, const aiMatrix4x4& parent, int depth) {
+    if (depth > 1000) throw MeshError(name_ + ": cannot read: nodes nested more than 1000 deep");
+    const aiMatrix4x4 world = parent * node.mTransformation;
+    for (unsigned i = 0; i < node.mNumMeshes; ++i) {
+      if (node.mMeshes[i] < scene_.mNumMeshes && scene_.mMeshes[node.mMeshes[i]] != nullptr) add(*scene_.mMeshes[node.mMeshes[i]], world);
+    }
+    for (unsigned i = 0; i < node.mNumChildren; ++i) visit(*node.mChildren[i], world, depth + 1);
+  }
+
+  void add(const aiMesh& in, const aiMatrix4x4& world) {
+    if (mesh_.vertices.size() + in.mNumVertices >= kNoVertex) {
+      throw MeshError(name_ + ": more than " + std::to_string(kNoVertex - 1) + " vertices, more than this program takes");
+    }
+    // IMPORTANT: not IsIdentity(), which takes anything within 0.01 for the identity (and so
+    // does PreTransformVertices): a node moved by 5 mm in metres would stay where it was.
+    const bool moved = !(world == aiMatrix4x4());
+    local_.resize(in.mNumVertices);
+    for (unsigned i = 0; i < in.mNumVertices; ++i) local_[i] = ids_.idOf(moved ? world * in.mVertices[i] : in.mVertices[i]);
+    stamp_.resize(mesh_.vertices.size(), 0);
+    verticesRead_ += distinctVertices(in, local_, stamp_, ++pass_);
+    for (unsigned f = 0; f < in.mNumFaces; ++f) {
+      const aiFace& face = in.mFaces[f];
+      if (face.mNumIndices != 3) continue;  // points and lines: not part of a surface
+      Triangle t{};
+      for (unsigned k = 0; k < 3; ++k) t[k] = face.mIndices[k] < in.mNumVertices ? local_[face.mIndices[k]] : kNoVertex;
+      mesh_.triangles.push_back(t);
+    }
+  }
+
+  const aiScene& scene_;
+  const std::string& name_;
+  SurfaceMesh mesh_;
+  PositionIndex ids_;
+  std::vector<Index> local_;          // weld id of each vertex of the mesh being added
+  std::vector<std::uint32_t> stamp_;  // per weld id: the last pass that counted it
+  std::uint32_t pass_ = 0;
+  std::size_t verticesRead_ = 0;
+};
+
+}  // namespace
+
+ImportedMesh importMesh(const std::filesystem::path& path) {
+  const std::string name = path.string();
+  const auto fault = [&](const std::string& what) { return MeshError(name + ": " + what); };
+  std::error_code ec;
+  const auto status = std::filesystem::status(path, ec);
+  if (!std::filesystem::exists(status)) throw fault("no such file");
+  if (!std::filesystem::is_regular_file(status)) throw fault("cannot read: not a regular file");
+
+  Assimp::Importer importer;
+  // Read the file as it is, to count its faces before triangulation, then triangulate in
+  // place. Nothing that drops faces (FindDegenerates, FindInvalidData): removal is ours,
+  // counted and reported. Joining and the nodes' transforms are the Welder's.
+  if (importer.ReadFile(name, 0) == nullptr) throw fault(std::string("cannot read: ") + importer.GetErrorString());
+  ImportedMesh result;
+  for (unsigned m = 0; m < importer.GetScene()->mNumMeshes; ++m) result.report.facesRead += importer.GetScene()->mMeshes[m]->mNumFaces;
+  const aiScene* scene = importer.ApplyPostProcessing(aiProcess_Triangulate);
+  if (scene == nullptr) throw fault(std::string("cannot read: ") + importer.GetErrorString());
+
+  // By position alone: many files give each face its own normals or uvs, and STL stores
+  // every face's corners.
+  result.mesh = Welder(*scene, name).weld(result.report.verticesRead);
+  result.report.mergedVertices = result.report.verticesRead - result.mesh.vertices.size();
+  if (result.mesh.triangles.empty()) throw fault("no triangles");
+  result.report.degenerateRemoved = removeDegenerateTriangles(result.mesh);
+  if (result.mesh.triangles.empty()) {
+    throw fault("zero-area surface: all " + std::to_string(result.report.degenerateRemoved) + " triangles are degenerate");
+  }
+  if (const auto problem = closedGenusZeroFault(result.mesh)) throw fault(*problem);
+  // Consistently oriented and closed, so the enclosed volume's sign says which way all the
+  // faces point: turn an inside-out file outward, as every later stage expects.
+  double volume = 0;
+  for (const Triangle& t : result.mesh.triangles) {
+    const Vec3 c = cross(result.mesh.vertices[t[1]], result.mesh.vertices[t[2]]);
+    const Vec3& a = result.mesh.vertices[t[0]];
+    volume += a[0] * c[0] + a[1] * c[1] + a[2] * c[2];
+  }
+  if (volume < 0) {
+    for (Triangle& t : result.mesh.triangles) std::swap(t[1], t[2]);
+    result.report.reoriented = true;
+  }
+  return result;
+}
+
+std::size_t removeDegenerateTriangles(SurfaceMesh& mesh) {
+  const std::size_t n = mesh.vertices.size();
+  const auto degenerate = [&](const Triangle& t) {
+    if (t[0] >= n || t[1] >= n || t[2] >= n) return false;  // not ours to judge: the validation names it
+    if (t[0] == t[1] || t[1] == t[2] || t[2] == t[0]) return true;
+    const Vec3 c = cross(mesh.vertices[t[1]] - mesh.vertices[t[0]], mesh.vertices[t[2]] - mesh.vertices[t[0]]);
+    return c[0] == 0 && c[1] == 0 && c[2] == 0;  // exactly; NaN is not zero area
+  };
+  const auto kept = std::remove_if(mesh.triangles.begin(), mesh.triangles.end(), degenerate);
+  const std::size_t removed = std::size_t(mesh.triangles.end() - kept);
+  mesh.triangles.erase(kept, mesh.triangles.end());
+
+  // Compact: vertices keep their order, those no triangle uses go.
+  std::vector<Index> renumbered(n, kNoVertex);
+  for (const Triangle& t : mesh.triangles)
+    for (const Index v : t)
+      if (v < n) renumbered[v] = 0;
+  Index next = 0;
+  const bool withNormals = mesh.normals.size() == n;
+  for (std::size_t v = 0; v < n; ++v) {
+    if (renumbered[v] == kNoVertex) continue;
+    renumbered[v] = next;
+    mesh.vertices[next] = mesh.vertices[v];
+    if (withNormals) mesh.normals[next] = mesh.normals[v];
+    ++next;
+  }
+  mesh.vertices.resize(next);
+  if (withNormals) mesh.normals.resize(next);
+  for (Triangle& t : mesh.triangles)
+    for (Index& v : t) v = v < n ? renumbered[v] : kNoVertex;
+  return removed;
+}
+
+std::optional<std::string> closedGenusZeroFault(const SurfaceMesh& mesh) {
+  const std::size_t vertexCount = mesh.vertices.size();
+  const std::size_t faceCount = mesh.triangles.size();
+  if (vertexCount < 4) return counted(vertexCount, "vertex", "vertices") + ": a closed surface needs at least 4";
+  if (vertexCount >= kNoVertex || faceCount >= kNoVertex / 3) return std::to_string(faceCount) + " triangles are more than this program takes";
+
+  const std::size_t nonFinite = std::size_t(std::count_if(mesh.vertices.begin(), mesh.vertices.end(), [](const Vec3& p) {
+    return !std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2]);
+  }));
+  if (nonFinite > 0) return "non-finite coordinates at " + counted(nonFinite, "vertex", "vertices");
+
+  std::size_t outOfRange = 0, repeated = 0;
+  std::vector<char> used(vertexCount, 0);
+  for (const Triangle& t : mesh.triangles) {
+    if (t[0] >= vertexCount || t[1] >= vertexCount || t[2] >= vertexCount) {
+      ++outOfRange;
+      continue;
+    }
+    if (t[0] == t[1] || t[1] == t[2] || t[2] == t[0]) ++repeated;
+    for (const Index v : t) used[v] = 1;
+  }
+  if (outOfRange > 0) return "vertex index out of range (" + std::to_string(vertexCount) + " vertices) in " + counted(outOfRange, "triangle", "triangles");
+  if (repeated > 0) return counted(repeated, "triangle repeats a vertex", "triangles repeat a vertex");
+  const std::size_t unused = std::size_t(std::count(used.begin(), used.end(), 0));
+  if (unused > 0) return counted(unused, "vertex", "vertices") + " in no triangle";
+
+  double area = 0;
+  for (const Triangle& t : mesh.triangles) {
+    const Vec3& a = mesh.vertices[t[0]];
+    area += norm(cross(mesh.vertices[t[1]] - a, mesh.vertices[t[2]] - a));
+  }
+  if (!(area > 0)) return std::string("zero-area surface");
+
+  // Undirected edges as sorted keys (smaller << 32 | larger), each with the corner it starts
+  // at (3 f + k: the edge runs from triangle f's corner k to corner k + 1).
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> halfEdges;
+  halfEdges.reserve(3 * faceCount);
+  for (std::size_t f = 0; f < faceCount; ++f) {
+    const Triangle& t = mesh.triangles[f];
+    for (std::size_t k = 0; k < 3; ++k) {
+      const Index from = t[k], to = t[(k + 1) % 3];
+      halfEdges.emplace_back((std::uint64_t(std::min(from, to)) << 32) | std::max(from, to), std::uint32_t(3 * f + k));
+    }
+  }
+  std::sort(halfEdges.begin(), halfEdges.end());
+  const auto startsAt = [&](std::uint32_t corner) { return mesh.triangles[corner / 3][corner % 3]; };
+  const auto nextCorner = [](std::uint32_t corner) { return corner - corner % 3 + (corner % 3 + 1) % 3; };
+
+  std::size_t edges = 0, boundary = 0, nonManifold = 0, inconsistent = 0;
+  DisjointSets fans(3 * faceCount);  // corners joined across the edges they share: one set per fan
+  for (std::size_t i = 0; i < halfEdges.size();) {
+    std::size_t j = i + 1;
+    while (j < halfEdges.size() && halfEdges[j].first == halfEdges[i].first) ++j;
+    ++edges;
+    if (j - i == 1) {
+      ++boundary;
+    } else if (j - i > 2) {
+      ++nonManifold;
+    } else {
+      const std::uint32_t a = halfEdges[i].second, b = halfEdges[i + 1].second;
+      if (startsAt(a) == startsAt(b)) {
+        ++inconsistent;
+      } else {  // a runs u -> v, b runs v -> u
+        fans.join(a, nextCorner(b));
+        fans.join(nextCorner(a), b);
+      }
+    }
+    i = j;
+  }
+  if (boundary > 0) return "open surface: " + counted(boundary, "boundary edge", "boundary edges");
+  if (nonManifold > 0) return counted(nonManifold, "non-manifold edge", "non-manifold edges");
+  if (inconsistent > 0) return "inconsistent orientation: " + counted(inconsistent, "edge", "edges");
+
+  std::vector<std::uint32_t> fanCount(vertexCount, 0);
+  for (std::uint32_t corner = 0; corner < 3 * faceCount; ++corner)
+    if (fans.find(corner) == corner) ++fanCount[startsAt(corner)];
+  const std::size_t pinched = std::size_t(std::count_if(fanCount.begin(), fanCount.end(), [](std::uint32_t c) { return c > 1; }));
+  if (pinched > 0) return counted(pinched, "non-manifold vertex", "non-manifold vertices");
+
+  DisjointSets parts(vertexCount);
+  for (const Triangle& t : mesh.triangles) {
+    parts.join(t[0], t[1]);
+    parts.join(t[1], t[2]);
+  }
+  std::size_t components = 0;
+  for (std::uint32_t v = 0; v < vertexCount; ++v)
+    if (parts.find(v) == v) ++components;
+  if (components > 1) return counted(components, "connected component", "connected components");
+
+  // A closed orientable connected surface: V - E + F = 2 - 2 g.
+  const long long euler = (long long)vertexCount - (long long)edges + (long long)faceCount;
+  if (euler != 2) {
+    if (euler < 2 && (2 - euler) % 2 == 0) return "genus " + std::to_string((2 - euler) / 2);
+    return "Euler characteristic " + std::to_string(euler);  // not reachable for a closed manifold
+  }
+  return std::nullopt;
+}
+
+}  // namespace membrane::remesh

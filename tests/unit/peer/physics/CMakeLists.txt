@@ -1,0 +1,5 @@
+# peer/physics: the operator, the integrators, CHOLMOD and the modes, pokes, the simulator.
+membrane_test(physics_operator_test SOURCES membrane_operator_test.cpp integrators_test.cpp LIBS membrane::physics LABELS unit)
+membrane_test(physics_solver_test SOURCES sparse_cholesky_test.cpp modes_test.cpp LIBS membrane::physics LABELS unit)
+membrane_test(physics_poke_test SOURCES poke_loads_test.cpp LIBS membrane::physics LABELS unit)
+membrane_test(physics_simulator_test SOURCES simulator_test.cpp LIBS membrane::physics LABELS unit)

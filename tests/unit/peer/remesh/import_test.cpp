@@ -1,0 +1,704 @@
+// Import and validation: every shape written by assimp's exporters (and OFF by hand) reads
+// back as the same closed surface, and each bad input gets its own one-line error.
+#include "membrane/remesh/import.hpp"
+
+#include <assimp/Exporter.hpp>
+#include <assimp/scene.h>
+#include <gtest/gtest.h>
+
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <memory>
+#include <numbers>
+#include <random>
+#include <set>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "membrane/remesh/shapes.hpp"
+
+namespace membrane::remesh {
+
+using namespace geometry;
+
+namespace {
+
+namespace fs = std::filesystem;
+using protocol::Triangle;
+
+// A directory of its own for each test, removed when the test ends.
+class ImportTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    std::string name = std::string(info->test_suite_name()) + "-" + info->name();
+    std::replace_if(name.begin(), name.end(), [](char c) { return !std::isalnum(static_cast<unsigned char>(c)) && c != '-'; }, '_');
+    dir_ = fs::temp_directory_path() / ("membrane-import-test-" + std::to_string(::getpid())) / name;
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override {
+    std::error_code ignored;
+    fs::remove_all(dir_, ignored);
+    fs::remove(dir_.parent_path(), ignored);  // only once empty: other tests may still use it
+  }
+  fs::path file(const std::string& name) const { return dir_ / name; }
+
+ private:
+  fs::path dir_;
+};
+
+// A scene with one assimp mesh per surface, each in a child node of the root (the 3MF
+// exporter writes only meshes below the root), moved by `transform`.
+std::unique_ptr<aiScene> sceneOf(const std::vector<SurfaceMesh>& meshes, const aiMatrix4x4& transform = aiMatrix4x4()) {
+  auto scene = std::make_unique<aiScene>();  // frees everything hung below it
+  scene->mRootNode = new aiNode("root");
+  scene->mRootNode->mNumChildren = unsigned(meshes.size());
+  scene->mRootNode->mChildren = new aiNode*[meshes.size()];
+  scene->mNumMaterials = 1;
+  scene->mMaterials = new aiMaterial*[1]{new aiMaterial()};
+  scene->mNumMeshes = unsigned(meshes.size());
+  scene->mMeshes = new aiMesh*[meshes.size()];
+  for (std::size_t i = 0; i < meshes.size(); ++i) {
+    aiNode* node = scene->mRootNode->mChildren[i] = new aiNode("part" + std::to_string(i));
+    node->mParent = scene->mRootNode;
+    node->mTransformation = transform;
+    node->mNumMeshes = 1;
+    node->mMeshes = new unsigned int[1]{unsigned(i)};
+    aiMesh* m = scene->mMeshes[i] = new aiMesh();
+    m->mName = "surface" + std::to_string(i);
+    m->mMaterialIndex = 0;
+    m->mPrimitiveTypes = aiPrimitiveType_TRIANGLE;
+    m->mNumVertices = unsigned(meshes[i].vertices.size());
+    m->mVertices = new aiVector3D[meshes[i].vertices.size()];
+    for (std::size_t v = 0; v < meshes[i].vertices.size(); ++v) {
+      const Vec3& p = meshes[i].vertices[v];
+      m->mVertices[v] = aiVector3D(ai_real(p[0]), ai_real(p[1]), ai_real(p[2]));
+    }
+    m->mNumFaces = unsigned(meshes[i].triangles.size());
+    m->mFaces = new aiFace[meshes[i].triangles.size()];
+    for (std::size_t f = 0; f < meshes[i].triangles.size(); ++f) {
+      const Triangle& t = meshes[i].triangles[f];
+      m->mFaces[f].mNumIndices = 3;
+      m->mFaces[f].mIndices = new unsigned int[3]{t[0], t[1], t[2]};
+    }
+  }
+  return scene;
+}
+
+::testing::AssertionResult exported(const std::vector<SurfaceMesh>& meshes, const std::string& formatId, const fs::path& path,
+                                    const aiMatrix4x4& transform = aiMatrix4x4()) {
+  const auto scene = sceneOf(meshes, transform);
+  Assimp::Exporter exporter;
+  if (exporter.Export(scene.get(), formatId, path.string()) != aiReturn_SUCCESS) {
+    return ::testing::AssertionFailure() << "assimp cannot export " << formatId << ": " << exporter.GetErrorString();
+  }
+  return ::testing::AssertionSuccess();
+}
+
+// OFF and OBJ by hand, for the formats assimp does not write and the inputs it would not.
+void writeOff(const SurfaceMesh& m, const fs::path& path) {
+  std::ofstream out(path);
+  out.precision(9);
+  out << "OFF\n" << m.vertices.size() << " " << m.triangles.size() << " 0\n";
+  for (const Vec3& p : m.vertices) out << float(p[0]) << " " << float(p[1]) << " " << float(p[2]) << "\n";
+  for (const Triangle& t : m.triangles) out << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+}
+void writeObj(const SurfaceMesh& m, const fs::path& path, const std::string& extra = "") {
+  std::ofstream out(path);
+  out.precision(9);
+  for (const Vec3& p : m.vertices) out << "v " << float(p[0]) << " " << float(p[1]) << " " << float(p[2]) << "\n";
+  for (const Triangle& t : m.triangles) out << "f " << t[0] + 1 << " " << t[1] + 1 << " " << t[2] + 1 << "\n";
+  out << extra;
+}
+void writeText(const fs::path& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
+
+std::array<float, 3> asFloat(const Vec3& p) { return {float(p[0]), float(p[1]), float(p[2])}; }
+
+// The imported mesh is the original one: the same number of vertices and triangles, every
+// vertex at its original position to float precision, the same triangles turning the same way.
+::testing::AssertionResult sameSurface(const SurfaceMesh& want, const SurfaceMesh& got, double relative = 2e-7) {
+  if (got.vertices.size() != want.vertices.size() || got.triangles.size() != want.triangles.size()) {
+    return ::testing::AssertionFailure() << got.vertices.size() << " vertices and " << got.triangles.size() << " triangles, want "
+                                         << want.vertices.size() << " and " << want.triangles.size();
+  }
+  std::map<std::array<float, 3>, std::uint32_t> byPosition;
+  for (std::uint32_t v = 0; v < want.vertices.size(); ++v) byPosition.emplace(asFloat(want.vertices[v]), v);
+  if (byPosition.size() != want.vertices.size()) return ::testing::AssertionFailure() << "the original has vertices equal in float";
+  std::vector<std::uint32_t> toWant(got.vertices.size());
+  std::vector<char> taken(want.vertices.size(), 0);
+  for (std::size_t v = 0; v < got.vertices.size(); ++v) {
+    const Vec3& p = got.vertices[v];
+    const auto exact = byPosition.find(asFloat(p));
+    std::uint32_t match = 0;
+    if (exact != byPosition.end()) {
+      match = exact->second;
+    } else {  // a text format may read back an ulp away
+      double best = std::numeric_limits<double>::infinity();
+      for (std::uint32_t w = 0; w < want.vertices.size(); ++w) {
+        const Vec3& q = want.vertices[w];
+        const double d = std::max({std::abs(p[0] - q[0]), std::abs(p[1] - q[1]), std::abs(p[2] - q[2])});
+        if (d < best) {
+          best = d;
+          match = w;
+        }
+      }
+    }
+    const Vec3& q = want.vertices[match];
+    const double scale = std::max({1.0, std::abs(q[0]), std::abs(q[1]), std::abs(q[2])});
+    for (int k = 0; k < 3; ++k) {
+      if (std::abs(p[std::size_t(k)] - q[std::size_t(k)]) > relative * scale) {
+        return ::testing::AssertionFailure() << "vertex " << v << " at (" << p[0] << ", " << p[1] << ", " << p[2] << "), nearest original "
+                                             << match << " at (" << q[0] << ", " << q[1] << ", " << q[2] << ")";
+      }
+    }
+    if (taken[match]++) return ::testing::AssertionFailure() << "two vertices read back at original vertex " << match;
+    toWant[v] = match;
+  }
+  // Triangles as rotations with the smallest index first: orientation counts, the start does not.
+  const auto canonical = [](Triangle t) {
+    while (t[0] > t[1] || t[0] > t[2]) t = {t[1], t[2], t[0]};
+    return t;
+  };
+  std::vector<Triangle> a, b;
+  for (const Triangle& t : want.triangles) a.push_back(canonical(t));
+  for (const Triangle& t : got.triangles) b.push_back(canonical({toWant[t[0]], toWant[t[1]], toWant[t[2]]}));
+  std::sort(a.begin(), a.end());
+  std::sort(b.begin(), b.end());
+  if (a != b) {
+    std::size_t flipped = 0;
+    for (const Triangle& t : b) flipped += std::binary_search(a.begin(), a.end(), canonical({t[0], t[2], t[1]}));
+    return ::testing::AssertionFailure() << "the triangles differ (" << flipped << " of " << b.size() << " read back flipped)";
+  }
+  return ::testing::AssertionSuccess();
+}
+
+// The error names the file first, then the fault.
+::testing::AssertionResult failsWith(const fs::path& path, const std::string& fault) {
+  try {
+    const ImportedMesh m = importMesh(path);
+    return ::testing::AssertionFailure() << "imported " << m.mesh.vertices.size() << " vertices, " << m.mesh.triangles.size()
+                                         << " triangles without an error";
+  } catch (const MeshError& e) {
+    const std::string want = path.string() + ": " + fault;
+    if (e.what() != want) return ::testing::AssertionFailure() << "got \"" << e.what() << "\", want \"" << want << "\"";
+    if (std::string(e.what()).find('\n') != std::string::npos) return ::testing::AssertionFailure() << "not one line";
+    return ::testing::AssertionSuccess();
+  }
+}
+
+// --- Round trips through every format ----------------------------------------------------
+
+struct Format {
+  const char* exporterId;  // assimp's, or "off" written by hand
+  const char* extension;
+  double relative = 2e-7;  // how close positions read back, relative to max(1, |coordinate|)
+  bool turned = false;     // read back turned a quarter about x, (x, y, z) -> (x, z, -y)
+  bool corners = false;    // stores each face's corners (STL): the weld joins them
+};
+void PrintTo(const Format& f, std::ostream* os) { *os << f.exporterId; }
+
+std::vector<SurfaceMesh> roundTripShapes() {
+  return {ellipsoid(3, 2, 1, 3), starBlob(0.5, 3), bentTube(24, 8), uneven(ellipsoid(1, 1, 1, 2), 0.3)};
+}
+
+class RoundTrip : public ImportTest, public ::testing::WithParamInterface<Format> {};
+
+TEST_P(RoundTrip, EveryShapeReadsBackAsItWasWritten) {
+  const Format format = GetParam();
+  const auto shapes = roundTripShapes();
+  for (std::size_t i = 0; i < shapes.size(); ++i) {
+    SCOPED_TRACE(testing::Message() << format.exporterId << ", shape " << i);
+    const fs::path path = file("shape" + std::to_string(i) + "." + format.extension);
+    if (std::string(format.exporterId) == "off") {
+      writeOff(shapes[i], path);
+    } else {
+      ASSERT_TRUE(exported({shapes[i]}, format.exporterId, path));
+    }
+    ImportedMesh got;
+    ASSERT_NO_THROW(got = importMesh(path));
+    if (format.turned) {
+      for (Vec3& p : got.mesh.vertices) p = {p[0], -p[2], p[1]};
+    }
+    EXPECT_TRUE(sameSurface(shapes[i], got.mesh, format.relative));
+    EXPECT_EQ(closedGenusZeroFault(got.mesh), std::nullopt);
+    EXPECT_EQ(got.report.facesRead, shapes[i].triangles.size());
+    EXPECT_EQ(got.report.degenerateRemoved, 0u);
+    if (format.corners) {
+      EXPECT_GT(got.report.mergedVertices, 0u);
+      EXPECT_EQ(got.report.verticesRead - got.report.mergedVertices, shapes[i].vertices.size());
+    } else {  // the file's vertices are the surface's, whatever copies the reader made
+      EXPECT_EQ(got.report.mergedVertices, 0u);
+      EXPECT_EQ(got.report.verticesRead, shapes[i].vertices.size());
+    }
+    RecordProperty("vertices_read_shape" + std::to_string(i), std::to_string(got.report.verticesRead));
+    RecordProperty("merged_shape" + std::to_string(i), std::to_string(got.report.mergedVertices));
+  }
+}
+
+// Every format of the issue, and the others assimp 5.2 both writes and reads back. Not here:
+// glTF 1 ("gltf" is not read back, reading "glb" back trips an assertion in assimp that aborts
+// the process) and binary FBX (assimp cannot read what it wrote: "block offset is out of
+// range"). ASCII FBX and X3D write 7 significant digits, 3MF 6. 3DS comes back turned
+// (the reader takes the file as z-up and turns it y-up, the writer does not turn it back):
+// a rigid turn, the same surface.
+INSTANTIATE_TEST_SUITE_P(Formats, RoundTrip,
+                         ::testing::Values(Format{"objnomtl", "obj"}, Format{"obj", "obj"}, Format{"plyb", "ply"},
+                                           Format{"ply", "ply"}, Format{"stlb", "stl", 2e-7, false, true},
+                                           Format{"stl", "stl", 2e-7, false, true}, Format{"off", "off"}, Format{"gltf2", "gltf"}, Format{"glb2", "glb"},
+                                           Format{"3ds", "3ds", 2e-7, true}, Format{"collada", "dae"}, Format{"x", "x"},
+                                           Format{"fbxa", "fbx", 1e-6}, Format{"3mf", "3mf", 1e-5}, Format{"assbin", "assbin"},
+                                           Format{"x3d", "x3d", 1e-6}),
+                         [](const ::testing::TestParamInfo<Format>& info) { return std::string(info.param.exporterId); });
+
+// --- What the reader does to a good file ----------------------------------------------------
+
+TEST_F(ImportTest, StlCornersAreWeldedIntoOneSurface) {
+  const SurfaceMesh sphere = ellipsoid(1, 1, 1, 3);
+  for (const char* id : {"stlb", "stl"}) {
+    SCOPED_TRACE(id);
+    const fs::path path = file(std::string("sphere-") + id + ".stl");
+    ASSERT_TRUE(exported({sphere}, id, path));
+    const ImportedMesh got = importMesh(path);
+    // STL stores three corners per face with the face's normal: assimp's own join keeps them
+    // apart, the weld by position joins them.
+    EXPECT_EQ(got.report.verticesRead, 3 * sphere.triangles.size());
+    EXPECT_EQ(got.report.mergedVertices, 3 * sphere.triangles.size() - sphere.vertices.size());
+    EXPECT_GT(got.report.mergedVertices, 0u);
+    EXPECT_TRUE(sameSurface(sphere, got.mesh));
+  }
+}
+
+TEST_F(ImportTest, MeshesOfOneFileAreJoinedAlongTheirSeams) {
+  // A sphere cut into two halves, each with its own copy of the vertices on the cut.
+  const SurfaceMesh sphere = ellipsoid(2, 1, 1, 3);
+  std::array<SurfaceMesh, 2> halves;
+  for (const Triangle& t : sphere.triangles) {
+    const double z = sphere.vertices[t[0]][2] + sphere.vertices[t[1]][2] + sphere.vertices[t[2]][2];
+    halves[z > 0 ? 0 : 1].triangles.push_back(t);
+  }
+  std::size_t shared = 0;
+  {
+    std::array<std::vector<char>, 2> uses{std::vector<char>(sphere.vertices.size(), 0), std::vector<char>(sphere.vertices.size(), 0)};
+    for (int h = 0; h < 2; ++h)
+      for (const Triangle& t : halves[std::size_t(h)].triangles)
+        for (const auto v : t) uses[std::size_t(h)][v] = 1;
+    for (std::size_t v = 0; v < sphere.vertices.size(); ++v) shared += uses[0][v] && uses[1][v];
+    for (SurfaceMesh& half : halves) {
+      half.vertices = sphere.vertices;
+      ASSERT_EQ(removeDegenerateTriangles(half), 0u);  // drops the other half's vertices
+    }
+  }
+  ASSERT_GT(shared, 0u);
+  for (const Format& format : {Format{"glb2", "glb"}, Format{"objnomtl", "obj"}, Format{"collada", "dae"}}) {
+    SCOPED_TRACE(format.exporterId);
+    const fs::path path = file(std::string("halves.") + format.extension);
+    ASSERT_TRUE(exported({halves[0], halves[1]}, format.exporterId, path));
+    const ImportedMesh got = importMesh(path);
+    EXPECT_EQ(got.report.mergedVertices, shared);
+    EXPECT_TRUE(sameSurface(sphere, got.mesh));
+  }
+}
+
+TEST_F(ImportTest, NodeTransformsAreApplied) {
+  const SurfaceMesh blob = starBlob(0.4, 3);
+  struct Case {
+    aiMatrix4x4 transform;
+    Vec3 (*move)(const Vec3&);
+  };
+  const std::vector<Case> cases{
+      // A quarter turn about z, then a move by (5, -2, 1).
+      {aiMatrix4x4(0, -1, 0, 5, 1, 0, 0, -2, 0, 0, 1, 1, 0, 0, 0, 1), [](const Vec3& p) { return Vec3{-p[1] + 5, p[0] - 2, p[2] + 1}; }},
+      // Close to the identity: assimp's IsIdentity() would take it for one.
+      {aiMatrix4x4(1.005f, 0, 0, 0.004f, 0, 1, 0, 0, 0, 0, 1, -0.003f, 0, 0, 0, 1),
+       [](const Vec3& p) { return Vec3{1.005 * p[0] + 0.004, p[1], p[2] - 0.003}; }},
+  };
+  for (std::size_t c = 0; c < cases.size(); ++c) {
+    SurfaceMesh moved = blob;
+    for (Vec3& p : moved.vertices) p = cases[c].move(p);
+    for (const Format& format : {Format{"glb2", "glb"}, Format{"collada", "dae"}, Format{"assbin", "assbin"}}) {
+      // assimp's glTF 2 writer leaves out a node's matrix when IsIdentity() says it is one.
+      if (c == 1 && std::string(format.exporterId) == "glb2") continue;
+      SCOPED_TRACE(testing::Message() << "case " << c << ", " << format.exporterId);
+      const fs::path path = file(std::string("moved.") + format.extension);
+      ASSERT_TRUE(exported({blob}, format.exporterId, path, cases[c].transform));
+      EXPECT_TRUE(sameSurface(moved, importMesh(path).mesh, 1e-6));
+    }
+  }
+}
+
+TEST_F(ImportTest, PolygonsAreTriangulated) {
+  // A cube of quads, turning outward.
+  const fs::path cube = file("cube.obj");
+  writeText(cube,
+            "v -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\nv -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\n"
+            "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n");
+  const ImportedMesh got = importMesh(cube);
+  EXPECT_EQ(got.mesh.vertices.size(), 8u);
+  EXPECT_EQ(got.mesh.triangles.size(), 12u);
+  EXPECT_EQ(got.report.facesRead, 6u);
+  double volume = 0;
+  for (const Triangle& t : got.mesh.triangles) {
+    const Vec3 &a = got.mesh.vertices[t[0]], &b = got.mesh.vertices[t[1]], &c = got.mesh.vertices[t[2]];
+    volume += (a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2]) + a[2] * (b[0] * c[1] - b[1] * c[0])) / 6;
+  }
+  EXPECT_DOUBLE_EQ(volume, 8);
+
+  // A hexagonal prism as OFF: two hexagons and six quads.
+  std::ostringstream off;
+  off << "OFF\n12 8 0\n";
+  for (const double z : {-1.0, 1.0})
+    for (int k = 0; k < 6; ++k) off << std::cos(k * std::numbers::pi / 3) << " " << std::sin(k * std::numbers::pi / 3) << " " << z << "\n";
+  off << "6 5 4 3 2 1 0\n6 6 7 8 9 10 11\n";
+  for (int k = 0; k < 6; ++k) off << "4 " << k << " " << (k + 1) % 6 << " " << 6 + (k + 1) % 6 << " " << 6 + k << "\n";
+  const fs::path prism = file("prism.off");
+  writeText(prism, off.str());
+  const ImportedMesh p = importMesh(prism);
+  EXPECT_EQ(p.mesh.vertices.size(), 12u);
+  EXPECT_EQ(p.mesh.triangles.size(), 2 * 4 + 6 * 2u);
+  EXPECT_EQ(p.report.facesRead, 8u);
+}
+
+TEST_F(ImportTest, DegenerateTrianglesAreRemovedAndCounted) {
+  const SurfaceMesh sphere = ellipsoid(1, 1, 1, 2);
+  const fs::path path = file("slivers.obj");
+  // A triangle that repeats a vertex, and one whose corner is a second vertex at the same
+  // place as the first: the weld makes it repeat a vertex too.
+  const Vec3& first = sphere.vertices[0];
+  std::ostringstream extra;
+  extra.precision(9);
+  extra << "v " << float(first[0]) << " " << float(first[1]) << " " << float(first[2]) << "\n"
+        << "f 1 1 2\nf 1 2 " << sphere.vertices.size() + 1 << "\n";
+  writeObj(sphere, path, extra.str());
+  const ImportedMesh got = importMesh(path);
+  EXPECT_EQ(got.report.degenerateRemoved, 2u);
+  EXPECT_EQ(got.report.facesRead, sphere.triangles.size() + 2);
+  EXPECT_TRUE(sameSurface(sphere, got.mesh));
+}
+
+double signedVolumeOf(const SurfaceMesh& m) {
+  double volume = 0;
+  for (const auto& t : m.triangles) {
+    const Vec3 &a = m.vertices[t[0]], &b = m.vertices[t[1]], &c = m.vertices[t[2]];
+    volume += a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) + a[2] * (b[0] * c[1] - b[1] * c[0]);
+  }
+  return volume / 6;
+}
+
+TEST_F(ImportTest, InsideOutFilesAreTurnedOutward) {
+  SurfaceMesh inward = ellipsoid(2, 1, 1, 2);
+  for (auto& t : inward.triangles) std::swap(t[1], t[2]);
+  const fs::path path = file("inward.obj");
+  writeObj(inward, path);
+  const ImportedMesh got = importMesh(path);
+  EXPECT_TRUE(got.report.reoriented);
+  EXPECT_GT(signedVolumeOf(got.mesh), 0);
+  const fs::path outward = file("outward.obj");
+  writeObj(ellipsoid(2, 1, 1, 2), outward);
+  EXPECT_FALSE(importMesh(outward).report.reoriented);
+}
+
+TEST_F(ImportTest, PointsAndLinesAreLeftOut) {
+  const SurfaceMesh sphere = ellipsoid(1, 1, 1, 1);
+  const fs::path path = file("with-lines.obj");
+  writeObj(sphere, path, "v 5 5 5\nl 1 2\nl 3 " + std::to_string(sphere.vertices.size() + 1) + "\np 4\n");
+  const ImportedMesh got = importMesh(path);
+  EXPECT_TRUE(sameSurface(sphere, got.mesh));
+}
+
+// --- Each bad input, its own error ------------------------------------------------------------
+
+TEST_F(ImportTest, OpenSurfaceNamesItsBoundaryEdges) {
+  SurfaceMesh sphere = ellipsoid(1, 1, 1, 2);
+  for (const std::size_t f : {300u, 250u, 170u, 90u, 10u}) sphere.triangles.erase(sphere.triangles.begin() + long(f));
+  std::map<std::pair<unsigned, unsigned>, int> uses;
+  for (const Triangle& t : sphere.triangles)
+    for (int k = 0; k < 3; ++k) ++uses[std::minmax(t[std::size_t(k)], t[std::size_t((k + 1) % 3)])];
+  const auto boundary = std::count_if(uses.begin(), uses.end(), [](const auto& e) { return e.second == 1; });
+  ASSERT_EQ(boundary, 15);  // the five holes share no edge
+  const fs::path path = file("open.ply");
+  ASSERT_TRUE(exported({sphere}, "plyb", path));
+  EXPECT_TRUE(failsWith(path, "open surface: 15 boundary edges"));
+  EXPECT_EQ(closedGenusZeroFault(sphere), "open surface: 15 boundary edges");
+}
+
+TEST_F(ImportTest, ThreeTrianglesOnAnEdgeAreNonManifold) {
+  // Two tetrahedra on one face, the face kept between them: its three edges have three
+  // triangles each.
+  const fs::path path = file("two-cells.obj");
+  writeText(path,
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nv 0 0 -1\n"
+            "f 1 2 4\nf 1 4 3\nf 2 3 4\n"
+            "f 1 5 2\nf 1 3 5\nf 2 5 3\n"
+            "f 1 3 2\n");
+  EXPECT_TRUE(failsWith(path, "3 non-manifold edges"));
+}
+
+TEST_F(ImportTest, SurfacesTouchingAtAVertexAreNonManifold) {
+  const fs::path path = file("bow-tie.obj");
+  writeText(path,
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nv -1 0 0\nv 0 -1 0\nv 0 0 -1\n"
+            "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n"
+            "f 1 5 6\nf 1 7 5\nf 1 6 7\nf 5 7 6\n");
+  EXPECT_TRUE(failsWith(path, "1 non-manifold vertex"));
+}
+
+TEST_F(ImportTest, TwoSpheresInOneFileAreTwoComponents) {
+  const SurfaceMesh a = ellipsoid(1, 1, 1, 2);
+  SurfaceMesh b = ellipsoid(1, 2, 1, 2);
+  for (Vec3& p : b.vertices) p[0] += 3;
+  const fs::path path = file("two-spheres.obj");
+  ASSERT_TRUE(exported({a, b}, "objnomtl", path));
+  EXPECT_TRUE(failsWith(path, "2 connected components"));
+}
+
+// The boundary of a set of unit cubes, outward: each cube face without a cube behind it.
+SurfaceMesh cubesSurface(const std::set<std::array<int, 3>>& cubes) {
+  SurfaceMesh m;
+  std::map<std::array<int, 3>, std::uint32_t> ids;
+  const auto vertex = [&](std::array<int, 3> p) {
+    const auto [it, inserted] = ids.try_emplace(p, std::uint32_t(m.vertices.size()));
+    if (inserted) m.vertices.push_back({double(p[0]), double(p[1]), double(p[2])});
+    return it->second;
+  };
+  for (const auto& cube : cubes) {
+    for (std::size_t a = 0; a < 3; ++a) {
+      for (const int side : {-1, 1}) {
+        std::array<int, 3> behind = cube;
+        behind[a] += side;
+        if (cubes.count(behind)) continue;
+        const std::size_t b = (a + 1) % 3, c = (a + 2) % 3;  // e_b x e_c = e_a
+        std::array<std::uint32_t, 4> q{};
+        const int corners[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+        for (int k = 0; k < 4; ++k) {
+          std::array<int, 3> p = cube;
+          p[a] += side > 0 ? 1 : 0;
+          p[b] += corners[k][0];
+          p[c] += corners[k][1];
+          q[std::size_t(side > 0 ? k : 3 - k)] = vertex(p);
+        }
+        m.triangles.push_back({q[0], q[1], q[2]});
+        m.triangles.push_back({q[0], q[2], q[3]});
+      }
+    }
+  }
+  return m;
+}
+
+// A slab of nx x ny cubes without those at `holes`.
+SurfaceMesh slab(int nx, int ny, const std::set<std::array<int, 3>>& holes) {
+  std::set<std::array<int, 3>> cubes;
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j < ny; ++j)
+      if (!holes.count({i, j, 0})) cubes.insert({i, j, 0});
+  return cubesSurface(cubes);
+}
+
+TEST_F(ImportTest, TorusIsGenusOne) {
+  // A smooth torus...
+  SurfaceMesh torus;
+  const int n = 32, m = 12;
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < m; ++j) {
+      const double u = 2 * std::numbers::pi * i / n, v = 2 * std::numbers::pi * j / m;
+      torus.vertices.push_back({(1 + 0.3 * std::cos(v)) * std::cos(u), (1 + 0.3 * std::cos(v)) * std::sin(u), 0.3 * std::sin(v)});
+    }
+  }
+  const auto at = [&](int i, int j) { return std::uint32_t((i % n) * m + j % m); };
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < m; ++j) {
+      torus.triangles.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
+      torus.triangles.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+    }
+  }
+  const fs::path smooth = file("torus.ply");
+  ASSERT_TRUE(exported({torus}, "plyb", smooth));
+  EXPECT_TRUE(failsWith(smooth, "genus 1"));
+  // ...and a ring of cubes.
+  const fs::path ring = file("ring.obj");
+  writeObj(slab(3, 3, {{1, 1, 0}}), ring);
+  EXPECT_TRUE(failsWith(ring, "genus 1"));
+}
+
+TEST_F(ImportTest, DoubleTorusIsGenusTwo) {
+  const SurfaceMesh pretzel = slab(5, 3, {{1, 1, 0}, {3, 1, 0}});
+  const fs::path path = file("double-torus.stl");
+  ASSERT_TRUE(exported({pretzel}, "stlb", path));
+  EXPECT_TRUE(failsWith(path, "genus 2"));
+  const fs::path triple = file("triple-torus.glb");
+  ASSERT_TRUE(exported({slab(7, 3, {{1, 1, 0}, {3, 1, 0}, {5, 1, 0}})}, "glb2", triple));
+  EXPECT_TRUE(failsWith(triple, "genus 3"));
+  // The cubes themselves, without holes, are fine.
+  const fs::path block = file("block.stl");
+  ASSERT_TRUE(exported({slab(5, 3, {})}, "stlb", block));
+  EXPECT_NO_THROW(importMesh(block));
+}
+
+TEST_F(ImportTest, FewerThanFourVerticesIsNoClosedSurface) {
+  const fs::path path = file("pillow.obj");
+  writeText(path, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 3 2\n");
+  EXPECT_TRUE(failsWith(path, "3 vertices: a closed surface needs at least 4"));
+}
+
+TEST_F(ImportTest, NonFiniteCoordinatesAreCounted) {
+  const SurfaceMesh sphere = ellipsoid(1, 1, 1, 1);
+  std::ostringstream text;
+  for (std::size_t v = 0; v < sphere.vertices.size(); ++v) {
+    if (v == 4) {
+      text << "v nan 0 0\n";
+    } else if (v == 9) {
+      text << "v 0 -inf 0\n";
+    } else {
+      text << "v " << sphere.vertices[v][0] << " " << sphere.vertices[v][1] << " " << sphere.vertices[v][2] << "\n";
+    }
+  }
+  for (const Triangle& t : sphere.triangles) text << "f " << t[0] + 1 << " " << t[1] + 1 << " " << t[2] + 1 << "\n";
+  const fs::path path = file("nan.obj");
+  writeText(path, text.str());
+  EXPECT_TRUE(failsWith(path, "non-finite coordinates at 2 vertices"));
+}
+
+TEST_F(ImportTest, InconsistentOrientationNamesItsEdges) {
+  SurfaceMesh sphere = ellipsoid(1, 1, 1, 2);
+  std::swap(sphere.triangles[17][1], sphere.triangles[17][2]);
+  const fs::path path = file("flipped.ply");
+  ASSERT_TRUE(exported({sphere}, "plyb", path));
+  EXPECT_TRUE(failsWith(path, "inconsistent orientation: 3 edges"));
+}
+
+TEST_F(ImportTest, OnlyDegenerateTrianglesIsAZeroAreaSurface) {
+  const fs::path path = file("needle.obj");
+  writeText(path, "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 3 0 0\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n");
+  EXPECT_TRUE(failsWith(path, "zero-area surface: all 4 triangles are degenerate"));
+}
+
+TEST_F(ImportTest, NoTrianglesIsAnError) {
+  const fs::path path = file("wire.obj");
+  writeText(path, "v 0 0 0\nv 1 0 0\nv 0 1 0\nl 1 2\nl 2 3\np 1\n");
+  EXPECT_TRUE(failsWith(path, "no triangles"));
+}
+
+TEST_F(ImportTest, MissingFileIsNamed) { EXPECT_TRUE(failsWith(file("nowhere.obj"), "no such file")); }
+
+TEST_F(ImportTest, DirectoryIsNotAFile) {
+  fs::create_directories(file("folder.obj"));
+  EXPECT_TRUE(failsWith(file("folder.obj"), "cannot read: not a regular file"));
+}
+
+TEST_F(ImportTest, GarbageCannotBeRead) {
+  std::mt19937 random(7);
+  std::string bytes(4096, '\0');
+  for (char& c : bytes) c = char(random() & 0xff);
+  for (const char* name : {"garbage.bin", "garbage.stl", "garbage.ply", "garbage.off", "garbage.glb", "garbage.dae", "empty.ply"}) {
+    SCOPED_TRACE(name);
+    const fs::path path = file(name);
+    writeText(path, std::string(name) == "empty.ply" ? std::string() : bytes);
+    try {
+      importMesh(path);
+      ADD_FAILURE() << "no error";
+    } catch (const MeshError& e) {
+      const std::string prefix = path.string() + ": cannot read: ";
+      EXPECT_EQ(std::string(e.what()).substr(0, prefix.size()), prefix) << e.what();
+      EXPECT_GT(std::string(e.what()).size(), prefix.size()) << "assimp's reason is missing";
+    }
+  }
+  // The OBJ reader skips what it does not understand: nothing is left of the garbage.
+  const fs::path obj = file("garbage.obj");
+  writeText(obj, bytes);
+  EXPECT_TRUE(failsWith(obj, "no triangles"));
+}
+
+// --- The checks themselves --------------------------------------------------------------------
+
+TEST(Validation, FaultsOfMeshesNoFileGives) {
+  const SurfaceMesh sphere = ellipsoid(1, 1, 1, 1);
+  EXPECT_EQ(closedGenusZeroFault(sphere), std::nullopt);
+  {
+    SurfaceMesh m = sphere;
+    m.triangles[3][1] = 1000;
+    m.triangles[5][2] = 42;
+    EXPECT_EQ(closedGenusZeroFault(m), "vertex index out of range (42 vertices) in 2 triangles");
+  }
+  {
+    SurfaceMesh m = sphere;
+    m.triangles[3][1] = m.triangles[3][0];
+    EXPECT_EQ(closedGenusZeroFault(m), "1 triangle repeats a vertex");
+  }
+  {
+    SurfaceMesh m = sphere;
+    m.vertices.push_back({0, 0, 0});
+    EXPECT_EQ(closedGenusZeroFault(m), "1 vertex in no triangle");
+  }
+  {
+    SurfaceMesh m = sphere;
+    for (Vec3& p : m.vertices) p = {1, 2, 3};
+    EXPECT_EQ(closedGenusZeroFault(m), "zero-area surface");
+  }
+  {
+    SurfaceMesh m = sphere;
+    m.vertices[0][1] = std::numeric_limits<double>::infinity();
+    m.triangles[0][0] = 99;  // the first fault in the order wins
+    EXPECT_EQ(closedGenusZeroFault(m), "non-finite coordinates at 1 vertex");
+  }
+  EXPECT_EQ(closedGenusZeroFault(SurfaceMesh{}), "0 vertices: a closed surface needs at least 4");
+}
+
+TEST(Validation, RemovingDegenerateTrianglesCompactsVertices) {
+  // A tetrahedron, a collinear triangle on a vertex of its own, and one repeating a vertex.
+  SurfaceMesh m;
+  m.vertices = {{0, 0, 0}, {9, 9, 9}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {2, 0, 0}};
+  m.triangles = {{0, 3, 2}, {0, 2, 4}, {0, 5, 2}, {0, 4, 3}, {2, 3, 4}, {2, 2, 3}};
+  EXPECT_EQ(removeDegenerateTriangles(m), 2u);
+  const std::vector<Vec3> vertices{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  const std::vector<Triangle> triangles{{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+  EXPECT_EQ(m.vertices, vertices);  // the unused (9, 9, 9) goes too, order kept
+  EXPECT_EQ(m.triangles, triangles);
+  EXPECT_EQ(closedGenusZeroFault(m), std::nullopt);
+  EXPECT_EQ(removeDegenerateTriangles(m), 0u);
+}
+
+// --- Size -------------------------------------------------------------------------------------
+
+TEST_F(ImportTest, TwoHundredThousandFacesImportAndValidateQuickly) {
+  const SurfaceMesh big = uneven(starBlob(0.5, 6), 0.3);
+  ASSERT_GE(big.triangles.size(), 200000u);
+  RecordProperty("faces", std::to_string(big.triangles.size()));
+  const auto seconds = [](auto start) { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+
+  auto start = std::chrono::steady_clock::now();
+  EXPECT_EQ(closedGenusZeroFault(big), std::nullopt);
+  RecordProperty("validate_seconds", std::to_string(seconds(start)));
+
+  for (const Format& format : {Format{"plyb", "ply"}, Format{"stlb", "stl"}}) {
+    SCOPED_TRACE(format.exporterId);
+    const fs::path path = file(std::string("big.") + format.extension);
+    ASSERT_TRUE(exported({big}, format.exporterId, path));
+    start = std::chrono::steady_clock::now();
+    const ImportedMesh got = importMesh(path);
+    const double elapsed = seconds(start);
+    RecordProperty(std::string("import_seconds_") + format.exporterId, std::to_string(elapsed));
+    std::printf("%zu faces from %s: imported and validated in %.3f s\n", got.mesh.triangles.size(), format.exporterId, elapsed);
+    EXPECT_EQ(got.mesh.triangles.size(), big.triangles.size());
+    EXPECT_EQ(got.mesh.vertices.size(), big.vertices.size());
+  }
+  rusage usage{};
+  ::getrusage(RUSAGE_SELF, &usage);
+  RecordProperty("peak_resident_mib", std::to_string(usage.ru_maxrss / 1024));
+  EXPECT_LT(usage.ru_maxrss / 1024, 2048) << "the issue allows 2 GB for a 200K-face input";
+}
+
+}  // namespace
+}  // namespace membrane::remesh

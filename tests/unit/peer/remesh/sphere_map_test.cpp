@@ -1,0 +1,108 @@
+// Mesh to sphere: one-to-one maps of closed genus-0 meshes, by projection, relaxation or the
+// Tutte fallback.
+#include "membrane/remesh/sphere_map.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "membrane/remesh/import.hpp"
+#include "membrane/remesh/shapes.hpp"
+
+namespace membrane::remesh {
+
+using namespace geometry;
+
+namespace {
+
+void expectOneToOne(const SurfaceMesh& mesh, const SphereMap& map) {
+  ASSERT_EQ(map.points.size(), mesh.vertices.size());
+  EXPECT_EQ(map.foldedTriangles, 0u);
+  EXPECT_EQ(countFolded(mesh.triangles, map.points), 0u);
+  for (const Vec3& p : map.points) ASSERT_NEAR(p[0] * p[0] + p[1] * p[1] + p[2] * p[2], 1.0, 1e-12);
+  // No folds and every triangle positive: the spherical areas add up to the whole sphere
+  // exactly once, so the map covers it one to one.
+  double total = 0;
+  for (const auto& t : mesh.triangles) {
+    const Vec3 &a = map.points[t[0]], &b = map.points[t[1]], &c = map.points[t[2]];
+    const double d = a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) + a[2] * (b[0] * c[1] - b[1] * c[0]);
+    total += 2 * std::atan2(d, 1 + (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) + (b[0] * c[0] + b[1] * c[1] + b[2] * c[2]) +
+                                   (c[0] * a[0] + c[1] * a[1] + c[2] * a[2]));
+  }
+  EXPECT_NEAR(total, 4 * M_PI, 1e-6);
+}
+
+TEST(SphereMap, ConvexShapesNeedOnlyProjection) {
+  const SurfaceMesh e = ellipsoid(10, 1, 1, 4);
+  const SphereMap map = mapToSphere(e);
+  EXPECT_EQ(map.path, SphereMapPath::Projection);
+  expectOneToOne(e, map);
+}
+
+TEST(SphereMap, StarShapedBlobWithDeepConcavities) {
+  const SurfaceMesh blob = starBlob(0.5, 4, 7);
+  const SphereMap map = mapToSphere(blob);
+  expectOneToOne(blob, map);
+  std::printf("blob: path %s after %d sweeps\n", std::string(toString(map.path)).c_str(), map.sweeps);
+}
+
+TEST(SphereMap, RelaxationUntanglesALocalFold) {
+  // One vertex of a sphere dragged sideways past its ring: seen from the centre the surface
+  // folds over there, and the paper's relaxation puts it back among its neighbours.
+  SurfaceMesh mesh = ellipsoid(1, 1, 1, 3);
+  Vec3& v = mesh.vertices[0];
+  const Vec3 side = std::abs(v[2]) < 0.9 ? Vec3{-v[1], v[0], 0} : Vec3{0, -v[2], v[1]};
+  const double s = 0.25 / std::sqrt(side[0] * side[0] + side[1] * side[1] + side[2] * side[2]);
+  for (int k = 0; k < 3; ++k) v[std::size_t(k)] += s * side[std::size_t(k)];
+  std::vector<Vec3> projected = mesh.vertices;  // centred at the origin already
+  for (Vec3& p : projected) {
+    const double l = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+    for (double& x : p) x /= l;
+  }
+  ASSERT_GT(countFolded(mesh.triangles, projected), 0u) << "the drag must fold the projection";
+  const SphereMap map = mapToSphere(mesh);
+  EXPECT_EQ(map.path, SphereMapPath::Relaxation);
+  EXPECT_GE(map.sweeps, 1);
+  expectOneToOne(mesh, map);
+}
+
+TEST(SphereMap, ShapesThatAreNotStarShapedStillMapOneToOne) {
+  const SurfaceMesh tube = bentTube(48, 16);
+  ASSERT_FALSE(closedGenusZeroFault(tube).has_value());
+  const SphereMap map = mapToSphere(tube);
+  EXPECT_NE(map.path, SphereMapPath::Projection) << "the C shape should fold under central projection";
+  expectOneToOne(tube, map);
+  std::printf("bent tube: path %s after %d sweeps\n", std::string(toString(map.path)).c_str(), map.sweeps);
+}
+
+TEST(SphereMap, TutteFallbackAloneIsOneToOne) {
+  // No relaxation allowed: the fallback must do it on its own, for every shape.
+  SphereMapOptions options;
+  options.maxRelaxationSweeps = 0;
+  for (const SurfaceMesh& mesh : {bentTube(40, 12), uneven(starBlob(0.5, 3, 3), 0.3, 5), uneven(ellipsoid(4, 1, 0.5, 3), 0.3, 9)}) {
+    const SphereMap map = mapToSphere(mesh, options);
+    if (map.path == SphereMapPath::Projection) continue;
+    EXPECT_EQ(map.path, SphereMapPath::Tutte);
+    expectOneToOne(mesh, map);
+  }
+}
+
+TEST(SphereMap, UnevenTriangulationOfANonStarShape) {
+  // Slivers next to the cut make the stereographic lift fold; the fallback must still end
+  // one to one (other cap sizes and cut vertices, local repair).
+  const SurfaceMesh mesh = uneven(bentTube(48, 30), 0.3, 1);
+  const SphereMap map = mapToSphere(mesh);
+  EXPECT_EQ(map.path, SphereMapPath::Tutte);
+  expectOneToOne(mesh, map);
+}
+
+TEST(SphereMap, UnevenTriangulations) {
+  for (const std::uint32_t seed : {1u, 2u, 3u}) {
+    const SurfaceMesh mesh = uneven(starBlob(0.3, 3, seed), 0.4, seed);
+    const SphereMap map = mapToSphere(mesh);
+    expectOneToOne(mesh, map);
+  }
+}
+
+}  // namespace
+}  // namespace membrane::remesh
