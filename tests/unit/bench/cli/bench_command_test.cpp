@@ -5,27 +5,19 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include <sstream>
 #include <string>
 #include <vector>
 
+#include "command_run.hpp"
 #include "membrane/cli/exit_status.hpp"
 
 namespace membrane::bench_cli {
 namespace {
 
-struct BenchRun {
-  int status;
-  std::string out, err;
-};
+using BenchRun = test_support::CommandRun;
 
 BenchRun run(std::vector<std::string> args) {
-  args.insert(args.begin(), "membrane-bench");
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  std::ostringstream out, err;
-  const int status = runBenchCommand(int(argv.size()), argv.data(), out, err);
-  return {status, out.str(), err.str()};
+  return test_support::runCommand(runBenchCommand, "membrane-bench", std::move(args));
 }
 
 TEST(BenchCommand, HelpListsEveryBenchmark) {
