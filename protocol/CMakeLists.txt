@@ -11,5 +11,6 @@ membrane_library(protocol
     src/poke.cpp
     src/scene.cpp
     src/partition.cpp
+    src/endpoint.cpp
   PUBLIC_DEPS nlohmann_json::nlohmann_json
   PRIVATE_DEPS ZLIB::ZLIB)

@@ -23,41 +23,47 @@ std::string notAFace(const std::string& face, int level) {
          std::to_string(faceCount(level) - 1) + ")";
 }
 
-}  // namespace
-
-std::optional<std::string> validate(const Poke& poke, std::string_view where) {
+/// The first fault of a poke as a FieldError (the path under `where` as data); nullopt if valid.
+std::optional<json_fields::FieldError> firstFault(const Poke& poke, std::string_view where) {
   const std::string w(where);
   if (poke.level < kMinLevel || poke.level > kMaxLevel) {
-    return w + ".level: " + std::to_string(poke.level) + " is not a grid level (" + std::to_string(kMinLevel) +
-           ".." + std::to_string(kMaxLevel) + ")";
+    return json_fields::FieldError(w + ".level", std::to_string(poke.level) + " is not a grid level (" +
+                                                     std::to_string(kMinLevel) + ".." + std::to_string(kMaxLevel) + ")");
   }
   if (std::uint64_t(poke.face) >= faceCount(poke.level)) {
-    return w + ".face: " + notAFace(std::to_string(poke.face), poke.level);
+    return json_fields::FieldError(w + ".face", notAFace(std::to_string(poke.face), poke.level));
   }
   double sum = 0;
   for (std::size_t i = 0; i < poke.barycentric.size(); ++i) {
     const double weight = poke.barycentric[i];
-    const std::string field = w + ".barycentric[" + std::to_string(i) + "]: ";
-    if (!std::isfinite(weight)) return field + formatNumber(weight) + " is not finite";
-    if (weight < 0) return field + formatNumber(weight) + " is negative (weights are >= 0)";
+    const std::string field = w + ".barycentric[" + std::to_string(i) + "]";
+    if (!std::isfinite(weight)) return json_fields::FieldError(field, formatNumber(weight) + " is not finite");
+    if (weight < 0) return json_fields::FieldError(field, formatNumber(weight) + " is negative (weights are >= 0)");
     sum += weight;
   }
   if (!(std::fabs(sum - 1) <= kBarycentricTolerance)) {
-    return w + ".barycentric: weights sum to " + formatNumber(sum) + ", not 1 (within " +
-           formatNumber(kBarycentricTolerance) + ")";
+    return json_fields::FieldError(w + ".barycentric", "weights sum to " + formatNumber(sum) + ", not 1 (within " +
+                                                           formatNumber(kBarycentricTolerance) + ")");
   }
   if (!std::isfinite(poke.forceNewtons)) {
-    return w + ".force_n: " + formatNumber(poke.forceNewtons) + " is not finite";
+    return json_fields::FieldError(w + ".force_n", formatNumber(poke.forceNewtons) + " is not finite");
   }
   if (!std::isfinite(poke.radius) || poke.radius < 0) {
-    return w + ".radius_m: must be finite and >= 0, got " + formatNumber(poke.radius);
+    return json_fields::FieldError(w + ".radius_m", "must be finite and >= 0, got " + formatNumber(poke.radius));
   }
   if (!std::isfinite(poke.onsetSeconds) || poke.onsetSeconds < 0) {
-    return w + ".onset_s: must be finite and >= 0, got " + formatNumber(poke.onsetSeconds);
+    return json_fields::FieldError(w + ".onset_s", "must be finite and >= 0, got " + formatNumber(poke.onsetSeconds));
   }
   if (!std::isfinite(poke.durationSeconds) || !(poke.durationSeconds > 0)) {
-    return w + ".duration_s: must be finite and > 0, got " + formatNumber(poke.durationSeconds);
+    return json_fields::FieldError(w + ".duration_s", "must be finite and > 0, got " + formatNumber(poke.durationSeconds));
   }
+  return std::nullopt;
+}
+
+}  // namespace
+
+std::optional<std::string> validate(const Poke& poke, std::string_view where) {
+  if (std::optional<json_fields::FieldError> fault = firstFault(poke, where)) return std::string(fault->what());
   return std::nullopt;
 }
 
@@ -104,7 +110,7 @@ Poke pokeFromJson(const nlohmann::json& json, std::string_view where) {
   }
   poke.durationSeconds = json_fields::readNumber(object.required("duration_s"), object.pathOf("duration_s"));
   object.finish();
-  if (std::optional<std::string> error = validate(poke, where)) throw std::invalid_argument(*error);
+  if (std::optional<json_fields::FieldError> fault = firstFault(poke, where)) throw *fault;
   return poke;
 }
 

@@ -47,11 +47,11 @@ SceneGeometry parseGeometry(const json& value, const std::string& path) {
   readOptional(object, "sphere_base_level", geometry.sphereBaseLevel, readLevel);
   object.finish();
   if (geometry.sphereBaseLevel && !geometry.isSphere()) {
-    throw SceneError(object.pathOf("sphere_base_level") + ": only for the source \"sphere\", not \"" + geometry.source + "\"");
+    json_fields::fieldError(object.pathOf("sphere_base_level"), "only for the source \"sphere\", not \"" + geometry.source + "\"");
   }
   if (geometry.sphereBaseLevel && *geometry.sphereBaseLevel > geometry.level) {
-    throw SceneError(object.pathOf("sphere_base_level") + ": " + std::to_string(*geometry.sphereBaseLevel) +
-                     " is above geometry.level (" + std::to_string(geometry.level) + ")");
+    json_fields::fieldError(object.pathOf("sphere_base_level"), std::to_string(*geometry.sphereBaseLevel) +
+                                                                    " is above geometry.level (" + std::to_string(geometry.level) + ")");
   }
   return geometry;
 }
@@ -109,8 +109,8 @@ IntegratorSettings parseIntegrator(const json& value, const std::string& path) {
   });
   object.finish();
   if (integrator.minStep > integrator.maxStep) {
-    throw SceneError(object.pathOf("min_step") + ": " + json_fields::formatNumber(integrator.minStep) + " s is above max_step (" +
-                     json_fields::formatNumber(integrator.maxStep) + " s)");
+    json_fields::fieldError(object.pathOf("min_step"), json_fields::formatNumber(integrator.minStep) + " s is above max_step (" +
+                                                           json_fields::formatNumber(integrator.maxStep) + " s)");
   }
   return integrator;
 }
@@ -173,10 +173,8 @@ std::string_view toString(PeerRole role) { return kRoleNames.at(std::size_t(role
 Scene parseScene(const nlohmann::json& json) {
   try {
     return parse(json);
-  } catch (const SceneError&) {
-    throw;
-  } catch (const std::invalid_argument& error) {
-    throw SceneError(error.what());
+  } catch (const json_fields::FieldError& fault) {
+    throw SceneError(fault);
   }
 }
 
@@ -197,8 +195,8 @@ Scene loadScene(const std::filesystem::path& path) {
   }
   try {
     return parseScene(document);
-  } catch (const SceneError& error) {
-    throw SceneError(path.string() + ": " + error.what());
+  } catch (const SceneError& fault) {
+    throw SceneError(path, fault);
   }
 }
 

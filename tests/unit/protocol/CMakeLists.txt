@@ -4,7 +4,7 @@ membrane_test(protocol_grid_test
   LABELS unit)
 
 membrane_test(protocol_vocabulary_test
-  SOURCES mgrid_test.cpp poke_test.cpp scene_test.cpp partition_test.cpp
+  SOURCES mgrid_test.cpp poke_test.cpp scene_test.cpp partition_test.cpp endpoint_test.cpp
   LIBS membrane::protocol
   LABELS unit)
 

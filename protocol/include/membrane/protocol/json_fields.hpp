@@ -1,7 +1,8 @@
 #pragma once
-// Shared by protocol/ and the coordinator's request checks: reading JSON objects field by field with errors that name the field's
-// path ("scene.material.tension: must be a number > 0, got -1"). Every error is a
-// std::invalid_argument whose message starts with "<path>: ".
+// Shared by protocol/ and the coordinator's request checks: reading JSON objects field by field
+// with errors that name the field's path ("scene.material.tension: must be a number > 0, got -1").
+// Every error is a FieldError: the path travels as data (the API reports it as its own field),
+// and what() reads "<path>: <problem>" for messages to users.
 
 #include <charconv>
 #include <cmath>
@@ -19,8 +20,29 @@ namespace membrane::protocol::json_fields {
 
 using nlohmann::json;
 
+/// A field's fault. A std::invalid_argument (the caller's mistake), so code that only reports
+/// it needs no more than what().
+class FieldError : public std::invalid_argument {
+ public:
+  FieldError(const std::string& path, const std::string& problem) : FieldError(path + ": " + problem, path, problem) {}
+
+  /// "scene.material.tension", "body.peers[2]", "poke"; the root is whatever the reader was given.
+  const std::string& path() const noexcept { return path_; }
+  /// The message without the path: "must be a number > 0, got -1".
+  const std::string& problem() const noexcept { return problem_; }
+
+ protected:
+  /// A subclass that says more in what() (SceneError: the file's name first).
+  FieldError(const std::string& message, std::string path, std::string problem)
+      : std::invalid_argument(message), path_(std::move(path)), problem_(std::move(problem)) {}
+
+ private:
+  std::string path_;
+  std::string problem_;
+};
+
 [[noreturn]] inline void fieldError(std::string_view path, std::string_view what) {
-  throw std::invalid_argument(std::string(path) + ": " + std::string(what));
+  throw FieldError(std::string(path), std::string(what));
 }
 
 /// Shortest text that reads back as the same double.
@@ -155,7 +177,7 @@ class ObjectReader {
     return *value;
   }
 
-  /// std::invalid_argument "<path>.<key>: unknown field" for the first field not asked for.
+  /// FieldError "<path>.<key>: unknown field" for the first field not asked for.
   void finish() const {
     for (const auto& [key, value] : object_.items()) {
       bool known = false;

@@ -43,8 +43,9 @@ std::optional<std::string> validate(const Poke& poke, std::string_view where = "
 
 nlohmann::json toJson(const Poke& poke);
 
-/// Parses and validates; std::invalid_argument naming the field path under `where` for a value
-/// that is not an object, a missing or unknown field, a wrong JSON type or an invalid value.
+/// Parses and validates; json_fields::FieldError (a std::invalid_argument) with the field path
+/// under `where` for a value that is not an object, a missing or unknown field, a wrong JSON type
+/// or an invalid value.
 Poke pokeFromJson(const nlohmann::json& json, std::string_view where = "poke");
 
 }  // namespace membrane::protocol

@@ -25,15 +25,19 @@
 #include <nlohmann/json.hpp>
 
 #include "membrane/protocol/corner_rule.hpp"
+#include "membrane/protocol/json_fields.hpp"
 #include "membrane/protocol/poke.hpp"
 
 namespace membrane::protocol {
 
-/// A scene file's fault. The message starts with the field path ("scene.material.tension: ...");
-/// loadScene puts the file's path before it.
-class SceneError : public std::invalid_argument {
+/// A scene's fault: the field path as data (path(), "scene.material.tension") and what() starting
+/// with it ("scene.material.tension: ..."); loadScene puts the file's path before it in what().
+class SceneError : public json_fields::FieldError {
  public:
-  using std::invalid_argument::invalid_argument;
+  explicit SceneError(const json_fields::FieldError& fault) : FieldError(fault.path(), fault.problem()) {}
+  /// The same fault in a file: what() is "<file>: <path>: <problem>".
+  SceneError(const std::filesystem::path& file, const json_fields::FieldError& fault)
+      : FieldError(file.string() + ": " + fault.what(), fault.path(), fault.problem()) {}
 };
 
 enum class IntegratorMethod { Rkf45, Rkf54, Dopri5, Rk4, SymplecticEuler, ImplicitEuler, ImplicitTrapezoid, ImplicitBdf2, Auto };
