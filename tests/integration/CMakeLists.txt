@@ -1,3 +1,13 @@
+# The coordinator over real sockets on loopback with a Beast client (GoogleTest).
+membrane_test(coordinator_e2e_test
+  SOURCES coordinator_e2e_test.cpp
+  LIBS membrane::http membrane::planner
+  LABELS integration)
+# GCC 12 at -O2 under ASan reports Beast's response parser's boost::optional<std::uint64_t>
+# (content length) as maybe-uninitialized inside /usr/include (a false positive the
+# system-header rule misses after inlining); only the test clients parse responses.
+target_compile_options(coordinator_e2e_test PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
+
 # Integration tests run the real programs. The main job, small: membrane-peer sphere writes a
 # binary PLY that an independent reader (python, no assimp) checks as a viewer would.
 add_test(NAME integration.sphere_ply
