@@ -1,7 +1,12 @@
-# The coordinator over real sockets on loopback with a Beast client (GoogleTest).
+# The coordinator over real sockets on loopback with a Beast client (GoogleTest), and server/http's
+# stop with a connection still busy at its deadline (.ci/test runs it under ASan as well).
 membrane_test(coordinator_e2e_test
   SOURCES coordinator_e2e_test.cpp
   LIBS membrane::http membrane::planner
+  LABELS integration)
+membrane_test(server_stop_test
+  SOURCES server_stop_test.cpp
+  LIBS membrane::http
   LABELS integration)
 # GCC 12 at -O2 under ASan reports Beast's response parser's boost::optional<std::uint64_t>
 # (content length) as maybe-uninitialized inside /usr/include (a false positive the

@@ -3,11 +3,11 @@
 #include <array>
 #include <deque>
 #include <iostream>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <stdexcept>
 #include <thread>
-#include <unordered_map>
 #include <vector>
 
 #include <boost/asio/bind_executor.hpp>
@@ -177,7 +177,10 @@ class WebSocketSession : public api::EventSink, public std::enable_shared_from_t
 
 class HttpSession;
 
-/// The open HTTP connections, so that a stop can close the idle ones.
+/// The open HTTP connections, so that a stop can close the idle ones. A std::map rather than an
+/// unordered one: a std::map's lookups after its destructor read its freed nodes, so ASan reports
+/// a connection deregistering from a destroyed registry (server_stop_test guards Server::Impl's
+/// member order with it); an emptied unordered_map reads nothing and the fault goes unseen.
 class Registry {
  public:
   void add(HttpSession* key, std::weak_ptr<HttpSession> session) {
@@ -199,7 +202,7 @@ class Registry {
 
  private:
   std::mutex mutex_;
-  std::unordered_map<HttpSession*, std::weak_ptr<HttpSession>> sessions_;
+  std::map<HttpSession*, std::weak_ptr<HttpSession>> sessions_;
 };
 
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
@@ -419,7 +422,7 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
         self->signals.cancel(ec);
         self->expiry.cancel();
         self->acceptPause.cancel();
-        self->waitForConnections(Clock::now() + std::chrono::seconds(5));
+        self->waitForConnections(Clock::now() + self->options.stopDeadline);
       });
       coordinator.beginShutdown();
       for (const auto& session : registry.all()) session->shutdown();

@@ -5,7 +5,9 @@
 //
 // Graceful stop (stop(), SIGINT, SIGTERM): the listener closes, WebSockets are closed with
 // "going away" (peers are not dropped: they reconnect to the next coordinator), idle keep-alive
-// connections close, requests in flight finish and their responses go out, then run() returns.
+// connections close, requests in flight finish and their responses go out, then run() returns;
+// at options.stopDeadline whatever is still busy (a client that sends slowly or never reads) is
+// dropped and run() returns anyway.
 
 #include <chrono>
 #include <cstdint>
@@ -24,6 +26,7 @@ struct ServerOptions {
   int threads = 1;  // the coordinator's state has one lock; on 2 cores a second thread costs more than it gives
   std::chrono::milliseconds readTimeout{30000};    // a request's header and body, and keep-alive idleness
   std::chrono::milliseconds expiryInterval{100};   // how often silent peers are dropped and heartbeats written
+  std::chrono::milliseconds stopDeadline{5000};    // how long a stop waits for requests in flight, then drops them
   std::size_t webSocketQueueLimit = 256;           // messages queued for one slow client
   bool handleSignals = true;                       // SIGINT and SIGTERM stop the server
 };
