@@ -358,14 +358,18 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
 
   api::Coordinator& coordinator;
   ServerOptions options;
+  // IMPORTANT: what the connections refer to is declared before `io`, so it is destroyed after
+  // it. A stop that reaches its deadline calls io.stop() with connections still busy; their
+  // handlers stay in `io` until `io` is destroyed, and destroying them destroys the connections,
+  // whose destructors remove themselves from `registry`.
+  Registry registry;
+  std::atomic<bool> stopping{false};
   asio::io_context io;
   tcp::acceptor acceptor;
   asio::signal_set signals;
   asio::steady_timer expiry;
   asio::steady_timer deadline;  // polls for the last connection during a stop
   asio::steady_timer acceptPause;
-  Registry registry;
-  std::atomic<bool> stopping{false};
   std::once_flag stopOnce;
 
   void doAccept() {
