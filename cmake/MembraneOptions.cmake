@@ -2,7 +2,7 @@
 # Flags live on targets (membrane_options below), never in CMAKE_CXX_FLAGS.
 
 option(MEMBRANE_BUILD_TESTS "Build the tests" ON)
-option(MEMBRANE_WITH_BENCH "Build the benchmarks and the peer libraries they compare with (OpenMesh)" ON)
+option(MEMBRANE_WITH_BENCH "Build membrane-bench and the peer libraries it compares with (OpenMesh, Boost.Odeint, METIS)" ON)
 option(MEMBRANE_WITH_RENDER "Build off-screen rendering (OSMesa): the raster lookup, later frames for observers" ON)
 option(MEMBRANE_WARNINGS_AS_ERRORS "Treat compiler warnings as errors (CI presets)" OFF)
 option(MEMBRANE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
