@@ -1,5 +1,7 @@
-# server/api: the coordinator's state and request handling (no sockets). The OpenAPI document
-# is compiled in, so GET /api/v1/openapi.yaml serves exactly the file the tests check against.
+# server/api: the coordinator's state and request handling (no sockets): the state, the route
+# table and one file of handlers per resource (include/membrane/api/coordinator.hpp says which
+# file holds what). The OpenAPI document is compiled in, so GET /api/v1/openapi.yaml serves
+# exactly the file the tests check against.
 find_package(Boost 1.74 REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(PkgConfig REQUIRED)
@@ -14,7 +16,12 @@ add_custom_command(
   COMMENT "Embedding openapi.yaml")
 
 membrane_library(api
-  SOURCES src/coordinator.cpp src/request_target.cpp src/static_files.cpp src/tokens.cpp ${openapi_cpp}
+  SOURCES
+    src/coordinator.cpp src/websockets.cpp src/state.cpp src/auth.cpp src/views.cpp src/request_fields.cpp
+    src/responses.cpp src/route_table.cpp
+    src/sessions_routes.cpp src/geometry_routes.cpp src/peers_routes.cpp src/partition_routes.cpp
+    src/pokes_routes.cpp src/events_routes.cpp src/metrics_routes.cpp src/static_routes.cpp
+    src/request_target.cpp src/tokens.cpp ${openapi_cpp}
   PUBLIC_DEPS membrane::protocol Boost::headers
   PRIVATE_DEPS membrane::planner membrane::store nlohmann_json::nlohmann_json PkgConfig::SODIUM)
 # Beast's string_view is std::string_view, as everywhere else in membrane (Beast's own switch).

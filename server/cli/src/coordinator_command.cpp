@@ -2,6 +2,7 @@
 
 #include <exception>
 #include <filesystem>
+#include <optional>
 #include <ostream>
 #include <string>
 
@@ -9,35 +10,15 @@
 
 #include "membrane/api/coordinator.hpp"
 #include "membrane/http/server.hpp"
-#ifdef MEMBRANE_WITH_BENCH
-#include "membrane/bench/partition_bench.hpp"
-#endif
+#include "membrane/protocol/endpoint.hpp"
 
 namespace membrane::coordinator_cli {
 
 namespace {
 
-struct ListenAddress {
-  std::string host;
-  std::uint16_t port = 0;
-};
-
-/// "127.0.0.1:8080" or "[::1]:8080"; the address itself is checked when the server binds it.
-std::optional<ListenAddress> parseListen(const std::string& text) {
-  const auto colon = text.rfind(':');
-  if (colon == std::string::npos || colon + 1 >= text.size()) return std::nullopt;
-  std::string host = text.substr(0, colon);
-  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
-  const std::string port = text.substr(colon + 1);
-  if (host.empty() || port.size() > 5 || port.find_first_not_of("0123456789") != std::string::npos) return std::nullopt;
-  const unsigned long value = std::stoul(port);
-  if (value > 65535) return std::nullopt;
-  return ListenAddress{host, std::uint16_t(value)};
-}
-
 int serve(const std::string& listen, const std::filesystem::path& data, const std::optional<std::filesystem::path>& webui,
           int threads, std::ostream& out, std::ostream& err) {
-  const auto address = parseListen(listen);
+  const std::optional<protocol::Endpoint> address = protocol::parseEndpoint(listen);
   if (!address) {
     err << "membrane-coordinator: --listen: expected HOST:PORT (e.g. 127.0.0.1:8080 or [::1]:8080), got \"" << listen << "\"\n";
     return 2;
@@ -49,7 +30,7 @@ int serve(const std::string& listen, const std::filesystem::path& data, const st
   try {
     api::Coordinator coordinator({data, webui});
     http::ServerOptions options;
-    options.address = address->host;
+    options.address = address->address;
     options.port = address->port;
     options.threads = threads;
     http::Server server(coordinator, options);
@@ -82,28 +63,12 @@ int runCoordinatorCommand(int argc, char** argv, std::ostream& out, std::ostream
   app.add_option("--webui", webui, "directory of the web UI's static files, served outside /api")->check(CLI::ExistingDirectory);
   app.add_option("--threads", threads,
                  "I/O threads (requests are served under one lock: more threads only help with many slow clients)")->check(CLI::Range(1, 64))->capture_default_str();
-  app.require_subcommand(0, 1);
-
-#ifdef MEMBRANE_WITH_BENCH
-  CLI::App* bench = app.add_subcommand("bench", "benchmarks, as JSON lines");
-  bench->require_subcommand(1);
-  CLI::App* partition = bench->add_subcommand("partition", "the partition planner against METIS on the same tile graph");
-  bench::PartitionBenchOptions benchOptions;
-  bool json = false;
-  partition->add_flag("--json", json, "JSON lines on stdout (the default; the flag is accepted for scripts)");
-  partition->add_flag("--quick", benchOptions.quick, "levels 6 and 7 only, fewer repeats (for tests)");
-  partition->add_option("--levels", benchOptions.levels, "grid levels")->delimiter(',')->check(CLI::Range(4, 11));
-  partition->add_option("--actors", benchOptions.actors, "actor counts")->delimiter(',')->check(CLI::Range(1, 64));
-#endif
 
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {
     return app.exit(error, out, err) == 0 ? 0 : 2;
   }
-#ifdef MEMBRANE_WITH_BENCH
-  if (partition->parsed()) return bench::runPartitionBench(benchOptions, out, err);
-#endif
   if (data.empty()) {
     err << "membrane-coordinator: --data DIR is required to serve (where the sessions are kept)\n";
     return 2;

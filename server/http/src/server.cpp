@@ -8,6 +8,7 @@
 #include <optional>
 #include <stdexcept>
 #include <thread>
+#include <variant>
 #include <vector>
 
 #include <boost/asio/bind_executor.hpp>
@@ -241,7 +242,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     parser_->header_limit(api::kMaxHeaderBytes);
     // The route's own limit is applied once the target is known (onHeader); this one only
     // keeps the header parser from refusing a large geometry upload before that.
-    parser_->body_limit(api::kMaxGeometryBytes);
+    parser_->body_limit(api::maxBodyLimit());
     stream_.expires_after(options_.readTimeout);
     bhttp::async_read_header(stream_, buffer_, *parser_,
                              beast::bind_front_handler(&HttpSession::onHeader, shared_from_this()));
@@ -252,7 +253,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     if (ec == bhttp::error::end_of_stream) return closeAfterWrite();
     if (ec == bhttp::error::body_limit) {
       return reply(api::errorResponse(413, "payload_too_large", "the body is over the limit of " +
-                                                                    std::to_string(api::kMaxGeometryBytes) + " bytes",
+                                                                    std::to_string(api::maxBodyLimit()) + " bytes",
                                       {}, 11, false));
     }
     if (ec == bhttp::error::header_limit) {
@@ -303,18 +304,22 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       }
       return reply(std::move(std::get<api::Response>(decision)));
     }
-    reply(coordinator_.handle(request));
+    std::visit([this](auto&& response) { reply(std::move(response)); }, coordinator_.handle(request));
   }
 
-  void reply(api::Response response) {
+  /// A response in memory (api::Response) or a static file streamed from disk (api::FileResponse).
+  template <class Body>
+  void reply(bhttp::response<Body> response) {
     if (stopping_) response.keep_alive(false);
-    response_ = std::make_shared<api::Response>(std::move(response));
+    auto message = std::make_shared<bhttp::response<Body>>(std::move(response));
+    keepAlive_ = message->keep_alive();
+    response_ = message;  // kept until its write completes, whatever its body type
     stream_.expires_after(options_.readTimeout);
-    bhttp::async_write(stream_, *response_, beast::bind_front_handler(&HttpSession::onWrite, shared_from_this()));
+    bhttp::async_write(stream_, *message, beast::bind_front_handler(&HttpSession::onWrite, shared_from_this()));
   }
 
   void onWrite(beast::error_code ec, std::size_t) {
-    const bool keepAlive = response_ && response_->keep_alive();
+    const bool keepAlive = response_ && keepAlive_;
     response_.reset();
     if (ec) return fail(ec, "write");
     if (!keepAlive) return closeAfterWrite();
@@ -344,7 +349,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   std::atomic<bool>& stopping_;
   beast::flat_buffer buffer_;
   std::optional<bhttp::request_parser<bhttp::string_body>> parser_;
-  std::shared_ptr<api::Response> response_;
+  std::shared_ptr<void> response_;
+  bool keepAlive_ = false;
   std::array<char, 4096> discard_{};
   bool busy_ = false;
 };

@@ -3,9 +3,22 @@
 // "Servers": a pure handle(request) -> response that tests call directly). server/http owns the
 // sockets and calls in here; this folder may use protocol/, server/planner and server/store.
 //
-// Sessions, peers, partitions and the event log live in memory, guarded by one mutex, and every
-// change is written through to the store (SQLite under --data) before the response leaves, so a
-// restart loses nothing that was acknowledged. The API contract is server/api/openapi.yaml.
+// Sessions, peers, partitions and the event log live in memory, guarded by one mutex. What a
+// route changes is written through to the store (SQLite under --data) before its response
+// leaves, so a restart loses nothing a route acknowledged; heartbeats (last_seen_at and stats,
+// over HTTP or the control connection) change memory only and are written behind by
+// saveHeard(), which server/http calls every expiry interval (100 ms), so a crash loses at most
+// one interval of them. The API contract is server/api/openapi.yaml.
+//
+// Where things live (src/): state.hpp, the state and what every route shares (lookups, the
+// event bus, re-planning, dropping peers); auth.hpp, who is calling; views.hpp, the JSON the
+// API shows; request_fields.hpp, reading requests (bodies, fields, ids, ?after=), with
+// api_error.hpp the one way a fault becomes an error response; responses.hpp, the responses
+// routes build; routes.hpp and route_table.cpp,
+// the route table (method + path pattern -> handler, and the 404s and 405s); one file per
+// resource for the handlers (sessions_, geometry_, peers_, partition_, pokes_, events_,
+// metrics_ and static_routes.cpp); websockets.cpp, the upgrade, attach and control messages;
+// coordinator.cpp, this class's methods over the state.
 //
 // WebSockets: server/http asks authorizeWebSocket() whether an upgrade request may proceed, then
 // attach()es the accepted connection as an EventSink. The coordinator pushes each message to the
@@ -18,27 +31,39 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <variant>
 
+#include <boost/beast/http/file_body.hpp>
 #include <boost/beast/http/message.hpp>
 #include <boost/beast/http/string_body.hpp>
 
 namespace membrane::api {
 
+namespace detail {
+struct State;  // src/state.hpp
+}
+
 using Request = boost::beast::http::request<boost::beast::http::string_body>;
 using Response = boost::beast::http::response<boost::beast::http::string_body>;
+/// A static file of the web UI, opened, for server/http to stream (never read into memory).
+using FileResponse = boost::beast::http::response<boost::beast::http::file_body>;
+/// What handle() answers: a response in memory, or a file to stream.
+using Reply = std::variant<Response, FileResponse>;
 using Clock = std::chrono::steady_clock;
 
-/// Request bodies: JSON routes take at most this much, geometry uploads kMaxGeometryBytes.
+/// Request bodies: JSON routes take at most this much; the geometry upload takes
+/// store::kMaxGeometryBytes (its route's limit in the route table).
 inline constexpr std::uint64_t kMaxJsonBodyBytes = 1u << 20;
-inline constexpr std::uint64_t kMaxGeometryBytes = 64u << 20;
 inline constexpr std::uint32_t kMaxHeaderBytes = 8u << 10;
 inline constexpr std::size_t kMaxPeersPerSession = 64;
 inline constexpr std::size_t kMaxSessions = 10000;
 inline constexpr double kDefaultHeartbeatTimeoutSeconds = 2;
 
-/// The body limit of a request target (the geometry route takes more).
+/// The body limit of a request target: its route's (kMaxJsonBodyBytes for a target no route has).
 std::uint64_t bodyLimit(std::string_view target);
+/// The largest body any route takes: server/http's limit before it knows the target.
+std::uint64_t maxBodyLimit();
 
 /// A JSON error response as every route gives it: {"error": {"status", "code", "message", "field"?}}.
 Response errorResponse(unsigned status, std::string_view code, std::string_view message,
@@ -87,8 +112,9 @@ class Coordinator {
   Coordinator& operator=(const Coordinator&) = delete;
 
   /// Every plain HTTP request (the API, /healthz, /metrics, static files). Thread-safe; never
-  /// throws: a fault inside is a 500 with the reason.
-  Response handle(const Request& request);
+  /// throws: a fault inside is a 500 with the reason. A static file that exists comes back as a
+  /// FileResponse, opened without the state's lock; everything else as a Response.
+  Reply handle(const Request& request);
 
   /// Whether an upgrade request may become a WebSocket: the route, or the error response to send.
   std::variant<WebSocketRoute, Response> authorizeWebSocket(const Request& request);
@@ -118,8 +144,7 @@ class Coordinator {
   ConnectionMetrics& connectionMetrics();
 
  private:
-  struct State;
-  std::unique_ptr<State> state_;
+  std::unique_ptr<detail::State> state_;
 };
 
 }  // namespace membrane::api

@@ -1,0 +1,35 @@
+#include "auth.hpp"
+
+#include <boost/beast/http/field.hpp>
+
+#include "api_error.hpp"
+#include "membrane/api/tokens.hpp"
+
+namespace membrane::api::detail {
+
+std::optional<std::string> bearer(const Request& request) {
+  const auto header = request[boost::beast::http::field::authorization];
+  constexpr std::string_view kScheme = "Bearer ";
+  if (header.size() > kScheme.size() && header.substr(0, kScheme.size()) == kScheme) {
+    return std::string(header.substr(kScheme.size()));
+  }
+  return std::nullopt;
+}
+
+Caller authorize(const SessionState& s, const std::optional<std::string>& token) {
+  if (!token || token->empty()) {
+    fail(401, "unauthorized", "this call needs the session owner's or a peer's token (Authorization: Bearer ...)");
+  }
+  const std::string hash = tokenHash(*token);
+  if (sameSecret(hash, s.record.ownerTokenHash)) return {true, 0};
+  for (const auto& [id, p] : s.peers) {
+    if (sameSecret(hash, p.record.tokenHash)) return {false, id};
+  }
+  fail(403, "forbidden", "the token is not valid for session " + s.record.id);
+}
+
+void requireOwner(const Caller& caller, std::string_view what) {
+  if (!caller.owner) fail(403, "forbidden", std::string(what) + " needs the session owner's token");
+}
+
+}  // namespace membrane::api::detail

@@ -1,0 +1,27 @@
+#pragma once
+// Private to server/api: who is calling. A session's owner and each of its peers hold a bearer
+// token (tokens.hpp); the state keeps only their hashes.
+
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "membrane/api/coordinator.hpp"
+#include "state.hpp"
+
+namespace membrane::api::detail {
+
+/// The session's owner or one of its peers.
+struct Caller {
+  bool owner = false;
+  PeerId peer = 0;
+};
+
+/// The token of "Authorization: Bearer ...", if any.
+std::optional<std::string> bearer(const Request& request);
+/// The caller behind a token: 401 without one, 403 with one that is neither the owner's nor a peer's.
+Caller authorize(const SessionState& s, const std::optional<std::string>& token);
+/// 403 unless the caller is the owner; `what` names the action in the message.
+void requireOwner(const Caller& caller, std::string_view what);
+
+}  // namespace membrane::api::detail

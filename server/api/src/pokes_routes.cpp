@@ -1,0 +1,40 @@
+// /api/v1/sessions/{id}/pokes: a poke goes to the actor whose tile owns the poked point's
+// nearest node, over its control connection, and into the session's events.
+#include "routes.hpp"
+
+#include "api_error.hpp"
+#include "auth.hpp"
+#include "membrane/planner/nearest_node.hpp"
+#include "membrane/protocol/json_fields.hpp"
+#include "membrane/protocol/poke.hpp"
+#include "membrane/protocol/tetra_grid.hpp"
+#include "membrane/protocol/tiles.hpp"
+#include "request_fields.hpp"
+#include "responses.hpp"
+
+namespace membrane::api::detail {
+
+Reply poke(State& state, const Call& call) {
+  SessionState& s = state.session(call.param("id"));
+  authorize(s, bearer(call.request));
+  const json body = parseBody(call.request, false);
+  protocol::Poke poke;
+  try {
+    poke = protocol::pokeFromJson(body, "poke");
+  } catch (const protocol::json_fields::FieldError& fault) {
+    failField(fault, "poke");
+  }
+  if (s.plan.actors.empty()) fail(409, "conflict", "session " + s.record.id + " has no actor to route the poke to");
+  const protocol::TetraGrid grid(s.plan.level);
+  const protocol::DistinctId node = planner::nearestNode(grid, poke.level, poke.face, poke.barycentric);
+  const protocol::TileId tile = protocol::TileTree(grid).ownerAt(s.plan.tileDepth, node);
+  const PeerId owner = s.plan.owners.at(state.plannerFor(s.plan.level).graph().indexOf(tile));
+  PeerState& target = s.peers.at(owner);
+  const bool delivered = target.control != nullptr;
+  const json pokeJson = protocol::toJson(poke);
+  send(target.control, std::make_shared<const std::string>(json{{"type", "poke"}, {"poke", pokeJson}}.dump()));
+  state.publish(s, "poke", {{"poke", pokeJson}, {"routed_to", owner}});
+  return jsonResponse(call.request, 202, {{"routed_to", owner}, {"node", node}, {"tile", tile.code()}, {"delivered", delivered}});
+}
+
+}  // namespace membrane::api::detail

@@ -1,0 +1,99 @@
+// /api/v1/sessions and /api/v1/sessions/{id}: create, list, read and delete sessions.
+#include "routes.hpp"
+
+#include <boost/beast/http/field.hpp>
+
+#include "api_error.hpp"
+#include "auth.hpp"
+#include "membrane/api/tokens.hpp"
+#include "membrane/protocol/json_fields.hpp"
+#include "request_fields.hpp"
+#include "responses.hpp"
+#include "views.hpp"
+
+namespace membrane::api::detail {
+
+namespace http = boost::beast::http;
+namespace jf = protocol::json_fields;
+
+Reply createSession(State& state, const Call& call) {
+  const json body = parseBody(call.request, false);
+  protocol::Scene scene;
+  double timeout = kDefaultHeartbeatTimeoutSeconds;
+  try {
+    jf::ObjectReader object(body, "body");
+    const json& sceneJson = object.required("scene");
+    if (const json* t = object.optional("heartbeat_timeout_s")) {
+      timeout = jf::readNumber(*t, object.pathOf("heartbeat_timeout_s"));
+      if (!(timeout >= 0.1 && timeout <= 3600)) {
+        jf::fieldError(object.pathOf("heartbeat_timeout_s"), "must be from 0.1 to 3600 s, got " + jf::describe(*t));
+      }
+    }
+    object.finish();
+    scene = protocol::parseScene(sceneJson);  // its paths start at "scene", the body's field
+  } catch (const jf::FieldError& fault) {
+    failField(fault, "body");
+  }
+  if (state.sessions.size() >= kMaxSessions) {
+    fail(409, "conflict", "the coordinator holds " + std::to_string(kMaxSessions) + " sessions, its limit");
+  }
+  SessionState s;
+  s.scene = scene;
+  s.sceneJson = protocol::toJson(scene);
+  const std::string ownerToken = randomHex32();
+  do {
+    s.record.id = randomHex8();
+  } while (state.sessions.count(s.record.id) != 0);
+  s.record.name = scene.name;
+  s.record.sceneJson = s.sceneJson.dump();
+  s.record.ownerTokenHash = tokenHash(ownerToken);
+  s.record.sessionKey = randomHex32();
+  s.record.heartbeatTimeoutSeconds = timeout;
+  s.record.createdAtMs = nowMs();
+  s.record.nextPeerId = 1;
+  s.record.partitionVersion = 0;
+  auto& stored = state.sessions.emplace(s.record.id, std::move(s)).first->second;
+  try {
+    state.store.transaction([&] {
+      state.store.putSession(stored.record);
+      state.publish(stored, "session_created", {{"session", summaryJson(stored)}});
+      state.replan(stored);
+    });
+  } catch (...) {
+    state.sessions.erase(stored.record.id);
+    throw;
+  }
+  Response response = jsonResponse(call.request, 201, {{"session", sessionJson(stored)}, {"owner_token", ownerToken}});
+  response.set(http::field::location, "/api/v1/sessions/" + stored.record.id);
+  return response;
+}
+
+Reply listSessions(State& state, const Call& call) {
+  json list = json::array();
+  for (const auto& [id, s] : state.sessions) list.push_back(summaryJson(s));
+  return jsonResponse(call.request, 200, {{"sessions", list}});
+}
+
+Reply getSession(State& state, const Call& call) {
+  const SessionState& s = state.session(call.param("id"));
+  if (!s.body) s.body = std::make_shared<const std::string>(sessionJson(s).dump(-1, ' ', false, json::error_handler_t::replace));
+  return bodyResponse(call.request, 200, "application/json", *s.body);
+}
+
+Reply deleteSession(State& state, const Call& call) {
+  SessionState& s = state.session(call.param("id"));
+  requireOwner(authorize(s, bearer(call.request)), "deleting a session");
+  const std::string id = s.record.id;
+  state.publish(s, "session_deleted", json::object(), false);
+  std::vector<std::shared_ptr<EventSink>> closing = s.observers;
+  for (auto& [pid, p] : s.peers) {
+    if (p.control) closing.push_back(p.control);
+  }
+  for (const auto& sink : closing) state.sinks.erase(sink.get());
+  state.store.deleteSession(id);
+  state.sessions.erase(id);
+  for (const auto& sink : closing) sink->close();
+  return emptyResponse(call.request, 204);
+}
+
+}  // namespace membrane::api::detail

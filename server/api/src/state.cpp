@@ -1,0 +1,116 @@
+#include "state.hpp"
+
+#include <chrono>
+
+#include "api_error.hpp"
+#include "request_fields.hpp"
+#include "views.hpp"
+
+namespace membrane::api::detail {
+
+std::int64_t nowMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+void send(const std::shared_ptr<EventSink>& sink, const std::shared_ptr<const std::string>& message) {
+  if (sink) sink->deliver(message);
+}
+
+const planner::PartitionPlanner& State::plannerFor(int level) {
+  auto& slot = planners[level];
+  if (!slot) slot = std::make_unique<planner::PartitionPlanner>(level);
+  return *slot;
+}
+
+SessionState& State::session(const std::string& id) {
+  const auto found = isHex(id, 16) ? sessions.find(id) : sessions.end();
+  if (found == sessions.end()) fail(404, "not_found", "no session " + id);
+  return found->second;
+}
+
+PeerState& State::peer(SessionState& s, const std::string& idText) {
+  const auto id = parseDecimal<PeerId>(idText);
+  const auto found = id ? s.peers.find(*id) : s.peers.end();
+  if (found == s.peers.end()) fail(404, "not_found", "no peer " + idText + " in session " + s.record.id);
+  return found->second;
+}
+
+void State::publish(SessionState& s, std::string_view type, json fields, bool logged) {
+  s.body.reset();
+  json event = {{"seq", ++s.lastSeq}, {"time", formatTime(nowMs())}, {"type", type}};
+  for (auto& [key, value] : fields.items()) event[key] = std::move(value);
+  auto text = std::make_shared<const std::string>(event.dump(-1, ' ', false, json::error_handler_t::replace));
+  if (logged) store.appendEvent({s.record.id, s.lastSeq, nowMs(), std::string(type), *text});
+  ++eventsTotal;
+  for (const auto& sink : s.observers) send(sink, text);
+  for (const auto& [id, p] : s.peers) send(p.control, text);
+}
+
+void State::replan(SessionState& s) {
+  std::vector<PeerId> actors;
+  std::vector<planner::PointOfInterest> interests;
+  const int level = s.scene.levels.physics;
+  const std::uint64_t faces = 4 * (std::uint64_t(1) << (2 * level));
+  for (const auto& [id, p] : s.peers) {
+    if (p.role != protocol::PeerRole::Actor) continue;
+    actors.push_back(id);
+    // An actor that named no point gets one spread over the surface by its id (Knuth's hash).
+    interests.push_back(p.interest.value_or(
+        planner::PointOfInterest{level, protocol::FaceId((std::uint64_t(id) * 2654435761u) % faces)}));
+  }
+  protocol::PartitionPlan plan = plannerFor(level).plan(actors, interests);
+  plan.version = ++s.record.partitionVersion;
+  s.plan = std::move(plan);
+  store.putPartition(s.record.id, s.plan.version, protocol::toJson(s.plan).dump());
+  store.putSession(s.record);
+  publish(s, "partition_changed", {{"partition", planSummary(s.plan)}});
+  auto message = std::make_shared<const std::string>(json{{"type", "partition"}, {"partition", protocol::toJson(s.plan)}}.dump());
+  for (const auto& [id, p] : s.peers) send(p.control, message);
+}
+
+void State::dropPeer(SessionState& s, PeerId id, std::string_view eventType, std::string_view reason) {
+  const auto found = s.peers.find(id);
+  if (found == s.peers.end()) return;
+  const bool actor = found->second.role == protocol::PeerRole::Actor;
+  std::shared_ptr<EventSink> control = std::move(found->second.control);
+  if (control) sinks.erase(control.get());
+  s.peers.erase(found);
+  store.transaction([&] {
+    store.deletePeer(s.record.id, id);
+    json fields = {{"peer_id", id}};
+    if (!reason.empty()) fields["reason"] = reason;
+    publish(s, eventType, fields);
+    if (actor) replan(s);
+  });
+  if (control) control->close();
+}
+
+void State::heard(SessionState& s, PeerState& p, const json* stats) {
+  s.body.reset();
+  p.lastSeen = Clock::now();
+  p.record.lastSeenAtMs = nowMs();
+  if (stats) {
+    p.stats = *stats;
+    p.record.statsJson = stats->dump();
+  }
+  p.unsaved = true;  // written by saveHeard(): last_seen_at and stats survive a restart too
+  if (stats) publish(s, "stats", {{"peer_id", p.record.id}, {"stats", *stats}}, false);
+}
+
+std::size_t State::saveHeard() {
+  std::vector<PeerState*> heard;
+  for (auto& [id, s] : sessions) {
+    for (auto& [pid, p] : s.peers) {
+      if (p.unsaved) heard.push_back(&p);
+    }
+  }
+  if (heard.empty()) return 0;
+  store.transaction([&] {
+    for (const PeerState* p : heard) store.putPeer(p->record);
+  });
+  for (PeerState* p : heard) p->unsaved = false;
+  return heard.size();
+}
+
+}  // namespace membrane::api::detail

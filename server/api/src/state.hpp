@@ -1,0 +1,106 @@
+#pragma once
+// Private to server/api: the coordinator's state and what every route shares: finding sessions
+// and peers, the event bus (publish), re-planning, dropping peers and hearing from them.
+// IMPORTANT: every member function, and every field but `options`, is used with `mutex` held.
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <tuple>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "membrane/api/coordinator.hpp"
+#include "membrane/planner/partition_planner.hpp"
+#include "membrane/protocol/partition.hpp"
+#include "membrane/protocol/scene.hpp"
+#include "membrane/store/store.hpp"
+
+namespace membrane::api::detail {
+
+using json = nlohmann::json;
+using protocol::PeerId;
+
+/// Unix time in milliseconds, as the store and the API's times keep it.
+std::int64_t nowMs();
+
+struct PeerState {
+  store::PeerRecord record;
+  protocol::PeerRole role = protocol::PeerRole::Actor;
+  std::optional<planner::PointOfInterest> interest;
+  json stats;  // null or an object of numbers
+  Clock::time_point lastSeen;
+  /// Heard since its record was last written: heartbeats are kept in memory and written by
+  /// saveHeard() from the server's timer, so a peer that heartbeats fast costs no commit each.
+  bool unsaved = false;
+  std::shared_ptr<EventSink> control;
+};
+
+struct SessionState {
+  store::SessionRecord record;
+  protocol::Scene scene;
+  json sceneJson;
+  std::map<PeerId, PeerState> peers;
+  protocol::PartitionPlan plan;
+  std::uint64_t lastSeq = 0;
+  bool hasGeometry = false;
+  std::vector<std::shared_ptr<EventSink>> observers;
+  /// GET /sessions/{id}'s body, serialised once per change (observers poll it; building the JSON
+  /// tree for every request was most of the route's time). Every change of the session or its
+  /// peers goes through publish(), heard() or a control connection, which reset it.
+  mutable std::shared_ptr<const std::string> body;
+};
+
+/// What an attached WebSocket is for.
+struct SinkInfo {
+  WebSocketRoute::Kind kind;
+  std::string sessionId;
+  PeerId peerId = 0;
+};
+
+struct State {
+  explicit State(CoordinatorOptions o) : options(std::move(o)), store(options.dataDir) {}
+
+  const CoordinatorOptions options;  // never changes: the one field read without the lock
+  std::mutex mutex;
+  store::Store store;
+  std::map<std::string, SessionState> sessions;
+  std::map<int, std::unique_ptr<planner::PartitionPlanner>> planners;
+  std::map<const EventSink*, SinkInfo> sinks;
+  bool shuttingDown = false;
+  ConnectionMetrics connections;
+  /// /metrics' request counts by (route label, method, status).
+  std::map<std::tuple<std::string, std::string, unsigned>, std::uint64_t> requests;
+  std::uint64_t eventsTotal = 0;
+  Clock::time_point started = Clock::now();
+
+  /// One planner per level, made on first use (its tile graph is the costly part).
+  const planner::PartitionPlanner& plannerFor(int level);
+  /// 404 for an id that names no session (or is not 16 hex digits).
+  SessionState& session(const std::string& id);
+  /// 404 for an id that names no peer of the session (or is not a decimal number).
+  PeerState& peer(SessionState& s, const std::string& idText);
+
+  /// Records (unless `logged` is false) and streams one event of a session to its observers and peers.
+  void publish(SessionState& s, std::string_view type, json fields, bool logged = true);
+  /// A new plan for the session's current actors, stored, announced, and sent to every peer.
+  void replan(SessionState& s);
+  /// Removes a peer, logs `eventType` (with `reason` unless empty), re-plans if it was an actor
+  /// and closes its control connection.
+  void dropPeer(SessionState& s, PeerId id, std::string_view eventType, std::string_view reason);
+  /// A peer was heard (a heartbeat, with or without stats): in memory, written by saveHeard().
+  void heard(SessionState& s, PeerState& p, const json* stats);
+  /// Writes every peer heard since its last write, in one transaction; a failed store is tried
+  /// again on the next call.
+  std::size_t saveHeard();
+};
+
+/// Hands one message to a sink, if there is one (a peer without a control connection has none).
+void send(const std::shared_ptr<EventSink>& sink, const std::shared_ptr<const std::string>& message);
+
+}  // namespace membrane::api::detail

@@ -1,0 +1,77 @@
+// /api/v1/sessions and /sessions/{id}: create, list, read, delete with the owner's token, and
+// bad requests answered with the field they are about.
+#include <gtest/gtest.h>
+
+#include "api_test_support.hpp"
+
+namespace membrane::api::test {
+namespace {
+
+TEST(Coordinator, CreatesListsGetsAndDeletesSessions) {
+  ScratchDir dir;
+  Coordinator c({dir.path(), std::nullopt});
+  const Created s = createSession(c);
+  EXPECT_EQ(s.owner.size(), 64u);
+  const json list = bodyOf(handle(c, makeRequest(verb::get, "/api/v1/sessions")));
+  ASSERT_EQ(list["sessions"].size(), 1u);
+  EXPECT_EQ(list["sessions"][0]["id"], s.id);
+  EXPECT_EQ(list["sessions"][0]["name"], "test sphere");
+
+  const json got = bodyOf(handle(c, makeRequest(verb::get, "/api/v1/sessions/" + s.id)));
+  EXPECT_EQ(got["heartbeat_timeout_s"], 2.0);
+  EXPECT_EQ(got["scene"]["levels"]["physics"], 6);
+  EXPECT_EQ(got["scene"]["material"]["tension"], 1.0) << "defaults filled in";
+  EXPECT_FALSE(got["has_geometry"]);
+
+  EXPECT_EQ(handle(c, makeRequest(verb::delete_, "/api/v1/sessions/" + s.id)).result_int(), 401);
+  EXPECT_EQ(handle(c, makeRequest(verb::delete_, "/api/v1/sessions/" + s.id, {}, std::string(64, 'a'))).result_int(), 403);
+  EXPECT_EQ(handle(c, makeRequest(verb::delete_, "/api/v1/sessions/" + s.id, {}, s.owner)).result_int(), 204);
+  EXPECT_EQ(handle(c, makeRequest(verb::get, "/api/v1/sessions/" + s.id)).result_int(), 404);
+  EXPECT_EQ(handle(c, makeRequest(verb::delete_, "/api/v1/sessions/" + s.id, {}, s.owner)).result_int(), 404);
+}
+
+TEST(Coordinator, BadRequestsNameTheField) {
+  ScratchDir dir;
+  Coordinator c({dir.path(), std::nullopt});
+  const auto post = [&](const std::string& body) { return handle(c, makeRequest(verb::post, "/api/v1/sessions", body)); };
+
+  Response r = post("{not json");
+  EXPECT_EQ(r.result_int(), 400);
+  EXPECT_EQ(errorOf(r)["code"], "invalid_json");
+
+  json scene = json::parse(sessionBody());
+  scene["scene"]["material"] = {{"tension", -1}};
+  r = post(scene.dump());
+  EXPECT_EQ(r.result_int(), 400);
+  EXPECT_EQ(errorOf(r)["field"], "scene.material.tension") << r.body();
+
+  r = post(json{{"scene", json::parse(sessionBody())["scene"]}, {"colour", "red"}}.dump());
+  EXPECT_EQ(r.result_int(), 400);
+  EXPECT_EQ(errorOf(r)["field"], "colour") << r.body();
+
+  r = post(json{{"scene", json::parse(sessionBody())["scene"]}, {"heartbeat_timeout_s", 0.01}}.dump());
+  EXPECT_EQ(errorOf(r)["field"], "heartbeat_timeout_s") << r.body();
+
+  r = post(json{{"heartbeat_timeout_s", 1}}.dump());
+  EXPECT_EQ(errorOf(r)["field"], "scene") << r.body();
+
+  r = post("[1, 2]");
+  EXPECT_EQ(r.result_int(), 400);
+
+  r = handle(c, makeRequest(verb::post, "/api/v1/sessions", sessionBody(), {}, "text/plain"));
+  EXPECT_EQ(r.result_int(), 415);
+
+  r = handle(c, makeRequest(verb::patch, "/api/v1/sessions"));
+  EXPECT_EQ(r.result_int(), 405);
+  EXPECT_EQ(r[bhttp::field::allow], "GET, POST");
+
+  for (const char* target : {"/api/v2/sessions", "/api/v1/nothing", "/api/v1/sessions/0123456789abcdef", "/nothing",
+                             "/api/v1/sessions/../../etc/passwd"}) {
+    const Response miss = handle(c, makeRequest(verb::get, target));
+    EXPECT_TRUE(miss.result_int() == 404 || miss.result_int() == 400) << target << " " << miss.result_int();
+    EXPECT_TRUE(bodyOf(miss).contains("error")) << target;
+  }
+}
+
+}  // namespace
+}  // namespace membrane::api::test
