@@ -20,17 +20,17 @@ add_test(NAME integration.sphere_ply
           ${CMAKE_CURRENT_BINARY_DIR}/sphere-l7.ply)
 set_tests_properties(integration.sphere_ply PROPERTIES LABELS integration TIMEOUT 120)
 
-# The benchmark runs end to end and prints every field the issue asks for (no timing targets
-# here: those are the bench's to report, on a quiet machine).
+# membrane-bench's benchmarks run end to end and print every field the issue asks for (no
+# timing targets here: those are the bench's to report, on a quiet machine).
 if(MEMBRANE_WITH_BENCH)
   add_test(NAME integration.bench_subdivide_fields
-    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_subdivide.py $<TARGET_FILE:membrane-peer>)
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_subdivide.py $<TARGET_FILE:membrane-bench>)
   set_tests_properties(integration.bench_subdivide_fields PROPERTIES LABELS integration TIMEOUT 300)
   add_test(NAME integration.bench_remesh_fields
-    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_remesh.py $<TARGET_FILE:membrane-peer>)
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_remesh.py $<TARGET_FILE:membrane-bench>)
   set_tests_properties(integration.bench_remesh_fields PROPERTIES LABELS integration TIMEOUT 300)
   add_test(NAME integration.bench_work_precision_fields
-    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_work_precision.py $<TARGET_FILE:membrane-peer>
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_work_precision.py $<TARGET_FILE:membrane-bench>
             ${CMAKE_CURRENT_BINARY_DIR}/bench-work-precision)
   set_tests_properties(integration.bench_work_precision_fields PROPERTIES LABELS integration TIMEOUT 300
                        ENVIRONMENT OPENBLAS_NUM_THREADS=1)
@@ -55,11 +55,11 @@ if(TARGET membrane-coordinator)
   set_tests_properties(integration.coordinator_curl PROPERTIES LABELS integration TIMEOUT 180)
 endif()
 
-# bench partition through the coordinator's command: every field, consistent figures, and our
-# plans within the balance and cut targets (deterministic); timing is the bench's to report.
+# membrane-bench partition: every field, consistent figures, and our plans within the balance
+# and cut targets (deterministic); timing is the bench's to report.
 if(MEMBRANE_WITH_BENCH)
   add_test(NAME integration.bench_partition_fields
-    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_partition.py $<TARGET_FILE:membrane-coordinator>)
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_partition.py $<TARGET_FILE:membrane-bench>)
   set_tests_properties(integration.bench_partition_fields PROPERTIES LABELS integration TIMEOUT 300)
 endif()
 
