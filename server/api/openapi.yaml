@@ -1132,7 +1132,7 @@ components:
               type: number
               exclusiveMinimum: 0
             stiff:
-              description: 'auto: rkf45 switches to implicit_trapezoid when its step is bound by stability'
+              description: 'auto: when rkf45''s accepted steps sit at its stability limit, implicit_bdf2 is put on trial and kept if its steps grow tenfold; every switch is logged'
               enum:
               - auto
               - 'off'
