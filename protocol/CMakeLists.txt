@@ -14,3 +14,5 @@ membrane_library(protocol
     src/endpoint.cpp
   PUBLIC_DEPS nlohmann_json::nlohmann_json
   PRIVATE_DEPS ZLIB::ZLIB)
+# One translation unit (CMake's unity build): nlohmann-json compiles once, not once a file.
+set_target_properties(membrane_protocol PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)

@@ -26,3 +26,8 @@ membrane_library(api
   PRIVATE_DEPS membrane::planner membrane::store nlohmann_json::nlohmann_json PkgConfig::SODIUM)
 # Beast's string_view is std::string_view, as everywhere else in membrane (Beast's own switch).
 target_compile_definitions(membrane_api PUBLIC BOOST_BEAST_USE_STD_STRING_VIEW=1)
+# One file per resource reads well but compiles Beast and nlohmann-json once a file: build them
+# as one translation unit (CMake's unity build; the sources keep their own anonymous namespaces
+# apart by name), which takes a fifth of the CPU time. The embedded document stays apart.
+set_target_properties(membrane_api PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
+set_source_files_properties(${openapi_cpp} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)

@@ -8,3 +8,5 @@ membrane_test(coordinator_test
     coordinator_test.cpp
   LIBS membrane::api membrane::planner
   LABELS unit)
+# As membrane_api: one translation unit, so Beast and nlohmann-json compile once, not nine times.
+set_target_properties(coordinator_test PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
