@@ -8,6 +8,11 @@ membrane_test(protocol_vocabulary_test
   LIBS membrane::protocol
   LABELS unit)
 
+membrane_test(protocol_packet_test
+  SOURCES packet_test.cpp
+  LIBS membrane::protocol
+  LABELS unit)
+
 # The scene schema agrees with the scenes and with the C++ validator's invalid scenes.
 add_test(NAME protocol.scene_schema
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_scenes_schema.py ${PROJECT_SOURCE_DIR})
