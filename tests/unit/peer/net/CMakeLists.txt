@@ -1,0 +1,2 @@
+# peer/net: real sockets on 127.0.0.1 (and ::1), the fault injector on an injected clock.
+membrane_test(net_transport_test SOURCES transport_test.cpp LIBS membrane::net LABELS unit)
