@@ -6,6 +6,7 @@ add_subdirectory(geometry)
 add_subdirectory(remesh)
 add_subdirectory(physics)
 add_subdirectory(net)
+add_subdirectory(control)  # the coordinator's client (Beast): REST calls and the control WebSocket
 if(MEMBRANE_WITH_RENDER)
   add_subdirectory(render)  # OSMesa; a compute-only peer builds without it
 endif()

@@ -77,3 +77,11 @@ if(TARGET membrane-coordinator)
             --coordinator $<TARGET_FILE:membrane-coordinator> --peer $<TARGET_FILE:membrane-peer>)
   set_tests_properties(integration.coordinator_geometry_stall_quick PROPERTIES LABELS integration TIMEOUT 120 SKIP_RETURN_CODE 77)
 endif()
+
+# peer/control against a real coordinator in-process on loopback: the REST calls a peer makes and
+# their errors, and the control WebSocket (hello, re-plans, routed pokes, heartbeats, reconnecting
+# after a restart on the same port and data directory).
+membrane_test(coordinator_client_test
+  SOURCES coordinator_client_test.cpp
+  LIBS membrane::control membrane::http membrane::geometry
+  LABELS integration)
