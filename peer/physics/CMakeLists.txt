@@ -13,6 +13,7 @@ membrane_library(physics
   SOURCES
     src/membrane_operator.cpp
     src/membrane_model.cpp
+    src/node_domain.cpp
     src/integrators.cpp
     src/implicit_integrators.cpp
     src/sparse_cholesky.cpp

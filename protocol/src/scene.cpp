@@ -19,6 +19,8 @@ constexpr std::array<std::string_view, 9> kMethodNames = {"rkf45",         "rkf5
                                                           "implicit_trapezoid", "implicit_bdf2", "auto"};
 constexpr std::array<std::string_view, 2> kStiffNames = {"auto", "off"};
 constexpr std::array<std::string_view, 2> kRoleNames = {"actor", "viewer"};
+constexpr std::array<std::string_view, 2> kCouplingNames = {"loose", "lockstep"};
+constexpr std::array<std::string_view, 2> kEncodingNames = {"raw", "quantised"};
 
 template <typename Enum, std::size_t Size>
 Enum readEnum(const json& value, const std::string& path, std::string_view what,
@@ -144,6 +146,30 @@ PeerSettings parsePeers(const json& value, const std::string& path) {
   return peers;
 }
 
+NetworkSettings parseNetwork(const json& value, const std::string& path) {
+  ObjectReader object(value, path);
+  NetworkSettings network;
+  readOptional(object, "coupling", network.coupling, [](const json& field, const std::string& fieldPath) {
+    return readEnum<Coupling>(field, fieldPath, "coupling", kCouplingNames);
+  });
+  readOptional(object, "replication_hz", network.replicationHz, [](const json& field, const std::string& fieldPath) {
+    const double hz = json_fields::readPositive(field, fieldPath, true);
+    if (hz > 1000) json_fields::fieldError(fieldPath, "must be at most 1000, got " + json_fields::formatNumber(hz));
+    return hz;
+  });
+  readOptional(object, "encoding", network.encoding, [](const json& field, const std::string& fieldPath) {
+    return readEnum<TileEncoding>(field, fieldPath, "encoding", kEncodingNames);
+  });
+  readOptional(object, "bits", network.bits, [](const json& field, const std::string& fieldPath) {
+    return int(json_fields::readInteger(field, fieldPath, 1, 32));
+  });
+  readOptional(object, "delta", network.delta, json_fields::readBoolean);
+  readOptional(object, "compress", network.compress, json_fields::readBoolean);
+  readOptional(object, "sleep_threshold", network.sleepThreshold, readNonNegative);
+  object.finish();
+  return network;
+}
+
 Scene parse(const json& value) {
   ObjectReader object(value, "scene");
   Scene scene;
@@ -159,8 +185,20 @@ Scene parse(const json& value) {
   readOptional(object, "integrator", scene.integrator, parseIntegrator);
   readOptional(object, "pokes", scene.pokes, parsePokes);
   readOptional(object, "peers", scene.peers, parsePeers);
+  readOptional(object, "network", scene.network, parseNetwork);
   readOptional(object, "observe", scene.observe, json_fields::readBoolean);
   object.finish();
+  if (scene.network.coupling == Coupling::Lockstep) {
+    if (!isFixedStepExplicit(scene.integrator.method)) {
+      json_fields::fieldError("scene.network.coupling", "lockstep needs a fixed-step explicit method (rk4 or symplectic_euler), not " +
+                                                            std::string(toString(scene.integrator.method)));
+    }
+    if (scene.integrator.stiffnessUpdateSteps != 0) {
+      json_fields::fieldError("scene.network.coupling", "lockstep needs integrator.stiffness_update_steps 0 (K re-assembled from "
+                                                        "stale ghosts would break the one-peer equality), got " +
+                                                            std::to_string(scene.integrator.stiffnessUpdateSteps));
+    }
+  }
   return scene;
 }
 
@@ -169,6 +207,18 @@ Scene parse(const json& value) {
 std::string_view toString(IntegratorMethod method) { return kMethodNames.at(std::size_t(method)); }
 std::string_view toString(StiffnessDetection stiff) { return kStiffNames.at(std::size_t(stiff)); }
 std::string_view toString(PeerRole role) { return kRoleNames.at(std::size_t(role)); }
+std::string_view toString(Coupling coupling) { return kCouplingNames.at(std::size_t(coupling)); }
+std::string_view toString(TileEncoding encoding) { return kEncodingNames.at(std::size_t(encoding)); }
+
+bool isFixedStepExplicit(IntegratorMethod method) { return lockstepGhostRings(method) > 0; }
+
+int lockstepGhostRings(IntegratorMethod method) {
+  switch (method) {
+    case IntegratorMethod::Rk4: return 3;
+    case IntegratorMethod::SymplecticEuler: return 1;
+    default: return 0;
+  }
+}
 
 Scene parseScene(const nlohmann::json& json) {
   try {
@@ -233,6 +283,13 @@ nlohmann::json toJson(const Scene& scene) {
     peers["roles"] = std::move(roles);
   }
   out["peers"] = std::move(peers);
+  out["network"] = {{"coupling", toString(scene.network.coupling)},
+                    {"replication_hz", scene.network.replicationHz},
+                    {"encoding", toString(scene.network.encoding)},
+                    {"bits", scene.network.bits},
+                    {"delta", scene.network.delta},
+                    {"compress", scene.network.compress},
+                    {"sleep_threshold", scene.network.sleepThreshold}};
   out["observe"] = scene.observe;
   return out;
 }

@@ -1011,7 +1011,8 @@ components:
       description: 'A scene as a scene file holds it (scenes/scene.schema.json, protocol/include/membrane/protocol/scene.hpp).
         Beyond this schema the coordinator checks what JSON Schema cannot, as membrane-peer does: a poke''s
         face exists on its level, its barycentric weights sum to 1, peers.roles has one role per expected
-        peer, integrator.min_step <= integrator.max_step, geometry.sphere_base_level <= geometry.level.'
+        peer, integrator.min_step <= integrator.max_step, geometry.sphere_base_level <= geometry.level, lockstep
+        coupling only with rk4 or symplectic_euler and stiffness_update_steps 0.'
       type: object
       additionalProperties: false
       required:
@@ -1163,6 +1164,49 @@ components:
                 enum:
                 - actor
                 - viewer
+        network:
+          description: the exchange between peers; C++ also checks that lockstep comes with rk4 or symplectic_euler
+            and stiffness_update_steps 0
+          type: object
+          additionalProperties: false
+          properties:
+            coupling:
+              description: 'loose: ghosts take the latest received state (any method); lockstep: ghost rings exchanged
+                every step, equal to one peer'
+              enum:
+              - loose
+              - lockstep
+              default: loose
+            replication_hz:
+              description: tile states sent to every other peer per second
+              type: number
+              exclusiveMinimum: 0
+              maximum: 1000
+              default: 30
+            encoding:
+              enum:
+              - raw
+              - quantised
+              default: quantised
+            bits:
+              description: 'quantised: the step is the bounding diagonal times 2^-bits'
+              type: integer
+              minimum: 1
+              maximum: 32
+              default: 16
+            delta:
+              description: 'quantised: against the last state the receiver acknowledged'
+              type: boolean
+              default: true
+            compress:
+              description: 'quantised: zstd where it makes a packet smaller'
+              type: boolean
+              default: true
+            sleep_threshold:
+              description: 'm and m/s: a tile whose x and v change less neither integrates nor sends; 0 = never'
+              type: number
+              minimum: 0
+              default: 0
         observe:
           type: boolean
           default: false

@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <complex>
+#include <initializer_list>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -17,6 +18,15 @@ namespace {
 void resize(State& s, std::size_t n) {
   s.x.resize(n);
   s.v.resize(n);
+}
+
+// Stage vectors on the domain's halo hold the step's starting values (ghosts frozen over a step).
+void freezeHalo(const MembraneModel& model, const State& s, std::initializer_list<std::vector<double>*> xs,
+                std::initializer_list<std::vector<double>*> vs) {
+  model.halo().forEachRange([&](std::size_t begin, std::size_t end) {
+    for (auto* x : xs) std::copy(s.x.begin() + std::ptrdiff_t(begin), s.x.begin() + std::ptrdiff_t(end), x->begin() + std::ptrdiff_t(begin));
+    for (auto* v : vs) std::copy(s.v.begin() + std::ptrdiff_t(begin), s.v.begin() + std::ptrdiff_t(end), v->begin() + std::ptrdiff_t(begin));
+  });
 }
 
 // An explicit Runge-Kutta tableau, lower triangular, with the weights of the propagated solution.
@@ -100,26 +110,36 @@ class Rk4 final : public Integrator {
     if (x_.size() != n) prepare(model);
     resize(to, n);
     StepResult result{true, 0, dt, 0};
+    const NodeDomain& domain = model.domain();
+    freezeHalo(model, s, {&x_}, {&v_, &v2_, &v3_});
     model.acceleration(s.x, s.v, f, a1_, &result.startEnergy);
-    for (std::size_t i = 0; i < n; ++i) {
-      x_[i] = s.x[i] + 0.5 * dt * s.v[i];
-      v2_[i] = s.v[i] + 0.5 * dt * a1_[i];
-    }
+    domain.forEachRange([&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) {
+        x_[i] = s.x[i] + 0.5 * dt * s.v[i];
+        v2_[i] = s.v[i] + 0.5 * dt * a1_[i];
+      }
+    });
     model.acceleration(x_, v2_, f, a2_);
-    for (std::size_t i = 0; i < n; ++i) {
-      x_[i] = s.x[i] + 0.5 * dt * v2_[i];
-      v3_[i] = s.v[i] + 0.5 * dt * a2_[i];
-    }
+    domain.forEachRange([&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) {
+        x_[i] = s.x[i] + 0.5 * dt * v2_[i];
+        v3_[i] = s.v[i] + 0.5 * dt * a2_[i];
+      }
+    });
     model.acceleration(x_, v3_, f, a3_);
-    for (std::size_t i = 0; i < n; ++i) {
-      x_[i] = s.x[i] + dt * v3_[i];
-      v_[i] = s.v[i] + dt * a3_[i];
-    }
+    domain.forEachRange([&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) {
+        x_[i] = s.x[i] + dt * v3_[i];
+        v_[i] = s.v[i] + dt * a3_[i];
+      }
+    });
     model.acceleration(x_, v_, f, a4_);
-    for (std::size_t i = 0; i < n; ++i) {
-      to.x[i] = s.x[i] + dt / 6.0 * (s.v[i] + 2.0 * v2_[i] + 2.0 * v3_[i] + v_[i]);
-      to.v[i] = s.v[i] + dt / 6.0 * (a1_[i] + 2.0 * a2_[i] + 2.0 * a3_[i] + a4_[i]);
-    }
+    domain.forEachRange([&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) {
+        to.x[i] = s.x[i] + dt / 6.0 * (s.v[i] + 2.0 * v2_[i] + 2.0 * v3_[i] + v_[i]);
+        to.v[i] = s.v[i] + dt / 6.0 * (a1_[i] + 2.0 * a2_[i] + 2.0 * a3_[i] + a4_[i]);
+      }
+    });
     to.t = s.t + dt;
     rhsEvaluations_ += 4;
     return result;
@@ -142,10 +162,12 @@ class SymplecticEuler final : public Integrator {
     resize(to, n);
     StepResult result{true, 0, dt, 0};
     model.acceleration(s.x, s.v, f, to.v, &result.startEnergy);  // to.v holds a for now
-    for (std::size_t i = 0; i < n; ++i) {
-      to.v[i] = s.v[i] + dt * to.v[i];
-      to.x[i] = s.x[i] + dt * to.v[i];
-    }
+    model.domain().forEachRange([&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) {
+        to.v[i] = s.v[i] + dt * to.v[i];
+        to.x[i] = s.x[i] + dt * to.v[i];
+      }
+    });
     to.t = s.t + dt;
     rhsEvaluations_ += 1;
     return result;
@@ -219,17 +241,19 @@ class EmbeddedRk final : public Integrator {
       ++rhsEvaluations_;
     }
     haveLast_ = false;
+    freezeHalo(model, s, {&X_}, {&V_});
     const double* x = s.x.data();
     const double* v = s.v.data();
+    const NodeDomain& domain = model.domain();
     for (std::size_t i = 1; i < kLast; ++i) {
-      combine(i, x, v, h, h2, n);
+      domain.forEachRange([&](std::size_t begin, std::size_t end) { combine(i, x, v, h, h2, begin, end); });
       model.acceleration(X_, V_, f, A_[i]);
       ++rhsEvaluations_;
     }
     // The propagated solution.
     double* __restrict xo = to.x.data();
     double* __restrict vo = to.v.data();
-    propagate(x, v, xo, vo, h, h2, n);
+    domain.forEachRange([&](std::size_t begin, std::size_t end) { propagate(x, v, xo, vo, h, h2, begin, end); });
     double newEnergy = 0;
     if (Fsal) {  // the last stage, at the new state
       model.acceleration(to.x, to.v, f, A_[S - 1], &newEnergy);
@@ -237,8 +261,9 @@ class EmbeddedRk final : public Integrator {
     }
     // The RMS of the scaled error estimate over x and v (both solutions' weights sum to 1, so
     // the error has no v term in x).
-    const double sum = errorSum(x, v, xo, vo, h, h2, n);
-    const double error = std::sqrt(sum / double(2 * n));
+    double sum = 0;
+    domain.forEachRange([&](std::size_t begin, std::size_t end) { sum += errorSum(x, v, xo, vo, h, h2, begin, end); });
+    const double error = domain.empty() ? 0.0 : std::sqrt(sum / double(2 * domain.count()));
     result.error = error;
     // The estimate is O(h^5): the classical controller with safety 0.9, growth at most 5x, and
     // no growth right after a rejection.
@@ -295,12 +320,12 @@ class EmbeddedRk final : public Integrator {
   }
 
   void propagate(const double* __restrict x, const double* __restrict v, double* __restrict xo, double* __restrict vo,
-                 double h, double h2, std::size_t n) const {
+                 double h, double h2, std::size_t begin, std::size_t end) const {
     const auto A = stages();
     const std::array<double, S> b = pair_.tableau.b, bA = bA_;
     constexpr auto stagesUsed = std::make_index_sequence<kLast>{};
 #pragma GCC ivdep  // the stage vectors never alias the outputs (too many pointers for GCC's runtime checks)
-    for (std::size_t k = 0; k < n; ++k) {
+    for (std::size_t k = begin; k < end; ++k) {
       xo[k] = x[k] + h * v[k] + h2 * combination(bA.data(), A.data(), k, stagesUsed);
       vo[k] = v[k] + h * combination(b.data(), A.data(), k, stagesUsed);
     }
@@ -310,26 +335,27 @@ class EmbeddedRk final : public Integrator {
   // the stages are done), then summed: a loop accumulating into one double cannot vectorise
   // without reordering the sum.
   double errorSum(const double* __restrict x, const double* __restrict v, const double* __restrict xo,
-                  const double* __restrict vo, double h, double h2, std::size_t n) {
+                  const double* __restrict vo, double h, double h2, std::size_t begin, std::size_t end) {
     const auto A = stages();
     const std::array<double, S> e = pair_.error, eA = eA_;
     const double absolute = tol_.absolute, relative = tol_.relative;
     double* __restrict r = X_.data();
     constexpr auto all = std::make_index_sequence<S>{};
 #pragma GCC ivdep
-    for (std::size_t k = 0; k < n; ++k) {
+    for (std::size_t k = begin; k < end; ++k) {
       const double sx = absolute + relative * std::max(std::abs(x[k]), std::abs(xo[k]));
       const double sv = absolute + relative * std::max(std::abs(v[k]), std::abs(vo[k]));
       const double rx = h2 * combination(eA.data(), A.data(), k, all) / sx, rv = h * combination(e.data(), A.data(), k, all) / sv;
       r[k] = rx * rx + rv * rv;
     }
-    return blockedSum(r, n);
+    return blockedSum(r + begin, end - begin);
   }
 
   // X = x + h c_i v + h^2 sum_j aa_ij A_j and V = v + h sum_j a_ij A_j over the i earlier
   // stages, the count fixed at compile time.
   template <std::size_t I>
-  void combineFixed(const double* __restrict x, const double* __restrict v, double h, double h2, std::size_t n) {
+  void combineFixed(const double* __restrict x, const double* __restrict v, double h, double h2, std::size_t begin,
+                    std::size_t end) {
     const std::array<double, S> a = pair_.tableau.a[I], aa = aa_[I];
     const auto A = stages();
     double* __restrict X = X_.data();
@@ -337,19 +363,19 @@ class EmbeddedRk final : public Integrator {
     const double hc = h * c_[I];
     constexpr auto earlier = std::make_index_sequence<I>{};
 #pragma GCC ivdep
-    for (std::size_t k = 0; k < n; ++k) {
+    for (std::size_t k = begin; k < end; ++k) {
       X[k] = x[k] + hc * v[k] + h2 * combination(aa.data(), A.data(), k, earlier);
       V[k] = v[k] + h * combination(a.data(), A.data(), k, earlier);
     }
   }
-  void combine(std::size_t i, const double* x, const double* v, double h, double h2, std::size_t n) {
+  void combine(std::size_t i, const double* x, const double* v, double h, double h2, std::size_t begin, std::size_t end) {
     switch (i) {
-      case 1: return combineFixed<1>(x, v, h, h2, n);
-      case 2: return combineFixed<2>(x, v, h, h2, n);
-      case 3: return combineFixed<3>(x, v, h, h2, n);
-      case 4: return combineFixed<4>(x, v, h, h2, n);
-      case 5: return combineFixed<5>(x, v, h, h2, n);
-      case 6: if constexpr (S > 6) return combineFixed<6>(x, v, h, h2, n);
+      case 1: return combineFixed<1>(x, v, h, h2, begin, end);
+      case 2: return combineFixed<2>(x, v, h, h2, begin, end);
+      case 3: return combineFixed<3>(x, v, h, h2, begin, end);
+      case 4: return combineFixed<4>(x, v, h, h2, begin, end);
+      case 5: return combineFixed<5>(x, v, h, h2, begin, end);
+      case 6: if constexpr (S > 6) return combineFixed<6>(x, v, h, h2, begin, end);
     }
     throw std::logic_error("embedded pair: no stage " + std::to_string(i));
   }

@@ -36,7 +36,26 @@ MembraneModel::MembraneModel(const geometry::GridField& rest, const Material& ma
     foundation_[i] = material.foundation * area[i];
   }
   scratch_.resize(area.size());
+  domain_ = NodeDomain::all(area.size());
   rebuildOperators();
+}
+
+void MembraneModel::setDomain(NodeDomain domain) {
+  if (!domain.empty() && domain.ranges().back().end > size()) {
+    throw std::invalid_argument("setDomain: node " + std::to_string(domain.ranges().back().end - 1) + " is beyond the model's " +
+                                std::to_string(size()) + " nodes");
+  }
+  std::vector<std::uint32_t> halo;
+  domain.forEachRange([&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      const auto& ring = K_.rings()[i];
+      for (int k = 0; k < ring.count; ++k) {
+        if (!domain.contains(ring.ids[std::size_t(k)])) halo.push_back(ring.ids[std::size_t(k)]);
+      }
+    }
+  });
+  halo_ = NodeDomain::of(halo);
+  domain_ = std::move(domain);
 }
 
 void MembraneModel::updateStiffness(const geometry::GridField& deformed) {
@@ -106,18 +125,24 @@ void MembraneModel::acceleration(std::span<const double> x, std::span<const doub
   const double cb = material_.damping / material_.density, cf = material_.foundation / material_.density;
   if (energy) {
     double e = 0;
-    K_.sweep(xp, [&](std::size_t i, double Kx) {
-      e += mass_[i] * v[i] * v[i] + x[i] * (Kx + foundation_[i] * x[i]);
-      a[i] = inverseMass_[i] * ((f.empty() ? 0.0 : f[i]) - Kx) - cb * v[i] - cf * x[i];
+    domain_.forEachRange([&](std::size_t begin, std::size_t end) {
+      K_.sweep(xp, begin, end, [&](std::size_t i, double Kx) {
+        e += mass_[i] * v[i] * v[i] + x[i] * (Kx + foundation_[i] * x[i]);
+        a[i] = inverseMass_[i] * ((f.empty() ? 0.0 : f[i]) - Kx) - cb * v[i] - cf * x[i];
+      });
     });
     *energy = 0.5 * e;
     return;
   }
   if (f.empty()) {
-    K_.sweep(xp, [&](std::size_t i, double Kx) { a[i] = -inverseMass_[i] * Kx - cb * v[i] - cf * x[i]; });
+    domain_.forEachRange([&](std::size_t begin, std::size_t end) {
+      K_.sweep(xp, begin, end, [&](std::size_t i, double Kx) { a[i] = -inverseMass_[i] * Kx - cb * v[i] - cf * x[i]; });
+    });
     return;
   }
-  K_.sweep(xp, [&](std::size_t i, double Kx) { a[i] = inverseMass_[i] * (f[i] - Kx) - cb * v[i] - cf * x[i]; });
+  domain_.forEachRange([&](std::size_t begin, std::size_t end) {
+    K_.sweep(xp, begin, end, [&](std::size_t i, double Kx) { a[i] = inverseMass_[i] * (f[i] - Kx) - cb * v[i] - cf * x[i]; });
+  });
 }
 
 double MembraneModel::energy(std::span<const double> x, std::span<const double> v) const {

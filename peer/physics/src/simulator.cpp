@@ -93,6 +93,35 @@ void Simulator::setState(State state) {
   energyBound_ = peakBound_ = energy();
 }
 
+void Simulator::setDomain(NodeDomain domain) {
+  NodeDomain outside = domain.complement(size());  // throws for a node beyond size()
+  model_.setDomain(std::move(domain));
+  outside_ = std::move(outside);
+  integrator_->restart();
+}
+
+void Simulator::updateReplica(const std::function<void(State&)>& write) {
+  const double t = state_.t;
+  previous_.x.assign(state_.x.begin(), state_.x.end());
+  previous_.v.assign(state_.v.begin(), state_.v.end());
+  const double before = energy();
+  write(state_);
+  state_.t = t;
+  for (std::size_t i = 0; i < size(); ++i) {
+    if (!std::isfinite(state_.x[i]) || !std::isfinite(state_.v[i])) {
+      std::swap(state_.x, previous_.x);
+      std::swap(state_.v, previous_.v);
+      throw std::invalid_argument("updateReplica: x or v is not finite at " + nodeName(rest_.grid(), i));
+    }
+  }
+  integrator_->restart();
+  const double gained = energy() - before;
+  if (gained > 0) {
+    energyBound_ += gained;
+    peakBound_ = std::max(peakBound_, energyBound_);
+  }
+}
+
 geometry::GridField Simulator::deformed() const {
   geometry::GridField out = rest_;
   const auto& grid = rest_.grid();
@@ -260,6 +289,11 @@ RunReport Simulator::advanceTo(double t, std::size_t stepBudget) {
       }
       continue;
     }
+    // Nodes outside the domain keep their values (replicas of other peers' tiles).
+    outside_.forEachRange([&](std::size_t begin, std::size_t end) {
+      std::copy(state_.x.begin() + std::ptrdiff_t(begin), state_.x.begin() + std::ptrdiff_t(end), next_.x.begin() + std::ptrdiff_t(begin));
+      std::copy(state_.v.begin() + std::ptrdiff_t(begin), state_.v.begin() + std::ptrdiff_t(end), next_.v.begin() + std::ptrdiff_t(begin));
+    });
     // Accepted: rotate the buffers (previous <- state <- next) without copying.
     double work = 0;
     if (forced) {

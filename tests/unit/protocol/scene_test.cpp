@@ -117,6 +117,14 @@ TEST(Scene, DefaultsAreFilledIn) {
   EXPECT_TRUE(scene.peers.roles.empty());
   EXPECT_EQ(scene.peers.roleOf(0), PeerRole::Actor);
   EXPECT_FALSE(scene.observe);
+  EXPECT_EQ(scene.network, NetworkSettings{});
+  EXPECT_EQ(scene.network.coupling, Coupling::Loose);
+  EXPECT_EQ(scene.network.replicationHz, 30);
+  EXPECT_EQ(scene.network.encoding, TileEncoding::Quantised);
+  EXPECT_EQ(scene.network.bits, 16);
+  EXPECT_TRUE(scene.network.delta);
+  EXPECT_TRUE(scene.network.compress);
+  EXPECT_EQ(scene.network.sleepThreshold, 0);
 }
 
 TEST(Scene, EveryOptionRoundTrips) {
@@ -131,6 +139,8 @@ TEST(Scene, EveryOptionRoundTrips) {
     "pokes": [{"level": 7, "face": 65535, "barycentric": [0, 0, 1], "force_n": -1,
                "radius_m": 0, "onset_s": 2, "duration_s": 3}],
     "peers": {"expected": 3, "roles": ["actor", "viewer", "actor"]},
+    "network": {"coupling": "loose", "replication_hz": 12.5, "encoding": "raw", "bits": 9, "delta": false,
+                "compress": false, "sleep_threshold": 1e-5},
     "observe": true})");
   const Scene scene = parseScene(full);
   EXPECT_EQ(scene.subdivision.corner, CornerRule::Paper);
@@ -142,6 +152,12 @@ TEST(Scene, EveryOptionRoundTrips) {
   EXPECT_EQ(scene.integrator.stiffnessUpdateSteps, 10);
   EXPECT_EQ(scene.peers.roleOf(1), PeerRole::Viewer);
   EXPECT_EQ(scene.levels.render, 11);
+  EXPECT_EQ(scene.network.replicationHz, 12.5);
+  EXPECT_EQ(scene.network.encoding, TileEncoding::Raw);
+  EXPECT_EQ(scene.network.bits, 9);
+  EXPECT_FALSE(scene.network.delta);
+  EXPECT_FALSE(scene.network.compress);
+  EXPECT_EQ(scene.network.sleepThreshold, 1e-5);
   EXPECT_EQ(toJson(scene), full);
   EXPECT_EQ(parseScene(toJson(scene)), scene);
   EXPECT_EQ(geometryPath(scene, "/data/scenes/bunny.json"), std::filesystem::path("/data/scenes/meshes/bunny.ply"));
@@ -211,6 +227,29 @@ TEST(Scene, CrossFieldRulesTheSchemaCannotExpressAreChecked) {
   j = minimalScene();
   j["integrator"] = {{"min_step", 0.5}, {"max_step", 0.1}};
   EXPECT_EQ(sceneError(j), "scene.integrator.min_step: 0.5 s is above max_step (0.1 s)");
+
+  // Lockstep: fixed-step explicit methods only, and K never re-assembled from stale ghosts.
+  j = minimalScene();
+  j["network"] = {{"coupling", "lockstep"}};
+  EXPECT_EQ(sceneError(j), "scene.network.coupling: lockstep needs a fixed-step explicit method (rk4 or symplectic_euler), not rkf45");
+  j["integrator"] = {{"method", "implicit_euler"}};
+  EXPECT_TRUE(startsWith(sceneError(j), "scene.network.coupling: lockstep needs a fixed-step explicit method")) << sceneError(j);
+  j["integrator"] = {{"method", "rk4"}, {"stiffness_update_steps", 5}};
+  EXPECT_TRUE(startsWith(sceneError(j), "scene.network.coupling: lockstep needs integrator.stiffness_update_steps 0")) << sceneError(j);
+  for (const char* method : {"rk4", "symplectic_euler"}) {
+    j["integrator"] = {{"method", method}};
+    EXPECT_EQ(parseScene(j).network.coupling, Coupling::Lockstep) << method;
+  }
+}
+
+TEST(Scene, LockstepGhostRingsAreWhatTheFixedStepMethodsNeed) {
+  EXPECT_EQ(lockstepGhostRings(IntegratorMethod::Rk4), 3);
+  EXPECT_EQ(lockstepGhostRings(IntegratorMethod::SymplecticEuler), 1);
+  for (auto method : {IntegratorMethod::Rkf45, IntegratorMethod::Rkf54, IntegratorMethod::Dopri5, IntegratorMethod::ImplicitEuler,
+                      IntegratorMethod::ImplicitTrapezoid, IntegratorMethod::ImplicitBdf2, IntegratorMethod::Auto}) {
+    EXPECT_EQ(lockstepGhostRings(method), 0) << toString(method);
+    EXPECT_FALSE(isFixedStepExplicit(method));
+  }
 }
 
 // --- the invalid scenes, one fault each ---------------------------------------------------

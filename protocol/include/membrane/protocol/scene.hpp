@@ -10,10 +10,13 @@
 //   material: tension 1 N/m, density 1 kg/m^2, damping 0.1, foundation 0 (N/m^3);
 //   integrator: method "rkf45", tolerance 1e-6 (abs_tolerance, rel_tolerance: the same),
 //     min_step 1e-9 s, max_step 0.1 s, no dt, stiff "auto", stiffness_update_steps 0;
-//   pokes: none; peers: expected 1, every peer an actor; observe: false.
+//   pokes: none; peers: expected 1, every peer an actor; observe: false;
+//   network: coupling "loose", replication_hz 30, encoding "quantised", bits 16, delta true,
+//     compress true, sleep_threshold 0 (tiles never sleep).
 // Beyond the schema, C++ also checks what JSON Schema cannot: each poke's face exists on its
 // level and its barycentric weights sum to 1, peers.roles, when given, has one role per
-// expected peer, and integrator.min_step <= integrator.max_step.
+// expected peer, integrator.min_step <= integrator.max_step, and network.coupling "lockstep"
+// only with a fixed-step explicit method (rk4, symplectic_euler) and stiffness_update_steps 0.
 
 #include <filesystem>
 #include <optional>
@@ -44,11 +47,25 @@ enum class IntegratorMethod { Rkf45, Rkf54, Dopri5, Rk4, SymplecticEuler, Implic
 /// Whether the integrator watches for stiffness and switches to an implicit method.
 enum class StiffnessDetection { Auto, Off };
 enum class PeerRole { Actor, Viewer };
+/// How a peer's ghost nodes follow the other peers' tiles (DESIGN.md, "Tiles, partitions, packets").
+enum class Coupling { Loose, Lockstep };
+/// How tile states travel for replication (lockstep ghosts and hand-offs are always raw).
+enum class TileEncoding { Raw, Quantised };
 
 /// JSON spellings: "zorin", "rkf45", "symplectic_euler", "auto", "actor", ...
 std::string_view toString(IntegratorMethod method);
 std::string_view toString(StiffnessDetection stiff);
 std::string_view toString(PeerRole role);
+std::string_view toString(Coupling coupling);
+std::string_view toString(TileEncoding encoding);
+
+/// Whether a method may run in lockstep: fixed-step and explicit (rk4, symplectic_euler).
+bool isFixedStepExplicit(IntegratorMethod method);
+/// The ghost rings a lockstep step needs for the partitioned result to equal the one-peer one
+/// bit for bit: symplectic_euler 1, rk4 3 (not one per stage, 4: x' = v is local, so only the
+/// three accelerations after the first reach one ring further each; peer/session's region_test
+/// shows 3 exact and 2 wrong); 0 for the methods that cannot run in lockstep.
+int lockstepGhostRings(IntegratorMethod method);
 
 inline constexpr std::string_view kSphereSource = "sphere";
 
@@ -106,6 +123,18 @@ struct PeerSettings {
   friend bool operator==(const PeerSettings&, const PeerSettings&) = default;
 };
 
+/// The exchange between peers: what a multi-peer scene sends and how ghosts follow.
+struct NetworkSettings {
+  Coupling coupling = Coupling::Loose;
+  double replicationHz = 30;          // tile states sent to every other peer per second, 0 < hz <= 1000
+  TileEncoding encoding = TileEncoding::Quantised;
+  int bits = 16;                      // quantised: values to bounding diagonal x 2^-bits, 1..32
+  bool delta = true;                  // quantised: against the last state the receiver acknowledged
+  bool compress = true;               // quantised: zstd, where it makes a packet smaller
+  double sleepThreshold = 0;          // m and m/s: a tile whose x and v change less sleeps; 0 = never
+  friend bool operator==(const NetworkSettings&, const NetworkSettings&) = default;
+};
+
 struct Scene {
   std::string name;
   std::optional<std::string> description;
@@ -116,6 +145,7 @@ struct Scene {
   IntegratorSettings integrator;
   std::vector<Poke> pokes;
   PeerSettings peers;
+  NetworkSettings network;
   bool observe = false;
   friend bool operator==(const Scene&, const Scene&) = default;
 };

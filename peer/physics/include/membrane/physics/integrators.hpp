@@ -20,7 +20,10 @@
 //   implicit_bdf2       variable-step BDF2, second order, L-stable (stiff modes are damped),
 //                       adaptive on the same error norm as rkf45: the stiff method, the one
 //                       "auto" and stiff: auto switch to.
-// K' = K + F. The implicit methods factor their matrix with SparseCholesky, once per step size
+// The explicit methods compute over model.domain() only (a partitioned peer's tiles and ghost
+// rings, NodeDomain): entries of `to` and of their stages outside it are neither read for the
+// result nor written, and the error norm is the RMS over the domain. The implicit methods solve
+// the whole surface whatever the domain. K' = K + F. The implicit methods factor their matrix with SparseCholesky, once per step size
 // and K (the symbolic analysis once per pattern), and keep the last few factorisations.
 
 #include <cstddef>

@@ -14,6 +14,7 @@
 
 #include "membrane/geometry/grid_field.hpp"
 #include "membrane/physics/membrane_operator.hpp"
+#include "membrane/physics/node_domain.hpp"
 
 namespace membrane::physics {
 
@@ -35,8 +36,19 @@ class MembraneModel {
   const std::vector<double>& mass() const { return mass_; }
   const StiffnessStencil& stiffness() const { return K_; }
 
-  /// a = M^-1 (-B v - (K + F) x + f); f may be empty (no forces). One sweep over the stencil.
-  /// With energy non-null, also *energy = energy(x, v), from the same sweep.
+  /// The nodes acceleration() and the explicit integrators compute (every node unless a
+  /// partitioned peer says otherwise; NodeDomain). Entries outside it are read, never written.
+  const NodeDomain& domain() const { return domain_; }
+  /// The nodes outside the domain that its stencils read (its ring of neighbours). In a stage
+  /// the integrators hold them at the step's starting values: the ghosts of the last exchange,
+  /// frozen over the step.
+  const NodeDomain& halo() const { return halo_; }
+  /// invalid_argument for a node beyond size().
+  void setDomain(NodeDomain domain);
+
+  /// a = M^-1 (-B v - (K + F) x + f) over the domain; f may be empty (no forces). One sweep
+  /// over the stencil. With energy non-null, also *energy: energy(x, v)'s terms summed over the
+  /// domain (the whole energy on one peer), from the same sweep.
   void acceleration(std::span<const double> x, std::span<const double> v, std::span<const double> f,
                     std::span<double> a, double* energy = nullptr) const;
 
@@ -72,6 +84,7 @@ class MembraneModel {
 
   Material material_;
   StiffnessStencil K_;
+  NodeDomain domain_, halo_;
   std::vector<double> mass_, inverseMass_, damping_, foundation_;
   Eigen::SparseMatrix<double> KF_;
   Spectrum spectrum_;

@@ -51,9 +51,13 @@ class StiffnessStencil {
   /// 12 bytes a node instead of 24.
   template <class Visit>
   void sweep(const double* x, Visit&& visit) const {
-    const std::size_t n = size();
+    sweep(x, 0, size(), visit);
+  }
+  /// The same over the nodes begin <= i < end only (a partitioned peer's domain, range by range).
+  template <class Visit>
+  void sweep(const double* x, std::size_t begin, std::size_t end, Visit&& visit) const {
     if (!offsets_.empty()) {
-      for (std::size_t i = 0; i < n; ++i) {
+      for (std::size_t i = begin; i < end; ++i) {
         const auto& w = offDiagonal_[i];
         const auto& o = offsets_[i];
         const double* xi = x + i;
@@ -63,7 +67,7 @@ class StiffnessStencil {
       }
       return;
     }
-    for (std::size_t i = 0; i < n; ++i) visit(i, row(i, x));
+    for (std::size_t i = begin; i < end; ++i) visit(i, row(i, x));
   }
 
   const std::vector<double>& diagonal() const { return diagonal_; }

@@ -81,6 +81,19 @@ class Simulator {
   const State& state() const { return state_; }
   /// Replaces the state (x, v of size() entries, finite); invalid_argument otherwise.
   void setState(State state);
+  /// The nodes this simulator integrates (a partitioned peer: its tiles and ghost rings;
+  /// default every node). The explicit integrators compute only these; the implicit ones solve
+  /// the whole surface. Either way, after each step the nodes outside the domain keep the
+  /// values they had (the replicas other peers send, written with updateReplica).
+  /// invalid_argument for a node beyond size().
+  void setDomain(NodeDomain domain);
+  const NodeDomain& domain() const { return model_.domain(); }
+  /// Lets `write` change x and v of the current state in place (other peers' tiles: ghosts and
+  /// replicas), then checks that every value is finite (invalid_argument naming the node, the
+  /// state rolled back to before the call), forgets the integrator's history (a first-same-as-
+  /// last stage is stale now) and raises the blow-up guard's bound by any energy the new values
+  /// brought: energy flows in from the other peers' pokes, which this peer's work does not count.
+  void updateReplica(const std::function<void(State&)>& write);
   void addPoke(const protocol::Poke& poke) {
     loads_.add(poke);
     forcesValidUntil_ = -std::numeric_limits<double>::infinity();
@@ -133,6 +146,7 @@ class Simulator {
   std::optional<Trial> trial_;   // BDF2 on trial after a stiffness switch
   std::size_t stepsSinceAssembly_ = 0;
   std::vector<double> f_;
+  NodeDomain outside_;  // the complement of the domain: copied forward over each step
 };
 
 }  // namespace membrane::physics
