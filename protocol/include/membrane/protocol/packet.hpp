@@ -292,6 +292,10 @@ class ReplayWindow {
 class ReplayWindows {
  public:
   bool accept(PeerId sender, std::uint64_t counter) { return windows_[sender].accept(counter); }
+  bool wouldAccept(PeerId sender, std::uint64_t counter) const {
+    const auto window = windows_.find(sender);
+    return window == windows_.end() || window->second.wouldAccept(counter);
+  }
   void forget(PeerId sender) { windows_.erase(sender); }
 
  private:

@@ -1,0 +1,165 @@
+#pragma once
+// The tile exchange between peers (DESIGN.md, "Tiles, partitions, packets"): one tile's x or v
+// per datagram (protocol/packet.hpp), sent to every other peer of the session, received into
+// this peer's replica of the whole surface.
+//
+// - Replication: the scene's encoding. Quantised values are deltas against the last state the
+//   receiver acknowledged, when the sender still holds that state, else a key frame (no base);
+//   the sender keeps the receiver's reconstruction, never its own exact values, as the base, so
+//   errors never accumulate: every value a receiver holds is within quantum/2 of what was sent.
+// - Lockstep ghosts and hand-offs are raw float64: exact.
+// - Acknowledgements: after each receive, one ack datagram per sender naming the newest step of
+//   each tile and field that arrived.
+// - Everything from the socket is hostile: decodePacket authenticates it with the session key,
+//   a ReplayWindow per sender refuses repeats, strangers (senders not in the peer list) and
+//   stale states (older than what is held) are dropped; every drop is counted by reason and
+//   nothing throws out of receive().
+//
+// Knows tiles and values, nothing of physics: peer/session hands it spans of x and v.
+
+#include <array>
+#include <cstdint>
+#include <chrono>
+#include <deque>
+#include <functional>
+#include <map>
+#include <optional>
+#include <span>
+#include <tuple>
+#include <vector>
+
+#include "membrane/net/fault_injector.hpp"
+#include "membrane/net/udp_socket.hpp"
+#include "membrane/protocol/packet.hpp"
+#include "membrane/protocol/scene.hpp"
+#include "membrane/protocol/tiles.hpp"
+
+namespace membrane::net {
+
+struct ExchangeSettings {
+  std::uint64_t session = 0;           // the coordinator's session id (protocol::sessionIdFromHex)
+  protocol::PeerId self = 0;
+  protocol::TileEncoding encoding = protocol::TileEncoding::Quantised;  // replication's
+  int bits = 16;
+  bool delta = true;
+  bool compress = true;
+  double scale = 1;                    // the quantisation's scale: the surface's bounding diagonal (m)
+};
+
+struct ExchangeCounters {
+  std::uint64_t datagramsSent = 0, bytesSent = 0;          // as handed to the socket (or the fault injector)
+  std::uint64_t datagramsReceived = 0, bytesReceived = 0;  // everything the socket delivered
+  std::uint64_t tilesApplied = 0;                          // tile states written into the replica
+  std::uint64_t keyFrames = 0, deltas = 0, raws = 0;       // what was sent, by kind
+  std::uint64_t acksSent = 0, acksReceived = 0;
+  std::uint64_t retransmissions = 0;                       // Reliable datagrams sent again
+  std::uint64_t deferred = 0;                              // states a filter held back (sent again later)
+  std::uint64_t encodeFailures = 0;                        // a state that fit no datagram (not sent)
+  std::uint64_t strangers = 0;                             // authenticated, from a peer not in the list
+  std::uint64_t replays = 0;                               // a counter seen before or too old
+  std::uint64_t stale = 0;                                 // a tile state older than the one held
+  std::uint64_t missingBase = 0;                           // a delta against a state no longer held
+  std::array<std::uint64_t, 32> dropped{};                 // decodePacket's refusals, by DropReason
+  std::uint64_t droppedTotal() const;
+};
+
+/// A tile state that arrived and was written into the replica.
+struct TileArrival {
+  protocol::PeerId sender = 0;
+  protocol::TileId tile;
+  protocol::Field field = protocol::Field::x;
+  std::uint64_t step = 0;
+  double time = 0;
+};
+
+class TileExchange {
+ public:
+  /// tree and tileDepth: the plan's tiles (the grid at the physics level). faults, when given,
+  /// carries every outgoing datagram (tests, the bench); it must outlive the exchange.
+  /// key: the session key from the join, which authenticates every datagram both ways.
+  TileExchange(UdpSocket& socket, const protocol::TileTree& tree, int tileDepth, const protocol::SessionKey& key,
+               ExchangeSettings settings, FaultInjector* faults = nullptr);
+
+  /// The other peers of the session and where they listen; those gone are forgotten.
+  void setPeers(const std::map<protocol::PeerId, UdpEndpoint>& peers);
+  const std::map<protocol::PeerId, UdpEndpoint>& peers() const { return peers_; }
+
+  enum class Mode {
+    Replicate,  // the scene's encoding, fire and forget: the next state replaces a lost one
+    Raw,        // exact float64, fire and forget
+    Reliable,   // exact float64, kept and sent again by retransmit() until acknowledged (lockstep ghosts)
+  };
+  /// Sends each tile's x, and v when non-empty (two datagrams a tile), taken from the whole
+  /// surface's arrays (size: the grid's distinct nodes) at step and time, to every peer.
+  void send(std::span<const protocol::TileId> tiles, std::span<const double> x, std::span<const double> v, std::uint64_t step,
+            double time, Mode mode);
+
+  /// What receive() does with an authenticated tile state (lockstep: a ghost tile's state of a
+  /// later step must wait until this peer has used the current one).
+  enum class Verdict {
+    Apply,  // write it into the replica and acknowledge it
+    Defer,  // neither write nor acknowledge: its sender will send it again
+    Skip,   // acknowledge it, write nothing (a state this peer no longer needs)
+  };
+  using Filter = std::function<Verdict(const TileArrival& state, protocol::Encoding encoding)>;
+
+  /// Drains the socket (and releases the fault injector's due datagrams first), writes every
+  /// tile state newer than the one held into x or v (as `filter` allows; default: all),
+  /// acknowledges what arrived, and returns what was written.
+  std::vector<TileArrival> receive(std::span<double> x, std::span<double> v, const Filter& filter = {});
+
+  /// Sends again every Reliable datagram not acknowledged within `after`; returns how many.
+  std::size_t retransmit(std::chrono::steady_clock::duration after);
+  /// Reliable datagrams sent and not yet acknowledged.
+  std::size_t unacknowledged() const;
+
+  /// The newest step held for a tile's field and who sent it; nullopt before any arrived.
+  std::optional<TileArrival> latest(const protocol::TileId& tile, protocol::Field field) const;
+
+  const ExchangeCounters& counters() const { return counters_; }
+  /// The largest quantum replication uses (0 for raw): every replicated value is within half of it.
+  double quantum() const;
+
+ private:
+  struct Sent {  // what one receiver holds of one tile's field, as reconstructed, by step
+    std::deque<std::pair<std::uint64_t, std::vector<double>>> history;
+    std::optional<std::uint64_t> acked;
+  };
+  struct Held {  // what this peer holds of one tile's field
+    TileArrival arrival;
+    std::deque<std::pair<std::uint64_t, std::vector<double>>> history;  // reconstructions by step: delta bases
+  };
+  static std::uint64_t key(const protocol::TileId& tile, protocol::Field field) { return std::uint64_t(tile.code()) * 2 + std::uint64_t(field); }
+
+  void transmit(const UdpEndpoint& to, const std::vector<std::byte>& datagram);
+  protocol::PacketHeader header(std::uint64_t step, double time);
+  void sendField(protocol::PeerId to, const protocol::TileId& tile, protocol::Field field, std::span<const double> values,
+                 std::uint64_t step, double time, Mode mode);
+  void handle(const UdpEndpoint& from, std::span<const std::byte> bytes, std::span<double> x, std::span<double> v,
+              const Filter& filter, std::vector<TileArrival>& arrivals,
+              std::map<protocol::PeerId, std::vector<protocol::AckEntry>>& acks);
+  struct Pending {  // a Reliable datagram waiting for its acknowledgement
+    std::vector<std::byte> datagram;
+    std::chrono::steady_clock::time_point sentAt;
+  };
+  // (receiver, tile-and-field key, step) -> the datagram
+  std::map<std::tuple<protocol::PeerId, std::uint64_t, std::uint64_t>, Pending> pending_;
+
+  UdpSocket& socket_;
+  protocol::TileTree tree_;
+  int tileDepth_;
+  protocol::SessionKey key_;
+  ExchangeSettings settings_;
+  FaultInjector* faults_;
+  std::map<protocol::PeerId, UdpEndpoint> peers_;
+  protocol::ReplayWindows replay_;
+  std::uint64_t counter_ = 0;
+  std::uint16_t sequence_ = 0;
+  std::map<std::uint32_t, std::vector<protocol::DistinctId>> owned_;  // tile code -> owned nodes, cached
+  std::map<protocol::PeerId, std::map<std::uint64_t, Sent>> sent_;
+  std::map<std::uint64_t, Held> held_;
+  ExchangeCounters counters_;
+  std::vector<double> scratch_;
+};
+
+}  // namespace membrane::net

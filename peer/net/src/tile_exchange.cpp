@@ -1,0 +1,310 @@
+#include "membrane/net/tile_exchange.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+#include <variant>
+
+namespace membrane::net {
+namespace {
+
+using protocol::Field;
+using protocol::PeerId;
+
+// States kept per tile and field as delta bases, on either side: the newest few, so an ack
+// that arrives a few sends late still names a state both sides hold.
+constexpr std::size_t kHistory = 8;
+
+template <class History>
+const std::vector<double>* find(const History& history, std::uint64_t step) {
+  for (const auto& [s, values] : history) {
+    if (s == step) return &values;
+  }
+  return nullptr;
+}
+
+template <class History>
+void remember(History& history, std::uint64_t step, std::vector<double> values) {
+  history.emplace_back(step, std::move(values));
+  while (history.size() > kHistory) history.pop_front();
+}
+
+}  // namespace
+
+std::uint64_t ExchangeCounters::droppedTotal() const { return std::accumulate(dropped.begin(), dropped.end(), std::uint64_t(0)); }
+
+TileExchange::TileExchange(UdpSocket& socket, const protocol::TileTree& tree, int tileDepth, const protocol::SessionKey& key,
+                           ExchangeSettings settings, FaultInjector* faults)
+    : socket_(socket), tree_(tree), tileDepth_(tileDepth), key_(key), settings_(std::move(settings)), faults_(faults) {
+  if (tileDepth < 0 || tileDepth > tree.grid().level()) {
+    throw std::invalid_argument("TileExchange: tile depth " + std::to_string(tileDepth) + " is not 0.." +
+                                std::to_string(tree.grid().level()));
+  }
+  if (!(settings_.scale > 0) || !std::isfinite(settings_.scale)) {
+    throw std::invalid_argument("TileExchange: the quantisation scale must be positive and finite");
+  }
+  if (settings_.bits < protocol::kMinQuantisationBits || settings_.bits > protocol::kMaxQuantisationBits) {
+    throw std::invalid_argument("TileExchange: bits must be 1..32, got " + std::to_string(settings_.bits));
+  }
+  for (const auto& tile : tree_.tilesAtDepth(tileDepth)) owned_[tile.code()] = tree_.ownedNodes(tile);
+}
+
+void TileExchange::setPeers(const std::map<PeerId, UdpEndpoint>& peers) {
+  for (auto it = sent_.begin(); it != sent_.end();) {
+    it = peers.count(it->first) ? std::next(it) : sent_.erase(it);
+  }
+  for (const auto& [id, endpoint] : peers_) {
+    if (!peers.count(id)) replay_.forget(id);
+  }
+  peers_ = peers;
+  peers_.erase(settings_.self);
+}
+
+double TileExchange::quantum() const {
+  if (settings_.encoding == protocol::TileEncoding::Raw) return 0;
+  return protocol::Quantisation{settings_.bits, settings_.scale, std::nullopt}.quantum();
+}
+
+protocol::PacketHeader TileExchange::header(std::uint64_t step, double time) {
+  protocol::PacketHeader h;
+  h.session = settings_.session;
+  h.sender = settings_.self;
+  h.counter = ++counter_;
+  h.sequence = sequence_++;
+  h.step = step;
+  h.time = time;
+  return h;
+}
+
+void TileExchange::transmit(const UdpEndpoint& to, const std::vector<std::byte>& datagram) {
+  ++counters_.datagramsSent;
+  counters_.bytesSent += datagram.size();
+  if (faults_) {
+    faults_->send(to, datagram, std::chrono::steady_clock::now());
+  } else {
+    socket_.sendTo(to, datagram);  // a failure is counted by the socket; UDP promises nothing more
+  }
+}
+
+void TileExchange::sendField(PeerId to, const protocol::TileId& tile, Field field, std::span<const double> values,
+                             std::uint64_t step, double time, Mode mode) {
+  const auto peer = peers_.find(to);
+  if (peer == peers_.end()) return;
+  protocol::Packet packet;
+  packet.header = header(step, time);
+  std::optional<protocol::TilePayload> payload;
+  Sent& sent = sent_[to][key(tile, field)];
+  bool isDelta = false;
+  if (mode == Mode::Replicate && settings_.encoding == protocol::TileEncoding::Quantised) {
+    protocol::Quantisation q{settings_.bits, settings_.scale, std::nullopt};
+    const std::vector<double>* base = nullptr;
+    if (settings_.delta && sent.acked) base = find(sent.history, *sent.acked);
+    if (base) {
+      q.baseStep = *sent.acked;
+      payload = protocol::quantise(tile, field, values, q, *base);
+      isDelta = payload.has_value();
+    }
+    if (!payload) {
+      q.baseStep.reset();
+      payload = protocol::quantise(tile, field, values, q);
+    }
+    if (payload) {
+      // What the receiver will hold: the sender's base for the next delta.
+      std::vector<double> reconstruction(values.size());
+      const std::span<const double> b = isDelta ? std::span<const double>(*base) : std::span<const double>();
+      if (protocol::reconstruct(*payload, b, reconstruction) != protocol::DropReason::none) payload.reset();
+      else remember(sent.history, step, std::move(reconstruction));
+    }
+  }
+  if (!payload) {  // raw: lockstep, the scene's choice, or a state quantisation cannot code
+    payload = protocol::TilePayload{tile, field, protocol::Encoding::raw, std::vector<double>(values.begin(), values.end()), {}, {}};
+    remember(sent.history, step, payload->values);
+    isDelta = false;
+  }
+  const bool raw = payload->encoding == protocol::Encoding::raw;
+  packet.body = std::move(*payload);
+  const auto datagram = protocol::encodePacket(key_, packet, protocol::EncodeOptions{settings_.compress});
+  if (!datagram) {
+    ++counters_.encodeFailures;
+    return;
+  }
+  if (raw) ++counters_.raws;
+  else if (isDelta) ++counters_.deltas;
+  else ++counters_.keyFrames;
+  transmit(peer->second, *datagram);
+  if (mode == Mode::Reliable) pending_[{to, key(tile, field), step}] = Pending{*datagram, std::chrono::steady_clock::now()};
+}
+
+std::size_t TileExchange::retransmit(std::chrono::steady_clock::duration after) {
+  const auto now = std::chrono::steady_clock::now();
+  std::size_t count = 0;
+  for (auto it = pending_.begin(); it != pending_.end();) {
+    const auto peer = peers_.find(std::get<0>(it->first));
+    if (peer == peers_.end()) {  // gone from the session: nobody to wait for
+      it = pending_.erase(it);
+      continue;
+    }
+    if (now - it->second.sentAt >= after) {
+      // The same bytes again: a replay to the receiver's window if the first copy did arrive,
+      // and then dropped as such; the ack it sent will arrive too.
+      transmit(peer->second, it->second.datagram);
+      it->second.sentAt = now;
+      ++counters_.retransmissions;
+      ++count;
+    }
+    ++it;
+  }
+  return count;
+}
+
+std::size_t TileExchange::unacknowledged() const { return pending_.size(); }
+
+void TileExchange::send(std::span<const protocol::TileId> tiles, std::span<const double> x, std::span<const double> v,
+                        std::uint64_t step, double time, Mode mode) {
+  const std::size_t n = tree_.grid().distinctNodeCount();
+  if (x.size() != n || (!v.empty() && v.size() != n)) {
+    throw std::invalid_argument("TileExchange::send: x and v need " + std::to_string(n) + " entries");
+  }
+  for (const auto& tile : tiles) {
+    const auto nodes = owned_.find(tile.code());
+    if (nodes == owned_.end()) throw std::invalid_argument("TileExchange::send: a tile not of the plan's depth");
+    for (const Field field : {Field::x, Field::v}) {
+      const std::span<const double> all = field == Field::x ? x : v;
+      if (all.empty()) continue;
+      scratch_.resize(nodes->second.size());
+      for (std::size_t i = 0; i < nodes->second.size(); ++i) scratch_[i] = all[nodes->second[i]];
+      for (const auto& [peer, endpoint] : peers_) sendField(peer, tile, field, scratch_, step, time, mode);
+    }
+  }
+}
+
+void TileExchange::handle(const UdpEndpoint& from, std::span<const std::byte> bytes, std::span<double> x, std::span<double> v,
+                          const Filter& filter, std::vector<TileArrival>& arrivals,
+                          std::map<PeerId, std::vector<protocol::AckEntry>>& acks) {
+  (void)from;  // peers are known by id (authenticated), not by address: NAT and restarts move addresses
+  ++counters_.datagramsReceived;
+  counters_.bytesReceived += bytes.size();
+  protocol::DecodeResult decoded = protocol::decodePacket(key_, settings_.session, bytes);
+  if (!decoded) {
+    ++counters_.dropped[std::min<std::size_t>(std::size_t(decoded.reason), counters_.dropped.size() - 1)];
+    return;
+  }
+  const protocol::PacketHeader& h = decoded.packet.header;
+  if (h.sender == settings_.self || !peers_.count(h.sender)) {
+    ++counters_.strangers;
+    return;
+  }
+  if (!replay_.wouldAccept(h.sender, h.counter)) {
+    ++counters_.replays;
+    // A retransmission of a state that did arrive: its ack was lost, so acknowledge it again.
+    if (const auto* tile = std::get_if<protocol::TilePayload>(&decoded.packet.body)) {
+      acks[h.sender].push_back(protocol::AckEntry{tile->tile, tile->field, h.step, protocol::AckKind::tileState});
+    }
+    return;
+  }
+  if (auto* ack = std::get_if<protocol::AckPayload>(&decoded.packet.body)) {
+    ++counters_.acksReceived;
+    auto& mine = sent_[h.sender];
+    for (const auto& entry : ack->entries) {
+      if (entry.kind != protocol::AckKind::tileState) continue;
+      pending_.erase({h.sender, key(entry.tile, entry.field), entry.step});
+      Sent& sent = mine[key(entry.tile, entry.field)];
+      if (!sent.acked || entry.step > *sent.acked) sent.acked = entry.step;
+    }
+    return;
+  }
+  const protocol::TilePayload* payload = nullptr;
+  if (auto* tile = std::get_if<protocol::TilePayload>(&decoded.packet.body)) payload = tile;
+  if (auto* handoff = std::get_if<protocol::HandoffPayload>(&decoded.packet.body)) payload = &handoff->state;
+  if (!payload) return;
+  const auto nodes = owned_.find(payload->tile.code());
+  if (nodes == owned_.end() || nodes->second.size() != payload->count()) {
+    ++counters_.dropped[std::size_t(protocol::DropReason::countOutOfRange)];
+    return;
+  }
+  const TileArrival arrival{h.sender, payload->tile, payload->field, h.step, h.time};
+  const Verdict verdict = filter ? filter(arrival, payload->encoding) : Verdict::Apply;
+  if (verdict == Verdict::Defer) {  // not taken, not counted as seen: its sender sends it again
+    ++counters_.deferred;
+    return;
+  }
+  replay_.accept(h.sender, h.counter);
+  const protocol::AckEntry ackEntry{payload->tile, payload->field, h.step, protocol::AckKind::tileState};
+  if (verdict == Verdict::Skip) {
+    acks[h.sender].push_back(ackEntry);
+    return;
+  }
+  Held& held = held_[key(payload->tile, payload->field)];
+  const bool haveAny = !held.history.empty();
+  if (haveAny && h.step <= held.arrival.step && h.sender == held.arrival.sender) {
+    ++counters_.stale;
+    acks[h.sender].push_back(ackEntry);  // so a Reliable sender stops sending it
+    return;
+  }
+  std::span<const double> base;
+  if (payload->encoding == protocol::Encoding::quantised && payload->quantisation.baseStep) {
+    const std::vector<double>* found = find(held.history, *payload->quantisation.baseStep);
+    if (!found || held.arrival.sender != h.sender) {
+      ++counters_.missingBase;
+      return;
+    }
+    base = *found;
+  }
+  std::vector<double> values(payload->count());
+  const protocol::DropReason result = protocol::reconstruct(*payload, base, values);
+  if (result != protocol::DropReason::none) {
+    ++counters_.dropped[std::size_t(result)];
+    return;
+  }
+  const std::span<double> into = payload->field == Field::x ? x : v;
+  if (!into.empty()) {
+    for (std::size_t i = 0; i < values.size(); ++i) into[nodes->second[i]] = values[i];
+  }
+  if (haveAny && held.arrival.sender != h.sender) held.history.clear();  // a new owner: its states only
+  remember(held.history, h.step, std::move(values));
+  held.arrival = arrival;
+  ++counters_.tilesApplied;
+  arrivals.push_back(held.arrival);
+  acks[h.sender].push_back(ackEntry);
+}
+
+std::vector<TileArrival> TileExchange::receive(std::span<double> x, std::span<double> v, const Filter& filter) {
+  const std::size_t n = tree_.grid().distinctNodeCount();
+  if ((!x.empty() && x.size() != n) || (!v.empty() && v.size() != n)) {
+    throw std::invalid_argument("TileExchange::receive: x and v need " + std::to_string(n) + " entries (or none)");
+  }
+  if (faults_) faults_->pump(std::chrono::steady_clock::now());
+  std::vector<TileArrival> arrivals;
+  std::map<PeerId, std::vector<protocol::AckEntry>> acks;
+  socket_.receive([&](const UdpEndpoint& from, std::span<const std::byte> bytes) { handle(from, bytes, x, v, filter, arrivals, acks); });
+  for (auto& [peer, entries] : acks) {
+    const auto endpoint = peers_.find(peer);
+    if (endpoint == peers_.end()) continue;
+    for (std::size_t first = 0; first < entries.size(); first += protocol::kMaxAckEntries) {
+      protocol::Packet packet;
+      packet.header = header(0, 0);
+      protocol::AckPayload ack;
+      const std::size_t last = std::min(entries.size(), first + protocol::kMaxAckEntries);
+      ack.entries.assign(entries.begin() + std::ptrdiff_t(first), entries.begin() + std::ptrdiff_t(last));
+      packet.body = std::move(ack);
+      if (const auto datagram = protocol::encodePacket(key_, packet)) {
+        ++counters_.acksSent;
+        transmit(endpoint->second, *datagram);
+      } else {
+        ++counters_.encodeFailures;
+      }
+    }
+  }
+  return arrivals;
+}
+
+std::optional<TileArrival> TileExchange::latest(const protocol::TileId& tile, Field field) const {
+  const auto held = held_.find(key(tile, field));
+  if (held == held_.end() || held->second.history.empty()) return std::nullopt;
+  return held->second.arrival;
+}
+
+}  // namespace membrane::net

@@ -1,0 +1,194 @@
+// peer/net/tile_exchange.hpp: tile states between two exchanges over real UDP on 127.0.0.1.
+// Raw is bit-exact; quantised replication stays within quantum/2 of the sender's values at
+// every step, with deltas against acknowledged states only, so loss never corrupts a replica;
+// strangers, other keys and replays are dropped and counted, and the replica is untouched.
+#include "membrane/net/tile_exchange.hpp"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <optional>
+#include <thread>
+#include <vector>
+
+namespace membrane::net {
+namespace {
+
+using protocol::PeerId;
+
+constexpr int kLevel = 5;
+
+protocol::SessionKey key(char fill) {
+  return *protocol::SessionKey::fromHex(std::string(64, fill));
+}
+
+ExchangeSettings settings(PeerId self, protocol::TileEncoding encoding = protocol::TileEncoding::Quantised) {
+  ExchangeSettings s;
+  s.session = 0x0123456789abcdefULL;
+  s.self = self;
+  s.encoding = encoding;
+  s.bits = 12;
+  s.scale = 2 * std::sqrt(3.0);
+  return s;
+}
+
+// A smooth field that moves with time, like a surface being poked.
+std::vector<double> field(std::size_t n, double t, double phase) {
+  std::vector<double> out(n);
+  for (std::size_t i = 0; i < n; ++i) out[i] = 0.05 * std::sin(1e-3 * double(i) * (1 + phase) + 7 * t);
+  return out;
+}
+
+struct Pair {
+  protocol::TetraGrid grid{kLevel};
+  protocol::TileTree tree{grid};
+  int depth = protocol::planningTileDepth(kLevel);
+  UdpSocket socketA{"127.0.0.1:0"}, socketB{"127.0.0.1:0"};
+  std::unique_ptr<FaultInjector> faults;
+  std::unique_ptr<TileExchange> a, b;
+  explicit Pair(protocol::TileEncoding encoding, std::optional<FaultConfig> fault = std::nullopt) {
+    if (fault) faults = std::make_unique<FaultInjector>(socketA, *fault);
+    a = std::make_unique<TileExchange>(socketA, tree, depth, key('a'), settings(1, encoding), faults.get());
+    b = std::make_unique<TileExchange>(socketB, tree, depth, key('a'), settings(2, encoding));
+    a->setPeers({{2, socketB.localEndpoint()}});
+    b->setPeers({{1, socketA.localEndpoint()}});
+  }
+  std::size_t n() const { return grid.distinctNodeCount(); }
+  // Receives on both sides until `until` holds or a second passes.
+  template <class Done>
+  void settle(std::vector<double>& x, std::vector<double>& v, Done until,
+              std::chrono::milliseconds patience = std::chrono::milliseconds(1000)) {
+    std::vector<double> none;
+    const auto deadline = std::chrono::steady_clock::now() + patience;
+    while (!until() && std::chrono::steady_clock::now() < deadline) {
+      socketB.wait(std::chrono::milliseconds(2));
+      b->receive(x, v);
+      a->receive(none, none);  // acks
+    }
+  }
+};
+
+TEST(TileExchange, RawStatesArriveBitForBit) {
+  Pair p(protocol::TileEncoding::Raw);
+  const auto tiles = p.tree.tilesAtDepth(p.depth);
+  std::vector<double> x = field(p.n(), 0.3, 0), v = field(p.n(), 0.7, 1);
+  x[5] = -0.0;
+  x[6] = 4.9e-324;  // a denormal
+  p.a->send(tiles, x, v, 7, 0.125, TileExchange::Mode::Replicate);
+  std::vector<double> rx(p.n(), 99.0), rv(p.n(), 99.0);
+  p.settle(rx, rv, [&] { return p.b->counters().tilesApplied == 2 * tiles.size(); });
+  ASSERT_EQ(p.b->counters().tilesApplied, 2 * tiles.size());
+  for (std::size_t i = 0; i < p.n(); ++i) {
+    ASSERT_EQ(std::memcmp(&rx[i], &x[i], sizeof(double)), 0) << i;
+    ASSERT_EQ(std::memcmp(&rv[i], &v[i], sizeof(double)), 0) << i;
+  }
+  const auto latest = p.b->latest(tiles[3], protocol::Field::v);
+  ASSERT_TRUE(latest);
+  EXPECT_EQ(latest->sender, 1u);
+  EXPECT_EQ(latest->step, 7u);
+  EXPECT_EQ(latest->time, 0.125);
+  EXPECT_EQ(p.a->counters().raws, 2 * tiles.size());
+  EXPECT_EQ(p.b->counters().droppedTotal(), 0u);
+}
+
+// Replication of a moving field over `steps` sends; returns the largest error seen after each
+// settled step, in quanta.
+double replicate(Pair& p, int steps, int lossySteps = 0) {
+  const auto tiles = p.tree.tilesAtDepth(p.depth);
+  std::vector<double> rx(p.n(), 0.0), none;
+  double worst = 0;
+  for (int step = 1; step <= steps; ++step) {
+    if (p.faults) p.faults->setEnabled(step <= lossySteps);
+    const std::vector<double> x = field(p.n(), step / 30.0, 0);
+    p.a->send(tiles, x, none, std::uint64_t(step), step / 30.0, TileExchange::Mode::Replicate);
+    const auto applied = p.b->counters().tilesApplied;
+    p.settle(
+        rx, none,
+        [&] {
+          for (const auto& tile : tiles) {
+            const auto held = p.b->latest(tile, protocol::Field::x);
+            if (!held || held->step != std::uint64_t(step)) return false;
+          }
+          return true;
+        },
+        std::chrono::milliseconds(step <= lossySteps ? 30 : 1000));
+    (void)applied;
+    if (step <= lossySteps) continue;  // some tiles are lost: the replica lags, not corrupt
+    for (std::size_t i = 0; i < p.n(); ++i) worst = std::max(worst, std::abs(rx[i] - x[i]) / p.a->quantum());
+  }
+  return worst;
+}
+
+TEST(TileExchange, QuantisedReplicasStayWithinHalfAQuantumAndUseDeltas) {
+  Pair p(protocol::TileEncoding::Quantised);
+  const double worst = replicate(p, 12);
+  EXPECT_LE(worst, 0.5 + 1e-9);
+  EXPECT_GT(p.a->counters().deltas, p.a->counters().keyFrames) << "acks should turn key frames into deltas";
+  EXPECT_GT(p.b->counters().acksSent, 0u);
+  EXPECT_EQ(p.b->counters().missingBase, 0u);
+  EXPECT_EQ(p.b->counters().droppedTotal(), 0u);
+}
+
+TEST(TileExchange, LossNeverCorruptsAReplicaAndRecoveryIsImmediate) {
+  FaultConfig lossy;
+  lossy.loss = 0.2;
+  lossy.seed = 11;
+  Pair p(protocol::TileEncoding::Quantised, lossy);
+  const double worst = replicate(p, 16, 8);
+  EXPECT_LE(worst, 0.5 + 1e-9) << "after the loss stops, every tile is within half a quantum at once";
+  EXPECT_GT(p.faults->counters().dropped, 0u);
+  EXPECT_EQ(p.b->counters().droppedTotal(), 0u);
+}
+
+TEST(TileExchange, StrangersOtherKeysAndReplaysAreDroppedAndCounted) {
+  Pair p(protocol::TileEncoding::Raw);
+  const auto tiles = p.tree.tilesAtDepth(p.depth);
+  std::vector<double> x = field(p.n(), 0.1, 0), none;
+  std::vector<double> rx(p.n(), 0.0);
+
+  // Another key: unauthenticated.
+  UdpSocket socketC("127.0.0.1:0");
+  TileExchange forger(socketC, p.tree, p.depth, key('b'), settings(1, protocol::TileEncoding::Raw));
+  forger.setPeers({{2, p.socketB.localEndpoint()}});
+  forger.send({tiles.data(), 1}, x, none, 1, 0, TileExchange::Mode::Raw);
+  // The right key, a peer B does not list: a stranger.
+  TileExchange stranger(socketC, p.tree, p.depth, key('a'), settings(3, protocol::TileEncoding::Raw));
+  stranger.setPeers({{2, p.socketB.localEndpoint()}});
+  stranger.send({tiles.data(), 1}, x, none, 1, 0, TileExchange::Mode::Raw);
+  p.settle(rx, none, [&] { return p.b->counters().datagramsReceived >= 2; });
+  EXPECT_EQ(p.b->counters().dropped[std::size_t(protocol::DropReason::unauthenticated)], 1u);
+  EXPECT_EQ(p.b->counters().strangers, 1u);
+  EXPECT_EQ(p.b->counters().tilesApplied, 0u);
+  EXPECT_TRUE(std::all_of(rx.begin(), rx.end(), [](double value) { return value == 0; }));
+
+  // A replay: the same datagram twice, captured on its way out.
+  std::vector<std::vector<std::byte>> captured;
+  FaultInjector recorder([&](const UdpEndpoint& to, std::span<const std::byte> bytes) {
+    captured.emplace_back(bytes.begin(), bytes.end());
+    p.socketA.sendTo(to, bytes);
+  });
+  TileExchange recorded(p.socketA, p.tree, p.depth, key('a'), settings(1, protocol::TileEncoding::Raw), &recorder);
+  recorded.setPeers({{2, p.socketB.localEndpoint()}});
+  recorded.send({tiles.data(), 1}, x, none, 1, 0, TileExchange::Mode::Raw);
+  ASSERT_EQ(captured.size(), 1u);
+  p.socketA.sendTo(p.socketB.localEndpoint(), captured[0]);
+  p.settle(rx, none, [&] { return p.b->counters().replays >= 1; });
+  EXPECT_EQ(p.b->counters().tilesApplied, 1u);
+  EXPECT_EQ(p.b->counters().replays, 1u);
+
+  // Garbage of every small length: dropped, never thrown.
+  for (std::size_t length = 0; length < 64; ++length) {
+    const std::vector<std::byte> junk(length, std::byte{0x5a});
+    p.socketA.sendTo(p.socketB.localEndpoint(), junk);
+  }
+  p.settle(rx, none, [&] { return p.b->counters().datagramsReceived >= 2 + 2 + 64; });
+  EXPECT_GE(p.b->counters().droppedTotal(), 64u);
+  EXPECT_EQ(p.b->counters().tilesApplied, 1u);
+}
+
+}  // namespace
+}  // namespace membrane::net
