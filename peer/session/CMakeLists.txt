@@ -1,7 +1,9 @@
-# peer/session: composes what a scene needs (local_session.hpp): the surface from geometry or
-# remesh, the simulator from physics; later the UDP exchange and rendering on demand. The one
-# place that ties the parts of a peer together.
+# peer/session: composes what a scene needs: the surface from geometry or remesh and the
+# simulator from physics (local_session.hpp, one peer), a peer's region under a plan
+# (region.hpp), and the simulator restricted to it exchanging tiles over peer/net
+# (network_session.hpp); later rendering on demand. The one place that ties the parts of a
+# peer together.
 membrane_library(session
-  SOURCES src/local_session.cpp src/region.cpp
-  PUBLIC_DEPS membrane::geometry membrane::physics membrane::protocol
+  SOURCES src/local_session.cpp src/region.cpp src/network_session.cpp
+  PUBLIC_DEPS membrane::geometry membrane::physics membrane::protocol membrane::net
   PRIVATE_DEPS membrane::remesh)

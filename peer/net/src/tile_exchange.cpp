@@ -28,6 +28,12 @@ const std::vector<double>* find(const History& history, std::uint64_t step) {
 
 template <class History>
 void remember(History& history, std::uint64_t step, std::vector<double> values) {
+  for (auto& [s, held] : history) {
+    if (s == step) {  // the same step again (a flush): the newest content stands for it
+      held = std::move(values);
+      return;
+    }
+  }
   history.emplace_back(step, std::move(values));
   while (history.size() > kHistory) history.pop_front();
 }
@@ -163,7 +169,7 @@ std::size_t TileExchange::retransmit(std::chrono::steady_clock::duration after) 
 std::size_t TileExchange::unacknowledged() const { return pending_.size(); }
 
 void TileExchange::send(std::span<const protocol::TileId> tiles, std::span<const double> x, std::span<const double> v,
-                        std::uint64_t step, double time, Mode mode) {
+                        std::uint64_t step, double time, Mode mode, std::optional<PeerId> to) {
   const std::size_t n = tree_.grid().distinctNodeCount();
   if (x.size() != n || (!v.empty() && v.size() != n)) {
     throw std::invalid_argument("TileExchange::send: x and v need " + std::to_string(n) + " entries");
@@ -176,6 +182,10 @@ void TileExchange::send(std::span<const protocol::TileId> tiles, std::span<const
       if (all.empty()) continue;
       scratch_.resize(nodes->second.size());
       for (std::size_t i = 0; i < nodes->second.size(); ++i) scratch_[i] = all[nodes->second[i]];
+      if (to) {
+        sendField(*to, tile, field, scratch_, step, time, mode);
+        continue;
+      }
       for (const auto& [peer, endpoint] : peers_) sendField(peer, tile, field, scratch_, step, time, mode);
     }
   }
@@ -232,6 +242,7 @@ void TileExchange::handle(const UdpEndpoint& from, std::span<const std::byte> by
     return;
   }
   replay_.accept(h.sender, h.counter);
+  if (verdict == Verdict::Ignore) return;
   const protocol::AckEntry ackEntry{payload->tile, payload->field, h.step, protocol::AckKind::tileState};
   if (verdict == Verdict::Skip) {
     acks[h.sender].push_back(ackEntry);

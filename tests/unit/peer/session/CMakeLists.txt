@@ -2,3 +2,5 @@
 membrane_test(session_test SOURCES local_session_test.cpp LIBS membrane::session LABELS unit)
 # A peer's region under a plan, and partitioned simulation in one process: lockstep equals one peer.
 membrane_test(region_test SOURCES region_test.cpp LIBS membrane::session LABELS unit)
+# Two actors and a viewer over UDP on 127.0.0.1, actors in threads: lockstep exact, loose close, viewer replica.
+membrane_test(network_session_test SOURCES network_session_test.cpp LIBS membrane::session LABELS unit)

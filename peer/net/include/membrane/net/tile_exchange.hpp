@@ -90,9 +90,11 @@ class TileExchange {
     Reliable,   // exact float64, kept and sent again by retransmit() until acknowledged (lockstep ghosts)
   };
   /// Sends each tile's x, and v when non-empty (two datagrams a tile), taken from the whole
-  /// surface's arrays (size: the grid's distinct nodes) at step and time, to every peer.
+  /// surface's arrays (size: the grid's distinct nodes) at step and time, to every peer or to
+  /// `to` only. IMPORTANT: a (receiver, tile, field, step) names one content: send a tile to a
+  /// receiver in one mode only at a given step, or the receiver's delta bases become ambiguous.
   void send(std::span<const protocol::TileId> tiles, std::span<const double> x, std::span<const double> v, std::uint64_t step,
-            double time, Mode mode);
+            double time, Mode mode, std::optional<protocol::PeerId> to = std::nullopt);
 
   /// What receive() does with an authenticated tile state (lockstep: a ghost tile's state of a
   /// later step must wait until this peer has used the current one).
@@ -100,6 +102,8 @@ class TileExchange {
     Apply,  // write it into the replica and acknowledge it
     Defer,  // neither write nor acknowledge: its sender will send it again
     Skip,   // acknowledge it, write nothing (a state this peer no longer needs)
+    Ignore, // neither write nor acknowledge it, and do not take it again (a replicated state
+            // of a tile this peer takes only exactly: its ack must not stand for the exact one)
   };
   using Filter = std::function<Verdict(const TileArrival& state, protocol::Encoding encoding)>;
 

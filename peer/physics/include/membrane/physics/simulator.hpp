@@ -103,6 +103,11 @@ class Simulator {
   const MembraneModel& model() const { return model_; }
   const SimulationStats& stats() const { return stats_; }
   std::string_view method() const;  // the integrator running now (after a switch: the implicit one)
+  /// The step the next advance starts with: a fixed-step method's dt (the scene's, or 0.8 of the
+  /// stability limit), an adaptive one's proposal.
+  double nextStep() const { return dt_; }
+  /// The first time after t at which a poke starts or stops (steps end there exactly).
+  std::optional<double> nextForceChange(double t) const { return loads_.nextChange(t); }
   double energy() const { return model_.energy(state_.x, state_.v); }
   /// rest + x along the rest normals, duplicates in sync.
   geometry::GridField deformed() const;

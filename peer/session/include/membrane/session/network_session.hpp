@@ -1,0 +1,144 @@
+#pragma once
+// One peer of a multi-peer session (DESIGN.md, "Tiles, partitions, packets"): the simulator
+// restricted to this peer's region under the partition plan, the tile exchange with the other
+// peers over UDP, and the replica of the whole surface every peer holds.
+//
+// Per call to advanceTo(t):
+// - loose (the paper's): receive what arrived (other peers' tiles into the replica; ghosts are
+//   whatever came last), integrate the owned nodes to t with any integrator, and every
+//   1 / replication_hz of simulated time send the owned tiles' x to every other peer (x only:
+//   neither rendering nor loose ghosts read v).
+// - lockstep (fixed-step explicit methods): one fixed step at a time; before each, send the
+//   owned tiles the other actors' ghost rings touch (x and v, raw, Reliable: retransmitted until
+//   acknowledged) and wait until every tile this peer's ghost rings touch has arrived at this
+//   very step (a later step's state is deferred, an earlier one skipped). The owned nodes then
+//   equal the one-peer run bit for bit. Replication to viewers follows replication_hz.
+// - a viewer integrates nothing: it only receives.
+// A one-peer scene needs none of this: LocalSession, no socket.
+//
+// Single-threaded: the caller's loop owns it (the peer command paces it with the wall clock;
+// tests and benches run it as fast as it goes).
+
+#include <chrono>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "membrane/geometry/grid_field.hpp"
+#include "membrane/net/fault_injector.hpp"
+#include "membrane/net/tile_exchange.hpp"
+#include "membrane/net/udp_socket.hpp"
+#include "membrane/physics/simulator.hpp"
+#include "membrane/protocol/partition.hpp"
+#include "membrane/protocol/scene.hpp"
+#include "membrane/session/local_session.hpp"
+#include "membrane/session/region.hpp"
+
+namespace membrane::session {
+
+/// Who this peer is in a session and who the others are (the coordinator's join kit).
+struct Membership {
+  std::uint64_t session = 0;  // protocol::sessionIdFromHex of the coordinator's id
+  protocol::PeerId self = 0;
+  protocol::PeerRole role = protocol::PeerRole::Actor;
+  std::map<protocol::PeerId, net::UdpEndpoint> peers;  // the others and where they listen
+  protocol::PartitionPlan plan;
+};
+
+struct NetworkStats {
+  std::uint64_t steps = 0;              // accepted steps of this peer's simulator
+  std::uint64_t lockstepWaits = 0;      // lockstep steps that had to wait for a ghost
+  double lockstepWaitSeconds = 0;       // wall time spent waiting for ghosts
+  std::uint64_t replications = 0;       // times the owned tiles were sent
+  std::uint64_t replans = 0;
+};
+
+/// Lockstep waited longer than its patience for another peer's ghost tiles.
+class LockstepStalled : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+class NetworkSession {
+ public:
+  struct Options {
+    std::optional<net::FaultConfig> faults;  // a fault injector in front of this peer's socket
+    std::chrono::milliseconds retransmitAfter{20};
+    std::chrono::milliseconds lockstepPatience{5000};  // longest wait for one step's ghosts
+    Log log;
+  };
+
+  /// rest: the surface at the scene's physics level (sceneGeometry + atLevel). The plan must be
+  /// of that level. invalid_argument for a plan of another level, a lockstep scene with an
+  /// integrator that cannot run it, or a bad scene setting.
+  NetworkSession(const protocol::Scene& scene, const geometry::GridField& rest, const protocol::SessionKey& key,
+                 Membership membership, net::UdpSocket& socket, Options options);
+  ~NetworkSession();
+
+  void setPeers(const std::map<protocol::PeerId, net::UdpEndpoint>& peers);
+  /// A new plan (a re-plan). This peer's region and domain follow it at once; tiles it gains
+  /// start from its replica.
+  void setPlan(const protocol::PartitionPlan& plan);
+  void addPoke(const protocol::Poke& poke);
+
+  /// Advances to simulated time t (see the header comment). LockstepStalled when a ghost does
+  /// not come within the patience; the state is then that of the last completed step.
+  void advanceTo(double t);
+  /// Receives without stepping (a viewer's whole job; an actor between steps).
+  void receive();
+  /// Sends the owned tiles' x to every peer now, whatever the replication rate (before leaving,
+  /// and at the end of scripted runs), and keeps retransmitting what is unacknowledged.
+  void flush();
+
+  double time() const;
+  /// The whole surface as this peer holds it: its own tiles exact, the others' as received.
+  const physics::State& replica() const;
+  const Region& region() const { return region_; }
+  const protocol::PartitionPlan& plan() const { return membership_.plan; }
+  const net::TileExchange& exchange() const { return *exchange_; }
+  const physics::Simulator* simulator() const { return simulator_.get(); }
+  const NetworkStats& stats() const { return stats_; }
+  net::FaultInjector* faults() { return faults_.get(); }
+
+ private:
+  void replan();
+  void replicate(bool force);
+  void lockstepStep();
+  net::TileExchange::Verdict verdict(const net::TileArrival& state, protocol::Encoding encoding) const;
+
+  protocol::Scene scene_;
+  protocol::TileTree tree_;
+  Membership membership_;
+  Options options_;
+  net::UdpSocket& socket_;
+  std::unique_ptr<net::FaultInjector> faults_;
+  std::unique_ptr<net::TileExchange> exchange_;
+  std::unique_ptr<physics::Simulator> simulator_;  // null for a viewer
+  physics::State viewerReplica_;                   // a viewer's replica (an actor's is its simulator's state)
+  Region region_;
+  int rings_ = 1;
+  double dt_ = 0;                                  // lockstep's fixed step
+  std::uint64_t step_ = 0;                         // lockstep: steps taken
+  double nextReplication_ = 0;
+  // lockstep: for each other actor, the owned tiles its ghost rings touch (sent raw every step,
+  // and so left out of its replication)
+  std::map<protocol::PeerId, std::vector<protocol::TileId>> sendGhosts_;
+  std::map<protocol::PeerId, std::vector<protocol::TileId>> replicateTo_;  // the rest, per peer
+  std::vector<char> needGhost_;                    // lockstep: by tile index, whether this peer's ghosts touch it
+  std::vector<protocol::TileId> ghostTiles_;       // the same as a list
+  std::vector<char> ownsTile_;                     // by tile index
+  std::uint32_t firstCode_ = 0;                    // the code of the plan depth's first tile
+  NetworkStats stats_;
+};
+
+/// Lockstep's next target time from `now`: one fixed step dt, or less where a poke starts or
+/// stops first (the simulator ends steps there, and a step split in two would use ghosts one
+/// sub-step old). The one-peer reference of a lockstep run advances by the same targets.
+double lockstepTarget(const physics::Simulator& simulator, double dt);
+
+/// The bounding-box diagonal of a surface (the scale quantised replication is relative to).
+double boundingDiagonal(const geometry::GridField& surface);
+
+}  // namespace membrane::session

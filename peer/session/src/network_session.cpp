@@ -1,0 +1,256 @@
+#include "membrane/session/network_session.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace membrane::session {
+namespace {
+
+using net::TileExchange;
+using protocol::Field;
+
+}  // namespace
+
+double lockstepTarget(const physics::Simulator& simulator, double dt) {
+  const double now = simulator.state().t;
+  const double next = now + dt;
+  const auto change = simulator.nextForceChange(now);
+  return change && *change < next ? *change : next;
+}
+
+double boundingDiagonal(const geometry::GridField& surface) {
+  std::array<double, 3> lo{}, hi{};
+  lo.fill(std::numeric_limits<double>::infinity());
+  hi.fill(-std::numeric_limits<double>::infinity());
+  const auto& grid = surface.grid();
+  for (std::size_t i = 0; i < grid.gridNodeCount(); ++i) {
+    const double* p = surface.at(grid.node(i));
+    for (int k = 0; k < 3; ++k) {
+      lo[std::size_t(k)] = std::min(lo[std::size_t(k)], p[k]);
+      hi[std::size_t(k)] = std::max(hi[std::size_t(k)], p[k]);
+    }
+  }
+  double d2 = 0;
+  for (int k = 0; k < 3; ++k) d2 += (hi[std::size_t(k)] - lo[std::size_t(k)]) * (hi[std::size_t(k)] - lo[std::size_t(k)]);
+  return std::sqrt(d2);
+}
+
+NetworkSession::NetworkSession(const protocol::Scene& scene, const geometry::GridField& rest, const protocol::SessionKey& key,
+                               Membership membership, net::UdpSocket& socket, Options options)
+    : scene_(scene), tree_(rest.grid()), membership_(std::move(membership)), options_(std::move(options)), socket_(socket) {
+  if (rest.components() != 3) throw std::invalid_argument("NetworkSession: the surface needs 3 components");
+  const protocol::PartitionPlan& plan = membership_.plan;
+  if (plan.level != rest.level()) {
+    throw std::invalid_argument("NetworkSession: the partition is for level " + std::to_string(plan.level) +
+                                ", the scene's physics level is " + std::to_string(rest.level()));
+  }
+  const bool lockstep = scene.network.coupling == protocol::Coupling::Lockstep;
+  rings_ = lockstep ? protocol::lockstepGhostRings(scene.integrator.method) : 1;
+  if (rings_ < 1) {
+    throw std::invalid_argument("scene.network.coupling: lockstep needs rk4 or symplectic_euler, not " +
+                                std::string(protocol::toString(scene.integrator.method)));
+  }
+  if (options_.faults) faults_ = std::make_unique<net::FaultInjector>(socket_, *options_.faults);
+  net::ExchangeSettings settings;
+  settings.session = membership_.session;
+  settings.self = membership_.self;
+  settings.encoding = scene.network.encoding;
+  settings.bits = scene.network.bits;
+  settings.delta = scene.network.delta;
+  settings.compress = scene.network.compress;
+  settings.scale = boundingDiagonal(rest);
+  exchange_ = std::make_unique<TileExchange>(socket_, tree_, plan.tileDepth, key, settings, faults_.get());
+  exchange_->setPeers(membership_.peers);
+  const std::size_t n = rest.grid().distinctNodeCount();
+  if (membership_.role == protocol::PeerRole::Actor) {
+    simulator_ = std::make_unique<physics::Simulator>(rest, material(scene.material), simulationSettings(scene.integrator), scene.pokes);
+    if (options_.log) simulator_->log = options_.log;
+    dt_ = simulator_->nextStep();
+  } else {
+    viewerReplica_ = {std::vector<double>(n, 0.0), std::vector<double>(n, 0.0), 0.0};
+  }
+  replan();
+}
+
+NetworkSession::~NetworkSession() = default;
+
+void NetworkSession::setPeers(const std::map<protocol::PeerId, net::UdpEndpoint>& peers) {
+  membership_.peers = peers;
+  membership_.peers.erase(membership_.self);
+  exchange_->setPeers(membership_.peers);
+  replan();
+}
+
+void NetworkSession::setPlan(const protocol::PartitionPlan& plan) {
+  if (plan.level != membership_.plan.level || plan.tileDepth != membership_.plan.tileDepth) {
+    throw std::invalid_argument("NetworkSession::setPlan: a plan of level " + std::to_string(plan.level) + " depth " +
+                                std::to_string(plan.tileDepth) + " for a session of level " + std::to_string(membership_.plan.level) +
+                                " depth " + std::to_string(membership_.plan.tileDepth));
+  }
+  membership_.plan = plan;
+  ++stats_.replans;
+  replan();
+}
+
+void NetworkSession::addPoke(const protocol::Poke& poke) {
+  if (simulator_) simulator_->addPoke(poke);
+}
+
+void NetworkSession::replan() {
+  const protocol::PartitionPlan& plan = membership_.plan;
+  const auto all = tree_.tilesAtDepth(plan.tileDepth);
+  firstCode_ = all.front().code();
+  region_ = simulator_ ? regionOf(tree_, plan, membership_.self, rings_) : Region{};
+  if (simulator_) simulator_->setDomain(region_.domain);
+  ownsTile_.assign(all.size(), 0);
+  for (const auto& tile : region_.tiles) ownsTile_[tile.code() - firstCode_] = 1;
+  needGhost_.assign(all.size(), 0);
+  ghostTiles_.clear();
+  sendGhosts_.clear();
+  replicateTo_.clear();
+  if (scene_.network.coupling == protocol::Coupling::Lockstep && simulator_) {
+    for (const auto& tile : tilesTouching(tree_, plan.tileDepth, region_.ghosts)) {
+      needGhost_[tile.code() - firstCode_] = 1;
+      ghostTiles_.push_back(tile);
+    }
+    // The owned tiles each other actor's ghost rings touch.
+    for (const protocol::PeerId other : plan.actors) {
+      if (other == membership_.self) continue;
+      const Region theirs = regionOf(tree_, plan, other, rings_);
+      for (const auto& tile : tilesTouching(tree_, plan.tileDepth, theirs.ghosts)) {
+        if (ownsTile_[tile.code() - firstCode_]) sendGhosts_[other].push_back(tile);
+      }
+    }
+  }
+  // Replication: every owned tile to every peer, but those a lockstep actor gets raw.
+  for (const auto& [peer, endpoint] : membership_.peers) {
+    const auto raw = sendGhosts_.find(peer);
+    auto& tiles = replicateTo_[peer];
+    for (const auto& tile : region_.tiles) {
+      if (raw == sendGhosts_.end() || std::find(raw->second.begin(), raw->second.end(), tile) == raw->second.end()) tiles.push_back(tile);
+    }
+  }
+}
+
+double NetworkSession::time() const { return simulator_ ? simulator_->state().t : viewerReplica_.t; }
+
+const physics::State& NetworkSession::replica() const { return simulator_ ? simulator_->state() : viewerReplica_; }
+
+TileExchange::Verdict NetworkSession::verdict(const net::TileArrival& state, protocol::Encoding encoding) const {
+  const std::size_t index = state.tile.code() - firstCode_;
+  if (index >= ownsTile_.size()) return TileExchange::Verdict::Skip;
+  if (ownsTile_[index]) return TileExchange::Verdict::Skip;  // this peer's own tile: it holds the truth
+  if (!needGhost_[index]) return TileExchange::Verdict::Apply;
+  // Lockstep ghosts: the exact state of this very step only.
+  if (encoding != protocol::Encoding::raw) return TileExchange::Verdict::Ignore;
+  if (state.step > step_) return TileExchange::Verdict::Defer;
+  if (state.step < step_) return TileExchange::Verdict::Skip;
+  return TileExchange::Verdict::Apply;
+}
+
+void NetworkSession::receive() {
+  const auto filter = [this](const net::TileArrival& s, protocol::Encoding e) { return verdict(s, e); };
+  if (simulator_) {
+    simulator_->updateReplica([&](physics::State& state) { exchange_->receive(state.x, state.v, filter); });
+  } else {
+    const auto arrivals = exchange_->receive(viewerReplica_.x, viewerReplica_.v, filter);
+    for (const auto& a : arrivals) viewerReplica_.t = std::max(viewerReplica_.t, a.time);
+  }
+}
+
+void NetworkSession::replicate(bool force) {
+  if (!simulator_ || region_.tiles.empty()) return;
+  const double now = simulator_->state().t;
+  if (!force && now < nextReplication_) return;
+  const double period = 1.0 / scene_.network.replicationHz;
+  nextReplication_ = std::max(nextReplication_ + period, now);
+  ++stats_.replications;
+  const physics::State& s = simulator_->state();
+  const std::uint64_t step = scene_.network.coupling == protocol::Coupling::Lockstep ? step_ : stats_.replications;
+  for (const auto& [peer, tiles] : replicateTo_) exchange_->send(tiles, s.x, {}, step, s.t, TileExchange::Mode::Replicate, peer);
+}
+
+void NetworkSession::flush() {
+  replicate(true);
+  exchange_->retransmit(options_.retransmitAfter);
+}
+
+void NetworkSession::lockstepStep() {
+  const physics::State& s = simulator_->state();
+  for (const auto& [peer, tiles] : sendGhosts_) exchange_->send(tiles, s.x, s.v, step_, s.t, TileExchange::Mode::Reliable, peer);
+  const auto ready = [&] {
+    for (const auto& tile : ghostTiles_) {
+      for (const Field field : {Field::x, Field::v}) {
+        const auto held = exchange_->latest(tile, field);
+        if (!held || held->step != step_) return false;
+      }
+    }
+    return true;
+  };
+  const auto start = std::chrono::steady_clock::now();
+  receive();
+  bool waited = false;
+  while (!ready()) {
+    waited = true;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - start > options_.lockstepPatience) {
+      std::string missing;
+      for (const auto& tile : ghostTiles_) {
+        for (const Field field : {Field::x, Field::v}) {
+          const auto held = exchange_->latest(tile, field);
+          if (held && held->step == step_) continue;
+          missing = "tile " + std::to_string(tile.code()) + (field == Field::x ? " x" : " v") +
+                    (held ? " (held: step " + std::to_string(held->step) + " from peer " + std::to_string(held->sender) + ")" : " (never received)");
+          break;
+        }
+        if (!missing.empty()) break;
+      }
+      throw LockstepStalled("lockstep: the ghosts of step " + std::to_string(step_) + " did not all arrive within " +
+                            std::to_string(options_.lockstepPatience.count()) + " ms; missing " + missing + "; " +
+                            std::to_string(exchange_->counters().deferred) + " deferred, " +
+                            std::to_string(exchange_->counters().replays) + " replays, " +
+                            std::to_string(exchange_->counters().stale) + " stale");
+    }
+    if (faults_) faults_->pump(now);
+    exchange_->retransmit(options_.retransmitAfter);
+    socket_.wait(std::chrono::milliseconds(1));
+    receive();
+  }
+  if (waited) {
+    ++stats_.lockstepWaits;
+    stats_.lockstepWaitSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+  const physics::RunReport report = simulator_->advanceTo(lockstepTarget(*simulator_, dt_));
+  if (report.outcome != physics::RunOutcome::Completed) throw std::runtime_error("lockstep: " + report.message);
+  ++step_;
+  stats_.steps = simulator_->stats().acceptedSteps;
+  // Our own acks and retransmissions keep flowing while the others catch up.
+  exchange_->retransmit(options_.retransmitAfter);
+}
+
+void NetworkSession::advanceTo(double t) {
+  if (!simulator_) {
+    receive();
+    return;
+  }
+  if (scene_.network.coupling == protocol::Coupling::Lockstep) {
+    while (lockstepTarget(*simulator_, dt_) <= t * (1 + 1e-12)) {
+      lockstepStep();
+      replicate(false);
+    }
+    return;
+  }
+  receive();
+  if (t > simulator_->state().t) {
+    const physics::RunReport report = simulator_->advanceTo(t);
+    if (report.outcome != physics::RunOutcome::Completed) throw std::runtime_error(report.message);
+  }
+  stats_.steps = simulator_->stats().acceptedSteps;
+  replicate(false);
+  exchange_->retransmit(options_.retransmitAfter);
+}
+
+}  // namespace membrane::session

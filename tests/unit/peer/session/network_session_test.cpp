@@ -1,0 +1,256 @@
+// peer/session/network_session.hpp: two actors and a viewer, each a NetworkSession with its own
+// UDP socket on 127.0.0.1, the actors in their own threads. Lockstep equals the one-peer run bit
+// for bit at the end, with and without 10% loss each way (retransmission); loose, paced by the
+// wall clock as the peer command runs it, stays close to it and stable under loss (4 to 8% of
+// the largest displacement at 200 Hz on a quiet 2-core machine; the bound leaves room for a
+// loaded one); the viewer integrates nothing and holds the surface within half a quantum.
+#include "membrane/session/network_session.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cstdio>
+#include <cmath>
+#include <memory>
+#include <thread>
+#include <vector>
+
+#include "membrane/geometry/sphere.hpp"
+
+namespace membrane::session {
+namespace {
+
+using protocol::PeerId;
+
+constexpr int kLevel = 5;
+
+protocol::SessionKey sessionKey() { return *protocol::SessionKey::fromHex(std::string(64, 'c')); }
+
+protocol::PartitionPlan twoActorPlan() {
+  protocol::PartitionPlan plan;
+  plan.version = 1;
+  plan.level = kLevel;
+  plan.tileDepth = protocol::planningTileDepth(kLevel);
+  plan.actors = {1, 2};
+  const std::size_t tiles = 2 * (std::size_t(1) << (2 * plan.tileDepth));
+  for (std::size_t i = 0; i < tiles; ++i) plan.owners.push_back(i < tiles / 2 && i % 5 != 3 ? 1 : 2);
+  return plan;
+}
+
+// Pokes on faces touching the boundary between the two actors, one on each side.
+std::vector<protocol::Poke> boundaryPokes() {
+  const protocol::TetraGrid grid(kLevel);
+  const protocol::TileTree tree(grid);
+  std::vector<protocol::Poke> out;
+  for (const PeerId peer : {PeerId(1), PeerId(2)}) {
+    const Region region = regionOf(tree, twoActorPlan(), peer, 1);
+    const auto ghost = region.ghosts.ids().at(region.ghosts.count() / 3);
+    for (protocol::FaceId f = 0; f < protocol::FaceId(grid.triangleCount()); ++f) {
+      const auto nodes = grid.faceNodes(f);
+      if (std::any_of(nodes.begin(), nodes.end(), [&](const auto& n) { return grid.distinctId(n) == ghost; })) {
+        out.push_back(protocol::Poke{kLevel, f, {0.25, 0.25, 0.5}, peer == 1 ? 2.0 : -1.0, 0.2, peer == 1 ? 0.0 : 0.02, 0.05});
+        break;
+      }
+    }
+  }
+  return out;
+}
+
+protocol::Scene scene(protocol::Coupling coupling, const char* method) {
+  nlohmann::json j = {{"name", "network test"},
+                      {"geometry", {{"source", "sphere"}, {"level", kLevel}}},
+                      {"levels", {{"physics", kLevel}}},
+                      {"material", {{"damping", 0.2}}},
+                      {"integrator", {{"method", method}, {"stiff", "off"}}},
+                      {"peers", {{"expected", 3}, {"roles", {"actor", "actor", "viewer"}}}},
+                      {"network", {{"coupling", protocol::toString(coupling)}, {"replication_hz", 200}, {"bits", 20}}}};
+  if (std::string(method) == "rk4") j["integrator"]["dt"] = 2e-3;
+  protocol::Scene s = protocol::parseScene(j);
+  s.pokes = boundaryPokes();
+  return s;
+}
+
+struct Cluster {
+  geometry::GridField rest = geometry::spherePositions(kLevel);
+  std::map<PeerId, std::unique_ptr<net::UdpSocket>> sockets;
+  std::map<PeerId, std::unique_ptr<NetworkSession>> peers;
+
+  Cluster(const protocol::Scene& s, std::optional<net::FaultConfig> faults = std::nullopt) {
+    std::map<PeerId, net::UdpEndpoint> endpoints;
+    for (const PeerId id : {PeerId(1), PeerId(2), PeerId(3)}) {
+      sockets[id] = std::make_unique<net::UdpSocket>("127.0.0.1:0");
+      endpoints[id] = sockets[id]->localEndpoint();
+    }
+    for (const PeerId id : {PeerId(1), PeerId(2), PeerId(3)}) {
+      Membership m;
+      m.session = 42;
+      m.self = id;
+      m.role = id == 3 ? protocol::PeerRole::Viewer : protocol::PeerRole::Actor;
+      m.peers = endpoints;
+      m.peers.erase(id);
+      m.plan = twoActorPlan();
+      NetworkSession::Options options;
+      if (faults && id != 3) {
+        faults->seed = id;
+        options.faults = faults;
+      }
+      peers[id] = std::make_unique<NetworkSession>(s, rest, sessionKey(), m, *sockets[id], options);
+    }
+  }
+
+  // The actors advance to `end` in calls of `chunk` s of simulated time (paced: to the wall
+  // clock's time since the start, as the peer command does), each in its own thread; the
+  // viewer receives meanwhile. Then everyone flushes and the viewer catches up.
+  void run(double end, double chunk, bool paced = false) {
+    std::atomic<int> running{2};
+    std::vector<std::thread> threads;
+    std::vector<std::string> errors(2);
+    for (const PeerId id : {PeerId(1), PeerId(2)}) {
+      threads.emplace_back([&, id] {
+        try {
+          if (paced) {
+            const auto start = std::chrono::steady_clock::now();
+            while (peers[id]->time() < end) {
+              const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+              peers[id]->advanceTo(std::min(end, wall));
+              sockets[id]->wait(std::chrono::milliseconds(1));
+            }
+          } else {
+            for (double t = chunk; t <= end + 1e-12; t += chunk) peers[id]->advanceTo(t);
+          }
+          peers[id]->flush();
+          // Keep answering (acks, retransmissions) until the other actor is done too.
+          const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+          --running;
+          while (running > 0 && std::chrono::steady_clock::now() < until) {
+            peers[id]->receive();
+            peers[id]->flush();
+            sockets[id]->wait(std::chrono::milliseconds(5));
+          }
+        } catch (const std::exception& e) {
+          errors[id - 1] = e.what();
+          --running;
+        }
+      });
+    }
+    while (running > 0) {
+      peers[3]->receive();
+      sockets[3]->wait(std::chrono::milliseconds(2));
+    }
+    for (auto& t : threads) t.join();
+    ASSERT_EQ(errors[0], "");
+    ASSERT_EQ(errors[1], "");
+    // The loss stops and the last flush reaches the viewer: replicas agree again at once.
+    for (const PeerId id : {PeerId(1), PeerId(2)}) {
+      if (peers[id]->faults()) peers[id]->faults()->setEnabled(false);
+      peers[id]->flush();
+    }
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
+    while (std::chrono::steady_clock::now() < until) {
+      peers[3]->receive();
+      sockets[3]->wait(std::chrono::milliseconds(5));
+    }
+  }
+};
+
+physics::State reference(const protocol::Scene& s, double end, double chunk, bool stepwise) {
+  physics::Simulator sim(geometry::spherePositions(kLevel), material(s.material), simulationSettings(s.integrator), s.pokes);
+  if (stepwise) {  // lockstep's sequence of advanceTo calls: one step each
+    const double dt = sim.nextStep();
+    while (lockstepTarget(sim, dt) <= end * (1 + 1e-12)) sim.advanceTo(lockstepTarget(sim, dt));
+  } else {
+    for (double t = chunk; t <= end + 1e-12; t += chunk) sim.advanceTo(t);
+  }
+  return sim.state();
+}
+
+// The largest |x| difference over each actor's owned nodes against the reference.
+double ownedError(Cluster& c, const physics::State& ref) {
+  double worst = 0;
+  for (const PeerId id : {PeerId(1), PeerId(2)}) {
+    const auto& state = c.peers[id]->replica();
+    for (const auto node : c.peers[id]->region().owned.ids()) {
+      worst = std::max({worst, std::abs(state.x[node] - ref.x[node]), std::abs(state.v[node] - ref.v[node])});
+    }
+  }
+  return worst;
+}
+
+double largest(const std::vector<double>& values) {
+  double m = 0;
+  for (const double v : values) m = std::max(m, std::abs(v));
+  return m;
+}
+
+struct LockstepCase {
+  const char* method;
+  double loss;
+};
+
+class Lockstep : public ::testing::TestWithParam<LockstepCase> {};
+
+TEST_P(Lockstep, OverUdpEqualsOnePeerBitForBit) {
+  const auto [method, loss] = GetParam();
+  const protocol::Scene s = scene(protocol::Coupling::Lockstep, method);
+  std::optional<net::FaultConfig> faults;
+  if (loss > 0) {
+    faults.emplace();
+    faults->loss = loss;
+  }
+  Cluster c(s, faults);
+  c.run(0.06, 0.01);
+  const physics::State ref = reference(s, 0.06, 0.01, true);
+  EXPECT_EQ(c.peers[1]->time(), ref.t);
+  EXPECT_EQ(c.peers[2]->time(), ref.t);
+  EXPECT_EQ(ownedError(c, ref), 0.0);
+  EXPECT_GT(largest(ref.x), 1e-3);
+  if (loss > 0) {
+    EXPECT_GT(c.peers[1]->faults()->counters().dropped, 0u);
+    EXPECT_GT(c.peers[1]->exchange().counters().retransmissions + c.peers[2]->exchange().counters().retransmissions, 0u);
+  }
+  // The viewer integrated nothing and holds every node within half a quantum of its owner.
+  EXPECT_EQ(c.peers[3]->simulator(), nullptr);
+  const double halfQuantum = 0.5 * c.peers[3]->exchange().quantum();
+  double viewerError = 0;
+  for (std::size_t i = 0; i < ref.x.size(); ++i) viewerError = std::max(viewerError, std::abs(c.peers[3]->replica().x[i] - ref.x[i]));
+  const auto& vc = c.peers[3]->exchange().counters();
+  EXPECT_LE(viewerError, halfQuantum * (1 + 1e-9))
+      << "viewer error " << viewerError << "; viewer: " << vc.tilesApplied << " applied, " << vc.stale << " stale, "
+      << vc.missingBase << " missing bases, " << vc.droppedTotal() << " dropped, " << vc.replays << " replays, " << vc.deferred
+      << " deferred";
+}
+
+INSTANTIATE_TEST_SUITE_P(MethodsAndLoss, Lockstep,
+                         ::testing::Values(LockstepCase{"rk4", 0}, LockstepCase{"symplectic_euler", 0}, LockstepCase{"rk4", 0.1},
+                                           LockstepCase{"symplectic_euler", 0.1}),
+                         [](const auto& info) {
+                           return std::string(info.param.method) + (info.param.loss > 0 ? "_lossy" : "");
+                         });
+
+TEST(NetworkSession, LooseStaysCloseToOnePeerAndStableUnderLoss) {
+  for (const double loss : {0.0, 0.1}) {
+    const protocol::Scene s = scene(protocol::Coupling::Loose, "rkf45");
+    std::optional<net::FaultConfig> faults;
+    if (loss > 0) {
+      faults.emplace();
+      faults->loss = loss;
+    }
+    Cluster c(s, faults);
+    c.run(0.2, 0, true);  // in real time, 200 Hz replication: an exchange every 5 ms
+    const physics::State ref = reference(s, 0.2, 0.2, false);
+    double error = 0;
+    for (const PeerId id : {PeerId(1), PeerId(2)}) {
+      for (const auto node : c.peers[id]->region().owned.ids()) {
+        error = std::max(error, std::abs(c.peers[id]->replica().x[node] - ref.x[node]));
+      }
+    }
+    const double scale = largest(ref.x);
+    EXPECT_GT(error, 0.0);
+    EXPECT_LT(error, 0.25 * scale) << "loss " << loss << ": error " << error << " against a largest displacement of " << scale;
+    std::printf("loose, loss %.0f%%: relative error of x against one peer %.3g\n", 100 * loss, error / scale);
+  }
+}
+
+}  // namespace
+}  // namespace membrane::session
