@@ -4,6 +4,7 @@
 #include "membrane/cli/commands.hpp"
 
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -103,14 +104,88 @@ Subcommand addSimulate(CLI::App& app) {
   return {command, [options](std::ostream& out, std::ostream& err) { return runSimulate(*options, out, err); }};
 }
 
+// --poke FACE,FORCE,ONSET,DURATION (repeatable).
+bool parsePoke(const std::string& text, PokeSpec& poke) {
+  std::istringstream in(text);
+  char c1 = 0, c2 = 0, c3 = 0;
+  long long face = -1;
+  if (!(in >> face >> c1 >> poke.force >> c2 >> poke.onset >> c3 >> poke.duration) || c1 != ',' || c2 != ',' || c3 != ',') return false;
+  in >> std::ws;
+  if (!in.eof() || face < 0 || face > 0xffffffffLL) return false;
+  poke.face = std::uint32_t(face);
+  return true;
+}
+
+// What host and join share: the coordinator, UDP, pokes, time, faults.
+void addPeerRunOptions(CLI::App* command, const std::shared_ptr<PeerRunOptions>& o, const std::shared_ptr<std::vector<std::string>>& pokes) {
+  command->add_option("--coordinator", o->coordinator, "the coordinator, http://HOST:PORT")->required();
+  command->add_option("--udp", o->udp, "this peer's UDP address, HOST:PORT (port 0: any free one)")->capture_default_str();
+  command->add_option("--poke", *pokes, "FACE,FORCE,ONSET,DURATION: push face FACE of the physics grid with FORCE newtons from ONSET "
+                                        "for DURATION seconds (repeatable; the first is this peer's point of interest)")
+      ->check([](const std::string& text) {
+        PokeSpec poke;
+        return parsePoke(text, poke) ? std::string() : "expected FACE,FORCE,ONSET,DURATION, got " + text;
+      });
+  command->add_option("--seconds", o->seconds, "wall-clock seconds to run (default: until Ctrl-C or SIGTERM)")->check(CLI::Range(0.0, 1e7));
+  command->add_option("--faults", o->faults, "a fault injector before the UDP socket: loss=0.1,dup=0.01,reorder=0.05,delay=50ms,jitter=20ms,seed=7");
+}
+
+std::vector<PokeSpec> pokesOf(const std::vector<std::string>& texts) {
+  std::vector<PokeSpec> out;
+  for (const auto& text : texts) {
+    PokeSpec poke;
+    parsePoke(text, poke);  // checked when parsed
+    out.push_back(poke);
+  }
+  return out;
+}
+
+Subcommand addHost(CLI::App& app) {
+  auto options = std::make_shared<HostOptions>();
+  auto run = std::make_shared<PeerRunOptions>();
+  auto pokes = std::make_shared<std::vector<std::string>>();
+  auto* command = app.add_subcommand("host", "Create a session on the coordinator from a scene, upload its geometry, join it as an "
+                                             "actor and print the session id and owner token for the others");
+  command->add_option("scene", options->scene, "scene file (scenes/*.json)")->required()->check(CLI::ExistingFile);
+  command->add_option("--heartbeat", options->heartbeat, "the session's heartbeat timeout in seconds (default: the coordinator's)")
+      ->check(CLI::Range(0.1, 3600.0));
+  addPeerRunOptions(command, run, pokes);
+  return {command, [options, run, pokes](std::ostream& out, std::ostream& err) {
+            HostOptions o = *options;
+            o.run = *run;
+            o.run.pokes = pokesOf(*pokes);
+            return runHost(o, out, err);
+          }};
+}
+
+Subcommand addJoin(CLI::App& app) {
+  auto options = std::make_shared<JoinOptions>();
+  auto run = std::make_shared<PeerRunOptions>();
+  auto pokes = std::make_shared<std::vector<std::string>>();
+  auto roleText = std::make_shared<std::string>("actor");
+  auto* command = app.add_subcommand("join", "Join a session as an actor (simulates the tiles around its pokes) or a viewer (only "
+                                             "receives), until --seconds or Ctrl-C; prints a JSON summary");
+  command->add_option("--session", options->session, "the session id the host printed")->required();
+  command->add_option("--token", options->token, "the owner token the host printed")->required();
+  command->add_option("--role", *roleText, "actor or viewer")->check(CLI::IsMember({"actor", "viewer"}))->capture_default_str();
+  addPeerRunOptions(command, run, pokes);
+  return {command, [options, run, pokes, roleText](std::ostream& out, std::ostream& err) {
+            JoinOptions o = *options;
+            o.run = *run;
+            o.run.pokes = pokesOf(*pokes);
+            o.run.role = *roleText == "viewer" ? protocol::PeerRole::Viewer : protocol::PeerRole::Actor;
+            return runJoin(o, out, err);
+          }};
+}
+
 }  // namespace
 
 int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err) {
-  CLI::App app{"membrane-peer: builds, subdivides, re-meshes and simulates a membrane surface (sharing it with other peers "
-               "comes later; the benchmarks are membrane-bench's)"};
+  CLI::App app{"membrane-peer: builds, subdivides, re-meshes and simulates a membrane surface, alone or shared with other "
+               "peers over UDP (host, join); the benchmarks are membrane-bench's"};
   app.name("membrane-peer");
   app.require_subcommand(1);
-  const std::vector<Subcommand> subcommands{addSphere(app), addShape(app), addRemesh(app), addSimulate(app)};
+  const std::vector<Subcommand> subcommands{addSphere(app), addShape(app), addRemesh(app), addSimulate(app), addHost(app), addJoin(app)};
   return runSubcommands(app, subcommands, argc, argv, out, err);
 }
 

@@ -121,8 +121,14 @@ void TileExchange::sendField(PeerId to, const protocol::TileId& tile, Field fiel
       // What the receiver will hold: the sender's base for the next delta.
       std::vector<double> reconstruction(values.size());
       const std::span<const double> b = isDelta ? std::span<const double>(*base) : std::span<const double>();
-      if (protocol::reconstruct(*payload, b, reconstruction) != protocol::DropReason::none) payload.reset();
-      else remember(sent.history, step, std::move(reconstruction));
+      if (protocol::reconstruct(*payload, b, reconstruction) != protocol::DropReason::none) {
+        payload.reset();
+      } else {
+        for (std::size_t i = 0; i < values.size(); ++i) {
+          counters_.largestSentError = std::max(counters_.largestSentError, std::abs(reconstruction[i] - values[i]));
+        }
+        remember(sent.history, step, std::move(reconstruction));
+      }
     }
   }
   if (!payload) {  // raw: lockstep, the scene's choice, or a state quantisation cannot code

@@ -153,12 +153,29 @@ TileExchange::Verdict NetworkSession::verdict(const net::TileArrival& state, pro
 
 void NetworkSession::receive() {
   const auto filter = [this](const net::TileArrival& s, protocol::Encoding e) { return verdict(s, e); };
+  std::vector<net::TileArrival> arrivals;
   if (simulator_) {
-    simulator_->updateReplica([&](physics::State& state) { exchange_->receive(state.x, state.v, filter); });
+    simulator_->updateReplica([&](physics::State& state) { arrivals = exchange_->receive(state.x, state.v, filter); });
   } else {
-    const auto arrivals = exchange_->receive(viewerReplica_.x, viewerReplica_.v, filter);
+    arrivals = exchange_->receive(viewerReplica_.x, viewerReplica_.v, filter);
     for (const auto& a : arrivals) viewerReplica_.t = std::max(viewerReplica_.t, a.time);
   }
+  for (const auto& a : arrivals) latestPeerTime_ = std::max(latestPeerTime_.value_or(a.time), a.time);
+}
+
+void NetworkSession::startAt(double t) {
+  if (!std::isfinite(t) || t < 0) throw std::invalid_argument("NetworkSession::startAt: " + std::to_string(t) + " s");
+  if (!simulator_) {
+    viewerReplica_.t = t;
+    return;
+  }
+  if (scene_.network.coupling == protocol::Coupling::Lockstep && step_ > 0) {
+    throw std::logic_error("NetworkSession::startAt: a lockstep peer's clock is its step count, fixed once it stepped");
+  }
+  physics::State state = simulator_->state();
+  state.t = t;
+  simulator_->setState(std::move(state));
+  nextReplication_ = t;
 }
 
 void NetworkSession::replicate(bool force) {

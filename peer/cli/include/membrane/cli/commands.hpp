@@ -9,9 +9,11 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "membrane/cli/exit_status.hpp"
 #include "membrane/geometry/butterfly.hpp"
+#include "membrane/protocol/scene.hpp"
 
 namespace membrane::cli {
 
@@ -72,6 +74,48 @@ struct SimulateOptions {
 /// Runs one scene on one peer (no sockets, no renderer) and prints a JSON summary. Exit 1 when
 /// a guard stopped the run (its message on err, the state rolled back), 2 for a bad scene.
 int runSimulate(const SimulateOptions& options, std::ostream& out, std::ostream& err);
+
+/// A poke given on the command line: FACE,FORCE,ONSET,DURATION on the physics level's grid.
+struct PokeSpec {
+  std::uint32_t face = 0;
+  double force = 0;     // N along the outward normal
+  double onset = 0;     // s after the peer starts
+  double duration = 0;  // s
+};
+
+/// What host and join share: one peer of a session.
+struct PeerRunOptions {
+  std::string coordinator;                 // http://HOST:PORT
+  std::string udp = "127.0.0.1:0";         // this peer's UDP address (port 0: any free one)
+  protocol::PeerRole role = protocol::PeerRole::Actor;
+  std::vector<PokeSpec> pokes;             // this peer's own pokes; the first is its point of interest
+  std::optional<double> seconds;           // wall-clock seconds to run; default until Ctrl-C or SIGTERM
+  std::optional<std::string> faults;       // a fault injector in front of the UDP socket (net::parseFaultConfig)
+};
+
+struct HostOptions {
+  std::filesystem::path scene;
+  std::optional<double> heartbeat;         // the session's heartbeat timeout (s); default the coordinator's
+  PeerRunOptions run;
+};
+
+struct JoinOptions {
+  std::string session;                     // the host's session id
+  std::string token;                       // the owner token the host printed
+  PeerRunOptions run;
+};
+
+/// Creates a session on the coordinator from a scene (geometry built, read or re-meshed and
+/// uploaded), joins it as an actor, prints {"type":"joined",...} with the session id and the
+/// owner token, then runs as join does. Exit 2 with one line for what the user can fix: a scene
+/// the coordinator or this peer refuses (the field named), an unreachable coordinator, a UDP
+/// address that cannot be bound.
+int runHost(const HostOptions& options, std::ostream& out, std::ostream& err);
+/// Joins a session and runs until --seconds, Ctrl-C or SIGTERM: the wall clock paces the
+/// simulation, the control WebSocket brings re-plans and routed pokes, tiles go over UDP; then
+/// leaves and prints one JSON summary. Exit 2 for a wrong token, an unknown session, an
+/// unreachable coordinator.
+int runJoin(const JoinOptions& options, std::ostream& out, std::ostream& err);
 
 /// membrane-peer's whole command line; returns the exit status.
 int runPeerCommand(int argc, char** argv, std::ostream& out, std::ostream& err);

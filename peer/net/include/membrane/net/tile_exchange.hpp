@@ -54,6 +54,7 @@ struct ExchangeCounters {
   std::uint64_t acksSent = 0, acksReceived = 0;
   std::uint64_t retransmissions = 0;                       // Reliable datagrams sent again
   std::uint64_t deferred = 0;                              // states a filter held back (sent again later)
+  double largestSentError = 0;                             // largest |what a receiver reconstructs - the value| sent (m)
   std::uint64_t encodeFailures = 0;                        // a state that fit no datagram (not sent)
   std::uint64_t strangers = 0;                             // authenticated, from a peer not in the list
   std::uint64_t replays = 0;                               // a counter seen before or too old

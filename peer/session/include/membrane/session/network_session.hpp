@@ -93,6 +93,13 @@ class NetworkSession {
   void flush();
 
   double time() const;
+  /// The latest simulated time another peer's packet carried (nullopt before any arrived): the
+  /// session's clock, which a peer joining a running session starts from (startAt).
+  std::optional<double> latestPeerTime() const { return latestPeerTime_; }
+  /// Sets this peer's simulated time (before it first advances): a loose peer joining a running
+  /// session takes the others' clock, so scripted pokes and packet times agree. logic_error for
+  /// lockstep once stepping began, whose step numbers must agree among the actors.
+  void startAt(double t);
   /// The whole surface as this peer holds it: its own tiles exact, the others' as received.
   const physics::State& replica() const;
   const Region& region() const { return region_; }
@@ -122,6 +129,7 @@ class NetworkSession {
   double dt_ = 0;                                  // lockstep's fixed step
   std::uint64_t step_ = 0;                         // lockstep: steps taken
   double nextReplication_ = 0;
+  std::optional<double> latestPeerTime_;
   // lockstep: for each other actor, the owned tiles its ghost rings touch (sent raw every step,
   // and so left out of its replication)
   std::map<protocol::PeerId, std::vector<protocol::TileId>> sendGhosts_;

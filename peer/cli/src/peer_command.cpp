@@ -1,0 +1,376 @@
+// membrane-peer host / join: one peer of a shared session (issue 11, section 1). The coordinator
+// (control::CoordinatorClient, REST) creates the session or lets this peer join it; the control
+// WebSocket (control::ControlChannel) brings re-plans and routed pokes; the tiles go peer to
+// peer over UDP (session::NetworkSession). The loop follows the wall clock: simulated time is
+// the time since the peer started, and a peer that cannot keep up says so.
+//
+// stdout: one JSON line when the session is hosted or joined ({"type":"joined",...}: session,
+// owner token for the host, peer id, UDP endpoint), one summary line when the peer ends.
+// stderr: a live status line on a terminal, plain log lines otherwise.
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <memory>
+#include <cstdio>
+#include <ostream>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "membrane/cli/commands.hpp"
+#include "membrane/control/control_channel.hpp"
+#include "membrane/control/coordinator_client.hpp"
+#include "membrane/net/fault_injector.hpp"
+#include "membrane/net/udp_socket.hpp"
+#include "membrane/protocol/mgrid.hpp"
+#include "membrane/protocol/packet.hpp"
+#include "membrane/protocol/scene.hpp"
+#include "membrane/session/local_session.hpp"
+#include "membrane/session/network_session.hpp"
+
+namespace membrane::cli {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using nlohmann::json;
+
+std::atomic<bool> stopRequested{false};
+extern "C" void requestStop(int) { stopRequested = true; }
+
+double wallSecondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+/// A setup fault the user can act on: one line, exit status 2.
+struct BadInput : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+std::map<protocol::PeerId, net::UdpEndpoint> endpointsOf(const std::vector<control::PeerInfo>& peers, protocol::PeerId self,
+                                                         std::ostream& err) {
+  std::map<protocol::PeerId, net::UdpEndpoint> out;
+  for (const auto& p : peers) {
+    if (p.id == self) continue;
+    if (const auto e = net::toUdpEndpoint(p.endpoint)) {
+      out[p.id] = *e;
+    } else {
+      err << "peer: peer " << p.id << "'s endpoint " << p.endpointText << " is not a UDP address here; not sending to it\n";
+    }
+  }
+  return out;
+}
+
+geometry::GridField surfaceFrom(const std::vector<std::byte>& bytes, const protocol::Scene& scene) {
+  const auto decoded = protocol::decodeMgrid(bytes);
+  if (!decoded) throw std::runtime_error("the session's geometry: " + decoded.error);
+  geometry::GridField field(decoded.grid->level, 3);
+  std::copy(decoded.grid->positions.begin(), decoded.grid->positions.end(), field.values().begin());
+  return session::atLevel(std::move(field), scene.levels.physics, scene.subdivision.corner);
+}
+
+struct Joined {
+  std::string sessionId;
+  std::string ownerToken;  // the host's only
+  protocol::Scene scene;
+  double heartbeatTimeout = 2;
+  geometry::GridField rest{1, 3};
+  control::JoinKit kit;
+};
+
+/// The command line's pokes on the scene's physics grid; invalid_argument naming the bad one.
+std::vector<protocol::Poke> pokesOf(const PeerRunOptions& o, const protocol::Scene& scene) {
+  std::vector<protocol::Poke> out;
+  for (std::size_t i = 0; i < o.pokes.size(); ++i) {
+    const PokeSpec& p = o.pokes[i];
+    protocol::Poke poke{scene.levels.physics, p.face, {1.0 / 3, 1.0 / 3, 1.0 / 3}, p.force, 0.0, p.onset, p.duration};
+    if (const auto fault = protocol::validate(poke, "--poke " + std::to_string(i + 1))) throw std::invalid_argument(*fault);
+    out.push_back(poke);
+  }
+  return out;
+}
+
+std::unique_ptr<net::UdpSocket> bindUdp(const std::string& address) {
+  try {
+    return std::make_unique<net::UdpSocket>(address, "--udp");
+  } catch (const std::runtime_error& e) {
+    throw BadInput(e.what());
+  }
+}
+
+int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& client, net::UdpSocket& socket,
+            std::ostream& out, std::ostream& err) {
+  const auto sessionNumber = protocol::sessionIdFromHex(joined.sessionId);
+  const auto key = protocol::SessionKey::fromHex(joined.kit.sessionKey);
+  if (!sessionNumber || !key) throw std::runtime_error("the coordinator's session id or key is not what a peer can use");
+  session::Membership membership;
+  membership.session = *sessionNumber;
+  membership.self = joined.kit.self.id;
+  membership.role = o.role;
+  membership.peers = endpointsOf(joined.kit.peers, membership.self, err);
+  membership.plan = joined.kit.partition;
+  session::NetworkSession::Options options;
+  if (o.faults) options.faults = net::parseFaultConfig(*o.faults, "--faults");
+  options.log = [&](const std::string& line) { err << "peer " << membership.self << ": " << line << "\n"; };
+  session::NetworkSession peer(joined.scene, joined.rest, *key, membership, socket, options);
+  for (const auto& poke : pokesOf(o, joined.scene)) peer.addPoke(poke);
+
+  control::ControlChannel control(o.coordinator, joined.sessionId, membership.self, joined.kit.peerToken);
+  std::signal(SIGINT, requestStop);
+  std::signal(SIGTERM, requestStop);
+
+  // A loose actor joining a running session takes the session's clock from the others'
+  // packets (up to a second), so scripted pokes and packet times agree.
+  bool othersActing = false;
+  for (const auto& p : joined.kit.peers) othersActing |= p.role == protocol::PeerRole::Actor;
+  double offset = 0;
+  if (othersActing && joined.scene.network.coupling == protocol::Coupling::Loose) {
+    const auto until = Clock::now() + std::chrono::seconds(1);
+    while (!peer.latestPeerTime() && Clock::now() < until) {
+      socket.wait(std::chrono::milliseconds(5));
+      peer.receive();
+    }
+    if (peer.latestPeerTime()) {
+      offset = *peer.latestPeerTime();
+      peer.startAt(offset);
+      err << "peer " << membership.self << ": joining at the session's t = " << offset << " s\n";
+    }
+  }
+
+  const bool terminal = ::isatty(STDERR_FILENO);
+  const auto start = Clock::now();
+  auto lastHeartbeat = start, lastStatus = start;
+  const double heartbeatEvery = std::max(0.05, joined.heartbeatTimeout / 4);
+  std::uint64_t lastBytesIn = 0, lastBytesOut = 0;
+  double lastStatusAt = 0;
+  json ownedOverTime = json::array({{{"t", 0.0}, {"tiles", peer.region().tiles.size()}}});
+  std::uint64_t stalls = 0;
+  double behindMost = 0;
+  bool refreshPeers = false;
+  while (!stopRequested) {
+    const double wall = wallSecondsSince(start);
+    if (o.seconds && wall >= *o.seconds) break;
+    for (auto& event : control.poll()) {
+      switch (event.kind) {
+        case control::ControlEvent::Kind::Hello:
+        case control::ControlEvent::Kind::Partition:
+          if (event.partition && event.partition->version != peer.plan().version) {
+            refreshPeers = true;
+            peer.setPlan(*event.partition);
+            ownedOverTime.push_back({{"t", peer.time()}, {"tiles", peer.region().tiles.size()}});
+            err << "peer " << membership.self << ": partition " << event.partition->version << ": " << peer.region().tiles.size()
+                << " tiles of " << event.partition->owners.size() << "\n";
+          }
+          break;
+        case control::ControlEvent::Kind::Poke:
+          if (event.poke) {
+            protocol::Poke poke = *event.poke;
+            poke.onsetSeconds = std::max(poke.onsetSeconds, peer.time());
+            peer.addPoke(poke);
+          }
+          break;
+        case control::ControlEvent::Kind::SessionEvent: {
+          const std::string type = event.json.value("type", "");
+          if (type == "peer_joined" || type == "peer_left") refreshPeers = true;
+          break;
+        }
+        case control::ControlEvent::Kind::Error:
+        case control::ControlEvent::Kind::Disconnected:
+          err << "peer " << membership.self << ": coordinator: " << event.message << "\n";
+          break;
+        case control::ControlEvent::Kind::Dropped: break;
+      }
+    }
+    if (refreshPeers) {
+      try {
+        peer.setPeers(endpointsOf(client.listPeers(joined.sessionId), membership.self, err));
+        refreshPeers = false;
+      } catch (const control::CoordinatorError& e) {
+        err << "peer " << membership.self << ": cannot list the peers: " << e.what() << "\n";  // tried again next time
+      }
+    }
+    try {
+      peer.advanceTo(offset + wall);
+    } catch (const session::LockstepStalled& stalled) {
+      ++stalls;
+      err << "peer " << membership.self << ": " << stalled.what() << "; waiting for a re-plan\n";
+    }
+    behindMost = std::max(behindMost, offset + wall - peer.time());
+    const auto now = Clock::now();
+    const auto& c = peer.exchange().counters();
+    if (std::chrono::duration<double>(now - lastHeartbeat).count() >= heartbeatEvery) {
+      lastHeartbeat = now;
+      control.sendHeartbeat(json{{"steps", peer.stats().steps},
+                                 {"owned_tiles", peer.region().tiles.size()},
+                                 {"simulated_s", peer.time()},
+                                 {"behind_s", std::max(0.0, offset + wallSecondsSince(start) - peer.time())},
+                                 {"bytes_in", c.bytesReceived},
+                                 {"bytes_out", c.bytesSent},
+                                 {"dropped", c.droppedTotal()}});
+    }
+    if (std::chrono::duration<double>(now - lastStatus).count() >= (terminal ? 0.5 : 5.0)) {
+      const double span = wallSecondsSince(start) - lastStatusAt;
+      const double mbpsIn = 8e-6 * double(c.bytesReceived - lastBytesIn) / span, mbpsOut = 8e-6 * double(c.bytesSent - lastBytesOut) / span;
+      lastBytesIn = c.bytesReceived;
+      lastBytesOut = c.bytesSent;
+      lastStatusAt = wallSecondsSince(start);
+      const double realtime = lastStatusAt > 0 ? (peer.time() - offset) / lastStatusAt : 0;
+      char line[256];
+      std::snprintf(line, sizeof line, "peer %u: t %.2f s, %llu steps, realtime %.2f%s, %zu tiles, in %.2f Mbit/s, out %.2f Mbit/s, dropped %llu",
+                    unsigned(membership.self), peer.time(), static_cast<unsigned long long>(peer.stats().steps), realtime,
+                    offset + wallSecondsSince(start) - peer.time() > 0.25 ? " (behind)" : "", peer.region().tiles.size(), mbpsIn, mbpsOut,
+                    static_cast<unsigned long long>(c.droppedTotal()));
+      err << (terminal ? "\r" : "") << line << (terminal ? "\033[K" : "\n") << std::flush;
+      lastStatus = now;
+    }
+    socket.wait(std::chrono::milliseconds(1));
+  }
+  if (terminal) err << "\n";
+  peer.flush();
+  try {
+    client.leave(joined.sessionId, membership.self, joined.kit.peerToken);
+  } catch (const control::CoordinatorError& e) {
+    err << "peer " << membership.self << ": leaving: " << e.what() << "\n";
+  }
+  const auto& c = peer.exchange().counters();
+  const double wall = wallSecondsSince(start);
+  json summary = {{"type", "summary"},
+                  {"session", joined.sessionId},
+                  {"peer", membership.self},
+                  {"role", protocol::toString(o.role)},
+                  {"coupling", protocol::toString(joined.scene.network.coupling)},
+                  {"wall_s", wall},
+                  {"simulated_s", peer.time()},
+                  {"started_at_s", offset},
+                  {"realtime_factor", wall > 0 ? (peer.time() - offset) / wall : 0.0},
+                  {"kept_up", behindMost < 0.25},
+                  {"largest_lag_s", behindMost},
+                  {"steps", peer.stats().steps},
+                  {"owned_tiles", ownedOverTime},
+                  {"replans", peer.stats().replans},
+                  {"packets_in", c.datagramsReceived},
+                  {"packets_out", c.datagramsSent},
+                  {"bytes_in", c.bytesReceived},
+                  {"bytes_out", c.bytesSent},
+                  {"dropped", c.droppedTotal()},
+                  {"strangers", c.strangers},
+                  {"replays", c.replays},
+                  {"retransmissions", c.retransmissions},
+                  {"lockstep_stalls", stalls},
+                  {"handoffs", nullptr},  // not yet: tiles a peer gains start from its replica
+                  {"largest_replica_error_m", c.largestSentError}};
+  if (peer.faults()) summary["faults_dropped"] = peer.faults()->counters().dropped;
+  out << summary.dump() << "\n";
+  return kExitOk;
+}
+
+/// The coordinator's refusals at set-up are the user's to fix: one line, exit status 2.
+template <class F>
+auto setup(F&& f) {
+  try {
+    return f();
+  } catch (const control::CoordinatorError& e) {
+    throw BadInput(e.what());
+  }
+}
+
+std::string endpointText(const net::UdpSocket& socket) {
+  std::ostringstream s;
+  const auto e = socket.localEndpoint();
+  if (e.address().is_v6()) s << "[" << e.address().to_string() << "]:" << e.port();
+  else s << e.address().to_string() << ":" << e.port();
+  return s.str();
+}
+
+std::optional<control::PointOfInterest> interestOf(const PeerRunOptions& o, int level) {
+  if (o.role != protocol::PeerRole::Actor || o.pokes.empty()) return std::nullopt;
+  return control::PointOfInterest{level, o.pokes.front().face};
+}
+
+int guarded(const std::function<int()>& run, std::ostream& err) {
+  try {
+    return run();
+  } catch (const BadInput& e) {
+    err << "membrane-peer: " << e.what() << "\n";
+    return kExitUsage;
+  }
+}
+
+}  // namespace
+
+int runHost(const HostOptions& o, std::ostream& out, std::ostream& err) {
+  return guarded(
+      [&] {
+        protocol::Scene scene = protocol::loadScene(o.scene);  // SceneError: exit 2 through the dispatcher
+        pokesOf(o.run, scene);  // checked before anything is created
+        if (o.run.faults) net::parseFaultConfig(*o.run.faults, "--faults");
+        err << "host: " << scene.name << ": building the surface\n";
+        geometry::GridField surface = session::sceneGeometry(scene, o.scene, [&](const std::string& line) { err << "host: " << line << "\n"; });
+        control::CoordinatorClient client(o.run.coordinator);
+        std::ifstream text(o.scene);
+        const json sceneJson = json::parse(text);
+        const control::CreatedSession created = setup([&] { return client.createSession(sceneJson, o.heartbeat); });
+        const std::string& id = created.session.id;
+        protocol::Mgrid mgrid{surface.level(), std::vector<double>(surface.values().begin(), surface.values().end())};
+        setup([&] {
+          client.uploadGeometry(id, created.ownerToken, protocol::encodeMgrid(mgrid));
+          return 0;
+        });
+        const std::unique_ptr<net::UdpSocket> socket = bindUdp(o.run.udp);
+        Joined joined;
+        joined.sessionId = id;
+        joined.ownerToken = created.ownerToken;
+        joined.scene = created.session.scene;
+        joined.heartbeatTimeout = created.session.heartbeatTimeoutSeconds;
+        joined.rest = session::atLevel(std::move(surface), joined.scene.levels.physics, joined.scene.subdivision.corner);
+        joined.kit = setup([&] {
+          return client.join(id, created.ownerToken,
+                             {protocol::PeerRole::Actor, endpointText(*socket), interestOf(o.run, joined.scene.levels.physics)});
+        });
+        out << json{{"type", "joined"},
+                    {"session", id},
+                    {"owner_token", created.ownerToken},
+                    {"peer", joined.kit.self.id},
+                    {"udp", endpointText(*socket)}}
+                   .dump()
+            << std::endl;
+        err << "host: session " << id << "; others join with: membrane-peer join --coordinator " << o.run.coordinator << " --session "
+            << id << " --token " << created.ownerToken << "\n";
+        PeerRunOptions run = o.run;
+        run.role = protocol::PeerRole::Actor;
+        return runPeer(run, std::move(joined), client, *socket, out, err);
+      },
+      err);
+}
+
+int runJoin(const JoinOptions& o, std::ostream& out, std::ostream& err) {
+  return guarded(
+      [&] {
+        control::CoordinatorClient client(o.run.coordinator);
+        const control::SessionInfo info = setup([&] { return client.getSession(o.session); });
+        if (!info.hasGeometry) throw BadInput("session " + o.session + " has no geometry yet (its host uploads it)");
+        pokesOf(o.run, info.scene);
+        if (o.run.faults) net::parseFaultConfig(*o.run.faults, "--faults");
+        Joined joined;
+        joined.sessionId = o.session;
+        joined.scene = info.scene;
+        joined.heartbeatTimeout = info.heartbeatTimeoutSeconds;
+        joined.rest = surfaceFrom(setup([&] { return client.downloadGeometry(o.session); }), info.scene);
+        const std::unique_ptr<net::UdpSocket> socket = bindUdp(o.run.udp);
+        joined.kit = setup([&] {
+          return client.join(o.session, o.token, {o.run.role, endpointText(*socket), interestOf(o.run, joined.scene.levels.physics)});
+        });
+        out << json{{"type", "joined"}, {"session", o.session}, {"peer", joined.kit.self.id}, {"udp", endpointText(*socket)}}.dump()
+            << std::endl;
+        return runPeer(o.run, std::move(joined), client, *socket, out, err);
+      },
+      err);
+}
+
+}  // namespace membrane::cli
