@@ -85,3 +85,12 @@ membrane_test(coordinator_client_test
   SOURCES coordinator_client_test.cpp
   LIBS membrane::control membrane::http membrane::geometry
   LABELS integration)
+
+# membrane-bench network: every field of the bandwidth lines, raw bit-exact, quantised within half
+# a quantum, error falling with bits, no loss on loopback, the target line consistent with them.
+if(MEMBRANE_WITH_BENCH)
+  add_test(NAME integration.bench_network_fields
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_network.py $<TARGET_FILE:membrane-bench>
+            ${PROJECT_SOURCE_DIR}/scenes/poked-sphere.json)
+  set_tests_properties(integration.bench_network_fields PROPERTIES LABELS integration TIMEOUT 120)
+endif()

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "membrane/bench/network_bench.hpp"
 #include "membrane/bench/partition_bench.hpp"
 #include "membrane/bench/physics_bench.hpp"
 #include "membrane/bench/remesh_bench.hpp"
@@ -149,6 +150,22 @@ Subcommand addPartition(CLI::App& app) {
   return {command, [options](std::ostream& out, std::ostream& err) { return bench::runPartitionBench(*options, out, err); }};
 }
 
+Subcommand addNetwork(CLI::App& app) {
+  auto options = std::make_shared<bench::NetworkBenchOptions>();
+  auto* command = app.add_subcommand(
+      "network", "Peers on loopback: replication's bandwidth and error per encoding (raw, quantised by bits, delta, zstd) "
+                 "at 30 Hz between two tile exchanges, the surface moved by the scene's simulation");
+  addJsonFlag(command);
+  command->add_option("--scene", options->scene, "the scene that moves the surface")->check(CLI::ExistingFile)->capture_default_str();
+  command->add_option("--level", options->level, "physics and network level")->check(CLI::Range(4, 8))->capture_default_str();
+  command->add_option("--seconds", options->seconds, "simulated seconds replicated")->check(CLI::PositiveNumber)->capture_default_str();
+  command->add_option("--hz", options->hz, "replication rate")->check(CLI::PositiveNumber)->capture_default_str();
+  command->add_option("--bits", options->bits, "quantisation depths, with delta and zstd")
+      ->delimiter(',')
+      ->check(CLI::Range(1, 32));
+  return {command, [options](std::ostream& out, std::ostream& err) { return bench::runNetworkBench(*options, out, err); }};
+}
+
 }  // namespace
 
 int runBenchCommand(int argc, char** argv, std::ostream& out, std::ostream& err) {
@@ -157,7 +174,8 @@ int runBenchCommand(int argc, char** argv, std::ostream& out, std::ostream& err)
   app.name("membrane-bench");
   app.require_subcommand(1);
   const std::vector<Subcommand> subcommands{addSubdivide(app), addRemesh(app),  addWorkPrecision(app),
-                                            addStability(app), addPhysics(app), addPartition(app)};
+                                            addStability(app), addPhysics(app), addPartition(app),
+                                            addNetwork(app)};
   return cli::runSubcommands(app, subcommands, argc, argv, out, err);
 }
 
