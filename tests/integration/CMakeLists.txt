@@ -94,3 +94,13 @@ if(MEMBRANE_WITH_BENCH)
             ${PROJECT_SOURCE_DIR}/scenes/poked-sphere.json)
   set_tests_properties(integration.bench_network_fields PROPERTIES LABELS integration TIMEOUT 120)
 endif()
+
+# Peers over UDP as users run them: a coordinator, two actors and a viewer (real processes on
+# 127.0.0.1); the partition, exchange and replication, re-planning, 10% loss, a SIGKILLed actor,
+# a coordinator restart (check_peers.py's docstring).
+if(TARGET membrane-coordinator)
+  add_test(NAME integration.peers
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_peers.py $<TARGET_FILE:membrane-coordinator>
+            $<TARGET_FILE:membrane-peer> ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/peers)
+  set_tests_properties(integration.peers PROPERTIES LABELS integration TIMEOUT 300 RUN_SERIAL TRUE)
+endif()

@@ -266,6 +266,18 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
                   {"handoffs", nullptr},  // not yet: tiles a peer gains start from its replica
                   {"largest_replica_error_m", c.largestSentError}};
   if (peer.faults()) summary["faults_dropped"] = peer.faults()->counters().dropped;
+  if (o.stateOut) {
+    std::ofstream file(*o.stateOut);
+    file << json{{"peer", membership.self},
+                 {"t", peer.time()},
+                 {"owned", peer.region().owned.ids()},
+                 {"x", peer.replica().x},
+                 {"quantum", peer.exchange().quantum()},
+                 {"partition_version", peer.plan().version}}
+                .dump()
+         << "\n";
+    if (!file) throw std::runtime_error(o.stateOut->string() + ": cannot write");
+  }
   out << summary.dump() << "\n";
   return kExitOk;
 }

@@ -91,6 +91,7 @@ struct PeerRunOptions {
   std::vector<PokeSpec> pokes;             // this peer's own pokes; the first is its point of interest
   std::optional<double> seconds;           // wall-clock seconds to run; default until Ctrl-C or SIGTERM
   std::optional<std::string> faults;       // a fault injector in front of the UDP socket (net::parseFaultConfig)
+  std::optional<std::filesystem::path> stateOut;  // at the end: this peer's replica (x of every node) and owned nodes, JSON
 };
 
 struct HostOptions {

@@ -1,0 +1,280 @@
+#!/usr/bin/python3
+"""Peers over UDP as users run them (issue 11, section 7): a coordinator, a host (actor), a
+second actor and a viewer, real processes on 127.0.0.1, scenes/shared-sphere.json.
+
+1. Together: pokes from both actors (--poke) and one from REST; the partition covers every tile
+   with both actors while both run; each peer's summary shows steps, packets both ways, nothing
+   dropped, real time kept; the tiles moved on re-planning (the host's owned tiles go 128 -> 64
+   when the second actor joins and back when it leaves); the viewer integrates nothing and its
+   replica of the last actor's final state is within half a quantum at every node.
+2. Faults: 10% loss on both actors: both stay stable (exit 0, no guard), loss counted.
+3. A dead actor: SIGKILL is noticed within 1 s (the coordinator re-plans its tiles to the
+   survivor), which goes on to the end.
+4. A coordinator restart: the peers keep exchanging over UDP and re-attach their control
+   sockets (the restarted coordinator sees them connected again).
+
+Usage: check_peers.py <membrane-coordinator> <membrane-peer> <source dir> <scratch dir>
+"""
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import urllib.request
+
+PEERS_TIMEOUT = 60
+
+
+def fail(message):
+    print("FAIL:", message)
+    sys.exit(1)
+
+
+class Coordinator:
+    def __init__(self, binary, data, port=0):
+        self.binary, self.data = binary, data
+        self.start(port)
+
+    def start(self, port):
+        self.proc = subprocess.Popen([self.binary, "--listen", "127.0.0.1:%d" % port, "--data", self.data],
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        line = self.proc.stdout.readline()
+        if "listening on" not in line:
+            fail("coordinator did not start: %r %s" % (line, self.proc.stderr.read()))
+        self.port = int(line.strip().rsplit(":", 1)[1])
+        self.url = "http://127.0.0.1:%d" % self.port
+
+    def stop(self):
+        self.proc.send_signal(signal.SIGTERM)
+        self.proc.wait(timeout=20)
+
+    def get(self, path):
+        with urllib.request.urlopen(self.url + path, timeout=5) as r:
+            return json.loads(r.read())
+
+    def post(self, path, body, token):
+        request = urllib.request.Request(self.url + path, data=json.dumps(body).encode(), method="POST",
+                                         headers={"Content-Type": "application/json", "Authorization": "Bearer " + token})
+        with urllib.request.urlopen(request, timeout=5) as r:
+            return json.loads(r.read())
+
+
+def start_peer(peer, args, log):
+    return subprocess.Popen([peer] + args, stdout=subprocess.PIPE, stderr=open(log, "w"), text=True)
+
+
+def joined_line(proc, what):
+    line = proc.stdout.readline()
+    try:
+        message = json.loads(line)
+    except ValueError:
+        fail("%s printed %r instead of its joined line" % (what, line))
+    if message.get("type") != "joined":
+        fail("%s: %r" % (what, message))
+    return message
+
+
+def summary_of(proc, what, log):
+    try:
+        out, _ = proc.communicate(timeout=PEERS_TIMEOUT)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        fail("%s did not end" % what)
+    if proc.returncode != 0:
+        fail("%s exited %d: %s" % (what, proc.returncode, open(log).read()[-2000:]))
+    lines = [json.loads(l) for l in out.splitlines() if l.strip()]
+    summaries = [l for l in lines if l.get("type") == "summary"]
+    if len(summaries) != 1:
+        fail("%s printed %d summaries: %r" % (what, len(summaries), out))
+    return summaries[0]
+
+
+def check_summary(s, what, role):
+    for field in ["steps", "packets_in", "packets_out", "bytes_in", "bytes_out", "dropped", "owned_tiles", "realtime_factor",
+                  "kept_up", "largest_replica_error_m", "replans", "simulated_s", "wall_s"]:
+        if field not in s:
+            fail("%s summary lacks %s: %r" % (what, field, s))
+    if s["role"] != role:
+        fail("%s: role %r" % (what, s["role"]))
+    if s["packets_in"] <= 0 or s["packets_out"] <= 0:
+        fail("%s exchanged nothing: %r" % (what, s))
+    if s["dropped"] != 0 or s["strangers"] != 0:
+        fail("%s dropped datagrams on a clean loopback: %r" % (what, s))
+    if role == "actor":
+        if s["steps"] <= 0:
+            fail("%s took no steps" % what)
+        if not s["kept_up"]:
+            fail("%s did not keep up with the wall clock (largest lag %.3f s)" % (what, s["largest_lag_s"]))
+    elif s["steps"] != 0:
+        fail("the viewer integrated: %r" % s)
+
+
+def scenario_together(coord_bin, peer, source, scratch):
+    coord = Coordinator(coord_bin, os.path.join(scratch, "together"))
+    scene = os.path.join(source, "scenes", "shared-sphere.json")
+    logs = {name: os.path.join(scratch, name + ".log") for name in ["host", "actor", "viewer"]}
+    host = start_peer(peer, ["host", scene, "--coordinator", coord.url, "--seconds", "6", "--poke", "2080,1.0,0.5,0.5"], logs["host"])
+    hosted = joined_line(host, "host")
+    session, token = hosted["session"], hosted["owner_token"]
+    common = ["join", "--coordinator", coord.url, "--session", session, "--token", token]
+    viewer_state, actor_state = os.path.join(scratch, "viewer-state.json"), os.path.join(scratch, "actor-state.json")
+    viewer = start_peer(peer, common + ["--role", "viewer", "--seconds", "8.5", "--state-out", viewer_state], logs["viewer"])
+    joined_line(viewer, "viewer")
+    time.sleep(1.0)
+    actor = start_peer(peer, common + ["--seconds", "6", "--poke", "10300,-0.8,0.5,0.5", "--state-out", actor_state], logs["actor"])
+    joined_line(actor, "actor")
+    # Both actors run: the partition covers every tile with both.
+    time.sleep(1.5)
+    plan = coord.get("/api/v1/sessions/%s/partition" % session)
+    owners = plan["owners"]
+    if sorted(set(owners)) != sorted(plan["actors"]) or len(plan["actors"]) != 2:
+        fail("the partition with two actors: actors %r, owners %r" % (plan["actors"], sorted(set(owners))))
+    # A poke from REST, routed to the owner of its tile.
+    routed = coord.post("/api/v1/sessions/%s/pokes" % session,
+                        {"level": 6, "face": 8000, "barycentric": [0.3, 0.3, 0.4], "force_n": 0.5, "duration_s": 0.2}, token)
+    if not routed.get("delivered"):
+        fail("the REST poke was not delivered: %r" % routed)
+    host_s = summary_of(host, "host", logs["host"])
+    actor_s = summary_of(actor, "actor", logs["actor"])
+    viewer_s = summary_of(viewer, "viewer", logs["viewer"])
+    check_summary(host_s, "host", "actor")
+    check_summary(actor_s, "actor", "actor")
+    check_summary(viewer_s, "viewer", "viewer")
+    tiles = [entry["tiles"] for entry in host_s["owned_tiles"]]
+    if tiles[0] != 128 or 64 not in tiles:
+        fail("the host's tiles over time %r: expected 128, then 64 once the second actor joined" % tiles)
+    second = [entry["tiles"] for entry in actor_s["owned_tiles"]]
+    if 128 not in second:
+        fail("the second actor's tiles over time %r: expected all 128 once the host left" % second)
+    # The viewer holds the last actor's final state within half a quantum everywhere.
+    with open(viewer_state) as f:
+        v = json.load(f)
+    with open(actor_state) as f:
+        a = json.load(f)
+    if len(a["owned"]) != len(a["x"]):
+        fail("the last actor owned %d of %d nodes at its end" % (len(a["owned"]), len(a["x"])))
+    worst = max(abs(x - y) for x, y in zip(v["x"], a["x"]))
+    moved = max(abs(x) for x in a["x"])
+    if moved < 1e-4:
+        fail("the surface did not move (largest |x| %.3g): the pokes did nothing" % moved)
+    if worst > 0.5 * v["quantum"] * (1 + 1e-9):
+        fail("the viewer's replica is %.3g m off the actor's state; half a quantum is %.3g m" % (worst, 0.5 * v["quantum"]))
+    coord.stop()
+    print("together: host %d steps, actor %d steps, viewer replica within %.3g m (half quantum %.3g m); host tiles %r; "
+          "in %.2f / out %.2f Mbit/s at the host" % (host_s["steps"], actor_s["steps"], worst, 0.5 * v["quantum"], tiles,
+                                                     8e-6 * host_s["bytes_in"] / host_s["wall_s"],
+                                                     8e-6 * host_s["bytes_out"] / host_s["wall_s"]))
+
+
+def scenario_faults(coord_bin, peer, source, scratch):
+    coord = Coordinator(coord_bin, os.path.join(scratch, "faults"))
+    scene = os.path.join(source, "scenes", "shared-sphere.json")
+    lossy = ["--faults", "loss=0.1,seed=3"]
+    host = start_peer(peer, ["host", scene, "--coordinator", coord.url, "--seconds", "4"] + lossy, os.path.join(scratch, "fh.log"))
+    hosted = joined_line(host, "host")
+    actor = start_peer(peer, ["join", "--coordinator", coord.url, "--session", hosted["session"], "--token", hosted["owner_token"],
+                              "--seconds", "3", "--poke", "10300,-0.8,0.2,0.5"] + lossy, os.path.join(scratch, "fa.log"))
+    joined_line(actor, "actor")
+    host_s = summary_of(host, "lossy host", os.path.join(scratch, "fh.log"))
+    actor_s = summary_of(actor, "lossy actor", os.path.join(scratch, "fa.log"))
+    for s, what in [(host_s, "lossy host"), (actor_s, "lossy actor")]:
+        if s.get("faults_dropped", 0) <= 0:
+            fail("%s: the fault injector dropped nothing: %r" % (what, s))
+        if not s["kept_up"]:
+            fail("%s fell behind under loss" % what)
+    coord.stop()
+    print("faults: 10%% loss, host dropped %d, actor dropped %d datagrams; both stable" %
+          (host_s["faults_dropped"], actor_s["faults_dropped"]))
+
+
+def scenario_kill(coord_bin, peer, source, scratch):
+    coord = Coordinator(coord_bin, os.path.join(scratch, "kill"))
+    scene = os.path.join(source, "scenes", "shared-sphere.json")
+    host = start_peer(peer, ["host", scene, "--coordinator", coord.url, "--seconds", "5"], os.path.join(scratch, "kh.log"))
+    hosted = joined_line(host, "host")
+    session = hosted["session"]
+    actor = start_peer(peer, ["join", "--coordinator", coord.url, "--session", session, "--token", hosted["owner_token"],
+                              "--poke", "10300,-0.8,0.2,0.5"], os.path.join(scratch, "ka.log"))
+    victim = joined_line(actor, "actor")["peer"]
+    deadline = time.time() + 5
+    while len(coord.get("/api/v1/sessions/%s/partition" % session)["actors"]) != 2:
+        if time.time() > deadline:
+            fail("the second actor never got tiles")
+        time.sleep(0.05)
+    time.sleep(0.5)
+    killed = time.time()
+    actor.send_signal(signal.SIGKILL)
+    actor.wait()
+    while True:
+        plan = coord.get("/api/v1/sessions/%s/partition" % session)
+        if victim not in plan["actors"]:
+            break
+        if time.time() - killed > 3:
+            fail("the coordinator still plans for the killed peer after 3 s")
+        time.sleep(0.02)
+    noticed = time.time() - killed
+    if noticed > 1.0:
+        fail("a SIGKILLed peer was noticed after %.2f s (at most 1 s)" % noticed)
+    if set(plan["owners"]) != {hosted["peer"]}:
+        fail("the survivor does not own every tile: %r" % sorted(set(plan["owners"])))
+    host_s = summary_of(host, "survivor", os.path.join(scratch, "kh.log"))
+    tiles = [entry["tiles"] for entry in host_s["owned_tiles"]]
+    if tiles[-1] != 128:
+        fail("the survivor's tiles %r: it should end with all 128" % tiles)
+    coord.stop()
+    print("kill: SIGKILL noticed in %.3f s, the survivor took every tile (%r)" % (noticed, tiles))
+
+
+def scenario_restart(coord_bin, peer, source, scratch):
+    data = os.path.join(scratch, "restart")
+    coord = Coordinator(coord_bin, data)
+    scene = os.path.join(source, "scenes", "shared-sphere.json")
+    host = start_peer(peer, ["host", scene, "--coordinator", coord.url, "--seconds", "7", "--heartbeat", "5"],
+                      os.path.join(scratch, "rh.log"))
+    hosted = joined_line(host, "host")
+    session = hosted["session"]
+    actor = start_peer(peer, ["join", "--coordinator", coord.url, "--session", session, "--token", hosted["owner_token"],
+                              "--seconds", "6"], os.path.join(scratch, "ra.log"))
+    joined_line(actor, "actor")
+    time.sleep(1.5)
+    port = coord.port
+    coord.stop()
+    time.sleep(0.5)
+    coord.start(port)
+    deadline = time.time() + 4
+    while True:
+        peers = coord.get("/api/v1/sessions/%s" % session).get("peers", [])
+        if len(peers) == 2 and all(p.get("connected") for p in peers):
+            break
+        if time.time() > deadline:
+            fail("after a coordinator restart the peers did not re-attach: %r" % peers)
+        time.sleep(0.05)
+    host_s = summary_of(host, "host across a restart", os.path.join(scratch, "rh.log"))
+    actor_s = summary_of(actor, "actor across a restart", os.path.join(scratch, "ra.log"))
+    for s, what in [(host_s, "host"), (actor_s, "actor")]:
+        if not s["kept_up"]:
+            fail("%s stopped keeping up across the restart" % what)
+    coord.stop()
+    print("restart: both peers kept simulating and exchanging (%d and %d packets in) and re-attached" %
+          (host_s["packets_in"], actor_s["packets_in"]))
+
+
+def main():
+    if len(sys.argv) != 5:
+        print(__doc__)
+        return 2
+    coord_bin, peer, source, scratch = sys.argv[1:]
+    shutil.rmtree(scratch, ignore_errors=True)
+    os.makedirs(scratch)
+    scenario_together(coord_bin, peer, source, scratch)
+    scenario_faults(coord_bin, peer, source, scratch)
+    scenario_kill(coord_bin, peer, source, scratch)
+    scenario_restart(coord_bin, peer, source, scratch)
+    print("ok")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
