@@ -125,6 +125,19 @@ void NetworkSession::replan() {
       }
     }
   }
+  // Sleeping starts with every owned tile awake.
+  rest_.clear();
+  if (sleeping()) {
+    const physics::State& state = simulator_->state();
+    for (const auto& tile : region_.tiles) {
+      TileRest r;
+      r.nodes = tree_.ownedNodes(tile);
+      const physics::NodeDomain inside = physics::NodeDomain::of(r.nodes);
+      r.around = ghostRings(tree_.grid(), inside, 1).front();
+      for (const auto id : r.nodes) r.lastX.push_back(state.x[id]);
+      rest_.push_back(std::move(r));
+    }
+  }
   // Replication: every owned tile to every peer, but those a lockstep actor gets raw.
   for (const auto& [peer, endpoint] : membership_.peers) {
     const auto raw = sendGhosts_.find(peer);
@@ -178,6 +191,67 @@ void NetworkSession::startAt(double t) {
   nextReplication_ = t;
 }
 
+std::size_t NetworkSession::tilesAwake() const {
+  if (rest_.empty()) return region_.tiles.size();
+  return std::size_t(std::count_if(rest_.begin(), rest_.end(), [](const TileRest& r) { return !r.asleep; }));
+}
+
+void NetworkSession::judgeSleep() {
+  const double threshold = scene_.network.sleepThreshold, period = 1.0 / scene_.network.replicationHz;
+  const physics::State& s = simulator_->state();
+  // Forces now or at the next tick (a poke about to start wakes its tiles in time).
+  forces_.resize(simulator_->size());
+  nextForces_.resize(simulator_->size());
+  const bool forcedNow = simulator_->forcesAt(s.t, forces_);
+  const bool forcedNext = simulator_->forcesAt(s.t + period, nextForces_);
+  const bool forced = forcedNow || forcedNext;
+  if (!forcedNow) std::fill(forces_.begin(), forces_.end(), 0.0);
+  if (forcedNext) {
+    for (std::size_t i = 0; i < forces_.size(); ++i) forces_[i] = std::abs(forces_[i]) + std::abs(nextForces_[i]);
+  }
+  bool changed = false;
+  for (TileRest& r : rest_) {
+    if (r.asleep) {
+      bool wake = false;
+      for (std::size_t k = 0; k < r.around.size() && !wake; ++k) wake = std::abs(s.x[r.around[k]] - r.aroundX[k]) > threshold;
+      if (forced) {
+        for (const auto id : r.nodes) wake = wake || forces_[id] != 0;
+      }
+      if (wake) {
+        r.asleep = false;
+        changed = true;
+        ++stats_.tilesWoke;
+      }
+    } else {
+      double moved = 0, speed = 0;
+      for (std::size_t k = 0; k < r.nodes.size(); ++k) {
+        moved = std::max(moved, std::abs(s.x[r.nodes[k]] - r.lastX[k]));
+        speed = std::max(speed, std::abs(s.v[r.nodes[k]]));
+      }
+      bool pushed = false;
+      if (forced) {
+        for (const auto id : r.nodes) pushed = pushed || forces_[id] != 0;
+      }
+      if (moved < threshold && speed * period < threshold && !pushed) {
+        r.asleep = true;
+        changed = true;
+        ++stats_.tilesFellAsleep;
+        r.aroundX.clear();
+        for (const auto id : r.around) r.aroundX.push_back(s.x[id]);
+      }
+    }
+    for (std::size_t k = 0; k < r.nodes.size(); ++k) r.lastX[k] = s.x[r.nodes[k]];
+  }
+  ++stats_.sleepChecks;
+  stats_.awakeFractionSum += rest_.empty() ? 1.0 : double(tilesAwake()) / double(rest_.size());
+  if (!changed) return;
+  std::vector<protocol::DistinctId> awake;
+  for (const TileRest& r : rest_) {
+    if (!r.asleep) awake.insert(awake.end(), r.nodes.begin(), r.nodes.end());
+  }
+  simulator_->setDomain(physics::NodeDomain::of(awake));
+}
+
 void NetworkSession::replicate(bool force) {
   if (!simulator_ || region_.tiles.empty()) return;
   const double now = simulator_->state().t;
@@ -185,9 +259,24 @@ void NetworkSession::replicate(bool force) {
   const double period = 1.0 / scene_.network.replicationHz;
   nextReplication_ = std::max(nextReplication_ + period, now);
   ++stats_.replications;
+  // Which tiles were asleep before this tick: they have sent their rest state already.
+  std::vector<char> wasAsleep(rest_.size(), 0);
+  for (std::size_t i = 0; i < rest_.size(); ++i) wasAsleep[i] = rest_[i].asleep;
+  if (sleeping()) judgeSleep();
   const physics::State& s = simulator_->state();
   const std::uint64_t step = scene_.network.coupling == protocol::Coupling::Lockstep ? step_ : stats_.replications;
-  for (const auto& [peer, tiles] : replicateTo_) exchange_->send(tiles, s.x, {}, step, s.t, TileExchange::Mode::Replicate, peer);
+  for (const auto& [peer, tiles] : replicateTo_) {
+    if (rest_.empty() || force) {
+      exchange_->send(tiles, s.x, {}, step, s.t, TileExchange::Mode::Replicate, peer);
+      continue;
+    }
+    // Sleeping: awake tiles, and those that fell asleep at this tick (their last state).
+    std::vector<protocol::TileId> moving;
+    for (std::size_t i = 0; i < rest_.size(); ++i) {
+      if (!wasAsleep[i]) moving.push_back(region_.tiles[i]);
+    }
+    exchange_->send(moving, s.x, {}, step, s.t, TileExchange::Mode::Replicate, peer);
+  }
 }
 
 void NetworkSession::flush() {

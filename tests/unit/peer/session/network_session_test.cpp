@@ -252,5 +252,53 @@ TEST(NetworkSession, LooseStaysCloseToOnePeerAndStableUnderLoss) {
   }
 }
 
+// Sleeping: one actor owning everything and a viewer, a poke on one side of the sphere. Far
+// tiles sleep from the start, the poke's tiles wake before it pushes, the wave wakes more; the
+// cost is measured against the run with sleeping off.
+struct SleepRun {
+  double meanAwake = 0, error = 0, largest = 0;
+  std::uint64_t woke = 0;
+};
+
+SleepRun runSleeping(double threshold) {
+  protocol::Scene s = scene(protocol::Coupling::Loose, "rkf45");
+  s.network.sleepThreshold = threshold;
+  s.network.replicationHz = 100;
+  s.pokes = {protocol::Poke{kLevel, 100, {0.25, 0.25, 0.5}, 2.0, 0.2, 0.05, 0.1}};
+  const geometry::GridField rest = geometry::spherePositions(kLevel);
+  net::UdpSocket socket("127.0.0.1:0"), viewerSocket("127.0.0.1:0");
+  protocol::PartitionPlan plan = twoActorPlan();
+  plan.actors = {1};
+  std::fill(plan.owners.begin(), plan.owners.end(), 1u);
+  Membership m{42, 1, protocol::PeerRole::Actor, {{3, viewerSocket.localEndpoint()}}, plan};
+  NetworkSession actor(s, rest, sessionKey(), m, socket, {});
+  Membership v{42, 3, protocol::PeerRole::Viewer, {{1, socket.localEndpoint()}}, plan};
+  NetworkSession viewer(s, rest, sessionKey(), v, viewerSocket, {});
+  for (int k = 1; k <= 40; ++k) {
+    actor.advanceTo(k * 0.01);
+    viewerSocket.wait(std::chrono::milliseconds(1));
+    viewer.receive();
+  }
+  const physics::State ref = reference(s, 0.4, 0.01, false);
+  SleepRun run;
+  run.meanAwake = actor.stats().meanAwakeFraction();
+  run.woke = actor.stats().tilesWoke;
+  for (std::size_t i = 0; i < ref.x.size(); ++i) run.error = std::max(run.error, std::abs(actor.replica().x[i] - ref.x[i]));
+  run.largest = largest(ref.x);
+  return run;
+}
+
+TEST(NetworkSession, TilesAtRestSleepAndWakeWhenDisturbed) {
+  const SleepRun off = runSleeping(0), on = runSleeping(1e-5);
+  EXPECT_EQ(off.meanAwake, 1.0);
+  EXPECT_LT(off.error, 1e-9 * off.largest + 1e-12) << "without sleeping the actor is the one-peer run";
+  EXPECT_LT(on.meanAwake, 0.8) << "far tiles should sleep";
+  EXPECT_GT(on.meanAwake, 0.0);
+  EXPECT_GT(on.woke, 0u) << "the poke and its wave wake tiles";
+  EXPECT_LT(on.error, 0.05 * on.largest) << "sleeping at 1e-5 m cost " << on.error << " m";
+  std::printf("sleeping at 1e-5 m: %.0f%% of tiles awake on average, largest error %.3g m (%.3g of the largest displacement)\n",
+              100 * on.meanAwake, on.error, on.error / on.largest);
+}
+
 }  // namespace
 }  // namespace membrane::session

@@ -106,6 +106,8 @@ class Simulator {
   /// The step the next advance starts with: a fixed-step method's dt (the scene's, or 0.8 of the
   /// stability limit), an adaptive one's proposal.
   double nextStep() const { return dt_; }
+  /// The pokes' forces at time t into f (size() entries); false when none acts.
+  bool forcesAt(double t, std::span<double> f) const { return loads_.forcesAt(t, f); }
   /// The first time after t at which a poke starts or stops (steps end there exactly).
   std::optional<double> nextForceChange(double t) const { return loads_.nextChange(t); }
   double energy() const { return model_.energy(state_.x, state_.v); }

@@ -47,12 +47,22 @@ struct Membership {
   protocol::PartitionPlan plan;
 };
 
+/// Sleeping (scene.network.sleep_threshold > 0, loose coupling): a tile at rest is neither
+/// integrated nor sent. At each replication tick an owned tile whose x moved less than the
+/// threshold since the last tick, and whose |v| times the tick moves it less than that too,
+/// falls asleep (its last state is sent once, so replicas hold it); it wakes when a node around
+/// it (its ring outside the tile: an awake neighbour or a ghost) has moved more than the
+/// threshold since it fell asleep, or a poke acts on one of its nodes.
 struct NetworkStats {
   std::uint64_t steps = 0;              // accepted steps of this peer's simulator
   std::uint64_t lockstepWaits = 0;      // lockstep steps that had to wait for a ghost
   double lockstepWaitSeconds = 0;       // wall time spent waiting for ghosts
   std::uint64_t replications = 0;       // times the owned tiles were sent
   std::uint64_t replans = 0;
+  std::uint64_t sleepChecks = 0;        // replication ticks that judged sleep
+  double awakeFractionSum = 0;          // sum over them of the owned tiles awake / owned tiles
+  std::uint64_t tilesFellAsleep = 0, tilesWoke = 0;
+  double meanAwakeFraction() const { return sleepChecks ? awakeFractionSum / double(sleepChecks) : 1.0; }
 };
 
 /// Lockstep waited longer than its patience for another peer's ghost tiles.
@@ -111,6 +121,8 @@ class NetworkSession {
 
  private:
   void replan();
+  void judgeSleep();
+  bool sleeping() const { return scene_.network.sleepThreshold > 0 && scene_.network.coupling == protocol::Coupling::Loose; }
   void replicate(bool force);
   void lockstepStep();
   net::TileExchange::Verdict verdict(const net::TileArrival& state, protocol::Encoding encoding) const;
@@ -139,6 +151,18 @@ class NetworkSession {
   std::vector<char> ownsTile_;                     // by tile index
   std::uint32_t firstCode_ = 0;                    // the code of the plan depth's first tile
   NetworkStats stats_;
+  struct TileRest {                                // sleeping: per owned tile, in region_.tiles order
+    std::vector<protocol::DistinctId> nodes, around;  // its owned nodes; its ring outside it
+    std::vector<double> lastX;                      // its x at the last tick
+    std::vector<double> aroundX;                    // the ring's x when it fell asleep
+    bool asleep = false;
+  };
+  std::vector<TileRest> rest_;
+  std::vector<double> forces_, nextForces_;
+
+ public:
+  /// The owned tiles awake now (all of them without sleeping).
+  std::size_t tilesAwake() const;
 };
 
 /// Lockstep's next target time from `now`: one fixed step dt, or less where a poke starts or
