@@ -18,6 +18,8 @@
 
 #include "membrane/geometry/sphere.hpp"
 
+#include "two_actor_fixture.hpp"
+
 namespace membrane::session {
 namespace {
 
@@ -26,36 +28,6 @@ using protocol::PeerId;
 constexpr int kLevel = 5;
 
 protocol::SessionKey sessionKey() { return *protocol::SessionKey::fromHex(std::string(64, 'c')); }
-
-protocol::PartitionPlan twoActorPlan() {
-  protocol::PartitionPlan plan;
-  plan.version = 1;
-  plan.level = kLevel;
-  plan.tileDepth = protocol::planningTileDepth(kLevel);
-  plan.actors = {1, 2};
-  const std::size_t tiles = 2 * (std::size_t(1) << (2 * plan.tileDepth));
-  for (std::size_t i = 0; i < tiles; ++i) plan.owners.push_back(i < tiles / 2 && i % 5 != 3 ? 1 : 2);
-  return plan;
-}
-
-// Pokes on faces touching the boundary between the two actors, one on each side.
-std::vector<protocol::Poke> boundaryPokes() {
-  const protocol::TetraGrid grid(kLevel);
-  const protocol::TileTree tree(grid);
-  std::vector<protocol::Poke> out;
-  for (const PeerId peer : {PeerId(1), PeerId(2)}) {
-    const Region region = regionOf(tree, twoActorPlan(), peer, 1);
-    const auto ghost = region.ghosts.ids().at(region.ghosts.count() / 3);
-    for (protocol::FaceId f = 0; f < protocol::FaceId(grid.triangleCount()); ++f) {
-      const auto nodes = grid.faceNodes(f);
-      if (std::any_of(nodes.begin(), nodes.end(), [&](const auto& n) { return grid.distinctId(n) == ghost; })) {
-        out.push_back(protocol::Poke{kLevel, f, {0.25, 0.25, 0.5}, peer == 1 ? 2.0 : -1.0, 0.2, peer == 1 ? 0.0 : 0.02, 0.05});
-        break;
-      }
-    }
-  }
-  return out;
-}
 
 protocol::Scene scene(protocol::Coupling coupling, const char* method) {
   nlohmann::json j = {{"name", "network test"},
@@ -67,7 +39,7 @@ protocol::Scene scene(protocol::Coupling coupling, const char* method) {
                       {"network", {{"coupling", protocol::toString(coupling)}, {"replication_hz", 200}, {"bits", 20}}}};
   if (std::string(method) == "rk4") j["integrator"]["dt"] = 2e-3;
   protocol::Scene s = protocol::parseScene(j);
-  s.pokes = boundaryPokes();
+  s.pokes = test_support::boundaryPokes(kLevel);
   return s;
 }
 
@@ -89,7 +61,7 @@ struct Cluster {
       m.role = id == 3 ? protocol::PeerRole::Viewer : protocol::PeerRole::Actor;
       m.peers = endpoints;
       m.peers.erase(id);
-      m.plan = twoActorPlan();
+      m.plan = test_support::twoActorPlan(kLevel);
       NetworkSession::Options options;
       if (faults && id != 3) {
         faults->seed = id;
@@ -267,7 +239,7 @@ SleepRun runSleeping(double threshold) {
   s.pokes = {protocol::Poke{kLevel, 100, {0.25, 0.25, 0.5}, 2.0, 0.2, 0.05, 0.1}};
   const geometry::GridField rest = geometry::spherePositions(kLevel);
   net::UdpSocket socket("127.0.0.1:0"), viewerSocket("127.0.0.1:0");
-  protocol::PartitionPlan plan = twoActorPlan();
+  protocol::PartitionPlan plan = test_support::twoActorPlan(kLevel);
   plan.actors = {1};
   std::fill(plan.owners.begin(), plan.owners.end(), 1u);
   Membership m{42, 1, protocol::PeerRole::Actor, {{3, viewerSocket.localEndpoint()}}, plan};

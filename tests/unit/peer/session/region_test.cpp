@@ -20,30 +20,18 @@
 #include "membrane/protocol/poke.hpp"
 #include "membrane/protocol/scene.hpp"
 
+#include "two_actor_fixture.hpp"
+
 namespace membrane::session {
 namespace {
 
 using protocol::PeerId;
 using protocol::TileId;
 
-// Tiles of the planning depth split between two actors: the first `split` tiles (in plan
-// order) to peer 1, the rest to peer 2, except a few in the middle given to peer 2 so the
-// boundary has corners and seams.
-protocol::PartitionPlan twoActorPlan(int level) {
-  protocol::PartitionPlan plan;
-  plan.version = 1;
-  plan.level = level;
-  plan.tileDepth = protocol::planningTileDepth(level);
-  plan.actors = {1, 2};
-  const std::size_t tiles = 2 * (std::size_t(1) << (2 * plan.tileDepth));
-  for (std::size_t i = 0; i < tiles; ++i) plan.owners.push_back(i < tiles / 2 && i % 5 != 3 ? 1 : 2);
-  return plan;
-}
-
 TEST(Region, EveryNodeIsOwnedByExactlyOnePeerAndGhostRingsAreAtTheirDistance) {
   const protocol::TetraGrid grid(5);
   const protocol::TileTree tree(grid);
-  const auto plan = twoActorPlan(5);
+  const auto plan = test_support::twoActorPlan(5);
   const Region a = regionOf(tree, plan, 1, 4), b = regionOf(tree, plan, 2, 4);
   EXPECT_EQ(a.owned.count() + b.owned.count(), grid.distinctNodeCount());
   for (std::size_t id = 0; id < grid.distinctNodeCount(); ++id) {
@@ -81,39 +69,18 @@ TEST(Region, EveryNodeIsOwnedByExactlyOnePeerAndGhostRingsAreAtTheirDistance) {
 TEST(Region, AViewerAndAPlanWithoutActorsOwnNothing) {
   const protocol::TetraGrid grid(4);
   const protocol::TileTree tree(grid);
-  const auto plan = twoActorPlan(4);
+  const auto plan = test_support::twoActorPlan(4);
   EXPECT_TRUE(regionOf(tree, plan, 9, 2).owned.empty());
   EXPECT_TRUE(regionOf(tree, plan, 9, 2).tiles.empty());
   protocol::PartitionPlan empty;
   empty.level = 4;
   empty.tileDepth = 1;
   EXPECT_TRUE(regionOf(tree, empty, 1, 1).domain.empty());
-  EXPECT_THROW(regionOf(tree, twoActorPlan(5), 1, 1), std::invalid_argument);
+  EXPECT_THROW(regionOf(tree, test_support::twoActorPlan(5), 1, 1), std::invalid_argument);
   EXPECT_THROW(regionOf(tree, plan, 1, 0), std::invalid_argument);
 }
 
 // --- partitioned simulation, peers in one process ------------------------------------------
-
-// Two pokes on faces that touch the boundary between the two peers (one on each side), so the
-// exchange carries the motion from the first step on.
-std::vector<protocol::Poke> pokes() {
-  const protocol::TetraGrid grid(5);
-  const protocol::TileTree tree(grid);
-  const auto plan = twoActorPlan(5);
-  std::vector<protocol::Poke> out;
-  for (const PeerId peer : plan.actors) {
-    const Region region = regionOf(tree, plan, peer, 1);
-    const auto ghost = region.ghosts.ids().at(region.ghosts.count() / 3);
-    for (protocol::FaceId f = 0; f < protocol::FaceId(grid.triangleCount()); ++f) {
-      const auto nodes = grid.faceNodes(f);
-      if (std::any_of(nodes.begin(), nodes.end(), [&](const auto& n) { return grid.distinctId(n) == ghost; })) {
-        out.push_back(protocol::Poke{5, f, {0.25, 0.25, 0.5}, peer == 1 ? 2.0 : -1.0, 0.2, peer == 1 ? 0.0 : 0.02, 0.05});
-        break;
-      }
-    }
-  }
-  return out;
-}
 
 struct PeerRun {
   std::unique_ptr<physics::Simulator> reference;
@@ -128,11 +95,11 @@ PeerRun makeRun(const std::string& method, int rings, double dt) {
   settings.dt = dt;
   settings.stiffAuto = false;
   const physics::Material material{1.0, 1.0, 0.2, 0.0};
-  const auto p = pokes();
+  const auto p = test_support::boundaryPokes(5);
   PeerRun run;
   run.reference = std::make_unique<physics::Simulator>(rest, material, settings, p);
   const protocol::TileTree tree(rest.grid());
-  const auto plan = twoActorPlan(5);
+  const auto plan = test_support::twoActorPlan(5);
   for (const PeerId peer : plan.actors) {
     run.regions[peer] = regionOf(tree, plan, peer, rings);
     auto sim = std::make_unique<physics::Simulator>(rest, material, settings, p);
@@ -225,10 +192,10 @@ double looseError(double interval) {
   settings.method = "rkf45";
   settings.stiffAuto = false;
   const physics::Material material{1.0, 1.0, 0.2, 0.0};
-  const auto p = pokes();
+  const auto p = test_support::boundaryPokes(5);
   physics::Simulator reference(rest, material, settings, p);
   const protocol::TileTree tree(rest.grid());
-  const auto plan = twoActorPlan(5);
+  const auto plan = test_support::twoActorPlan(5);
   PeerRun run;
   for (const PeerId peer : plan.actors) {
     run.regions[peer] = regionOf(tree, plan, peer, 1);
