@@ -3,8 +3,12 @@
 per encoding (raw, raw_xv, quantised at 4 or more depths with delta and zstd, and at 16 bits
 with delta off and with zstd off), every field the issue names with a sane value, raw bit-exact,
 quantised replicas within half a quantum (2^-(bits+1) of the diagonal), error falling as bits
-rise, no loss on loopback, and the target line last, consistent with the lines above it.
-Bandwidth figures are the bench's to report; only their consistency is checked here."""
+rise, no loss on loopback, and the target line after them, consistent with the lines above it.
+Then the peers' lines: coupling (lockstep rk4 and symplectic_euler equal to the one-peer run to
+1e-12 m; loose rkf45 at several rates, paced, its error lower at the fastest rate than at the
+slowest), sleep (tiles_awake 1 and max_error 0 with sleeping off, tiles_awake falling as the
+threshold rises), the sleeping target line, and the speedup line's fields.
+Bandwidth and timing figures are the bench's to report; only their consistency is checked here."""
 import json
 import math
 import subprocess
@@ -143,11 +147,14 @@ def main():
     if not no_zstd[0]["mbps"] >= full[0]["mbps"]:
         fail("zstd is kept only where it shrinks a body: %r %r" % (no_zstd[0], full[0]))
 
-    target = lines[-1]
+    target = lines[len(bandwidth)]
     if target.get("case") != "bandwidth_target" or len(pick(lines, case="bandwidth_target")) != 1:
-        fail("the last line must be the one bandwidth_target line: %r" % target)
-    if len(lines) != len(bandwidth) + 1:
-        fail("unexpected cases: %r" % sorted(set(d.get("case") for d in lines)))
+        fail("the bandwidth lines must be followed by the one bandwidth_target line: %r" % target)
+    if pick(lines[:len(bandwidth)], case="bandwidth") != bandwidth:
+        fail("the bandwidth lines come first")
+    cases = set(d.get("case") for d in lines)
+    if cases != {"bandwidth", "bandwidth_target", "coupling", "sleep", "bandwidth_target_sleeping", "speedup"}:
+        fail("unexpected cases: %r" % sorted(cases))
     if target.get("mbps_target") != TARGET_MBPS or target.get("max_error_target") != TARGET_ERROR:
         fail("targets %r" % target)
     meeting = [d for d in bandwidth if d["meets_target"]]
@@ -171,7 +178,108 @@ def main():
             fail("%s %r" % (key, target))
     if not target["floor_mbps"] < min(d["mbps"] for d in bandwidth):
         fail("floor_mbps above a measured line: %r" % target)
+    check_coupling(pick(lines, case="coupling"))
+    check_sleep(pick(lines, case="sleep"), pick(lines, case="bandwidth_target_sleeping"))
+    check_speedup(pick(lines, case="speedup"))
     print("ok: %d lines; target met: %s" % (len(lines), target["met"]))
+
+
+def check_numbers(d, keys, positive=False):
+    for key in keys:
+        if not is_number(d.get(key)) or d[key] < 0 or (positive and not d[key] > 0):
+            fail("%s is not a %s number in %r" % (key, "positive" if positive else "non-negative", d))
+
+
+def check_coupling(lines):
+    for d in lines:
+        check_numbers(d, ["seconds", "one_peer_seconds", "simulated_seconds", "largest_displacement"], positive=True)
+        check_numbers(d, ["max_error", "relative_error"])
+        if not math.isclose(d["relative_error"], d["max_error"] / d["largest_displacement"], rel_tol=1e-9, abs_tol=1e-300):
+            fail("relative_error is not max_error over largest_displacement: %r" % d)
+    lockstep = pick(lines, coupling="lockstep")
+    if sorted(d.get("integrator") for d in lockstep) != ["rk4", "symplectic_euler"]:
+        fail("lockstep lines for rk4 and symplectic_euler expected: %r" % lockstep)
+    for d in lockstep:
+        if d.get("replication_hz") is not None or d.get("paced") is not False:
+            fail("lockstep lines: replication_hz null, paced false: %r" % d)
+        if not d["max_error"] <= 1e-12:
+            fail("lockstep must equal the one-peer run: %r" % d)
+    loose = sorted(pick(lines, coupling="loose"), key=lambda d: d.get("replication_hz") or 0)
+    if len(loose) < 3 or len(loose) + len(lockstep) != len(lines):
+        fail("loose lines at 3 or more rates expected: %r" % lines)
+    for d in loose:
+        if d.get("integrator") != "rkf45" or d.get("paced") is not True or not is_number(d.get("replication_hz")):
+            fail("loose lines: rkf45, paced, a replication_hz: %r" % d)
+        if not d["max_error"] > 0:
+            fail("loose coupling cannot be exact: %r" % d)
+        if not d["seconds"] >= 0.9 * d["simulated_seconds"]:
+            fail("a paced run cannot beat the wall clock: %r" % d)
+    rates = [d["replication_hz"] for d in loose]
+    if len(set(rates)) != len(rates):
+        fail("each loose rate once: %r" % rates)
+    if not loose[-1]["max_error"] < loose[0]["max_error"]:
+        fail("loose error must fall as the rate rises: %g at %g Hz, %g at %g Hz" % (
+            loose[0]["max_error"], loose[0]["replication_hz"], loose[-1]["max_error"], loose[-1]["replication_hz"]))
+
+
+def check_sleep(lines, targets):
+    for d in lines:
+        check_numbers(d, ["sleep_threshold", "tiles_awake", "seconds", "max_error", "relative_error"])
+        check_numbers(d, ["mbps"], positive=True)
+        if not d["tiles_awake"] <= 1:
+            fail("tiles_awake above 1: %r" % d)
+    lines = sorted(lines, key=lambda d: d["sleep_threshold"])
+    if len(lines) < 4 or lines[0]["sleep_threshold"] != 0 or len(set(d["sleep_threshold"] for d in lines)) != len(lines):
+        fail("sleep lines: off and 3 or more thresholds, each once: %r" % lines)
+    off = lines[0]
+    if off["tiles_awake"] != 1 or off["max_error"] != 0:
+        fail("with sleeping off every tile is awake and the run is its own reference: %r" % off)
+    for lower, higher in zip(lines, lines[1:]):
+        if not higher["tiles_awake"] < lower["tiles_awake"]:
+            fail("tiles_awake must fall as the threshold rises: %r %r" % (lower, higher))
+    for d in lines[1:]:
+        if not d["mbps"] < off["mbps"]:
+            fail("sleeping tiles are not sent, so sleeping must cost less: %r" % d)
+    if len(targets) != 1:
+        fail("one bandwidth_target_sleeping line expected")
+    t = targets[0]
+    if t.get("mbps_target") != TARGET_MBPS or t.get("max_error_target") != TARGET_ERROR or t.get("off_mbps") != off["mbps"]:
+        fail("bandwidth_target_sleeping targets or off_mbps: %r" % t)
+    meeting = [d for d in lines if d["mbps"] <= TARGET_MBPS and d["relative_error"] <= TARGET_ERROR]
+    if t.get("met") is not bool(meeting):
+        fail("bandwidth_target_sleeping met disagrees with the sleep lines: %r" % t)
+    if meeting:
+        cheapest = min(meeting, key=lambda d: d["mbps"])
+        if not isinstance(t.get("best"), dict) or t["best"].get("sleep_threshold") != cheapest["sleep_threshold"]:
+            fail("best is not the cheapest sleep line meeting the target: %r" % t)
+    elif t.get("best") is not None:
+        fail("best must be null when no sleep line meets the target: %r" % t)
+
+
+def check_speedup(lines):
+    if len(lines) != 1:
+        fail("one speedup line expected")
+    d = lines[0]
+    check_numbers(d, ["seconds", "one_peer_seconds", "speedup", "stream_one_thread_gbs", "stream_two_threads_gbs",
+                      "stream_ratio", "target"], positive=True)
+    check_numbers(d, ["lockstep_wait_seconds", "max_error"])
+    for key in ("steps", "actor_steps", "lockstep_waits", "datagrams_sent", "retransmissions", "send_errors"):
+        if not is_int(d.get(key)) or d[key] < 0:
+            fail("%s is not a non-negative integer in %r" % (key, d))
+    if d.get("coupling") != "lockstep" or d.get("integrator") != "rk4" or d.get("level") != 8 or d.get("actors") != 2:
+        fail("speedup: two lockstep rk4 actors at level 8: %r" % d)
+    if d["steps"] < 1 or d["actor_steps"] != d["steps"]:
+        fail("the actors take the one peer's steps: %r" % d)
+    if not math.isclose(d["speedup"], d["one_peer_seconds"] / d["seconds"], rel_tol=1e-9):
+        fail("speedup is not one_peer_seconds / seconds: %r" % d)
+    if not math.isclose(d["target"], 0.9 * min(d["stream_ratio"], 2), rel_tol=1e-9):
+        fail("target is not 0.9 min(stream_ratio, 2): %r" % d)
+    if d.get("met") is not (d["speedup"] >= d["target"]):
+        fail("met disagrees with speedup and target: %r" % d)
+    if not d["lockstep_wait_seconds"] <= d["seconds"]:
+        fail("the wait cannot exceed the run: %r" % d)
+    if not d["max_error"] <= 1e-12:
+        fail("lockstep must equal the one-peer run: %r" % d)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,7 @@
 #include "membrane/bench/network_bench.hpp"
 
+#include "membrane/bench/network_session_bench.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -297,6 +299,7 @@ int runNetworkBench(const NetworkBenchOptions& options, std::ostream& out, std::
       << std::endl;
   log << "bench network: target (<= " << kNetworkTargetMbps << " Mbit/s, max error <= " << kNetworkTargetMaxError << ") "
       << (best ? "met" : "not met") << "; framing floor " << floorMbps << " Mbit/s\n";
+  runNetworkSessionBench(options, out, log);
   return 0;
 }
 

@@ -41,7 +41,7 @@
 //     sent: tile states sent (key_frames + deltas + raws); applied: the receiver's tilesApplied;
 //     lost = sent - applied (0 unless the loopback dropped datagrams; then the line cannot meet
 //     the target).
-//   case "bandwidth_target" (last): mbps_target (2), max_error_target (1e-4), met, best (the
+//   case "bandwidth_target" (after them; network_session_bench.hpp's lines follow): mbps_target (2), max_error_target (1e-4), met, best (the
 //     lowest-mbps line with lost 0 and both targets met: encoding, bits, delta, compress, mbps,
 //     max_error; null if none), best_within_error (the same among lines meeting the error
 //     target alone), raw_mbps, raw_xv_mbps, floor_mbps (the framing of one quantised datagram a

@@ -1,0 +1,53 @@
+#pragma once
+// bench/network (issue 11, section 5, bullets 2 to 4): whole peers on loopback. Each peer is a
+// session::NetworkSession with its own UDP socket on 127.0.0.1; actors run in their own threads,
+// a viewer in the calling one, as tests/unit/peer/session/network_session_test.cpp runs them.
+// The scenes are built here (a sphere, damping 0.2, stiff off), not read from a file.
+//
+// One JSON object per line, bench "network":
+//   case "coupling" (level kCouplingLevel, two actors and a viewer, the plan halves the tiles,
+//     a poke on each side of the boundary between the actors): coupling, integrator,
+//     replication_hz (null for lockstep: its ghosts go every step), paced (loose peers advance
+//     to the wall clock's time since their start, as membrane-peer does; lockstep goes as fast
+//     as its ghosts come), level, simulated_seconds, seconds (the wall time of the partitioned
+//     run, until the slower actor reached the end), one_peer_seconds (the one-peer run over the
+//     same pokes, as lockstep's or loose's reference advances), max_error (the largest |x|
+//     difference over each actor's owned nodes at the end, m), relative_error (over the one-peer
+//     run's largest |x|), largest_displacement (m). Lockstep with rk4 and symplectic_euler (max_error
+//     is 0 to round-off), loose rkf45 at each of kLooseRatesHz.
+//   case "sleep" (options.level, one actor owning every tile and a viewer, one poke on one side,
+//     loose rkf45, quantised 16 bits with delta and zstd at 30 Hz): sleep_threshold (m; 0 = off),
+//     tiles_awake (NetworkStats::meanAwakeFraction), seconds (the actor's wall time, unpaced),
+//     max_error (the largest |x| difference over every node against the run with sleeping off,
+//     m), relative_error (over the bounding-box diagonal, the bandwidth lines' measure), mbps
+//     (counted as the bandwidth lines count it: the actor's datagrams to the viewer and the
+//     viewer's acks, each with 28 B of IPv4/UDP header, per simulated second, the final flush
+//     included), tiles_fell_asleep, tiles_woke.
+//   case "bandwidth_target_sleeping": mbps_target, max_error_target (of the diagonal), met, best
+//     (the cheapest sleep line with mbps and relative_error within both; null if none),
+//     off_mbps (the line with sleeping off).
+//   case "speedup" (level kSpeedupLevel, two lockstep rk4 actors, no viewer, the plan gives
+//     each actor one root of the quad-tree): steps, seconds, one_peer_seconds (a simulator on the
+//     whole surface, the same steps), speedup (one_peer_seconds / seconds), stream_one_thread_gbs
+//     and stream_two_threads_gbs (bench/stream's triad, two copies at once summed),
+//     stream_ratio, target (0.9 min(stream_ratio, 2)), met, lockstep_wait_seconds (the
+//     actors' NetworkStats::lockstepWaitSeconds, the larger), lockstep_waits, datagrams_sent and
+//     retransmissions (both actors' exchanges), send_errors (their sockets'), max_error.
+
+#include <iosfwd>
+
+#include "membrane/bench/network_bench.hpp"
+
+namespace membrane::bench {
+
+inline constexpr int kCouplingLevel = 5;
+inline constexpr double kLooseRatesHz[] = {30, 60, 120, 240};
+inline constexpr double kSleepThresholds[] = {0, 1e-6, 1e-5, 1e-4};
+inline constexpr int kSpeedupLevel = 8;
+inline constexpr int kSpeedupSteps = 60;
+
+/// Writes the coupling, sleep, bandwidth_target_sleeping and speedup lines. runtime_error when a
+/// peer fails (a lockstep stall, a guard).
+void runNetworkSessionBench(const NetworkBenchOptions& options, std::ostream& out, std::ostream& log);
+
+}  // namespace membrane::bench

@@ -1,0 +1,419 @@
+#include "membrane/bench/network_session_bench.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <ostream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "membrane/bench/stream.hpp"
+#include "membrane/geometry/sphere.hpp"
+#include "membrane/session/local_session.hpp"
+#include "membrane/session/network_session.hpp"
+#include "membrane/session/region.hpp"
+
+namespace membrane::bench {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using protocol::PeerId;
+
+constexpr double kIpUdpHeaderBytes = 28;
+constexpr double kSleepSeconds = 1.5;     // simulated; the poke acts from 0.05 to 0.15 s
+constexpr double kSleepChunk = 0.01;      // the actor's advanceTo steps
+constexpr double kCouplingSeconds = 0.3;  // simulated (and, for loose, wall) time
+constexpr double kLockstepChunk = 0.01;
+constexpr PeerId kViewer = 3;
+
+double since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+protocol::SessionKey sessionKey() { return *protocol::SessionKey::fromHex(std::string(64, 'b')); }
+
+protocol::Scene makeScene(int level, protocol::Coupling coupling, const std::string& method, double hz,
+                          const std::vector<std::string>& roles, int bits) {
+  nlohmann::json j = {{"name", "network bench"},
+                      {"geometry", {{"source", "sphere"}, {"level", level}}},
+                      {"levels", {{"physics", level}}},
+                      {"material", {{"damping", 0.2}}},
+                      {"integrator", {{"method", method}, {"stiff", "off"}}},
+                      {"peers", {{"expected", roles.size()}, {"roles", roles}}},
+                      {"network", {{"coupling", protocol::toString(coupling)}, {"replication_hz", hz}, {"bits", bits}}}};
+  if (method == "rk4" && level == kCouplingLevel) j["integrator"]["dt"] = 2e-3;
+  return protocol::parseScene(j);
+}
+
+// Tiles of the planning depth split in two halves by index: the first half (root 0) to actor
+// 1, the rest to actor 2.
+protocol::PartitionPlan halvesPlan(int level, const std::vector<PeerId>& actors) {
+  protocol::PartitionPlan plan;
+  plan.version = 1;
+  plan.level = level;
+  plan.tileDepth = protocol::planningTileDepth(level);
+  plan.actors = actors;
+  const std::size_t tiles = 2 * (std::size_t(1) << (2 * plan.tileDepth));
+  for (std::size_t i = 0; i < tiles; ++i) plan.owners.push_back(actors.size() == 1 || i < tiles / 2 ? actors[0] : actors[1]);
+  return plan;
+}
+
+// A poke on a face touching each actor's ghost ring: on the boundary between the two.
+std::vector<protocol::Poke> boundaryPokes(const protocol::PartitionPlan& plan) {
+  const protocol::TetraGrid grid(plan.level);
+  const protocol::TileTree tree(grid);
+  std::vector<protocol::Poke> out;
+  for (const PeerId peer : plan.actors) {
+    const session::Region region = session::regionOf(tree, plan, peer, 1);
+    const auto ghost = region.ghosts.ids().at(region.ghosts.count() / 3);
+    for (protocol::FaceId f = 0; f < protocol::FaceId(grid.triangleCount()); ++f) {
+      const auto nodes = grid.faceNodes(f);
+      if (std::any_of(nodes.begin(), nodes.end(), [&](const auto& n) { return grid.distinctId(n) == ghost; })) {
+        const bool first = peer == plan.actors.front();
+        out.push_back(protocol::Poke{plan.level, f, {0.25, 0.25, 0.5}, first ? 2.0 : -1.0, 0.2, first ? 0.0 : 0.02, 0.05});
+        break;
+      }
+    }
+  }
+  return out;
+}
+
+double largest(const std::vector<double>& values) {
+  double m = 0;
+  for (const double v : values) m = std::max(m, std::abs(v));
+  return m;
+}
+
+// Actors (each in its own thread) and an optional viewer, each a NetworkSession on its own
+// socket on 127.0.0.1.
+struct Cluster {
+  std::vector<PeerId> actors;
+  std::optional<PeerId> viewer;
+  std::map<PeerId, std::unique_ptr<net::UdpSocket>> sockets;
+  std::map<PeerId, std::unique_ptr<session::NetworkSession>> peers;
+
+  Cluster(const protocol::Scene& scene, const geometry::GridField& rest, const protocol::PartitionPlan& plan,
+          std::optional<PeerId> viewerId)
+      : actors(plan.actors), viewer(viewerId) {
+    std::vector<PeerId> ids = actors;
+    if (viewer) ids.push_back(*viewer);
+    std::map<PeerId, net::UdpEndpoint> endpoints;
+    for (const PeerId id : ids) {
+      sockets[id] = std::make_unique<net::UdpSocket>("127.0.0.1:0", "bench network");
+      endpoints[id] = sockets[id]->localEndpoint();
+    }
+    for (const PeerId id : ids) {
+      session::Membership m;
+      m.session = 0x6e6574776f726b32ULL;
+      m.self = id;
+      m.role = viewer && id == *viewer ? protocol::PeerRole::Viewer : protocol::PeerRole::Actor;
+      m.peers = endpoints;
+      m.peers.erase(id);
+      m.plan = plan;
+      peers[id] = std::make_unique<session::NetworkSession>(scene, rest, sessionKey(), m, *sockets[id],
+                                                            session::NetworkSession::Options{});
+    }
+  }
+
+  // The actors advance to `end` (paced: to the wall clock's time since the start; otherwise in
+  // calls of `chunk`), flush, and keep answering until all are done; the viewer receives
+  // meanwhile and drains a while after. Returns the wall time until the last actor reached end.
+  double run(double end, double chunk, bool paced) {
+    std::atomic<int> running{int(actors.size())};
+    std::vector<std::thread> threads;
+    std::vector<std::string> errors(actors.size());
+    std::vector<double> finished(actors.size(), 0.0);
+    const auto start = Clock::now();
+    for (std::size_t a = 0; a < actors.size(); ++a) {
+      threads.emplace_back([&, a] {
+        const PeerId id = actors[a];
+        try {
+          if (paced) {
+            while (peers[id]->time() < end) {
+              peers[id]->advanceTo(std::min(end, since(start)));
+              sockets[id]->wait(std::chrono::milliseconds(1));
+            }
+          } else {
+            for (double t = chunk; t <= end + 1e-12; t += chunk) peers[id]->advanceTo(t);
+            if (peers[id]->time() < end) peers[id]->advanceTo(end);
+          }
+          finished[a] = since(start);
+          peers[id]->flush();
+          const auto until = Clock::now() + std::chrono::seconds(10);
+          --running;
+          while (running > 0 && Clock::now() < until) {
+            peers[id]->receive();
+            peers[id]->flush();
+            sockets[id]->wait(std::chrono::milliseconds(5));
+          }
+        } catch (const std::exception& e) {
+          errors[a] = e.what();
+          --running;
+        }
+      });
+    }
+    while (running > 0) {
+      if (viewer) {
+        peers[*viewer]->receive();
+        sockets[*viewer]->wait(std::chrono::milliseconds(2));
+      } else {
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      }
+    }
+    for (auto& t : threads) t.join();
+    for (std::size_t a = 0; a < actors.size(); ++a) {
+      if (!errors[a].empty()) throw std::runtime_error("bench network: actor " + std::to_string(actors[a]) + ": " + errors[a]);
+    }
+    if (viewer) {
+      const auto until = Clock::now() + std::chrono::milliseconds(200);
+      while (Clock::now() < until) {
+        peers[*viewer]->receive();
+        sockets[*viewer]->wait(std::chrono::milliseconds(5));
+      }
+    }
+    return *std::max_element(finished.begin(), finished.end());
+  }
+
+  double ownedError(const physics::State& ref) const {
+    double worst = 0;
+    for (const PeerId id : actors) {
+      const auto& state = peers.at(id)->replica();
+      for (const auto node : peers.at(id)->region().owned.ids()) worst = std::max(worst, std::abs(state.x[node] - ref.x[node]));
+    }
+    return worst;
+  }
+};
+
+struct Reference {
+  physics::State state;
+  double seconds = 0;
+  std::uint64_t steps = 0;
+};
+
+// The one-peer run: lockstep's targets one step at a time (at most maxSteps, up to end), or
+// loose's single advanceTo(end).
+Reference onePeer(const protocol::Scene& scene, const geometry::GridField& rest, double end, bool stepwise,
+                  std::uint64_t maxSteps = UINT64_MAX) {
+  physics::Simulator sim(rest, session::material(scene.material), session::simulationSettings(scene.integrator), scene.pokes);
+  Reference r;
+  const auto start = Clock::now();
+  if (stepwise) {
+    const double dt = sim.nextStep();
+    while (r.steps < maxSteps && session::lockstepTarget(sim, dt) <= end * (1 + 1e-12)) {
+      const physics::RunReport report = sim.advanceTo(session::lockstepTarget(sim, dt));
+      if (report.outcome != physics::RunOutcome::Completed) throw std::runtime_error("bench network: one peer: " + report.message);
+      ++r.steps;
+    }
+  } else {
+    const physics::RunReport report = sim.advanceTo(end);
+    if (report.outcome != physics::RunOutcome::Completed) throw std::runtime_error("bench network: one peer: " + report.message);
+    r.steps = sim.stats().acceptedSteps;
+  }
+  r.seconds = since(start);
+  r.state = sim.state();
+  return r;
+}
+
+void couplingLines(std::ostream& out, std::ostream& log) {
+  const int level = kCouplingLevel;
+  const geometry::GridField rest = geometry::spherePositions(level);
+  const protocol::PartitionPlan plan = halvesPlan(level, {1, 2});
+  const std::vector<std::string> roles{"actor", "actor", "viewer"};
+  struct Run {
+    protocol::Coupling coupling;
+    std::string method;
+    std::optional<double> hz;
+  };
+  std::vector<Run> runs{{protocol::Coupling::Lockstep, "rk4", std::nullopt},
+                        {protocol::Coupling::Lockstep, "symplectic_euler", std::nullopt}};
+  for (const double hz : kLooseRatesHz) runs.push_back({protocol::Coupling::Loose, "rkf45", hz});
+  for (const Run& run : runs) {
+    const bool lockstep = run.coupling == protocol::Coupling::Lockstep;
+    protocol::Scene scene = makeScene(level, run.coupling, run.method, run.hz.value_or(30), roles, 20);
+    scene.pokes = boundaryPokes(plan);
+    const Reference ref = onePeer(scene, rest, kCouplingSeconds, lockstep);
+    Cluster cluster(scene, rest, plan, kViewer);
+    const double seconds = cluster.run(kCouplingSeconds, kLockstepChunk, !lockstep);
+    const double error = cluster.ownedError(ref.state);
+    const double scale = largest(ref.state.x);
+    out << nlohmann::json{{"bench", "network"},
+                          {"case", "coupling"},
+                          {"coupling", protocol::toString(run.coupling)},
+                          {"integrator", run.method},
+                          {"replication_hz", run.hz ? nlohmann::json(*run.hz) : nlohmann::json(nullptr)},
+                          {"paced", !lockstep},
+                          {"level", level},
+                          {"actors", 2},
+                          {"simulated_seconds", kCouplingSeconds},
+                          {"seconds", seconds},
+                          {"one_peer_seconds", ref.seconds},
+                          {"max_error", error},
+                          {"relative_error", error / scale},
+                          {"largest_displacement", scale}}
+               .dump()
+        << std::endl;
+    log << "bench network: coupling " << protocol::toString(run.coupling) << " " << run.method
+        << (run.hz ? " at " + std::to_string(int(*run.hz)) + " Hz" : std::string()) << ": max error " << error << " m ("
+        << error / scale << " of the largest displacement), " << seconds << " s against " << ref.seconds << " s\n";
+  }
+}
+
+struct SleepLine {
+  double threshold = 0, awake = 1, seconds = 0, error = 0, relative = 0, mbps = 0;
+  std::uint64_t fell = 0, woke = 0;
+  std::vector<double> x;
+};
+
+SleepLine sleepRun(int level, double threshold, const geometry::GridField& rest) {
+  protocol::Scene scene = makeScene(level, protocol::Coupling::Loose, "rkf45", 30, {"actor", "viewer"}, 16);
+  scene.network.sleepThreshold = threshold;
+  scene.pokes = {protocol::Poke{level, 100, {0.25, 0.25, 0.5}, 2.0, 0.2, 0.05, 0.1}};
+  Cluster cluster(scene, rest, halvesPlan(level, {1}), kViewer);
+  SleepLine line;
+  line.threshold = threshold;
+  line.seconds = cluster.run(kSleepSeconds, kSleepChunk, false);
+  const session::NetworkSession& actor = *cluster.peers.at(1);
+  const session::NetworkSession& viewer = *cluster.peers.at(kViewer);
+  line.awake = actor.stats().meanAwakeFraction();
+  line.fell = actor.stats().tilesFellAsleep;
+  line.woke = actor.stats().tilesWoke;
+  line.x = actor.replica().x;
+  const net::ExchangeCounters& s = actor.exchange().counters();
+  const net::ExchangeCounters& r = viewer.exchange().counters();
+  const double bytes = double(s.bytesSent + r.bytesSent) + kIpUdpHeaderBytes * double(s.datagramsSent + r.datagramsSent);
+  line.mbps = bytes * 8 / kSleepSeconds / 1e6;
+  return line;
+}
+
+void sleepLines(const NetworkBenchOptions& options, std::ostream& out, std::ostream& log) {
+  const int level = options.level;
+  const geometry::GridField rest = geometry::spherePositions(level);
+  const double diagonal = session::boundingDiagonal(rest);
+  std::vector<SleepLine> lines;
+  for (const double threshold : kSleepThresholds) lines.push_back(sleepRun(level, threshold, rest));
+  const SleepLine& off = lines.front();  // kSleepThresholds starts with 0
+  std::optional<SleepLine> best;
+  for (SleepLine& line : lines) {
+    for (std::size_t i = 0; i < line.x.size(); ++i) line.error = std::max(line.error, std::abs(line.x[i] - off.x[i]));
+    line.relative = line.error / diagonal;
+    out << nlohmann::json{{"bench", "network"},
+                          {"case", "sleep"},
+                          {"level", level},
+                          {"nodes", rest.grid().distinctNodeCount()},
+                          {"coupling", "loose"},
+                          {"integrator", "rkf45"},
+                          {"replication_hz", 30},
+                          {"encoding", "quantised"},
+                          {"bits", 16},
+                          {"simulated_seconds", kSleepSeconds},
+                          {"sleep_threshold", line.threshold},
+                          {"tiles_awake", line.awake},
+                          {"tiles_fell_asleep", line.fell},
+                          {"tiles_woke", line.woke},
+                          {"seconds", line.seconds},
+                          {"max_error", line.error},
+                          {"relative_error", line.relative},
+                          {"mbps", line.mbps}}
+               .dump()
+        << std::endl;
+    log << "bench network: sleep threshold " << line.threshold << ": " << 100 * line.awake << "% awake, " << line.mbps
+        << " Mbit/s, max error " << line.error << " m (" << line.relative << " of the diagonal), " << line.seconds << " s\n";
+    if (line.mbps <= kNetworkTargetMbps && line.relative <= kNetworkTargetMaxError && (!best || line.mbps < best->mbps)) best = line;
+  }
+  nlohmann::json bestJson = nullptr;
+  if (best) {
+    bestJson = {{"sleep_threshold", best->threshold}, {"mbps", best->mbps}, {"relative_error", best->relative},
+                {"tiles_awake", best->awake}};
+  }
+  out << nlohmann::json{{"bench", "network"},
+                        {"case", "bandwidth_target_sleeping"},
+                        {"level", level},
+                        {"mbps_target", kNetworkTargetMbps},
+                        {"max_error_target", kNetworkTargetMaxError},
+                        {"met", best.has_value()},
+                        {"best", bestJson},
+                        {"off_mbps", off.mbps}}
+             .dump()
+      << std::endl;
+}
+
+void speedupLine(std::ostream& out, std::ostream& log) {
+  const int level = kSpeedupLevel;
+  const geometry::GridField rest = geometry::spherePositions(level);
+  const protocol::PartitionPlan plan = halvesPlan(level, {1, 2});
+  protocol::Scene scene = makeScene(level, protocol::Coupling::Lockstep, "rk4", 30, {"actor", "actor"}, 20);
+  scene.pokes = boundaryPokes(plan);
+  for (protocol::Poke& p : scene.pokes) p.durationSeconds = 1;  // acting over the whole run
+  const Reference ref = onePeer(scene, rest, 1e9, true, kSpeedupSteps);
+  Cluster cluster(scene, rest, plan, std::nullopt);
+  const double seconds = cluster.run(ref.state.t, ref.state.t, false);
+  const double error = cluster.ownedError(ref.state);
+  double waitSeconds = 0;
+  std::uint64_t waits = 0, steps = 0, datagrams = 0, retransmissions = 0, sendErrors = 0;
+  for (const PeerId id : cluster.actors) {
+    datagrams += cluster.peers.at(id)->exchange().counters().datagramsSent;
+    retransmissions += cluster.peers.at(id)->exchange().counters().retransmissions;
+    sendErrors += cluster.sockets.at(id)->counters().sendErrors;
+    waitSeconds = std::max(waitSeconds, cluster.peers.at(id)->stats().lockstepWaitSeconds);
+    waits = std::max(waits, cluster.peers.at(id)->stats().lockstepWaits);
+    steps = std::max(steps, cluster.peers.at(id)->stats().steps);
+  }
+
+  const StreamTriadResult one = measureStreamTriad();
+  StreamTriadResult two[2];
+  {
+    std::thread other([&two] { two[1] = measureStreamTriad(); });
+    two[0] = measureStreamTriad();
+    other.join();
+  }
+  const double twoGBs = two[0].medianGBs + two[1].medianGBs;
+  const double ratio = twoGBs / one.medianGBs;
+  const double speedup = ref.seconds / seconds;
+  const double target = 0.9 * std::min(ratio, 2.0);
+  out << nlohmann::json{{"bench", "network"},
+                        {"case", "speedup"},
+                        {"coupling", "lockstep"},
+                        {"integrator", "rk4"},
+                        {"level", level},
+                        {"nodes", rest.grid().distinctNodeCount()},
+                        {"actors", 2},
+                        {"plan", "one quad-tree root each"},
+                        {"steps", ref.steps},
+                        {"actor_steps", steps},
+                        {"seconds", seconds},
+                        {"one_peer_seconds", ref.seconds},
+                        {"speedup", speedup},
+                        {"stream_one_thread_gbs", one.medianGBs},
+                        {"stream_two_threads_gbs", twoGBs},
+                        {"stream_ratio", ratio},
+                        {"target", target},
+                        {"met", speedup >= target},
+                        {"lockstep_waits", waits},
+                        {"lockstep_wait_seconds", waitSeconds},
+                        {"datagrams_sent", datagrams},
+                        {"retransmissions", retransmissions},
+                        {"send_errors", sendErrors},
+                        {"max_error", error}}
+             .dump()
+      << std::endl;
+  log << "bench network: speedup at level " << level << ", " << ref.steps << " rk4 steps: " << ref.seconds << " s on one peer, "
+      << seconds << " s on two (" << speedup << "x; target " << target << " from STREAM's ratio " << ratio << "); waited "
+      << waitSeconds << " s for ghosts\n";
+}
+
+}  // namespace
+
+void runNetworkSessionBench(const NetworkBenchOptions& options, std::ostream& out, std::ostream& log) {
+  couplingLines(out, log);
+  sleepLines(options, out, log);
+  speedupLine(out, log);
+}
+
+}  // namespace membrane::bench
