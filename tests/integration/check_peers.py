@@ -100,7 +100,8 @@ def check_summary(s, what, role):
         fail("%s: role %r" % (what, s["role"]))
     if s["packets_in"] <= 0 or s["packets_out"] <= 0:
         fail("%s exchanged nothing: %r" % (what, s))
-    if s["dropped"] != 0 or s["strangers"] != 0:
+    # (Strangers are not faults here: a peer that left is one, and its last datagrams may arrive after.)
+    if s["dropped"] != 0:
         fail("%s dropped datagrams on a clean loopback: %r" % (what, s))
     if role == "actor":
         if s["steps"] <= 0:
@@ -145,6 +146,9 @@ def scenario_together(coord_bin, peer, source, scratch):
     tiles = [entry["tiles"] for entry in host_s["owned_tiles"]]
     if tiles[0] != 128 or 64 not in tiles:
         fail("the host's tiles over time %r: expected 128, then 64 once the second actor joined" % tiles)
+    # The tiles the host gave up went to the second actor with their exact state, none timed out.
+    if host_s["handoffs"]["out"] < 64 or actor_s["handoffs"]["in"] < 64 or actor_s["handoffs"]["timed_out"] != 0:
+        fail("hand-offs: host %r, actor %r" % (host_s["handoffs"], actor_s["handoffs"]))
     second = [entry["tiles"] for entry in actor_s["owned_tiles"]]
     if 128 not in second:
         fail("the second actor's tiles over time %r: expected all 128 once the host left" % second)

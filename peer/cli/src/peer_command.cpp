@@ -116,6 +116,7 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
   membership.peers = endpointsOf(joined.kit.peers, membership.self, err);
   membership.plan = joined.kit.partition;
   session::NetworkSession::Options options;
+  for (const auto& p : joined.kit.peers) options.joiningRunningSession |= p.role == protocol::PeerRole::Actor;
   if (o.faults) options.faults = net::parseFaultConfig(*o.faults, "--faults");
   options.log = [&](const std::string& line) { err << "peer " << membership.self << ": " << line << "\n"; };
   session::NetworkSession peer(joined.scene, joined.rest, *key, membership, socket, options);
@@ -161,6 +162,16 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
         case control::ControlEvent::Kind::Hello:
         case control::ControlEvent::Kind::Partition:
           if (event.partition && event.partition->version != peer.plan().version) {
+            // Know every actor of the new plan before handing tiles to it.
+            bool unknown = false;
+            for (const auto a : event.partition->actors) unknown |= a != membership.self && !peer.knows(a);
+            if (unknown) {
+              try {
+                peer.setPeers(endpointsOf(client.listPeers(joined.sessionId), membership.self, err));
+              } catch (const control::CoordinatorError& e) {
+                err << "peer " << membership.self << ": cannot list the peers: " << e.what() << "\n";
+              }
+            }
             refreshPeers = true;
             peer.setPlan(*event.partition);
             ownedOverTime.push_back({{"t", peer.time()}, {"tiles", peer.region().tiles.size()}});
@@ -263,7 +274,10 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
                   {"replays", c.replays},
                   {"retransmissions", c.retransmissions},
                   {"lockstep_stalls", stalls},
-                  {"handoffs", nullptr},  // not yet: tiles a peer gains start from its replica
+                  {"handoffs", {{"out", peer.stats().handoffsOut},
+                                {"in", peer.stats().handoffsIn},
+                                {"timed_out", peer.stats().handoffTimeouts}}},  // timed out: resumed from the replica
+                  {"tiles_awake", peer.stats().meanAwakeFraction()},
                   {"largest_replica_error_m", c.largestSentError}};
   if (peer.faults()) summary["faults_dropped"] = peer.faults()->counters().dropped;
   if (o.stateOut) {

@@ -147,7 +147,39 @@ void TileExchange::sendField(PeerId to, const protocol::TileId& tile, Field fiel
   else if (isDelta) ++counters_.deltas;
   else ++counters_.keyFrames;
   transmit(peer->second, *datagram);
-  if (mode == Mode::Reliable) pending_[{to, key(tile, field), step}] = Pending{*datagram, std::chrono::steady_clock::now()};
+  if (mode == Mode::Reliable) {
+    pending_[{to, key(tile, field), step, protocol::AckKind::tileState}] = Pending{*datagram, std::chrono::steady_clock::now()};
+  }
+}
+
+void TileExchange::sendHandoff(std::span<const protocol::TileId> tiles, std::span<const double> x, std::span<const double> v,
+                               std::uint64_t step, double time, std::uint64_t planVersion, PeerId to) {
+  const std::size_t n = tree_.grid().distinctNodeCount();
+  if (x.size() != n || v.size() != n) throw std::invalid_argument("TileExchange::sendHandoff: x and v need " + std::to_string(n) + " entries");
+  const auto peer = peers_.find(to);
+  if (peer == peers_.end()) return;
+  for (const auto& tile : tiles) {
+    const auto nodes = owned_.find(tile.code());
+    if (nodes == owned_.end()) throw std::invalid_argument("TileExchange::sendHandoff: a tile not of the plan's depth");
+    for (const Field field : {Field::x, Field::v}) {
+      const std::span<const double> all = field == Field::x ? x : v;
+      protocol::HandoffPayload handoff;
+      handoff.planVersion = planVersion;
+      handoff.state = protocol::TilePayload{tile, field, protocol::Encoding::raw, {}, {}, {}};
+      for (const auto id : nodes->second) handoff.state.values.push_back(all[id]);
+      protocol::Packet packet;
+      packet.header = header(step, time);
+      packet.body = std::move(handoff);
+      const auto datagram = protocol::encodePacket(key_, packet);
+      if (!datagram) {
+        ++counters_.encodeFailures;
+        continue;
+      }
+      ++counters_.handoffsSent;
+      transmit(peer->second, *datagram);
+      pending_[{to, key(tile, field), step, protocol::AckKind::handoff}] = Pending{*datagram, std::chrono::steady_clock::now()};
+    }
+  }
 }
 
 std::size_t TileExchange::retransmit(std::chrono::steady_clock::duration after) {
@@ -219,29 +251,36 @@ void TileExchange::handle(const UdpEndpoint& from, std::span<const std::byte> by
     if (const auto* tile = std::get_if<protocol::TilePayload>(&decoded.packet.body)) {
       acks[h.sender].push_back(protocol::AckEntry{tile->tile, tile->field, h.step, protocol::AckKind::tileState});
     }
+    if (const auto* handoff = std::get_if<protocol::HandoffPayload>(&decoded.packet.body)) {
+      acks[h.sender].push_back(protocol::AckEntry{handoff->state.tile, handoff->state.field, h.step, protocol::AckKind::handoff});
+    }
     return;
   }
   if (auto* ack = std::get_if<protocol::AckPayload>(&decoded.packet.body)) {
     ++counters_.acksReceived;
     auto& mine = sent_[h.sender];
     for (const auto& entry : ack->entries) {
+      pending_.erase({h.sender, key(entry.tile, entry.field), entry.step, entry.kind});
       if (entry.kind != protocol::AckKind::tileState) continue;
-      pending_.erase({h.sender, key(entry.tile, entry.field), entry.step});
       Sent& sent = mine[key(entry.tile, entry.field)];
       if (!sent.acked || entry.step > *sent.acked) sent.acked = entry.step;
     }
     return;
   }
   const protocol::TilePayload* payload = nullptr;
+  std::optional<std::uint64_t> handoffPlan;
   if (auto* tile = std::get_if<protocol::TilePayload>(&decoded.packet.body)) payload = tile;
-  if (auto* handoff = std::get_if<protocol::HandoffPayload>(&decoded.packet.body)) payload = &handoff->state;
+  if (auto* handoff = std::get_if<protocol::HandoffPayload>(&decoded.packet.body)) {
+    payload = &handoff->state;
+    handoffPlan = handoff->planVersion;
+  }
   if (!payload) return;
   const auto nodes = owned_.find(payload->tile.code());
   if (nodes == owned_.end() || nodes->second.size() != payload->count()) {
     ++counters_.dropped[std::size_t(protocol::DropReason::countOutOfRange)];
     return;
   }
-  const TileArrival arrival{h.sender, payload->tile, payload->field, h.step, h.time};
+  const TileArrival arrival{h.sender, payload->tile, payload->field, h.step, h.time, handoffPlan};
   const Verdict verdict = filter ? filter(arrival, payload->encoding) : Verdict::Apply;
   if (verdict == Verdict::Defer) {  // not taken, not counted as seen: its sender sends it again
     ++counters_.deferred;
@@ -249,8 +288,20 @@ void TileExchange::handle(const UdpEndpoint& from, std::span<const std::byte> by
   }
   replay_.accept(h.sender, h.counter);
   if (verdict == Verdict::Ignore) return;
-  const protocol::AckEntry ackEntry{payload->tile, payload->field, h.step, protocol::AckKind::tileState};
+  const protocol::AckEntry ackEntry{payload->tile, payload->field, h.step,
+                                    handoffPlan ? protocol::AckKind::handoff : protocol::AckKind::tileState};
   if (verdict == Verdict::Skip) {
+    acks[h.sender].push_back(ackEntry);
+    return;
+  }
+  if (handoffPlan) {  // the exact state, whatever is held: written, acknowledged, remembered apart
+    const std::span<double> into = payload->field == Field::x ? x : v;
+    if (!into.empty()) {
+      for (std::size_t i = 0; i < payload->values.size(); ++i) into[nodes->second[i]] = payload->values[i];
+    }
+    handoffs_[key(payload->tile, payload->field)] = arrival;
+    ++counters_.handoffsReceived;
+    arrivals.push_back(arrival);
     acks[h.sender].push_back(ackEntry);
     return;
   }
@@ -316,6 +367,12 @@ std::vector<TileArrival> TileExchange::receive(std::span<double> x, std::span<do
     }
   }
   return arrivals;
+}
+
+std::optional<TileArrival> TileExchange::latestHandoff(const protocol::TileId& tile, Field field) const {
+  const auto found = handoffs_.find(key(tile, field));
+  if (found == handoffs_.end()) return std::nullopt;
+  return found->second;
 }
 
 std::optional<TileArrival> TileExchange::latest(const protocol::TileId& tile, Field field) const {

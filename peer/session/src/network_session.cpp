@@ -73,6 +73,16 @@ NetworkSession::NetworkSession(const protocol::Scene& scene, const geometry::Gri
     viewerReplica_ = {std::vector<double>(n, 0.0), std::vector<double>(n, 0.0), 0.0};
   }
   replan();
+  // Joining a session where other actors simulate: the plan that gave this peer its tiles took
+  // them from those actors, whose hand-offs are on their way (or never come, for tiles nobody had).
+  if (simulator_ && scene.network.coupling == protocol::Coupling::Loose && options_.joiningRunningSession) {
+    const bool othersAct = std::any_of(plan.actors.begin(), plan.actors.end(), [&](protocol::PeerId a) { return a != membership_.self; });
+    if (othersAct) {
+      const auto now = std::chrono::steady_clock::now();
+      for (const auto& tile : region_.tiles) awaiting_[tile.code()] = now;
+      updateDomain();
+    }
+  }
 }
 
 NetworkSession::~NetworkSession() = default;
@@ -82,6 +92,7 @@ void NetworkSession::setPeers(const std::map<protocol::PeerId, net::UdpEndpoint>
   membership_.peers.erase(membership_.self);
   exchange_->setPeers(membership_.peers);
   replan();
+  updateDomain();
 }
 
 void NetworkSession::setPlan(const protocol::PartitionPlan& plan) {
@@ -90,9 +101,81 @@ void NetworkSession::setPlan(const protocol::PartitionPlan& plan) {
                                 std::to_string(plan.tileDepth) + " for a session of level " + std::to_string(membership_.plan.level) +
                                 " depth " + std::to_string(membership_.plan.tileDepth));
   }
+  const protocol::PartitionPlan before = membership_.plan;
   membership_.plan = plan;
   ++stats_.replans;
   replan();
+  if (simulator_ && scene_.network.coupling == protocol::Coupling::Loose) handOver(before);
+  updateDomain();
+}
+
+void NetworkSession::handOver(const protocol::PartitionPlan& before) {
+  const protocol::PartitionPlan& after = membership_.plan;
+  if (before.owners.size() != after.owners.size()) return;
+  const auto all = tree_.tilesAtDepth(after.tileDepth);
+  const protocol::PeerId self = membership_.self;
+  std::map<protocol::PeerId, std::vector<protocol::TileId>> lost;
+  const auto now = std::chrono::steady_clock::now();
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    const protocol::PeerId was = before.owners[i], is = after.owners[i];
+    if (was == self && is != self) lost[is].push_back(all[i]);
+    // Gained from a peer still in the session: wait for its hand-off.
+    if (is == self && was != self && membership_.peers.count(was)) awaiting_[all[i].code()] = now;
+  }
+  for (auto it = awaiting_.begin(); it != awaiting_.end();) {  // tiles lost again before they came
+    const std::size_t index = it->first - firstCode_;
+    it = index < ownsTile_.size() && ownsTile_[index] ? std::next(it) : awaiting_.erase(it);
+  }
+  const physics::State& s = simulator_->state();
+  for (const auto& [to, tiles] : lost) {
+    exchange_->sendHandoff(tiles, s.x, s.v, ++handoffStep_, s.t, after.version, to);
+    stats_.handoffsOut += tiles.size();
+  }
+}
+
+void NetworkSession::settleHandoffs() {
+  if (awaiting_.empty()) return;
+  const auto now = std::chrono::steady_clock::now();
+  bool changed = false;
+  for (auto it = awaiting_.begin(); it != awaiting_.end();) {
+    const protocol::TileId tile = *protocol::TileId::fromCode(it->first);
+    const auto x = exchange_->latestHandoff(tile, Field::x), v = exchange_->latestHandoff(tile, Field::v);
+    const bool arrived = x && v && x->handoff == membership_.plan.version && v->handoff == membership_.plan.version;
+    if (arrived || now - it->second > options_.handoffPatience) {
+      (arrived ? stats_.handoffsIn : stats_.handoffTimeouts) += 1;
+      it = awaiting_.erase(it);
+      changed = true;
+    } else {
+      ++it;
+    }
+  }
+  if (changed) updateDomain();
+}
+
+bool NetworkSession::integrates(const protocol::TileId& tile) const {
+  if (!simulator_) return false;
+  const std::size_t index = tile.code() - firstCode_;
+  if (index >= ownsTile_.size() || !ownsTile_[index] || awaiting_.count(tile.code())) return false;
+  for (std::size_t i = 0; i < rest_.size(); ++i) {
+    if (region_.tiles[i] == tile) return !rest_[i].asleep;
+  }
+  return true;
+}
+
+void NetworkSession::updateDomain() {
+  if (!simulator_) return;
+  if (scene_.network.coupling == protocol::Coupling::Lockstep) {
+    simulator_->setDomain(region_.domain);
+    return;
+  }
+  std::vector<protocol::DistinctId> nodes;
+  for (std::size_t i = 0; i < region_.tiles.size(); ++i) {
+    if (awaiting_.count(region_.tiles[i].code())) continue;
+    if (!rest_.empty() && rest_[i].asleep) continue;
+    const auto owned = tree_.ownedNodes(region_.tiles[i]);
+    nodes.insert(nodes.end(), owned.begin(), owned.end());
+  }
+  simulator_->setDomain(physics::NodeDomain::of(nodes));
 }
 
 void NetworkSession::addPoke(const protocol::Poke& poke) {
@@ -155,6 +238,11 @@ const physics::State& NetworkSession::replica() const { return simulator_ ? simu
 TileExchange::Verdict NetworkSession::verdict(const net::TileArrival& state, protocol::Encoding encoding) const {
   const std::size_t index = state.tile.code() - firstCode_;
   if (index >= ownsTile_.size()) return TileExchange::Verdict::Skip;
+  if (state.handoff) {  // the exact state of a tile handed to this peer
+    if (ownsTile_[index] && awaiting_.count(state.tile.code())) return TileExchange::Verdict::Apply;
+    // Sent under a plan this peer has not heard of yet: it comes again once the plan is here.
+    return *state.handoff > membership_.plan.version ? TileExchange::Verdict::Defer : TileExchange::Verdict::Skip;
+  }
   if (ownsTile_[index]) return TileExchange::Verdict::Skip;  // this peer's own tile: it holds the truth
   if (!needGhost_[index]) return TileExchange::Verdict::Apply;
   // Lockstep ghosts: the exact state of this very step only.
@@ -174,6 +262,7 @@ void NetworkSession::receive() {
     for (const auto& a : arrivals) viewerReplica_.t = std::max(viewerReplica_.t, a.time);
   }
   for (const auto& a : arrivals) latestPeerTime_ = std::max(latestPeerTime_.value_or(a.time), a.time);
+  if (simulator_) settleHandoffs();
 }
 
 void NetworkSession::startAt(double t) {
@@ -244,12 +333,7 @@ void NetworkSession::judgeSleep() {
   }
   ++stats_.sleepChecks;
   stats_.awakeFractionSum += rest_.empty() ? 1.0 : double(tilesAwake()) / double(rest_.size());
-  if (!changed) return;
-  std::vector<protocol::DistinctId> awake;
-  for (const TileRest& r : rest_) {
-    if (!r.asleep) awake.insert(awake.end(), r.nodes.begin(), r.nodes.end());
-  }
-  simulator_->setDomain(physics::NodeDomain::of(awake));
+  if (changed) updateDomain();
 }
 
 void NetworkSession::replicate(bool force) {
@@ -265,7 +349,11 @@ void NetworkSession::replicate(bool force) {
   if (sleeping()) judgeSleep();
   const physics::State& s = simulator_->state();
   const std::uint64_t step = scene_.network.coupling == protocol::Coupling::Lockstep ? step_ : stats_.replications;
-  for (const auto& [peer, tiles] : replicateTo_) {
+  for (const auto& [peer, all] : replicateTo_) {
+    std::vector<protocol::TileId> tiles;  // not those still waiting for their hand-off: not ours to tell yet
+    for (const auto& tile : all) {
+      if (!awaiting_.count(tile.code())) tiles.push_back(tile);
+    }
     if (rest_.empty() || force) {
       exchange_->send(tiles, s.x, {}, step, s.t, TileExchange::Mode::Replicate, peer);
       continue;
@@ -273,7 +361,7 @@ void NetworkSession::replicate(bool force) {
     // Sleeping: awake tiles, and those that fell asleep at this tick (their last state).
     std::vector<protocol::TileId> moving;
     for (std::size_t i = 0; i < rest_.size(); ++i) {
-      if (!wasAsleep[i]) moving.push_back(region_.tiles[i]);
+      if (!wasAsleep[i] && !awaiting_.count(region_.tiles[i].code())) moving.push_back(region_.tiles[i]);
     }
     exchange_->send(moving, s.x, {}, step, s.t, TileExchange::Mode::Replicate, peer);
   }

@@ -272,5 +272,69 @@ TEST(NetworkSession, TilesAtRestSleepAndWakeWhenDisturbed) {
               100 * on.meanAwake, on.error, on.error / on.largest);
 }
 
+// Re-planning with loose coupling: actor 1 owns everything, then the plan splits the tiles;
+// actor 1 hears of it first, actor 2 some steps later. At every step no tile is integrated by
+// both; one integrated by neither is in transit to its new owner, and the new owner starts it
+// from the old owner's exact x and v.
+TEST(NetworkSession, HandoffsMoveTheExactStateAndNoTileIsEverIntegratedTwice) {
+  protocol::Scene s = scene(protocol::Coupling::Loose, "rkf45");
+  const geometry::GridField rest = geometry::spherePositions(kLevel);
+  net::UdpSocket socket1("127.0.0.1:0"), socket2("127.0.0.1:0");
+  protocol::PartitionPlan before = test_support::twoActorPlan(kLevel);
+  std::fill(before.owners.begin(), before.owners.end(), 1u);
+  protocol::PartitionPlan after = test_support::twoActorPlan(kLevel);
+  after.version = 2;
+  NetworkSession a1(s, rest, sessionKey(), {42, 1, protocol::PeerRole::Actor, {{2, socket2.localEndpoint()}}, before}, socket1, {});
+  NetworkSession a2(s, rest, sessionKey(), {42, 2, protocol::PeerRole::Actor, {{1, socket1.localEndpoint()}}, before}, socket2, {});
+  const protocol::TileTree tree(rest.grid());
+  const auto tiles = tree.tilesAtDepth(after.tileDepth);
+  std::vector<protocol::TileId> moved;
+  for (std::size_t i = 0; i < tiles.size(); ++i) {
+    if (after.owners[i] == 2) moved.push_back(tiles[i]);
+  }
+  physics::State handedOver;
+  bool a2HasPlan = false;
+  for (int k = 1; k <= 60; ++k) {
+    if (k == 20) {
+      a1.setPlan(after);
+      handedOver = a1.replica();
+    }
+    if (k == 23) {
+      a2.setPlan(after);
+      a2HasPlan = true;
+      // Until the hand-offs are in, the gained tiles wait; then they hold actor 1's exact state.
+      const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+      while (a2.awaitingHandoffs() > 0 && std::chrono::steady_clock::now() < until) {
+        a1.advanceTo(a1.time());  // actor 1 lives on meanwhile: its retransmissions bring the deferred hand-offs
+        socket2.wait(std::chrono::milliseconds(2));
+        a2.receive();
+      }
+      EXPECT_EQ(a2.stats().handoffTimeouts, 0u);
+      ASSERT_EQ(a2.awaitingHandoffs(), 0u);
+      for (const auto& tile : moved) {
+        for (const auto id : tree.ownedNodes(tile)) {
+          ASSERT_EQ(a2.replica().x[id], handedOver.x[id]) << "tile " << tile.code();
+          ASSERT_EQ(a2.replica().v[id], handedOver.v[id]) << "tile " << tile.code();
+        }
+      }
+    }
+    a1.advanceTo(k * 0.005);
+    a2.advanceTo(k * 0.005);
+    socket1.wait(std::chrono::milliseconds(1));
+    for (const auto& tile : tiles) {
+      const int integrating = int(a1.integrates(tile)) + int(a2.integrates(tile));
+      ASSERT_LE(integrating, 1) << "tile " << tile.code() << " integrated twice at step " << k;
+      if (integrating == 0) {  // in transit: handed to actor 2, which has not the plan or the hand-off yet
+        ASSERT_EQ(after.owners[tile.code() - tiles.front().code()], 2u) << "tile " << tile.code() << " lost at step " << k;
+        ASSERT_TRUE(!a2HasPlan || a2.awaitingHandoffs() > 0) << "tile " << tile.code() << " lost at step " << k;
+      }
+    }
+  }
+  EXPECT_EQ(a1.stats().handoffsOut, moved.size());
+  EXPECT_EQ(a2.stats().handoffsIn, moved.size());
+  EXPECT_EQ(a2.stats().handoffTimeouts, 0u);
+  EXPECT_GT(largest(a2.replica().x), 1e-3);
+}
+
 }  // namespace
 }  // namespace membrane::session

@@ -53,6 +53,7 @@ struct ExchangeCounters {
   std::uint64_t keyFrames = 0, deltas = 0, raws = 0;       // what was sent, by kind
   std::uint64_t acksSent = 0, acksReceived = 0;
   std::uint64_t retransmissions = 0;                       // Reliable datagrams sent again
+  std::uint64_t handoffsSent = 0, handoffsReceived = 0;    // hand-off datagrams (one a field)
   std::uint64_t deferred = 0;                              // states a filter held back (sent again later)
   double largestSentError = 0;                             // largest |what a receiver reconstructs - the value| sent (m)
   std::uint64_t encodeFailures = 0;                        // a state that fit no datagram (not sent)
@@ -71,6 +72,7 @@ struct TileArrival {
   protocol::Field field = protocol::Field::x;
   std::uint64_t step = 0;
   double time = 0;
+  std::optional<std::uint64_t> handoff;  // a hand-off's plan version (its exact state for the new owner)
 };
 
 class TileExchange {
@@ -97,6 +99,12 @@ class TileExchange {
   void send(std::span<const protocol::TileId> tiles, std::span<const double> x, std::span<const double> v, std::uint64_t step,
             double time, Mode mode, std::optional<protocol::PeerId> to = std::nullopt);
 
+  /// Hands tiles to their new owner `to` under plan `planVersion`: each tile's exact x and v
+  /// (raw, two hand-off datagrams a tile) at step and time, kept and sent again by retransmit()
+  /// until acknowledged.
+  void sendHandoff(std::span<const protocol::TileId> tiles, std::span<const double> x, std::span<const double> v,
+                   std::uint64_t step, double time, std::uint64_t planVersion, protocol::PeerId to);
+
   /// What receive() does with an authenticated tile state (lockstep: a ghost tile's state of a
   /// later step must wait until this peer has used the current one).
   enum class Verdict {
@@ -120,6 +128,8 @@ class TileExchange {
 
   /// The newest step held for a tile's field and who sent it; nullopt before any arrived.
   std::optional<TileArrival> latest(const protocol::TileId& tile, protocol::Field field) const;
+  /// The last hand-off applied for a tile's field; nullopt before any.
+  std::optional<TileArrival> latestHandoff(const protocol::TileId& tile, protocol::Field field) const;
 
   const ExchangeCounters& counters() const { return counters_; }
   /// The largest quantum replication uses (0 for raw): every replicated value is within half of it.
@@ -147,8 +157,9 @@ class TileExchange {
     std::vector<std::byte> datagram;
     std::chrono::steady_clock::time_point sentAt;
   };
-  // (receiver, tile-and-field key, step) -> the datagram
-  std::map<std::tuple<protocol::PeerId, std::uint64_t, std::uint64_t>, Pending> pending_;
+  // (receiver, tile-and-field key, step, kind) -> the datagram
+  std::map<std::tuple<protocol::PeerId, std::uint64_t, std::uint64_t, protocol::AckKind>, Pending> pending_;
+  std::map<std::uint64_t, TileArrival> handoffs_;  // the last hand-off received per tile and field
 
   UdpSocket& socket_;
   protocol::TileTree tree_;

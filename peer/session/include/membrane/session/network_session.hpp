@@ -62,6 +62,9 @@ struct NetworkStats {
   std::uint64_t sleepChecks = 0;        // replication ticks that judged sleep
   double awakeFractionSum = 0;          // sum over them of the owned tiles awake / owned tiles
   std::uint64_t tilesFellAsleep = 0, tilesWoke = 0;
+  std::uint64_t handoffsOut = 0;        // tiles handed to their new owner with their exact state
+  std::uint64_t handoffsIn = 0;         // tiles taken over with the old owner's exact state
+  std::uint64_t handoffTimeouts = 0;    // tiles taken over from the replica: no hand-off came in time
   double meanAwakeFraction() const { return sleepChecks ? awakeFractionSum / double(sleepChecks) : 1.0; }
 };
 
@@ -77,6 +80,10 @@ class NetworkSession {
     std::optional<net::FaultConfig> faults;  // a fault injector in front of this peer's socket
     std::chrono::milliseconds retransmitAfter{20};
     std::chrono::milliseconds lockstepPatience{5000};  // longest wait for one step's ghosts
+    std::chrono::milliseconds handoffPatience{500};    // longest wait for a gained tile's hand-off
+    /// This peer joins a session whose actors already simulate: its first plan took its tiles
+    /// from them, so each waits for its hand-off (loose coupling) before it is integrated.
+    bool joiningRunningSession = false;
     Log log;
   };
 
@@ -88,9 +95,19 @@ class NetworkSession {
   ~NetworkSession();
 
   void setPeers(const std::map<protocol::PeerId, net::UdpEndpoint>& peers);
-  /// A new plan (a re-plan). This peer's region and domain follow it at once; tiles it gains
-  /// start from its replica.
+  /// Whether this peer knows where `peer` listens.
+  bool knows(protocol::PeerId peer) const { return membership_.peers.count(peer) > 0; }
+  /// A new plan (a re-plan). Loose coupling hands tiles over with their exact state: a tile
+  /// this peer loses is sent (x and v, raw, retransmitted until acknowledged) to its new owner
+  /// and no longer integrated; a tile it gains from a peer still in the session is integrated
+  /// only once that hand-off arrived (or after handoffPatience: from the replica, a dead
+  /// owner's case). So no tile is ever integrated by two peers, and one in transit is held by
+  /// its hand-off. Lockstep: the region follows at once (no hand-off yet).
   void setPlan(const protocol::PartitionPlan& plan);
+  /// Whether this peer integrates a tile now (owned, not asleep, not awaiting its hand-off).
+  bool integrates(const protocol::TileId& tile) const;
+  /// Tiles owned but waiting for their hand-off.
+  std::size_t awaitingHandoffs() const { return awaiting_.size(); }
   void addPoke(const protocol::Poke& poke);
 
   /// Advances to simulated time t (see the header comment). LockstepStalled when a ghost does
@@ -122,6 +139,9 @@ class NetworkSession {
  private:
   void replan();
   void judgeSleep();
+  void updateDomain();
+  void handOver(const protocol::PartitionPlan& before);
+  void settleHandoffs();
   bool sleeping() const { return scene_.network.sleepThreshold > 0 && scene_.network.coupling == protocol::Coupling::Loose; }
   void replicate(bool force);
   void lockstepStep();
@@ -142,6 +162,7 @@ class NetworkSession {
   std::uint64_t step_ = 0;                         // lockstep: steps taken
   double nextReplication_ = 0;
   std::optional<double> latestPeerTime_;
+  std::uint64_t handoffStep_ = 0;                  // labels of hand-offs sent
   // lockstep: for each other actor, the owned tiles its ghost rings touch (sent raw every step,
   // and so left out of its replication)
   std::map<protocol::PeerId, std::vector<protocol::TileId>> sendGhosts_;
@@ -159,6 +180,7 @@ class NetworkSession {
   };
   std::vector<TileRest> rest_;
   std::vector<double> forces_, nextForces_;
+  std::map<std::uint32_t, std::chrono::steady_clock::time_point> awaiting_;  // tile code -> since when
 
  public:
   /// The owned tiles awake now (all of them without sleeping).
