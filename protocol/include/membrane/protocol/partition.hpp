@@ -44,8 +44,10 @@ struct PartitionPlan {
   friend bool operator==(const PartitionPlan&, const PartitionPlan&) = default;
 };
 
-/// The tile depth plans use at a grid level: tiles of 8 x 8 cells (at most 81 nodes, which two
-/// doubles a node fit in a 1200-byte packet); the whole block below level 3.
+/// The tile depth plans use at a grid level: tiles of 8 x 8 cells (a tile owns at most 72
+/// nodes, 64 but on the grid's last row; one field of them as float64 fits a 1200-byte packet,
+/// x and v together do not, so packets carry one field: protocol/packet.hpp); the whole block
+/// below level 3.
 int planningTileDepth(int level);
 
 nlohmann::json toJson(const PartitionPlan& plan);
