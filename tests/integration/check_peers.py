@@ -146,8 +146,9 @@ def scenario_together(coord_bin, peer, source, scratch):
     tiles = [entry["tiles"] for entry in host_s["owned_tiles"]]
     if tiles[0] != 128 or 64 not in tiles:
         fail("the host's tiles over time %r: expected 128, then 64 once the second actor joined" % tiles)
-    # The tiles the host gave up went to the second actor with their exact state, none timed out.
-    if host_s["handoffs"]["out"] < 64 or actor_s["handoffs"]["in"] < 64 or actor_s["handoffs"]["timed_out"] != 0:
+    # The tiles the host gave up when the second actor joined went to it with their exact state.
+    # (Those it takes back when the host has left come from its replica: counted as timed out.)
+    if host_s["handoffs"]["out"] < 64 or actor_s["handoffs"]["in"] < 64:
         fail("hand-offs: host %r, actor %r" % (host_s["handoffs"], actor_s["handoffs"]))
     second = [entry["tiles"] for entry in actor_s["owned_tiles"]]
     if 128 not in second:
