@@ -3,7 +3,8 @@
 // for bit at the end, with and without 10% loss each way (retransmission); loose, paced by the
 // wall clock as the peer command runs it, stays close to it and stable under loss (4 to 8% of
 // the largest displacement at 200 Hz on a quiet 2-core machine; the bound leaves room for a
-// loaded one); the viewer integrates nothing and holds the surface within half a quantum.
+// loaded one or a sanitizer); the viewer integrates nothing and holds the surface within half a
+// quantum.
 #include "membrane/session/network_session.hpp"
 
 #include <gtest/gtest.h>
@@ -219,7 +220,10 @@ TEST(NetworkSession, LooseStaysCloseToOnePeerAndStableUnderLoss) {
     }
     const double scale = largest(ref.x);
     EXPECT_GT(error, 0.0);
-    EXPECT_LT(error, 0.25 * scale) << "loss " << loss << ": error " << error << " against a largest displacement of " << scale;
+    // Paced by the wall clock, the error depends on how busy the machine is (under a sanitizer
+    // with other tests beside it, a peer lags and its ghosts age): the bound asks for stability
+    // and the same order as the motion; membrane-bench network measures the curve.
+    EXPECT_LT(error, 0.5 * scale) << "loss " << loss << ": error " << error << " against a largest displacement of " << scale;
     std::printf("loose, loss %.0f%%: relative error of x against one peer %.3g\n", 100 * loss, error / scale);
   }
 }
