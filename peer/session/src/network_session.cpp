@@ -210,7 +210,7 @@ void NetworkSession::replan() {
   }
   // Sleeping starts with every owned tile awake.
   rest_.clear();
-  if (sleeping()) {
+  if (sleeping() && simulator_) {  // a viewer integrates nothing and sleeps nothing
     const physics::State& state = simulator_->state();
     for (const auto& tile : region_.tiles) {
       TileRest r;
