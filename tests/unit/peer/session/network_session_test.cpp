@@ -1,10 +1,8 @@
 // peer/session/network_session.hpp: two actors and a viewer, each a NetworkSession with its own
 // UDP socket on 127.0.0.1, the actors in their own threads. Lockstep equals the one-peer run bit
-// for bit at the end, with and without 10% loss each way (retransmission); loose, paced by the
-// wall clock as the peer command runs it, stays close to it and stable under loss (4 to 8% of
-// the largest displacement at 200 Hz on a quiet 2-core machine; the bound leaves room for a
-// loaded one or a sanitizer); the viewer integrates nothing and holds the surface within half a
-// quantum.
+// for bit at the end, with and without 10% loss each way (retransmission); loose, the actors
+// taking turns in one thread, stays close to it and stable under loss; the viewer integrates
+// nothing and holds the surface within half a quantum.
 #include "membrane/session/network_session.hpp"
 
 #include <gtest/gtest.h>
@@ -69,6 +67,21 @@ struct Cluster {
         options.faults = faults;
       }
       peers[id] = std::make_unique<NetworkSession>(s, rest, sessionKey(), m, *sockets[id], options);
+    }
+  }
+
+  // Loose peers do not wait for each other: one thread can take turns with them, every actor
+  // advancing `chunk` s of simulated time in turn, which keeps the run independent of the
+  // machine's load (the peer command paces by the wall clock instead).
+  void runAlternating(double end, double chunk) {
+    for (double t = chunk; t <= end + 1e-12; t += chunk) {
+      for (const PeerId id : {PeerId(1), PeerId(2)}) peers[id]->advanceTo(t);
+      sockets[1]->wait(std::chrono::milliseconds(1));
+      peers[3]->receive();
+    }
+    for (const PeerId id : {PeerId(1), PeerId(2)}) {
+      if (peers[id]->faults()) peers[id]->faults()->setEnabled(false);
+      peers[id]->flush();
     }
   }
 
@@ -210,7 +223,7 @@ TEST(NetworkSession, LooseStaysCloseToOnePeerAndStableUnderLoss) {
       faults->loss = loss;
     }
     Cluster c(s, faults);
-    c.run(0.2, 0, true);  // in real time, 200 Hz replication: an exchange every 5 ms
+    c.runAlternating(0.2, 0.005);  // 200 Hz replication: an exchange every 5 ms of simulated time
     const physics::State ref = reference(s, 0.2, 0.2, false);
     double error = 0;
     for (const PeerId id : {PeerId(1), PeerId(2)}) {
@@ -220,10 +233,7 @@ TEST(NetworkSession, LooseStaysCloseToOnePeerAndStableUnderLoss) {
     }
     const double scale = largest(ref.x);
     EXPECT_GT(error, 0.0);
-    // Paced by the wall clock, the error depends on how busy the machine is (under a sanitizer
-    // with other tests beside it, a peer lags and its ghosts age): the bound asks for stability
-    // and the same order as the motion; membrane-bench network measures the curve.
-    EXPECT_LT(error, 0.5 * scale) << "loss " << loss << ": error " << error << " against a largest displacement of " << scale;
+    EXPECT_LT(error, 0.25 * scale) << "loss " << loss << ": error " << error << " against a largest displacement of " << scale;
     std::printf("loose, loss %.0f%%: relative error of x against one peer %.3g\n", 100 * loss, error / scale);
   }
 }
