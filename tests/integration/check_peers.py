@@ -15,6 +15,7 @@ second actor and a viewer, real processes on 127.0.0.1, scenes/shared-sphere.jso
 
 Usage: check_peers.py <membrane-coordinator> <membrane-peer> <source dir> <scratch dir>
 """
+import atexit
 import json
 import os
 import shutil
@@ -25,6 +26,17 @@ import time
 import urllib.request
 
 PEERS_TIMEOUT = 60
+STARTED = []  # every process this script starts: killed at exit, a failure included
+
+
+def stop_all():
+    for proc in STARTED:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+atexit.register(stop_all)
 
 
 def fail(message):
@@ -40,6 +52,7 @@ class Coordinator:
     def start(self, port):
         self.proc = subprocess.Popen([self.binary, "--listen", "127.0.0.1:%d" % port, "--data", self.data],
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        STARTED.append(self.proc)
         line = self.proc.stdout.readline()
         if "listening on" not in line:
             fail("coordinator did not start: %r %s" % (line, self.proc.stderr.read()))
@@ -62,7 +75,9 @@ class Coordinator:
 
 
 def start_peer(peer, args, log):
-    return subprocess.Popen([peer] + args, stdout=subprocess.PIPE, stderr=open(log, "w"), text=True)
+    proc = subprocess.Popen([peer] + args, stdout=subprocess.PIPE, stderr=open(log, "w"), text=True)
+    STARTED.append(proc)
+    return proc
 
 
 def joined_line(proc, what):
