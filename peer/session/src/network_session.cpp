@@ -91,8 +91,7 @@ void NetworkSession::setPeers(const std::map<protocol::PeerId, net::UdpEndpoint>
   membership_.peers = peers;
   membership_.peers.erase(membership_.self);
   exchange_->setPeers(membership_.peers);
-  replan();
-  updateDomain();
+  replicationLists();  // the region, ghosts and sleep state do not depend on who listens where
 }
 
 void NetworkSession::setPlan(const protocol::PartitionPlan& plan) {
@@ -193,7 +192,6 @@ void NetworkSession::replan() {
   needGhost_.assign(all.size(), 0);
   ghostTiles_.clear();
   sendGhosts_.clear();
-  replicateTo_.clear();
   if (scene_.network.coupling == protocol::Coupling::Lockstep && simulator_) {
     for (const auto& tile : tilesTouching(tree_, plan.tileDepth, region_.ghosts)) {
       needGhost_[tile.code() - firstCode_] = 1;
@@ -221,7 +219,12 @@ void NetworkSession::replan() {
       rest_.push_back(std::move(r));
     }
   }
+  replicationLists();
+}
+
+void NetworkSession::replicationLists() {
   // Replication: every owned tile to every peer, but those a lockstep actor gets raw.
+  replicateTo_.clear();
   for (const auto& [peer, endpoint] : membership_.peers) {
     const auto raw = sendGhosts_.find(peer);
     auto& tiles = replicateTo_[peer];

@@ -85,26 +85,16 @@ struct Cluster {
     }
   }
 
-  // The actors advance to `end` in calls of `chunk` s of simulated time (paced: to the wall
-  // clock's time since the start, as the peer command does), each in its own thread; the
-  // viewer receives meanwhile. Then everyone flushes and the viewer catches up.
-  void run(double end, double chunk, bool paced = false) {
+  // The actors advance to `end` in calls of `chunk` s of simulated time, each in its own thread
+  // (lockstep peers wait for each other); the viewer receives meanwhile. Then everyone flushes and the viewer catches up.
+  void run(double end, double chunk) {
     std::atomic<int> running{2};
     std::vector<std::thread> threads;
     std::vector<std::string> errors(2);
     for (const PeerId id : {PeerId(1), PeerId(2)}) {
       threads.emplace_back([&, id] {
         try {
-          if (paced) {
-            const auto start = std::chrono::steady_clock::now();
-            while (peers[id]->time() < end) {
-              const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-              peers[id]->advanceTo(std::min(end, wall));
-              sockets[id]->wait(std::chrono::milliseconds(1));
-            }
-          } else {
-            for (double t = chunk; t <= end + 1e-12; t += chunk) peers[id]->advanceTo(t);
-          }
+          for (double t = chunk; t <= end + 1e-12; t += chunk) peers[id]->advanceTo(t);
           peers[id]->flush();
           // Keep answering (acks, retransmissions) until the other actor is done too.
           const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);

@@ -138,6 +138,7 @@ class NetworkSession {
 
  private:
   void replan();
+  void replicationLists();
   void judgeSleep();
   void updateDomain();
   void handOver(const protocol::PartitionPlan& before);
