@@ -163,6 +163,10 @@ Subcommand addNetwork(CLI::App& app) {
   command->add_option("--bits", options->bits, "quantisation depths, with delta and zstd")
       ->delimiter(',')
       ->check(CLI::Range(1, 32));
+  command->add_option("--cases", options->cases, "which lines to measure (bandwidth, coupling, sleep, speedup)")
+      ->delimiter(',')
+      ->check(CLI::IsMember({"bandwidth", "coupling", "sleep", "speedup"}))
+      ->capture_default_str();
   return {command, [options](std::ostream& out, std::ostream& err) { return bench::runNetworkBench(*options, out, err); }};
 }
 

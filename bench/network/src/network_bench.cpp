@@ -77,6 +77,16 @@ void checkOptions(const NetworkBenchOptions& options) {
       throw std::invalid_argument("bench network: --bits " + std::to_string(b) + " is not 1..32");
     }
   }
+  if (options.cases.empty()) throw std::invalid_argument("bench network: --cases is empty");
+  for (std::size_t i = 0; i < options.cases.size(); ++i) {
+    const std::string& c = options.cases[i];
+    if (c != "bandwidth" && c != "coupling" && c != "sleep" && c != "speedup") {
+      throw std::invalid_argument("bench network: --cases " + c + " is not bandwidth, coupling, sleep or speedup");
+    }
+    if (std::find(options.cases.begin(), options.cases.begin() + std::ptrdiff_t(i), c) != options.cases.begin() + std::ptrdiff_t(i)) {
+      throw std::invalid_argument("bench network: --cases names " + c + " twice");
+    }
+  }
 }
 
 double boundingDiagonal(const geometry::GridField& surface) {
@@ -213,8 +223,14 @@ nlohmann::json summary(const std::optional<Result>& r) {
 
 }  // namespace
 
+bool NetworkBenchOptions::wants(std::string_view group) const { return std::find(cases.begin(), cases.end(), group) != cases.end(); }
+
 int runNetworkBench(const NetworkBenchOptions& options, std::ostream& out, std::ostream& log) {
   checkOptions(options);
+  if (!options.wants("bandwidth")) {
+    runNetworkSessionBench(options, out, log);
+    return 0;
+  }
   const int count = int(std::lround(options.seconds * options.hz));
   const double seconds = double(count) / options.hz;
   const Frames frames = simulate(options, count, log);

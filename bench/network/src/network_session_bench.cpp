@@ -411,9 +411,9 @@ void speedupLine(std::ostream& out, std::ostream& log) {
 }  // namespace
 
 void runNetworkSessionBench(const NetworkBenchOptions& options, std::ostream& out, std::ostream& log) {
-  couplingLines(out, log);
-  sleepLines(options, out, log);
-  speedupLine(out, log);
+  if (options.wants("coupling")) couplingLines(out, log);
+  if (options.wants("sleep")) sleepLines(options, out, log);
+  if (options.wants("speedup")) speedupLine(out, log);
 }
 
 }  // namespace membrane::bench

@@ -148,7 +148,7 @@ void TileExchange::sendField(PeerId to, const protocol::TileId& tile, Field fiel
   else ++counters_.keyFrames;
   transmit(peer->second, *datagram);
   if (mode == Mode::Reliable) {
-    pending_[{to, key(tile, field), step, protocol::AckKind::tileState}] = Pending{*datagram, std::chrono::steady_clock::now()};
+    pending_[{to, key(tile, field), step, protocol::AckKind::tileState}] = Pending{std::move(packet), protocol::EncodeOptions{settings_.compress}, std::chrono::steady_clock::now()};
   }
 }
 
@@ -177,7 +177,7 @@ void TileExchange::sendHandoff(std::span<const protocol::TileId> tiles, std::spa
       }
       ++counters_.handoffsSent;
       transmit(peer->second, *datagram);
-      pending_[{to, key(tile, field), step, protocol::AckKind::handoff}] = Pending{*datagram, std::chrono::steady_clock::now()};
+      pending_[{to, key(tile, field), step, protocol::AckKind::handoff}] = Pending{std::move(packet), {}, std::chrono::steady_clock::now()};
     }
   }
 }
@@ -192,12 +192,21 @@ std::size_t TileExchange::retransmit(std::chrono::steady_clock::duration after) 
       continue;
     }
     if (now - it->second.sentAt >= after) {
-      // The same bytes again: a replay to the receiver's window if the first copy did arrive,
-      // and then dropped as such; the ack it sent will arrive too.
-      transmit(peer->second, it->second.datagram);
-      it->second.sentAt = now;
-      ++counters_.retransmissions;
-      ++count;
+      // Sealed again under a new counter, never the same bytes: a copy that came after the
+      // receiver's replay window moved past the first (a loss, then hundreds of datagrams)
+      // would be refused as a replay, and the state never taken. A receiver that took the
+      // first copy finds this one stale and acknowledges it again.
+      Pending& pending = it->second;
+      pending.packet.header.counter = ++counter_;
+      pending.packet.header.sequence = sequence_++;
+      if (const auto datagram = protocol::encodePacket(key_, pending.packet, pending.options)) {
+        transmit(peer->second, *datagram);
+        ++counters_.retransmissions;
+        ++count;
+      } else {
+        ++counters_.encodeFailures;
+      }
+      pending.sentAt = now;
     }
     ++it;
   }
@@ -246,14 +255,9 @@ void TileExchange::handle(const UdpEndpoint& from, std::span<const std::byte> by
     return;
   }
   if (!replay_.wouldAccept(h.sender, h.counter)) {
+    // A copy seen before (a duplicate on the path), or one too old to tell: never acknowledged,
+    // since it may never have been taken. A Reliable sender's retransmissions carry new counters.
     ++counters_.replays;
-    // A retransmission of a state that did arrive: its ack was lost, so acknowledge it again.
-    if (const auto* tile = std::get_if<protocol::TilePayload>(&decoded.packet.body)) {
-      acks[h.sender].push_back(protocol::AckEntry{tile->tile, tile->field, h.step, protocol::AckKind::tileState});
-    }
-    if (const auto* handoff = std::get_if<protocol::HandoffPayload>(&decoded.packet.body)) {
-      acks[h.sender].push_back(protocol::AckEntry{handoff->state.tile, handoff->state.field, h.step, protocol::AckKind::handoff});
-    }
     return;
   }
   if (auto* ack = std::get_if<protocol::AckPayload>(&decoded.packet.body)) {
@@ -267,7 +271,7 @@ void TileExchange::handle(const UdpEndpoint& from, std::span<const std::byte> by
     }
     return;
   }
-  const protocol::TilePayload* payload = nullptr;
+  protocol::TilePayload* payload = nullptr;
   std::optional<std::uint64_t> handoffPlan;
   if (auto* tile = std::get_if<protocol::TilePayload>(&decoded.packet.body)) payload = tile;
   if (auto* handoff = std::get_if<protocol::HandoffPayload>(&decoded.packet.body)) {
@@ -280,56 +284,73 @@ void TileExchange::handle(const UdpEndpoint& from, std::span<const std::byte> by
     ++counters_.dropped[std::size_t(protocol::DropReason::countOutOfRange)];
     return;
   }
-  const TileArrival arrival{h.sender, payload->tile, payload->field, h.step, h.time, handoffPlan};
-  const Verdict verdict = filter ? filter(arrival, payload->encoding) : Verdict::Apply;
-  if (verdict == Verdict::Defer) {  // not taken, not counted as seen: its sender sends it again
-    ++counters_.deferred;
-    return;
-  }
-  replay_.accept(h.sender, h.counter);
-  if (verdict == Verdict::Ignore) return;
-  const protocol::AckEntry ackEntry{payload->tile, payload->field, h.step,
+  if (consider(h, *payload, handoffPlan, x, v, filter, arrivals, acks, false) != Taken::no) replay_.accept(h.sender, h.counter);
+}
+
+TileExchange::Taken TileExchange::consider(const protocol::PacketHeader& h, protocol::TilePayload& payload,
+                                           std::optional<std::uint64_t> handoffPlan, std::span<double> x, std::span<double> v,
+                                           const Filter& filter, std::vector<TileArrival>& arrivals,
+                                           std::map<PeerId, std::vector<protocol::AckEntry>>& acks, bool aside) {
+  const std::vector<protocol::DistinctId>& nodes = owned_.at(payload.tile.code());  // checked on arrival
+  const TileArrival arrival{h.sender, payload.tile, payload.field, h.step, h.time, handoffPlan};
+  const protocol::AckEntry ackEntry{payload.tile, payload.field, h.step,
                                     handoffPlan ? protocol::AckKind::handoff : protocol::AckKind::tileState};
+  const Verdict verdict = filter ? filter(arrival, payload.encoding) : Verdict::Apply;
+  if (verdict == Verdict::Defer) {
+    if (aside) return Taken::aside;
+    // Exact states (a lockstep ghost one step ahead, a hand-off under a plan still on its way)
+    // wait here, acknowledged, so their sender need not send them again. A quantised one could
+    // not: its ack would make it a delta base before this peer holds it.
+    if (payload.encoding == protocol::Encoding::raw && aside_.size() < kMaxAside) {
+      aside_.push_back(Aside{h, std::move(payload), handoffPlan});
+      ++counters_.heldAside;
+      acks[h.sender].push_back(ackEntry);
+      return Taken::aside;
+    }
+    ++counters_.deferred;  // not taken, not counted as seen: its sender sends it again
+    return Taken::no;
+  }
+  if (verdict == Verdict::Ignore) return Taken::yes;
   if (verdict == Verdict::Skip) {
     acks[h.sender].push_back(ackEntry);
-    return;
+    return Taken::yes;
   }
   if (handoffPlan) {  // the exact state, whatever is held: written, acknowledged, remembered apart
-    const std::span<double> into = payload->field == Field::x ? x : v;
+    const std::span<double> into = payload.field == Field::x ? x : v;
     if (!into.empty()) {
-      for (std::size_t i = 0; i < payload->values.size(); ++i) into[nodes->second[i]] = payload->values[i];
+      for (std::size_t i = 0; i < payload.values.size(); ++i) into[nodes[i]] = payload.values[i];
     }
-    handoffs_[key(payload->tile, payload->field)] = arrival;
+    handoffs_[key(payload.tile, payload.field)] = arrival;
     ++counters_.handoffsReceived;
     arrivals.push_back(arrival);
     acks[h.sender].push_back(ackEntry);
-    return;
+    return Taken::yes;
   }
-  Held& held = held_[key(payload->tile, payload->field)];
+  Held& held = held_[key(payload.tile, payload.field)];
   const bool haveAny = !held.history.empty();
   if (haveAny && h.step <= held.arrival.step && h.sender == held.arrival.sender) {
     ++counters_.stale;
     acks[h.sender].push_back(ackEntry);  // so a Reliable sender stops sending it
-    return;
+    return Taken::yes;
   }
   std::span<const double> base;
-  if (payload->encoding == protocol::Encoding::quantised && payload->quantisation.baseStep) {
-    const std::vector<double>* found = find(held.history, *payload->quantisation.baseStep);
+  if (payload.encoding == protocol::Encoding::quantised && payload.quantisation.baseStep) {
+    const std::vector<double>* found = find(held.history, *payload.quantisation.baseStep);
     if (!found || held.arrival.sender != h.sender) {
       ++counters_.missingBase;
-      return;
+      return Taken::yes;
     }
     base = *found;
   }
-  std::vector<double> values(payload->count());
-  const protocol::DropReason result = protocol::reconstruct(*payload, base, values);
+  std::vector<double> values(payload.count());
+  const protocol::DropReason result = protocol::reconstruct(payload, base, values);
   if (result != protocol::DropReason::none) {
     ++counters_.dropped[std::size_t(result)];
-    return;
+    return Taken::yes;
   }
-  const std::span<double> into = payload->field == Field::x ? x : v;
+  const std::span<double> into = payload.field == Field::x ? x : v;
   if (!into.empty()) {
-    for (std::size_t i = 0; i < values.size(); ++i) into[nodes->second[i]] = values[i];
+    for (std::size_t i = 0; i < values.size(); ++i) into[nodes[i]] = values[i];
   }
   if (haveAny && held.arrival.sender != h.sender) held.history.clear();  // a new owner: its states only
   remember(held.history, h.step, std::move(values));
@@ -337,6 +358,7 @@ void TileExchange::handle(const UdpEndpoint& from, std::span<const std::byte> by
   ++counters_.tilesApplied;
   arrivals.push_back(held.arrival);
   acks[h.sender].push_back(ackEntry);
+  return Taken::yes;
 }
 
 std::vector<TileArrival> TileExchange::receive(std::span<double> x, std::span<double> v, const Filter& filter) {
@@ -347,6 +369,13 @@ std::vector<TileArrival> TileExchange::receive(std::span<double> x, std::span<do
   if (faults_) faults_->pump(std::chrono::steady_clock::now());
   std::vector<TileArrival> arrivals;
   std::map<PeerId, std::vector<protocol::AckEntry>> acks;
+  // What waited aside first, in the order it came: the filter may take it now.
+  for (std::size_t i = 0, count = aside_.size(); i < count; ++i) {
+    Aside a = std::move(aside_.front());
+    aside_.pop_front();
+    if (!peers_.count(a.header.sender)) continue;  // its sender left the session
+    if (consider(a.header, a.payload, a.handoffPlan, x, v, filter, arrivals, acks, true) == Taken::aside) aside_.push_back(std::move(a));
+  }
   socket_.receive([&](const UdpEndpoint& from, std::span<const std::byte> bytes) { handle(from, bytes, x, v, filter, arrivals, acks); });
   for (auto& [peer, entries] : acks) {
     const auto endpoint = peers_.find(peer);

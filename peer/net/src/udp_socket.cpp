@@ -2,6 +2,7 @@
 
 #include <net/if.h>
 #include <poll.h>
+#include <sys/socket.h>
 
 #include <boost/asio/buffer.hpp>
 #include <boost/asio/ip/address.hpp>
@@ -114,6 +115,23 @@ void UdpSocket::open(const UdpEndpoint& local, std::string_view label, std::stri
   if (ec) throwBindError(label, written, ec);
   socket_.non_blocking(true, ec);
   if (ec) throwBindError(label, written, ec);
+  receiveBufferBytes_ = enlargeBuffer(SO_RCVBUF, SO_RCVBUFFORCE);
+  sendBufferBytes_ = enlargeBuffer(SO_SNDBUF, SO_SNDBUFFORCE);
+}
+
+std::size_t UdpSocket::enlargeBuffer(int option, int forced) noexcept {
+  // The FORCE option passes net.core.rmem_max (wmem_max) where the process may (root,
+  // CAP_NET_ADMIN); the plain one is capped there by the kernel without a word. Neither
+  // failing is a fault: the socket works with the default, it only overflows sooner.
+  const int fd = socket_.native_handle();
+  const int wanted = int(kSocketBufferBytes);
+  if (::setsockopt(fd, SOL_SOCKET, forced, &wanted, sizeof wanted) != 0) {
+    (void)::setsockopt(fd, SOL_SOCKET, option, &wanted, sizeof wanted);
+  }
+  int granted = 0;
+  socklen_t size = sizeof granted;
+  if (::getsockopt(fd, SOL_SOCKET, option, &granted, &size) != 0 || granted < 0) return 0;
+  return std::size_t(granted);  // Linux reports twice what it was given: its bookkeeping is in it
 }
 
 UdpEndpoint UdpSocket::localEndpoint() const {

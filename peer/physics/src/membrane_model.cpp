@@ -146,10 +146,20 @@ void MembraneModel::acceleration(std::span<const double> x, std::span<const doub
 }
 
 double MembraneModel::energy(std::span<const double> x, std::span<const double> v) const {
-  K_.apply(x, scratch_);
+  if (x.size() != size() || v.size() != size()) throw std::invalid_argument("energy: vectors must have " + std::to_string(size()) + " entries");
   double e = 0;
-  for (std::size_t i = 0; i < size(); ++i) e += 0.5 * (mass_[i] * v[i] * v[i] + x[i] * scratch_[i] + foundation_[i] * x[i] * x[i]);
-  return e;
+  K_.sweep(x.data(), [&](std::size_t i, double Kx) { e += mass_[i] * v[i] * v[i] + x[i] * (Kx + foundation_[i] * x[i]); });
+  return 0.5 * e;
+}
+
+double MembraneModel::energyOf(std::span<const std::uint32_t> rows, std::span<const double> x, std::span<const double> v) const {
+  if (x.size() != size() || v.size() != size()) throw std::invalid_argument("energyOf: vectors must have " + std::to_string(size()) + " entries");
+  double e = 0;
+  for (const std::uint32_t row : rows) {
+    K_.sweep(x.data(), row, std::size_t(row) + 1,
+             [&](std::size_t i, double Kx) { e += mass_[i] * v[i] * v[i] + x[i] * (Kx + foundation_[i] * x[i]); });
+  }
+  return 0.5 * e;
 }
 
 }  // namespace membrane::physics

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <stdexcept>
 #include <string>
+#include <tuple>
 
 #include "membrane/geometry/surface.hpp"
 
@@ -100,22 +101,40 @@ void Simulator::setDomain(NodeDomain domain) {
   integrator_->restart();
 }
 
-void Simulator::updateReplica(const std::function<void(State&)>& write) {
-  const double t = state_.t;
-  previous_.x.assign(state_.x.begin(), state_.x.end());
-  previous_.v.assign(state_.v.begin(), state_.v.end());
-  const double before = energy();
-  write(state_);
-  state_.t = t;
-  for (std::size_t i = 0; i < size(); ++i) {
-    if (!std::isfinite(state_.x[i]) || !std::isfinite(state_.v[i])) {
-      std::swap(state_.x, previous_.x);
-      std::swap(state_.v, previous_.v);
-      throw std::invalid_argument("updateReplica: x or v is not finite at " + nodeName(rest_.grid(), i));
+void Simulator::updateReplica(std::span<const std::uint32_t> nodesX, std::span<const std::uint32_t> nodesV, std::span<const double> x,
+                              std::span<const double> v) {
+  const std::size_t n = size();
+  if (x.size() != n || v.size() != n) throw std::invalid_argument("updateReplica: x and v need " + std::to_string(n) + " entries");
+  for (const auto& [nodes, values, name] : {std::tuple{nodesX, x, "x"}, std::tuple{nodesV, v, "v"}}) {
+    for (const std::uint32_t i : nodes) {
+      if (i >= n) throw std::invalid_argument("updateReplica: node " + std::to_string(i) + " is beyond the model's " + std::to_string(n));
+      if (!std::isfinite(values[i])) throw std::invalid_argument(std::string("updateReplica: ") + name + " is not finite at " + nodeName(rest_.grid(), i));
     }
   }
+  if (nodesX.empty() && nodesV.empty()) return;
+  // The guard's energy is the whole surface's, the replicas' included: energy flows across the
+  // boundary between peers all the time, and their writes bring it in. A changed x reaches its
+  // own row and its neighbours', a changed v its own row only.
+  mark_.resize(n, 0);
+  rows_.clear();
+  const auto gather = [&](std::uint32_t i) {
+    if (!mark_[i]) {
+      mark_[i] = 1;
+      rows_.push_back(i);
+    }
+  };
+  const auto& rings = model_.stiffness().rings();
+  for (const std::uint32_t i : nodesX) {
+    gather(i);
+    for (int k = 0; k < rings[i].count; ++k) gather(rings[i].ids[std::size_t(k)]);
+  }
+  for (const std::uint32_t i : nodesV) gather(i);
+  const double before = model_.energyOf(rows_, state_.x, state_.v);
+  for (const std::uint32_t i : nodesX) state_.x[i] = x[i];
+  for (const std::uint32_t i : nodesV) state_.v[i] = v[i];
+  const double gained = model_.energyOf(rows_, state_.x, state_.v) - before;
+  for (const std::uint32_t i : rows_) mark_[i] = 0;
   integrator_->restart();
-  const double gained = energy() - before;
   if (gained > 0) {
     energyBound_ += gained;
     peakBound_ = std::max(peakBound_, energyBound_);
@@ -296,8 +315,10 @@ RunReport Simulator::advanceTo(double t, std::size_t stepBudget) {
     });
     // Accepted: rotate the buffers (previous <- state <- next) without copying.
     double work = 0;
-    if (forced) {
-      for (std::size_t i = 0; i < size(); ++i) work += f_[i] * (next_.x[i] - state_.x[i]);
+    if (forced) {  // outside the domain next equals state: the domain's rows are the work
+      model_.domain().forEachRange([&](std::size_t begin, std::size_t end) {
+        for (std::size_t i = begin; i < end; ++i) work += f_[i] * (next_.x[i] - state_.x[i]);
+      });
     }
     std::swap(previous_, state_);
     std::swap(state_, next_);

@@ -68,6 +68,8 @@ NetworkSession::NetworkSession(const protocol::Scene& scene, const geometry::Gri
   if (membership_.role == protocol::PeerRole::Actor) {
     simulator_ = std::make_unique<physics::Simulator>(rest, material(scene.material), simulationSettings(scene.integrator), scene.pokes);
     if (options_.log) simulator_->log = options_.log;
+    inboxX_.assign(n, 0.0);
+    inboxV_.assign(n, 0.0);
     dt_ = simulator_->nextStep();
   } else {
     viewerReplica_ = {std::vector<double>(n, 0.0), std::vector<double>(n, 0.0), 0.0};
@@ -259,7 +261,19 @@ void NetworkSession::receive() {
   const auto filter = [this](const net::TileArrival& s, protocol::Encoding e) { return verdict(s, e); };
   std::vector<net::TileArrival> arrivals;
   if (simulator_) {
-    simulator_->updateReplica([&](physics::State& state) { arrivals = exchange_->receive(state.x, state.v, filter); });
+    // Into the inbox, then only the nodes that came into the simulator: at the cost of what
+    // arrived, not of the surface.
+    arrivals = exchange_->receive(inboxX_, inboxV_, filter);
+    if (!arrivals.empty()) {
+      takeX_.clear();
+      takeV_.clear();
+      for (const auto& a : arrivals) {
+        const auto& nodes = exchange_->nodesOf(a.tile);
+        auto& take = a.field == Field::x ? takeX_ : takeV_;
+        take.insert(take.end(), nodes.begin(), nodes.end());
+      }
+      simulator_->updateReplica(takeX_, takeV_, inboxX_, inboxV_);
+    }
   } else {
     arrivals = exchange_->receive(viewerReplica_.x, viewerReplica_.v, filter);
     for (const auto& a : arrivals) viewerReplica_.t = std::max(viewerReplica_.t, a.time);
@@ -407,6 +421,7 @@ void NetworkSession::lockstepStep() {
       }
       throw LockstepStalled("lockstep: the ghosts of step " + std::to_string(step_) + " did not all arrive within " +
                             std::to_string(options_.lockstepPatience.count()) + " ms; missing " + missing + "; " +
+                            std::to_string(exchange_->counters().heldAside) + " held aside, " +
                             std::to_string(exchange_->counters().deferred) + " deferred, " +
                             std::to_string(exchange_->counters().replays) + " replays, " +
                             std::to_string(exchange_->counters().stale) + " stale");

@@ -144,6 +144,46 @@ TEST(TileExchange, LossNeverCorruptsAReplicaAndRecoveryIsImmediate) {
   EXPECT_EQ(p.b->counters().droppedTotal(), 0u);
 }
 
+// A Reliable state whose first copy was lost is taken when its retransmission comes, however
+// many datagrams its sender sent meanwhile: each retransmission is sealed under a new counter,
+// so the receiver's replay window never refuses it as too old (the same bytes again were
+// refused, and acknowledged unread: a lockstep peer then waited for that ghost forever).
+TEST(TileExchange, ARetransmissionAfterTheReplayWindowIsStillTaken) {
+  FaultConfig lose;
+  lose.loss = 1.0;
+  Pair p(protocol::TileEncoding::Raw, lose);
+  const auto tiles = p.tree.tilesAtDepth(p.depth);
+  const std::vector<double> x = field(p.n(), 0.1, 0), v = field(p.n(), 0.2, 1);
+  p.faults->setEnabled(true);
+  p.a->send(std::span(tiles).first(1), x, v, 5, 0.05, TileExchange::Mode::Reliable);
+  p.faults->setEnabled(false);
+  ASSERT_EQ(p.a->unacknowledged(), 2u);  // the tile's x and v, both lost
+
+  std::vector<double> rx(p.n(), 0.0), rv(p.n(), 0.0);
+  const std::vector<protocol::TileId> others(tiles.begin() + 1, tiles.end());
+  std::uint64_t sent = 0;
+  for (std::uint64_t step = 6; sent <= protocol::ReplayWindow::kReplayWindow; ++step) {
+    p.a->send(others, x, {}, step, 0.01 * double(step), TileExchange::Mode::Replicate);
+    sent += others.size();
+    p.settle(rx, rv, [&] { return p.b->counters().tilesApplied >= sent; });
+  }
+  ASSERT_EQ(p.b->counters().tilesApplied, sent);
+
+  EXPECT_EQ(p.a->retransmit(std::chrono::milliseconds(0)), 2u);
+  p.settle(rx, rv, [&] { return p.a->unacknowledged() == 0; });
+  EXPECT_EQ(p.a->unacknowledged(), 0u);
+  for (const protocol::Field field : {protocol::Field::x, protocol::Field::v}) {
+    const auto held = p.b->latest(tiles[0], field);
+    ASSERT_TRUE(held);
+    EXPECT_EQ(held->step, 5u);
+  }
+  for (const auto node : p.tree.ownedNodes(tiles[0])) {
+    EXPECT_EQ(rx[node], x[node]);
+    EXPECT_EQ(rv[node], v[node]);
+  }
+  EXPECT_EQ(p.b->counters().replays, 0u);
+}
+
 TEST(TileExchange, StrangersOtherKeysAndReplaysAreDroppedAndCounted) {
   Pair p(protocol::TileEncoding::Raw);
   const auto tiles = p.tree.tilesAtDepth(p.depth);

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "membrane/geometry/sphere.hpp"
+#include "membrane/physics/node_domain.hpp"
 
 namespace membrane::physics {
 namespace {
@@ -184,6 +185,88 @@ TEST(Simulator, RejectsBadInput) {
   EXPECT_THROW(sim.setState(bad), std::invalid_argument);
   EXPECT_THROW(sim.advanceTo(-1.0), std::invalid_argument);
   EXPECT_THROW(sim.advanceTo(std::nan("")), std::invalid_argument);
+}
+
+// What a few written nodes change of the energy, energyOf over the rows they reach, must be the
+// whole difference (the fast replica write's bookkeeping rests on it), whatever the domain and
+// wherever the nodes lie: inside it, next to it, far from it.
+TEST(MembraneModel, EnergyOfTheRowsReachedIsTheEnergysChange) {
+  const auto sphere = geometry::spherePositions(5);
+  MembraneModel model(sphere, {1.0, 1.0, 0.3, 0.5});
+  const std::size_t n = model.size();
+  std::vector<std::uint32_t> inside;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    if ((i / 97) % 3 != 0) inside.push_back(i);  // ranges with gaps between them
+  }
+  model.setDomain(NodeDomain::of(inside));
+  std::vector<double> x(n), v(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    x[i] = 0.01 * std::sin(0.37 * double(i));
+    v[i] = 0.02 * std::cos(0.11 * double(i));
+  }
+  const double before = model.energy(x, v);
+  std::vector<char> reached(n, 0);
+  for (const std::uint32_t node : {0u, 96u, 97u, 500u, 1234u, std::uint32_t(n - 1)}) {
+    x[node] += 0.003;
+    v[node] -= 0.05;
+    reached[node] = 1;
+    const auto& ring = model.stiffness().rings()[node];
+    for (int k = 0; k < ring.count; ++k) reached[ring.ids[std::size_t(k)]] = 1;
+  }
+  std::vector<std::uint32_t> rows;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    if (reached[i]) rows.push_back(i);
+  }
+  std::vector<double> x0(n), v0(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    x0[i] = 0.01 * std::sin(0.37 * double(i));
+    v0[i] = 0.02 * std::cos(0.11 * double(i));
+  }
+  const double change = model.energyOf(rows, x, v) - model.energyOf(rows, x0, v0);
+  const double whole = model.energy(x, v) - before;
+  ASSERT_NE(whole, 0.0);
+  EXPECT_NEAR(change, whole, 1e-12 * std::abs(before));
+}
+
+// The replica write: values land where named and nowhere else, bad input changes nothing, and
+// energy brought in by another peer's tiles raises the guard's bound: a run that follows a
+// large incoming displacement is not mistaken for a blow-up.
+TEST(Simulator, ReplicaWriteTakesTheNamedNodesAndRaisesTheBound) {
+  const auto sphere = geometry::spherePositions(4);
+  SimulationSettings settings;
+  settings.method = "rk4";
+  Simulator sim(sphere, {1.0, 1.0, 0.1, 0.0}, settings);
+  const std::size_t n = sim.size();
+  std::vector<std::uint32_t> mine, theirs;
+  for (std::uint32_t i = 0; i < n; ++i) (i < n / 2 ? mine : theirs).push_back(i);
+  sim.setDomain(NodeDomain::of(mine));
+  ASSERT_EQ(sim.advanceTo(0.01).outcome, RunOutcome::Completed);
+
+  std::vector<double> x(n, 0.0), v(n, 0.0);
+  for (const auto i : theirs) {
+    x[i] = 0.05;  // a large displacement of the other half, at rest
+    v[i] = 0.5;
+  }
+  const State before = sim.state();
+  const std::vector<std::uint32_t> outOfRange{std::uint32_t(n)};
+  EXPECT_THROW(sim.updateReplica(outOfRange, {}, x, v), std::invalid_argument);
+  std::vector<double> bad = x;
+  bad[theirs.back()] = std::nan("");
+  EXPECT_THROW(sim.updateReplica(theirs, {}, bad, v), std::invalid_argument);
+  EXPECT_THROW(sim.updateReplica(theirs, {}, std::vector<double>(3), v), std::invalid_argument);
+  EXPECT_EQ(sim.state().x, before.x);
+  EXPECT_EQ(sim.state().v, before.v);
+
+  const std::vector<std::uint32_t> vOnly{theirs.front()};
+  sim.updateReplica(theirs, vOnly, x, v);
+  for (const auto i : theirs) EXPECT_EQ(sim.state().x[i], 0.05);
+  EXPECT_EQ(sim.state().v[theirs.front()], 0.5);
+  EXPECT_EQ(sim.state().v[theirs.back()], before.v[theirs.back()]);
+  for (const auto i : mine) ASSERT_EQ(sim.state().x[i], before.x[i]);
+  // The energy it brought is many times the (tiny) energy the run had: without the raised
+  // bound, the guard would stop the next step.
+  const RunReport r = sim.advanceTo(0.2);
+  EXPECT_EQ(r.outcome, RunOutcome::Completed) << r.message;
 }
 
 }  // namespace

@@ -115,12 +115,7 @@ void exchange(PeerRun& run) {
     const PeerId other = peer == 1 ? 2 : 1;
     const physics::State& theirs = run.peers[other]->state();
     const auto ghosts = run.regions[peer].ghosts.ids();
-    sim->updateReplica([&](physics::State& mine) {
-      for (const auto id : ghosts) {
-        mine.x[id] = theirs.x[id];
-        mine.v[id] = theirs.v[id];
-      }
-    });
+    sim->updateReplica(ghosts, ghosts, theirs.x, theirs.v);
   }
 }
 

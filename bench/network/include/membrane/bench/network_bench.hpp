@@ -52,6 +52,8 @@
 
 #include <filesystem>
 #include <iosfwd>
+#include <string>
+#include <string_view>
 #include <vector>
 
 namespace membrane::bench {
@@ -69,6 +71,10 @@ struct NetworkBenchOptions {
   double hz = 30;                            // replication rate, > 0
   double seconds = 2;                        // simulated time, > 0 (at least one frame)
   std::vector<int> bits{8, 10, 12, 14, 16, 20};  // each 1 .. 32, not empty
+  // Which groups of lines to measure: "bandwidth" (with its target line), "coupling", "sleep"
+  // (with its target line), "speedup"; each at most once, not empty.
+  std::vector<std::string> cases{"bandwidth", "coupling", "sleep", "speedup"};
+  bool wants(std::string_view group) const;
 };
 
 /// Writes the JSON lines to out (flushed per line) and progress to log. Returns 0: the lines

@@ -54,7 +54,8 @@ struct ExchangeCounters {
   std::uint64_t acksSent = 0, acksReceived = 0;
   std::uint64_t retransmissions = 0;                       // Reliable datagrams sent again
   std::uint64_t handoffsSent = 0, handoffsReceived = 0;    // hand-off datagrams (one a field)
-  std::uint64_t deferred = 0;                              // states a filter held back (sent again later)
+  std::uint64_t deferred = 0;                              // states a filter held back, not taken (sent again later)
+  std::uint64_t heldAside = 0;                             // exact states a filter deferred, kept here until it took them
   double largestSentError = 0;                             // largest |what a receiver reconstructs - the value| sent (m)
   std::uint64_t encodeFailures = 0;                        // a state that fit no datagram (not sent)
   std::uint64_t strangers = 0;                             // authenticated, from a peer not in the list
@@ -109,7 +110,9 @@ class TileExchange {
   /// later step must wait until this peer has used the current one).
   enum class Verdict {
     Apply,  // write it into the replica and acknowledge it
-    Defer,  // neither write nor acknowledge: its sender will send it again
+    Defer,  // not yet: an exact (raw) state waits aside, acknowledged, and is offered to the
+            // filter again at each receive(); a quantised one is not taken, and its sender
+            // sends it again
     Skip,   // acknowledge it, write nothing (a state this peer no longer needs)
     Ignore, // neither write nor acknowledge it, and do not take it again (a replicated state
             // of a tile this peer takes only exactly: its ack must not stand for the exact one)
@@ -130,6 +133,10 @@ class TileExchange {
   std::optional<TileArrival> latest(const protocol::TileId& tile, protocol::Field field) const;
   /// The last hand-off applied for a tile's field; nullopt before any.
   std::optional<TileArrival> latestHandoff(const protocol::TileId& tile, protocol::Field field) const;
+
+  /// The nodes a tile of the plan's depth owns, in the order its datagrams carry them.
+  /// out_of_range for a tile of another depth.
+  const std::vector<protocol::DistinctId>& nodesOf(const protocol::TileId& tile) const { return owned_.at(tile.code()); }
 
   const ExchangeCounters& counters() const { return counters_; }
   /// The largest quantum replication uses (0 for raw): every replicated value is within half of it.
@@ -153,8 +160,24 @@ class TileExchange {
   void handle(const UdpEndpoint& from, std::span<const std::byte> bytes, std::span<double> x, std::span<double> v,
               const Filter& filter, std::vector<TileArrival>& arrivals,
               std::map<protocol::PeerId, std::vector<protocol::AckEntry>>& acks);
-  struct Pending {  // a Reliable datagram waiting for its acknowledgement
-    std::vector<std::byte> datagram;
+  enum class Taken { no, yes, aside };
+  // One authenticated state (fresh from the socket, or waiting aside): written, skipped, or set
+  // aside as the filter says.
+  Taken consider(const protocol::PacketHeader& h, protocol::TilePayload& payload, std::optional<std::uint64_t> handoffPlan,
+                 std::span<double> x, std::span<double> v, const Filter& filter, std::vector<TileArrival>& arrivals,
+                 std::map<protocol::PeerId, std::vector<protocol::AckEntry>>& acks, bool aside);
+  struct Aside {  // an exact state the filter deferred
+    protocol::PacketHeader header;
+    protocol::TilePayload payload;
+    std::optional<std::uint64_t> handoffPlan;
+  };
+  // Bounded: at a full list a deferred state is not taken, and its sender sends it again. A
+  // lockstep peer one step ahead sends a step's ghost tiles early, a few hundred at level 8.
+  static constexpr std::size_t kMaxAside = 8192;
+  std::deque<Aside> aside_;
+  struct Pending {  // a Reliable datagram waiting for its acknowledgement, sealed anew for each send
+    protocol::Packet packet;
+    protocol::EncodeOptions options;
     std::chrono::steady_clock::time_point sentAt;
   };
   // (receiver, tile-and-field key, step, kind) -> the datagram

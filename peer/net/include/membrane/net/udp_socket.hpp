@@ -37,6 +37,12 @@ namespace membrane::net {
 /// datagram we send is ever fragmented.
 inline constexpr std::size_t kMaxDatagram = 1200;
 
+/// The kernel buffers each socket asks for, both ways. A lockstep step at level 8 sends a burst
+/// of a few hundred ghost datagrams to each neighbour at once, and a loopback datagram costs the
+/// receive buffer 1.3 KB (640 bytes of payload) to 2.3 KB (1200) of accounting: Linux's default
+/// (208 KiB) holds 166 to 92 of them, and the rest of a burst was dropped unread.
+inline constexpr std::size_t kSocketBufferBytes = std::size_t(4) << 20;
+
 using UdpEndpoint = boost::asio::ip::udp::endpoint;
 
 /// The socket address of `endpoint`: an IPv6 zone becomes its scope id ("%eth0" by interface
@@ -123,17 +129,24 @@ class UdpSocket {
   bool wait(std::chrono::steady_clock::duration timeout) noexcept;
 
   const UdpCounters& counters() const noexcept { return counters_; }
+  /// The kernel buffers granted (as getsockopt reports them): kSocketBufferBytes where the
+  /// process may exceed net.core.rmem_max / wmem_max, else up to those limits.
+  std::size_t receiveBufferBytes() const noexcept { return receiveBufferBytes_; }
+  std::size_t sendBufferBytes() const noexcept { return sendBufferBytes_; }
   /// The last fault after construction, if any.
   const std::optional<SocketFault>& lastFault() const noexcept { return lastFault_; }
 
  private:
   void open(const UdpEndpoint& local, std::string_view label, std::string_view written);
   void fail(const boost::system::error_code& ec, const char* what, const UdpEndpoint& peer) noexcept;
+  std::size_t enlargeBuffer(int option, int forced) noexcept;
 
   boost::asio::io_context io_;
   boost::asio::ip::udp::socket socket_;
   UdpCounters counters_;
   std::optional<SocketFault> lastFault_;
+  std::size_t receiveBufferBytes_ = 0;
+  std::size_t sendBufferBytes_ = 0;
   // One byte more than the largest datagram: a read that fills it was truncated (Linux's
   // recvfrom returns the buffer's size, not the datagram's, when it truncates).
   std::array<std::byte, kMaxDatagram + 1> buffer_{};

@@ -52,8 +52,12 @@ class MembraneModel {
   void acceleration(std::span<const double> x, std::span<const double> v, std::span<const double> f,
                     std::span<double> a, double* energy = nullptr) const;
 
-  /// Kinetic plus elastic energy: v'Mv/2 + x'(K+F)x/2.
+  /// Kinetic plus elastic energy of the whole surface, whatever the domain: v'Mv/2 + x'(K+F)x/2.
   double energy(std::span<const double> x, std::span<const double> v) const;
+  /// The terms of energy() of the given rows only (any nodes, each once): what a change of a
+  /// few nodes does to energy() is energyOf(the rows they reach: their own and, for a changed
+  /// x, their neighbours') after, less before.
+  double energyOf(std::span<const std::uint32_t> rows, std::span<const double> x, std::span<const double> v) const;
 
   /// Diagonals of B and F (N s/m, N/m per node).
   const std::vector<double>& dampingDiagonal() const { return damping_; }

@@ -88,12 +88,16 @@ class Simulator {
   /// invalid_argument for a node beyond size().
   void setDomain(NodeDomain domain);
   const NodeDomain& domain() const { return model_.domain(); }
-  /// Lets `write` change x and v of the current state in place (other peers' tiles: ghosts and
-  /// replicas), then checks that every value is finite (invalid_argument naming the node, the
-  /// state rolled back to before the call), forgets the integrator's history (a first-same-as-
-  /// last stage is stale now) and raises the blow-up guard's bound by any energy the new values
-  /// brought: energy flows in from the other peers' pokes, which this peer's work does not count.
-  void updateReplica(const std::function<void(State&)>& write);
+  /// Writes other peers' values into the current state (their tiles: ghosts and replicas): x
+  /// at nodesX takes x's entries there, v at nodesV v's (x and v: size() entries each, the rest
+  /// unread). Checks first: invalid_argument for a node beyond size() or a value not finite,
+  /// and then nothing changes. Then forgets the integrator's history (a first-same-as-last stage
+  /// is stale now) and raises the blow-up guard's bound by any energy the new values brought:
+  /// energy flows in from the other peers' pokes, which this peer's work does not count. Costs
+  /// what the nodes' rows cost, not the surface: a peer takes its neighbours' tiles many times
+  /// a second.
+  void updateReplica(std::span<const std::uint32_t> nodesX, std::span<const std::uint32_t> nodesV, std::span<const double> x,
+                     std::span<const double> v);
   void addPoke(const protocol::Poke& poke) {
     loads_.add(poke);
     forcesValidUntil_ = -std::numeric_limits<double>::infinity();
@@ -154,6 +158,8 @@ class Simulator {
   std::size_t stepsSinceAssembly_ = 0;
   std::vector<double> f_;
   NodeDomain outside_;  // the complement of the domain: copied forward over each step
+  std::vector<char> mark_;             // updateReplica's scratch: rows already gathered
+  std::vector<std::uint32_t> rows_;    // updateReplica's scratch: the rows a change reaches
 };
 
 }  // namespace membrane::physics

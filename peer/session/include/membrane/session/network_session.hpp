@@ -11,7 +11,7 @@
 // - lockstep (fixed-step explicit methods): one fixed step at a time; before each, send the
 //   owned tiles the other actors' ghost rings touch (x and v, raw, Reliable: retransmitted until
 //   acknowledged) and wait until every tile this peer's ghost rings touch has arrived at this
-//   very step (a later step's state is deferred, an earlier one skipped). The owned nodes then
+//   very step (a later step's state waits aside in the exchange, an earlier one is skipped). The owned nodes then
 //   equal the one-peer run bit for bit. Replication to viewers follows replication_hz.
 // - a viewer integrates nothing: it only receives.
 // A one-peer scene needs none of this: LocalSession, no socket.
@@ -157,6 +157,8 @@ class NetworkSession {
   std::unique_ptr<net::TileExchange> exchange_;
   std::unique_ptr<physics::Simulator> simulator_;  // null for a viewer
   physics::State viewerReplica_;                   // a viewer's replica (an actor's is its simulator's state)
+  std::vector<double> inboxX_, inboxV_;            // an actor's: what the exchange wrote, taken node by node
+  std::vector<protocol::DistinctId> takeX_, takeV_;
   Region region_;
   int rings_ = 1;
   double dt_ = 0;                                  // lockstep's fixed step
