@@ -95,6 +95,13 @@ if(MEMBRANE_WITH_BENCH)
   set_tests_properties(integration.bench_network_fields PROPERTIES LABELS integration TIMEOUT 120)
 endif()
 
+# A one-peer run opens no network socket (strace sees its socket calls; a control proves it would
+# see one). Skipped, saying so, where the machine refuses ptrace.
+add_test(NAME integration.one_peer_no_socket
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_one_peer_sockets.py $<TARGET_FILE:membrane-peer>
+          ${PROJECT_SOURCE_DIR}/scenes/poked-sphere.json ${CMAKE_CURRENT_BINARY_DIR}/one_peer_sockets)
+set_tests_properties(integration.one_peer_no_socket PROPERTIES LABELS integration TIMEOUT 120 SKIP_RETURN_CODE 77)
+
 # Peers over UDP as users run them: a coordinator, two actors and a viewer (real processes on
 # 127.0.0.1); the partition, exchange and replication, re-planning, 10% loss, a SIGKILLed actor,
 # a coordinator restart (check_peers.py's docstring).

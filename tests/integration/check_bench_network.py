@@ -204,6 +204,17 @@ def check_coupling(lines):
             fail("lockstep lines: replication_hz null, paced false: %r" % d)
         if not d["max_error"] <= 1e-12:
             fail("lockstep must equal the one-peer run: %r" % d)
+    for d in lines:
+        if not is_number(d.get("delay_ms")) or not is_number(d.get("jitter_ms")) or d["delay_ms"] < 0 or d["jitter_ms"] < 0:
+            fail("coupling lines say their path's delay_ms and jitter_ms: %r" % d)
+    delayed = [d for d in lines if d["delay_ms"] > 0]
+    if len(delayed) != 1 or delayed[0]["coupling"] != "loose" or delayed[0]["delay_ms"] < 50 or delayed[0]["jitter_ms"] < 20:
+        fail("one loose line over a path of 50 ms delay and 20 ms jitter expected: %r" % delayed)
+    if not delayed[0]["max_error"] > 0:
+        fail("loose coupling over a delayed path cannot be exact: %r" % delayed[0])
+    if not delayed[0]["relative_error"] < 10:
+        fail("loose coupling over a delayed path must stay stable: %r" % delayed[0])
+    lines = [d for d in lines if d["delay_ms"] == 0]
     loose = sorted(pick(lines, coupling="loose"), key=lambda d: d.get("replication_hz") or 0)
     if len(loose) < 3 or len(loose) + len(lockstep) != len(lines):
         fail("loose lines at 3 or more rates expected: %r" % lines)

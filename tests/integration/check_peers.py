@@ -10,7 +10,10 @@ second actor and a viewer, real processes on 127.0.0.1, scenes/shared-sphere.jso
 2. Faults: 10% loss on both actors: both stay stable (exit 0, no guard), loss counted.
 3. A dead actor: SIGKILL is noticed within 1 s (the coordinator re-plans its tiles to the
    survivor), which goes on to the end.
-4. A coordinator restart: the peers keep exchanging over UDP and re-attach their control
+   Its summary counts the tiles it resumed from its replica and their age (simulated time lost).
+4. A hung actor (SIGSTOP: its control socket stays open, its heartbeats stop) is dropped
+   within the session's heartbeat timeout (1 s here) and its tiles go to the survivor.
+5. A coordinator restart: the peers keep exchanging over UDP and re-attach their control
    sockets (the restarted coordinator sees them connected again).
 
 Usage: check_peers.py <membrane-coordinator> <membrane-peer> <source dir> <scratch dir>
@@ -243,8 +246,64 @@ def scenario_kill(coord_bin, peer, source, scratch):
     tiles = [entry["tiles"] for entry in host_s["owned_tiles"]]
     if tiles[-1] != 128:
         fail("the survivor's tiles %r: it should end with all 128" % tiles)
+    taken = check_takeovers(host_s, "survivor of a kill", 0.3)
     coord.stop()
-    print("kill: SIGKILL noticed in %.3f s, the survivor took every tile (%r)" % (noticed, tiles))
+    print("kill: SIGKILL noticed in %.3f s, the survivor took every tile (%r), %d of them from a replica %.3f s old" %
+          (noticed, tiles, taken["tiles"], taken["replica_age_s"]))
+
+
+def check_takeovers(s, what, longest):
+    taken = s.get("takeovers")
+    if not isinstance(taken, dict) or not isinstance(taken.get("tiles"), int) or not isinstance(taken.get("replica_age_s"), (int, float)):
+        fail("%s: the summary lacks takeovers {tiles, replica_age_s}: %r" % (what, s))
+    if taken["tiles"] <= 0:
+        fail("%s resumed no tile from its replica: %r" % (what, taken))
+    # How long the dead peer went unnoticed, plus a few replication periods (30 Hz).
+    if not 0 <= taken["replica_age_s"] < longest:
+        fail("%s: the replica it resumed from was %r s old (at most %g s expected)" % (what, taken["replica_age_s"], longest))
+    return taken
+
+
+def scenario_hang(coord_bin, peer, source, scratch):
+    coord = Coordinator(coord_bin, os.path.join(scratch, "hang"))
+    scene = os.path.join(source, "scenes", "shared-sphere.json")
+    host = start_peer(peer, ["host", scene, "--coordinator", coord.url, "--seconds", "6", "--heartbeat", "1"],
+                      os.path.join(scratch, "hh.log"))
+    hosted = joined_line(host, "host")
+    session = hosted["session"]
+    actor = start_peer(peer, ["join", "--coordinator", coord.url, "--session", session, "--token", hosted["owner_token"],
+                              "--poke", "10300,-0.8,0.2,0.5"], os.path.join(scratch, "ha.log"))
+    hung = joined_line(actor, "actor")["peer"]
+    deadline = time.time() + 5
+    while len(coord.get("/api/v1/sessions/%s/partition" % session)["actors"]) != 2:
+        if time.time() > deadline:
+            fail("the second actor never got tiles")
+        time.sleep(0.05)
+    time.sleep(0.5)
+    stopped = time.time()
+    actor.send_signal(signal.SIGSTOP)
+    try:
+        while True:
+            plan = coord.get("/api/v1/sessions/%s/partition" % session)
+            if hung not in plan["actors"]:
+                break
+            if time.time() - stopped > 4:
+                fail("the coordinator still plans for the hung peer after 4 s (heartbeat timeout 1 s)")
+            time.sleep(0.02)
+        noticed = time.time() - stopped
+        # The timeout, plus the coordinator's expiry tick and one heartbeat period of slack.
+        if noticed > 1.6:
+            fail("a hung peer was dropped after %.2f s (heartbeat timeout 1 s)" % noticed)
+        if set(plan["owners"]) != {hosted["peer"]}:
+            fail("the survivor does not own every tile: %r" % sorted(set(plan["owners"])))
+    finally:
+        actor.send_signal(signal.SIGKILL)
+        actor.wait()
+    host_s = summary_of(host, "survivor of a hang", os.path.join(scratch, "hh.log"))
+    taken = check_takeovers(host_s, "survivor of a hang", 1.0 + 0.6)
+    coord.stop()
+    print("hang: SIGSTOP noticed in %.3f s (heartbeat timeout 1 s), %d tiles resumed from a replica %.3f s old" %
+          (noticed, taken["tiles"], taken["replica_age_s"]))
 
 
 def scenario_restart(coord_bin, peer, source, scratch):
@@ -291,6 +350,7 @@ def main():
     scenario_together(coord_bin, peer, source, scratch)
     scenario_faults(coord_bin, peer, source, scratch)
     scenario_kill(coord_bin, peer, source, scratch)
+    scenario_hang(coord_bin, peer, source, scratch)
     scenario_restart(coord_bin, peer, source, scratch)
     print("ok")
     return 0

@@ -99,8 +99,9 @@ struct Cluster {
   std::map<PeerId, std::unique_ptr<net::UdpSocket>> sockets;
   std::map<PeerId, std::unique_ptr<session::NetworkSession>> peers;
 
+  // faults: in front of each actor's socket (both ways between the actors, and to the viewer).
   Cluster(const protocol::Scene& scene, const geometry::GridField& rest, const protocol::PartitionPlan& plan,
-          std::optional<PeerId> viewerId)
+          std::optional<PeerId> viewerId, std::optional<net::FaultConfig> faults = std::nullopt)
       : actors(plan.actors), viewer(viewerId) {
     std::vector<PeerId> ids = actors;
     if (viewer) ids.push_back(*viewer);
@@ -117,8 +118,12 @@ struct Cluster {
       m.peers = endpoints;
       m.peers.erase(id);
       m.plan = plan;
-      peers[id] = std::make_unique<session::NetworkSession>(scene, rest, sessionKey(), m, *sockets[id],
-                                                            session::NetworkSession::Options{});
+      session::NetworkSession::Options options;
+      if (faults && m.role == protocol::PeerRole::Actor) {
+        options.faults = faults;
+        options.faults->seed = faults->seed + id;
+      }
+      peers[id] = std::make_unique<session::NetworkSession>(scene, rest, sessionKey(), m, *sockets[id], options);
     }
   }
 
@@ -230,16 +235,25 @@ void couplingLines(std::ostream& out, std::ostream& log) {
     protocol::Coupling coupling;
     std::string method;
     std::optional<double> hz;
+    std::chrono::milliseconds delay{0}, jitter{0};  // each way, by the fault injector
   };
   std::vector<Run> runs{{protocol::Coupling::Lockstep, "rk4", std::nullopt},
                         {protocol::Coupling::Lockstep, "symplectic_euler", std::nullopt}};
   for (const double hz : kLooseRatesHz) runs.push_back({protocol::Coupling::Loose, "rkf45", hz});
+  // A continental internet path, which the paper left as future work.
+  runs.push_back({protocol::Coupling::Loose, "rkf45", 30, kPathDelay, kPathJitter});
   for (const Run& run : runs) {
     const bool lockstep = run.coupling == protocol::Coupling::Lockstep;
     protocol::Scene scene = makeScene(level, run.coupling, run.method, run.hz.value_or(30), roles, 20);
     scene.pokes = boundaryPokes(plan);
     const Reference ref = onePeer(scene, rest, kCouplingSeconds, lockstep);
-    Cluster cluster(scene, rest, plan, kViewer);
+    std::optional<net::FaultConfig> faults;
+    if (run.delay.count() > 0) {
+      faults.emplace();
+      faults->delay = run.delay;
+      faults->jitter = run.jitter;
+    }
+    Cluster cluster(scene, rest, plan, kViewer, faults);
     const double seconds = cluster.run(kCouplingSeconds, kLockstepChunk, !lockstep);
     const double error = cluster.ownedError(ref.state);
     const double scale = largest(ref.state.x);
@@ -249,6 +263,8 @@ void couplingLines(std::ostream& out, std::ostream& log) {
                           {"integrator", run.method},
                           {"replication_hz", run.hz ? nlohmann::json(*run.hz) : nlohmann::json(nullptr)},
                           {"paced", !lockstep},
+                          {"delay_ms", run.delay.count()},
+                          {"jitter_ms", run.jitter.count()},
                           {"level", level},
                           {"actors", 2},
                           {"simulated_seconds", kCouplingSeconds},
@@ -260,7 +276,9 @@ void couplingLines(std::ostream& out, std::ostream& log) {
                .dump()
         << std::endl;
     log << "bench network: coupling " << protocol::toString(run.coupling) << " " << run.method
-        << (run.hz ? " at " + std::to_string(int(*run.hz)) + " Hz" : std::string()) << ": max error " << error << " m ("
+        << (run.hz ? " at " + std::to_string(int(*run.hz)) + " Hz" : std::string())
+        << (run.delay.count() ? ", " + std::to_string(run.delay.count()) + " ms delay and " + std::to_string(run.jitter.count()) + " ms jitter each way" : std::string())
+        << ": max error " << error << " m ("
         << error / scale << " of the largest displacement), " << seconds << " s against " << ref.seconds << " s\n";
   }
 }

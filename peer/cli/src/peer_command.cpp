@@ -277,6 +277,8 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
                   {"handoffs", {{"out", peer.stats().handoffsOut},
                                 {"in", peer.stats().handoffsIn},
                                 {"timed_out", peer.stats().handoffTimeouts}}},  // timed out: resumed from the replica
+                  // tiles resumed from the replica (their owner died or left) and the simulated time it cost
+                  {"takeovers", {{"tiles", peer.stats().takeovers}, {"replica_age_s", peer.stats().takeoverAgeSeconds}}},
                   {"tiles_awake", peer.stats().meanAwakeFraction()},
                   {"largest_replica_error_m", c.largestSentError}};
   if (peer.faults()) summary["faults_dropped"] = peer.faults()->counters().dropped;

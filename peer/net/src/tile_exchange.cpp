@@ -352,7 +352,12 @@ TileExchange::Taken TileExchange::consider(const protocol::PacketHeader& h, prot
   if (!into.empty()) {
     for (std::size_t i = 0; i < values.size(); ++i) into[nodes[i]] = values[i];
   }
-  if (haveAny && held.arrival.sender != h.sender) held.history.clear();  // a new owner: its states only
+  if (haveAny && held.arrival.sender != h.sender) {  // a new owner: its states only
+    held.history.clear();
+    held.before.reset();
+  } else if (haveAny) {
+    held.before = std::pair{held.arrival.step, held.arrival.time};
+  }
   remember(held.history, h.step, std::move(values));
   held.arrival = arrival;
   ++counters_.tilesApplied;
@@ -396,6 +401,19 @@ std::vector<TileArrival> TileExchange::receive(std::span<double> x, std::span<do
     }
   }
   return arrivals;
+}
+
+std::optional<std::vector<double>> TileExchange::rateOfChange(const protocol::TileId& tile, Field field) const {
+  const auto held = held_.find(key(tile, field));
+  if (held == held_.end() || !held->second.before) return std::nullopt;
+  const Held& h = held->second;
+  const std::vector<double>* now = find(h.history, h.arrival.step);
+  const std::vector<double>* then = find(h.history, h.before->first);
+  const double dt = h.arrival.time - h.before->second;
+  if (!now || !then || now->size() != then->size() || !(dt > 0)) return std::nullopt;
+  std::vector<double> rate(now->size());
+  for (std::size_t i = 0; i < rate.size(); ++i) rate[i] = ((*now)[i] - (*then)[i]) / dt;
+  return rate;
 }
 
 std::optional<TileArrival> TileExchange::latestHandoff(const protocol::TileId& tile, Field field) const {

@@ -120,8 +120,16 @@ void NetworkSession::handOver(const protocol::PartitionPlan& before) {
   for (std::size_t i = 0; i < all.size(); ++i) {
     const protocol::PeerId was = before.owners[i], is = after.owners[i];
     if (was == self && is != self) lost[is].push_back(all[i]);
-    // Gained from a peer still in the session: wait for its hand-off.
-    if (is == self && was != self && membership_.peers.count(was)) awaiting_[all[i].code()] = now;
+    if (is != self || was == self) continue;
+    // Gained from an actor that stays in the session: wait for its hand-off. From one the plan
+    // no longer names (it left, died or hung; its hand-off never comes, whether or not the
+    // peer list has caught up yet): resume from the replica at once.
+    const bool stays = std::find(after.actors.begin(), after.actors.end(), was) != after.actors.end();
+    if (stays && membership_.peers.count(was)) {
+      awaiting_[all[i].code()] = now;
+    } else {
+      takeOver(all[i]);
+    }
   }
   for (auto it = awaiting_.begin(); it != awaiting_.end();) {  // tiles lost again before they came
     const std::size_t index = it->first - firstCode_;
@@ -144,6 +152,7 @@ void NetworkSession::settleHandoffs() {
     const bool arrived = x && v && x->handoff == membership_.plan.version && v->handoff == membership_.plan.version;
     if (arrived || now - it->second > options_.handoffPatience) {
       (arrived ? stats_.handoffsIn : stats_.handoffTimeouts) += 1;
+      if (!arrived) takeOver(tile);
       it = awaiting_.erase(it);
       changed = true;
     } else {
@@ -151,6 +160,21 @@ void NetworkSession::settleHandoffs() {
     }
   }
   if (changed) updateDomain();
+}
+
+void NetworkSession::takeOver(const protocol::TileId& tile) {
+  const double now = simulator_->state().t;
+  const auto held = exchange_->latest(tile, Field::x);
+  ++stats_.takeovers;
+  stats_.takeoverAgeSeconds = std::max(stats_.takeoverAgeSeconds, held ? std::max(0.0, now - held->time) : now);
+  // The replica holds x; v, which replication does not carry, from its last two states (with
+  // v left as it was, the tile would restart at rest and lose its momentum: at 200 Hz that put
+  // 0.59 of the largest displacement into the error against one peer).
+  if (const auto rate = exchange_->rateOfChange(tile, Field::x)) {
+    const auto& nodes = exchange_->nodesOf(tile);
+    for (std::size_t i = 0; i < nodes.size(); ++i) inboxV_[nodes[i]] = (*rate)[i];
+    simulator_->updateReplica({}, nodes, inboxX_, inboxV_);
+  }
 }
 
 bool NetworkSession::integrates(const protocol::TileId& tile) const {

@@ -87,14 +87,25 @@ struct Cluster {
 
   // The actors advance to `end` in calls of `chunk` s of simulated time, each in its own thread
   // (lockstep peers wait for each other); the viewer receives meanwhile. Then everyone flushes and the viewer catches up.
-  void run(double end, double chunk) {
+  // paced: each actor advances to the wall clock's time since the start instead (as the peer
+  // command does; a delayed path only means something in wall time).
+  void run(double end, double chunk, bool paced = false) {
     std::atomic<int> running{2};
+    const auto start = std::chrono::steady_clock::now();
     std::vector<std::thread> threads;
     std::vector<std::string> errors(2);
     for (const PeerId id : {PeerId(1), PeerId(2)}) {
       threads.emplace_back([&, id] {
         try {
-          for (double t = chunk; t <= end + 1e-12; t += chunk) peers[id]->advanceTo(t);
+          if (paced) {
+            while (peers[id]->time() < end) {
+              const double now = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+              peers[id]->advanceTo(std::min(end, now));
+              sockets[id]->wait(std::chrono::milliseconds(1));
+            }
+          } else {
+            for (double t = chunk; t <= end + 1e-12; t += chunk) peers[id]->advanceTo(t);
+          }
           peers[id]->flush();
           // Keep answering (acks, retransmissions) until the other actor is done too.
           const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
@@ -226,6 +237,132 @@ TEST(NetworkSession, LooseStaysCloseToOnePeerAndStableUnderLoss) {
     EXPECT_LT(error, 0.25 * scale) << "loss " << loss << ": error " << error << " against a largest displacement of " << scale;
     std::printf("loose, loss %.0f%%: relative error of x against one peer %.3g\n", 100 * loss, error / scale);
   }
+}
+
+// Loss for 0.3 s, then none: every replica (the viewer's, and each actor's of the other's tiles)
+// agrees with the owners' states within half a quantum again within 0.5 s. The actors take
+// turns at 32 Hz ticks (exact in binary), each check right after a tick, when every replica
+// should hold that tick's states.
+TEST(NetworkSession, ReplicasAgreeAgainWithinHalfASecondAfterLossStops) {
+  protocol::Scene s = scene(protocol::Coupling::Loose, "rkf45");
+  s.network.replicationHz = 32;
+  net::FaultConfig faults;
+  faults.loss = 0.1;
+  Cluster c(s, faults);
+  const double period = 1.0 / 32, lossEnds = 0.3;
+  const double halfQuantum = 0.5 * c.peers[1]->exchange().quantum() * (1 + 1e-9);
+  const auto disagreement = [&] {
+    double worst = 0;
+    for (const PeerId owner : {PeerId(1), PeerId(2)}) {
+      const auto& truth = c.peers[owner]->replica().x;
+      for (const PeerId holder : {PeerId(1), PeerId(2), PeerId(3)}) {
+        if (holder == owner) continue;
+        const auto& held = c.peers[holder]->replica().x;
+        for (const auto node : c.peers[owner]->region().owned.ids()) worst = std::max(worst, std::abs(held[node] - truth[node]));
+      }
+    }
+    return worst;
+  };
+  bool disagreedUnderLoss = false;
+  std::optional<double> agreedAt;
+  for (int k = 1; k <= 32; ++k) {  // 1 s
+    const double t = k * period;
+    if (t > lossEnds) {
+      for (const PeerId id : {PeerId(1), PeerId(2)}) c.peers[id]->faults()->setEnabled(false);
+    }
+    for (const PeerId id : {PeerId(1), PeerId(2)}) c.peers[id]->advanceTo(t);
+    c.sockets[1]->wait(std::chrono::milliseconds(1));
+    for (const PeerId id : {PeerId(1), PeerId(2), PeerId(3)}) c.peers[id]->receive();  // what each tick sent
+    const double worst = disagreement();
+    if (t <= lossEnds && worst > halfQuantum) disagreedUnderLoss = true;
+    if (t > lossEnds && !agreedAt && worst <= halfQuantum) agreedAt = t;
+    if (agreedAt) {
+      ASSERT_LE(worst, halfQuantum) << "replicas drifted apart again at t = " << t;
+    }
+  }
+  EXPECT_TRUE(disagreedUnderLoss) << "10% loss should leave some replica behind at some tick";
+  ASSERT_TRUE(agreedAt) << "replicas never agreed again after the loss stopped";
+  EXPECT_LE(*agreedAt - lossEnds, 0.5);
+  std::printf("replicas agree within half a quantum %.3f s after 10%% loss stops (replication at 32 Hz)\n", *agreedAt - lossEnds);
+}
+
+// A dead actor (as after SIGKILL: it simply stops) at t = 0.1 s: the survivor hears of it (a
+// peer list without it, a plan giving it every tile), resumes the dead actor's tiles from its
+// replica at once and goes on; the viewer follows. The cost, measured: the replica's age (the
+// simulated time lost) and the state error against the one-peer run at 0.2 s. Replication
+// carries x only: the survivor takes v from the replica's last two states (restarting the
+// tiles at rest instead left 0.59 of the largest displacement as error; with the estimate 0.06).
+TEST(NetworkSession, ADeadActorsTilesResumeFromTheSurvivorsReplica) {
+  const protocol::Scene s = scene(protocol::Coupling::Loose, "rkf45");
+  Cluster c(s);
+  const double chunk = 0.005, death = 0.1, end = 0.2;
+  for (int k = 1; k * chunk <= death + 1e-12; ++k) {
+    for (const PeerId id : {PeerId(1), PeerId(2)}) c.peers[id]->advanceTo(k * chunk);
+    c.sockets[1]->wait(std::chrono::milliseconds(1));
+    c.peers[3]->receive();
+  }
+  protocol::PartitionPlan survivor = test_support::twoActorPlan(kLevel);
+  const std::size_t lost = std::size_t(std::count(survivor.owners.begin(), survivor.owners.end(), 2u));
+  survivor.version = 2;
+  survivor.actors = {1};
+  std::fill(survivor.owners.begin(), survivor.owners.end(), 1u);
+  for (const PeerId id : {PeerId(1), PeerId(3)}) {
+    const PeerId other = id == 1 ? 3 : 1;
+    c.peers[id]->setPeers({{other, c.sockets[other]->localEndpoint()}});
+    c.peers[id]->setPlan(survivor);
+  }
+  for (int k = 1; death + k * chunk <= end + 1e-12; ++k) {
+    c.peers[1]->advanceTo(death + k * chunk);
+    c.sockets[3]->wait(std::chrono::milliseconds(1));
+    c.peers[3]->receive();
+  }
+  c.peers[1]->flush();
+  c.sockets[3]->wait(std::chrono::milliseconds(20));
+  c.peers[3]->receive();
+
+  const NetworkStats& stats = c.peers[1]->stats();
+  EXPECT_EQ(stats.takeovers, lost);
+  EXPECT_EQ(stats.handoffsIn, 0u);
+  EXPECT_LE(stats.takeoverAgeSeconds, 2 * chunk + 1e-12) << "the replica was at most a tick or two old at 200 Hz";
+  const physics::State ref = reference(s, end, end, false);
+  double error = 0, viewerError = 0;
+  for (std::size_t i = 0; i < ref.x.size(); ++i) {
+    ASSERT_TRUE(std::isfinite(c.peers[1]->replica().x[i]));
+    error = std::max(error, std::abs(c.peers[1]->replica().x[i] - ref.x[i]));
+    viewerError = std::max(viewerError, std::abs(c.peers[3]->replica().x[i] - c.peers[1]->replica().x[i]));
+  }
+  const double scale = largest(ref.x);
+  EXPECT_LT(error, 0.15 * scale) << "the resumed tiles lost their momentum";
+  EXPECT_LE(viewerError, 0.5 * c.peers[1]->exchange().quantum() * (1 + 1e-9));
+  std::printf("a dead actor at t = %.2f s: %zu tiles resumed from a replica %.4f s old; error against one peer at %.2f s: "
+              "%.3g m (%.3g of the largest displacement)\n",
+              death, lost, stats.takeoverAgeSeconds, end, error, error / scale);
+}
+
+// A continental path: 50 ms delay and 20 ms jitter each way between the actors, paced by the
+// wall clock. Loose coupling stays stable (no guard fires, every value finite and of the
+// motion's size); its error is the bench's to report (membrane-bench network, coupling lines).
+TEST(NetworkSession, LooseStaysStableOverADelayedPath) {
+  const protocol::Scene s = scene(protocol::Coupling::Loose, "rkf45");
+  net::FaultConfig path;
+  path.delay = std::chrono::milliseconds(50);
+  path.jitter = std::chrono::milliseconds(20);
+  Cluster c(s, path);
+  c.run(0.4, 0.005, /*paced=*/true);
+  const physics::State ref = reference(s, 0.4, 0.4, false);
+  double error = 0, biggest = 0;
+  for (const PeerId id : {PeerId(1), PeerId(2)}) {
+    for (const auto node : c.peers[id]->region().owned.ids()) {
+      const double x = c.peers[id]->replica().x[node];
+      ASSERT_TRUE(std::isfinite(x));
+      biggest = std::max(biggest, std::abs(x));
+      error = std::max(error, std::abs(x - ref.x[node]));
+    }
+    EXPECT_GT(c.peers[id]->faults()->counters().delayed, 0u);
+  }
+  const double scale = largest(ref.x);
+  EXPECT_LT(biggest, 2 * scale) << "a delayed path must not pump energy into the surface";
+  std::printf("loose over 50 ms delay and 20 ms jitter each way: relative error of x against one peer %.3g\n", error / scale);
 }
 
 // Sleeping: one actor owning everything and a viewer, a poke on one side of the sphere. Far

@@ -9,7 +9,9 @@
 //   errors never accumulate: every value a receiver holds is within quantum/2 of what was sent.
 // - Lockstep ghosts and hand-offs are raw float64: exact.
 // - Acknowledgements: after each receive, one ack datagram per sender naming the newest step of
-//   each tile and field that arrived.
+//   each tile and field that arrived. A Reliable datagram not acknowledged in time is sealed
+//   again under a new counter and sent again (the same bytes would meet the receiver's replay
+//   window); a replay is never acknowledged.
 // - Everything from the socket is hostile: decodePacket authenticates it with the session key,
 //   a ReplayWindow per sender refuses repeats, strangers (senders not in the peer list) and
 //   stale states (older than what is held) are dropped; every drop is counted by reason and
@@ -131,6 +133,11 @@ class TileExchange {
 
   /// The newest step held for a tile's field and who sent it; nullopt before any arrived.
   std::optional<TileArrival> latest(const protocol::TileId& tile, protocol::Field field) const;
+  /// How fast a tile's field was changing: the difference of its two newest states from the
+  /// same sender over their time apart (per second, in the order of nodesOf(tile)). What a peer
+  /// that takes over a tile from its replica has of v, which replication does not carry.
+  /// nullopt with fewer than two such states held.
+  std::optional<std::vector<double>> rateOfChange(const protocol::TileId& tile, protocol::Field field) const;
   /// The last hand-off applied for a tile's field; nullopt before any.
   std::optional<TileArrival> latestHandoff(const protocol::TileId& tile, protocol::Field field) const;
 
@@ -150,6 +157,7 @@ class TileExchange {
   struct Held {  // what this peer holds of one tile's field
     TileArrival arrival;
     std::deque<std::pair<std::uint64_t, std::vector<double>>> history;  // reconstructions by step: delta bases
+    std::optional<std::pair<std::uint64_t, double>> before;  // the state before arrival's (same sender): step, time
   };
   static std::uint64_t key(const protocol::TileId& tile, protocol::Field field) { return std::uint64_t(tile.code()) * 2 + std::uint64_t(field); }
 

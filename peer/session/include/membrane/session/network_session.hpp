@@ -65,6 +65,12 @@ struct NetworkStats {
   std::uint64_t handoffsOut = 0;        // tiles handed to their new owner with their exact state
   std::uint64_t handoffsIn = 0;         // tiles taken over with the old owner's exact state
   std::uint64_t handoffTimeouts = 0;    // tiles taken over from the replica: no hand-off came in time
+  // Tiles resumed from this peer's replica (their owner left or died, or its hand-off timed
+  // out), and the simulated time that cost: the largest age of a replica state resumed (this
+  // peer's time less the time of the tile's last state received; the whole time for a tile
+  // never received).
+  std::uint64_t takeovers = 0;
+  double takeoverAgeSeconds = 0;
   double meanAwakeFraction() const { return sleepChecks ? awakeFractionSum / double(sleepChecks) : 1.0; }
 };
 
@@ -141,6 +147,7 @@ class NetworkSession {
   void replicationLists();
   void judgeSleep();
   void updateDomain();
+  void takeOver(const protocol::TileId& tile);
   void handOver(const protocol::PartitionPlan& before);
   void settleHandoffs();
   bool sleeping() const { return scene_.network.sleepThreshold > 0 && scene_.network.coupling == protocol::Coupling::Loose; }
