@@ -414,10 +414,11 @@ paths:
       operationId: poke
       summary: Poke the surface (the owner's or any peer's token).
       description: |
-        The poke goes to the actor that owns the tile of the poke's nearest node on the physics
-        grid: sent to that actor's control WebSocket and logged as a `poke` event. The poke
-        is checked as a scene's poke is (face on its level, barycentric weights summing to 1).
-        409 when the session has no actor.
+        The poke is sent to every actor's control WebSocket (a poke's radius can reach tiles
+        of several actors; each applies its force on the nodes it integrates, from the same
+        onset) and logged as a `poke` event; routed_to names the actor that owns the tile of the
+        poke's nearest node on the physics grid. The poke is checked as a scene's poke is (face
+        on its level, barycentric weights summing to 1). 409 when the session has no actor.
       security:
         - bearer: []
       requestBody:
@@ -798,9 +799,9 @@ components:
     PokeRouted:
       type: object
       additionalProperties: false
-      required: [routed_to, node, tile, delivered]
+      required: [routed_to, node, tile, delivered, delivered_to]
       properties:
-        routed_to: {description: The actor that applies it., $ref: '#/components/schemas/PeerId'}
+        routed_to: {description: 'The actor owning the poked point (every actor gets the poke).', $ref: '#/components/schemas/PeerId'}
         node: {description: The distinct node of the physics grid nearest the poke., type: integer, minimum: 0}
         tile:
           description: |
@@ -809,7 +810,11 @@ components:
             + col): owners[tile - 2 (4^d - 1) / 3] is routed_to.
           type: integer
           minimum: 0
-        delivered: {description: Whether the actor's control WebSocket was open to take it., type: boolean}
+        delivered: {description: Whether routed_to's control WebSocket was open to take it., type: boolean}
+        delivered_to:
+          description: The actors whose control WebSocket was open to take it, increasing.
+          type: array
+          items: {$ref: '#/components/schemas/PeerId'}
 
     # ---- events
     EventList:
@@ -915,13 +920,16 @@ components:
     PokeEvent:
       type: object
       additionalProperties: false
-      required: [seq, time, type, poke, routed_to]
+      required: [seq, time, type, poke, routed_to, delivered_to]
       properties:
         seq: {$ref: '#/components/schemas/Seq'}
         time: {$ref: '#/components/schemas/Time'}
         type: {const: poke}
         poke: {$ref: '#/components/schemas/Poke'}
         routed_to: {$ref: '#/components/schemas/PeerId'}
+        delivered_to:
+          type: array
+          items: {$ref: '#/components/schemas/PeerId'}
     StatsEvent:
       type: object
       additionalProperties: false

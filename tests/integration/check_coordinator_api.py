@@ -1263,8 +1263,9 @@ class ApiTest:
             check(p["owners"][index] == r["routed_to"], f"poke routed to {r['routed_to']}, tile {r['tile']} is "
                   f"owned by {p['owners'][index]}")
             check(r["delivered"] is False, "delivered without a control socket")
+            check(r["delivered_to"] == [], f"delivered to {r['delivered_to']} without control sockets")
             ev = self.events(sid)[-1]
-            check(ev["type"] == "poke" and ev["routed_to"] == r["routed_to"], f"last event {ev}")
+            check(ev["type"] == "poke" and ev["routed_to"] == r["routed_to"] and ev["delivered_to"] == [], f"last event {ev}")
             for k, value in body.items():
                 check(ev["poke"][k] == value, f"poke event's {k} {ev['poke'][k]} != {value}")
             routed.add(r["routed_to"])

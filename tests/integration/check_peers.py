@@ -2,7 +2,8 @@
 """Peers over UDP as users run them (issue 11, section 7): a coordinator, a host (actor), a
 second actor and a viewer, real processes on 127.0.0.1, scenes/shared-sphere.json.
 
-1. Together: pokes from both actors (--poke) and one from REST; the partition covers every tile
+1. Together: pokes from both actors (--poke) and one from REST, each reaching every actor then
+   running (through the coordinator, a peer's own echo skipped); the partition covers every tile
    with both actors while both run; each peer's summary shows steps, packets both ways, nothing
    dropped, real time kept; the tiles moved on re-planning (the host's owned tiles go 128 -> 64
    when the second actor joins and back when it leaves); the viewer integrates nothing and its
@@ -153,14 +154,19 @@ def scenario_together(coord_bin, peer, source, scratch):
     # A poke from REST, routed to the owner of its tile.
     routed = coord.post("/api/v1/sessions/%s/pokes" % session,
                         {"level": 6, "face": 8000, "barycentric": [0.3, 0.3, 0.4], "force_n": 0.5, "duration_s": 0.2}, token)
-    if not routed.get("delivered"):
-        fail("the REST poke was not delivered: %r" % routed)
+    if not routed.get("delivered") or routed.get("delivered_to") != sorted(plan["actors"]):
+        fail("the REST poke was not delivered to both actors: %r" % routed)
     host_s = summary_of(host, "host", logs["host"])
     actor_s = summary_of(actor, "actor", logs["actor"])
     viewer_s = summary_of(viewer, "viewer", logs["viewer"])
     check_summary(host_s, "host", "actor")
     check_summary(actor_s, "actor", "actor")
     check_summary(viewer_s, "viewer", "viewer")
+    # Pokes reach every actor: the host gets the second actor's --poke and the REST one (its own
+    # comes back once and is skipped), the second actor the REST one (the host's was shared
+    # before it joined).
+    if host_s["pokes"] != {"own": 1, "from_others": 2} or actor_s["pokes"] != {"own": 1, "from_others": 1}:
+        fail("pokes: host %r, actor %r (expected own 1 each, from others 2 and 1)" % (host_s["pokes"], actor_s["pokes"]))
     tiles = [entry["tiles"] for entry in host_s["owned_tiles"]]
     if tiles[0] != 128 or 64 not in tiles:
         fail("the host's tiles over time %r: expected 128, then 64 once the second actor joined" % tiles)

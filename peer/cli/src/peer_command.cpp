@@ -120,7 +120,20 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
   if (o.faults) options.faults = net::parseFaultConfig(*o.faults, "--faults");
   options.log = [&](const std::string& line) { err << "peer " << membership.self << ": " << line << "\n"; };
   session::NetworkSession peer(joined.scene, joined.rest, *key, membership, socket, options);
-  for (const auto& poke : pokesOf(o, joined.scene)) peer.addPoke(poke);
+  // This peer's pokes act here at once, and go to every other actor through the coordinator
+  // (a poke's radius reaches their tiles too); the copy that comes back to this peer is skipped.
+  std::vector<protocol::Poke> applied = pokesOf(o, joined.scene);
+  const std::size_t ownPokes = applied.size();
+  for (const auto& poke : applied) peer.addPoke(poke);
+  if (o.role == protocol::PeerRole::Actor) {
+    for (const auto& poke : applied) {
+      try {
+        client.postPoke(joined.sessionId, joined.kit.peerToken, poke);
+      } catch (const std::exception& e) {
+        err << "peer " << membership.self << ": a --poke was not shared with the other actors: " << e.what() << "\n";
+      }
+    }
+  }
 
   control::ControlChannel control(o.coordinator, joined.sessionId, membership.self, joined.kit.peerToken);
   std::signal(SIGINT, requestStop);
@@ -180,7 +193,8 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
           }
           break;
         case control::ControlEvent::Kind::Poke:
-          if (event.poke) {
+          if (event.poke && std::find(applied.begin(), applied.end(), *event.poke) == applied.end()) {
+            applied.push_back(*event.poke);
             protocol::Poke poke = *event.poke;
             poke.onsetSeconds = std::max(poke.onsetSeconds, peer.time());
             peer.addPoke(poke);
@@ -279,6 +293,8 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
                                 {"timed_out", peer.stats().handoffTimeouts}}},  // timed out: resumed from the replica
                   // tiles resumed from the replica (their owner died or left) and the simulated time it cost
                   {"takeovers", {{"tiles", peer.stats().takeovers}, {"replica_age_s", peer.stats().takeoverAgeSeconds}}},
+                  // its own --pokes, and those that came from REST or the other actors
+                  {"pokes", {{"own", ownPokes}, {"from_others", applied.size() - ownPokes}}},
                   {"tiles_awake", peer.stats().meanAwakeFraction()},
                   {"largest_replica_error_m", c.largestSentError}};
   if (peer.faults()) summary["faults_dropped"] = peer.faults()->counters().dropped;

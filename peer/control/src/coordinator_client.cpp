@@ -441,6 +441,11 @@ PokeRouted CoordinatorClient::postPoke(const std::string& sessionId, const std::
     routed.tile = static_cast<std::uint32_t>(
         jf::readInteger(object.required("tile"), object.pathOf("tile"), 0, std::numeric_limits<std::uint32_t>::max()));
     routed.delivered = jf::readBoolean(object.required("delivered"), object.pathOf("delivered"));
+    const json& to = object.required("delivered_to");
+    if (!to.is_array()) jf::fieldError(object.pathOf("delivered_to"), "must be an array of peer ids");
+    for (std::size_t i = 0; i < to.size(); ++i) {
+      routed.deliveredTo.push_back(readPeerId(to[i], object.pathOf("delivered_to") + "[" + std::to_string(i) + "]"));
+    }
     return routed;
   });
 }

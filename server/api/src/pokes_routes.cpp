@@ -1,5 +1,5 @@
-// /api/v1/sessions/{id}/pokes: a poke goes to the actor whose tile owns the poked point's
-// nearest node, over its control connection, and into the session's events.
+// /api/v1/sessions/{id}/pokes: a poke goes to every actor over its control connection, and into
+// the session's events; routed_to names the actor whose tile owns the poked point's nearest node.
 #include "routes.hpp"
 
 #include "api_error.hpp"
@@ -29,12 +29,21 @@ Reply poke(State& state, const Call& call) {
   const protocol::DistinctId node = planner::nearestNode(grid, poke.level, poke.face, poke.barycentric);
   const protocol::TileId tile = protocol::TileTree(grid).ownerAt(s.plan.tileDepth, node);
   const PeerId owner = s.plan.owners.at(state.plannerFor(s.plan.level).graph().indexOf(tile));
-  PeerState& target = s.peers.at(owner);
-  const bool delivered = target.control != nullptr;
+  const bool delivered = s.peers.at(owner).control != nullptr;
   const json pokeJson = protocol::toJson(poke);
-  send(target.control, std::make_shared<const std::string>(json{{"type", "poke"}, {"poke", pokeJson}}.dump()));
-  state.publish(s, "poke", {{"poke", pokeJson}, {"routed_to", owner}});
-  return jsonResponse(call.request, 202, {{"routed_to", owner}, {"node", node}, {"tile", tile.code()}, {"delivered", delivered}});
+  // Every actor: the poke's radius may reach tiles of several, and each applies the force on
+  // the nodes it integrates.
+  const auto message = std::make_shared<const std::string>(json{{"type", "poke"}, {"poke", pokeJson}}.dump());
+  json deliveredTo = json::array();
+  for (const PeerId actor : s.plan.actors) {
+    const auto peer = s.peers.find(actor);
+    if (peer == s.peers.end() || !peer->second.control) continue;
+    send(peer->second.control, message);
+    deliveredTo.push_back(actor);
+  }
+  state.publish(s, "poke", {{"poke", pokeJson}, {"routed_to", owner}, {"delivered_to", deliveredTo}});
+  return jsonResponse(call.request, 202,
+                      {{"routed_to", owner}, {"node", node}, {"tile", tile.code()}, {"delivered", delivered}, {"delivered_to", deliveredTo}});
 }
 
 }  // namespace membrane::api::detail

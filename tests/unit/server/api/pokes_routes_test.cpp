@@ -9,7 +9,9 @@
 namespace membrane::api::test {
 namespace {
 
-TEST(Coordinator, PokesGoToTheActorThatOwnsThePokedNode) {
+// Every actor gets every poke (its radius may reach several actors' tiles); routed_to names the
+// owner of the poked node's tile.
+TEST(Coordinator, PokesGoToEveryActorAndNameTheOwnerOfThePokedNode) {
   ScratchDir dir;
   Coordinator c({dir.path(), std::nullopt});
   const Created s = createSession(c);
@@ -24,17 +26,26 @@ TEST(Coordinator, PokesGoToTheActorThatOwnsThePokedNode) {
   ASSERT_TRUE(c.attach({WebSocketRoute::Kind::Control, s.id, a.id}, sinkA));
   ASSERT_TRUE(c.attach({WebSocketRoute::Kind::Control, s.id, b.id}, sinkB));
 
-  // At each actor's point of interest, the poke goes to that actor (its tile is its own).
-  for (const auto& [face, expected, sink] : {std::tuple{10, a.id, sinkA}, std::tuple{9000, b.id, sinkB}}) {
+  // At each actor's point of interest, the poke names that actor (its tile is its own), and
+  // both actors receive it.
+  std::size_t sent = 0;
+  for (const auto& [face, expected] : {std::pair{10, a.id}, std::pair{9000, b.id}}) {
     json p = poke;
     p["face"] = face;
     const Response r = handle(c, makeRequest(verb::post, pokes, p.dump(), b.token));
     ASSERT_EQ(r.result_int(), 202) << r.body();
+    ++sent;
     EXPECT_EQ(bodyOf(r)["routed_to"], expected);
     EXPECT_TRUE(bodyOf(r)["delivered"]);
-    const auto received = sink->ofType("poke");
-    ASSERT_FALSE(received.empty());
-    EXPECT_EQ(received.back()["poke"]["face"], face);
+    EXPECT_EQ(bodyOf(r)["delivered_to"], json::array({std::min(a.id, b.id), std::max(a.id, b.id)}));
+    for (const auto& sink : {sinkA, sinkB}) {
+      std::vector<json> received;  // the poke messages, not the session's poke events (those have a seq)
+      for (const json& m : sink->ofType("poke")) {
+        if (!m.contains("seq")) received.push_back(m);
+      }
+      ASSERT_EQ(received.size(), sent);
+      EXPECT_EQ(received.back()["poke"]["face"], face);
+    }
   }
   json bad = poke;
   bad["barycentric"] = {0.5, 0.5, 0.5};

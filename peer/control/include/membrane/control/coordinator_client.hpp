@@ -120,7 +120,8 @@ struct PokeRouted {
   PeerId routedTo = 0;
   protocol::DistinctId node = 0;  // the physics grid's node nearest the poke
   std::uint32_t tile = 0;         // protocol::TileId::code of the tile owning it
-  bool delivered = false;
+  bool delivered = false;               // to routedTo's control WebSocket
+  std::vector<PeerId> deliveredTo;      // every actor whose control WebSocket took it
 };
 
 struct ClientOptions {
