@@ -218,37 +218,48 @@ def scenario_faults(coord_bin, peer, source, scratch):
           (host_s["faults_dropped"], actor_s["faults_dropped"]))
 
 
-def scenario_kill(coord_bin, peer, source, scratch):
-    coord = Coordinator(coord_bin, os.path.join(scratch, "kill"))
+def two_actors(coord_bin, peer, source, scratch, name, host_args):
+    """A coordinator, a host and a second actor, both holding tiles; returns them and the second's id."""
+    coord = Coordinator(coord_bin, os.path.join(scratch, name))
     scene = os.path.join(source, "scenes", "shared-sphere.json")
-    host = start_peer(peer, ["host", scene, "--coordinator", coord.url, "--seconds", "5"], os.path.join(scratch, "kh.log"))
+    host_log = os.path.join(scratch, name + "-host.log")
+    host = start_peer(peer, ["host", scene, "--coordinator", coord.url] + host_args, host_log)
     hosted = joined_line(host, "host")
-    session = hosted["session"]
-    actor = start_peer(peer, ["join", "--coordinator", coord.url, "--session", session, "--token", hosted["owner_token"],
-                              "--poke", "10300,-0.8,0.2,0.5"], os.path.join(scratch, "ka.log"))
-    victim = joined_line(actor, "actor")["peer"]
+    actor = start_peer(peer, ["join", "--coordinator", coord.url, "--session", hosted["session"], "--token", hosted["owner_token"],
+                              "--poke", "10300,-0.8,0.2,0.5"], os.path.join(scratch, name + "-actor.log"))
+    second = joined_line(actor, "actor")["peer"]
     deadline = time.time() + 5
-    while len(coord.get("/api/v1/sessions/%s/partition" % session)["actors"]) != 2:
+    while len(coord.get("/api/v1/sessions/%s/partition" % hosted["session"])["actors"]) != 2:
         if time.time() > deadline:
             fail("the second actor never got tiles")
         time.sleep(0.05)
     time.sleep(0.5)
+    return coord, host, host_log, hosted, actor, second
+
+
+def wait_dropped(coord, hosted, gone, since, give_up, what):
+    """Seconds from `since` until the partition no longer names `gone`; the survivor must own every tile."""
+    while True:
+        plan = coord.get("/api/v1/sessions/%s/partition" % hosted["session"])
+        if gone not in plan["actors"]:
+            break
+        if time.time() - since > give_up:
+            fail("the coordinator still plans for the %s peer after %g s" % (what, give_up))
+        time.sleep(0.02)
+    if set(plan["owners"]) != {hosted["peer"]}:
+        fail("the survivor does not own every tile: %r" % sorted(set(plan["owners"])))
+    return time.time() - since
+
+
+def scenario_kill(coord_bin, peer, source, scratch):
+    coord, host, host_log, hosted, actor, victim = two_actors(coord_bin, peer, source, scratch, "kill", ["--seconds", "5"])
     killed = time.time()
     actor.send_signal(signal.SIGKILL)
     actor.wait()
-    while True:
-        plan = coord.get("/api/v1/sessions/%s/partition" % session)
-        if victim not in plan["actors"]:
-            break
-        if time.time() - killed > 3:
-            fail("the coordinator still plans for the killed peer after 3 s")
-        time.sleep(0.02)
-    noticed = time.time() - killed
+    noticed = wait_dropped(coord, hosted, victim, killed, 3, "killed")
     if noticed > 1.0:
         fail("a SIGKILLed peer was noticed after %.2f s (at most 1 s)" % noticed)
-    if set(plan["owners"]) != {hosted["peer"]}:
-        fail("the survivor does not own every tile: %r" % sorted(set(plan["owners"])))
-    host_s = summary_of(host, "survivor", os.path.join(scratch, "kh.log"))
+    host_s = summary_of(host, "survivor", host_log)
     tiles = [entry["tiles"] for entry in host_s["owned_tiles"]]
     if tiles[-1] != 128:
         fail("the survivor's tiles %r: it should end with all 128" % tiles)
@@ -271,41 +282,19 @@ def check_takeovers(s, what, longest):
 
 
 def scenario_hang(coord_bin, peer, source, scratch):
-    coord = Coordinator(coord_bin, os.path.join(scratch, "hang"))
-    scene = os.path.join(source, "scenes", "shared-sphere.json")
-    host = start_peer(peer, ["host", scene, "--coordinator", coord.url, "--seconds", "6", "--heartbeat", "1"],
-                      os.path.join(scratch, "hh.log"))
-    hosted = joined_line(host, "host")
-    session = hosted["session"]
-    actor = start_peer(peer, ["join", "--coordinator", coord.url, "--session", session, "--token", hosted["owner_token"],
-                              "--poke", "10300,-0.8,0.2,0.5"], os.path.join(scratch, "ha.log"))
-    hung = joined_line(actor, "actor")["peer"]
-    deadline = time.time() + 5
-    while len(coord.get("/api/v1/sessions/%s/partition" % session)["actors"]) != 2:
-        if time.time() > deadline:
-            fail("the second actor never got tiles")
-        time.sleep(0.05)
-    time.sleep(0.5)
+    coord, host, host_log, hosted, actor, hung = two_actors(coord_bin, peer, source, scratch, "hang",
+                                                             ["--seconds", "6", "--heartbeat", "1"])
     stopped = time.time()
     actor.send_signal(signal.SIGSTOP)
     try:
-        while True:
-            plan = coord.get("/api/v1/sessions/%s/partition" % session)
-            if hung not in plan["actors"]:
-                break
-            if time.time() - stopped > 4:
-                fail("the coordinator still plans for the hung peer after 4 s (heartbeat timeout 1 s)")
-            time.sleep(0.02)
-        noticed = time.time() - stopped
+        noticed = wait_dropped(coord, hosted, hung, stopped, 4, "hung")
         # The timeout, plus the coordinator's expiry tick and one heartbeat period of slack.
         if noticed > 1.6:
             fail("a hung peer was dropped after %.2f s (heartbeat timeout 1 s)" % noticed)
-        if set(plan["owners"]) != {hosted["peer"]}:
-            fail("the survivor does not own every tile: %r" % sorted(set(plan["owners"])))
     finally:
         actor.send_signal(signal.SIGKILL)
         actor.wait()
-    host_s = summary_of(host, "survivor of a hang", os.path.join(scratch, "hh.log"))
+    host_s = summary_of(host, "survivor of a hang", host_log)
     taken = check_takeovers(host_s, "survivor of a hang", 1.0 + 0.6)
     coord.stop()
     print("hang: SIGSTOP noticed in %.3f s (heartbeat timeout 1 s), %d tiles resumed from a replica %.3f s old" %
