@@ -289,6 +289,11 @@ def check_speedup(lines):
         fail("met disagrees with speedup and target: %r" % d)
     if not d["lockstep_wait_seconds"] <= d["seconds"]:
         fail("the wait cannot exceed the run: %r" % d)
+    check_numbers(d, ["send_seconds", "receive_seconds", "step_seconds"], positive=True)
+    if not d["lockstep_wait_seconds"] <= d["receive_seconds"] * (1 + 1e-9):
+        fail("waiting is part of receiving: %r" % d)
+    if not max(d["send_seconds"], d["receive_seconds"], d["step_seconds"]) <= d["seconds"] * (1 + 1e-9):
+        fail("no part of an actor's time can exceed the run: %r" % d)
     if not d["max_error"] <= 1e-12:
         fail("lockstep must equal the one-peer run: %r" % d)
 

@@ -373,9 +373,13 @@ void speedupLine(std::ostream& out, std::ostream& log) {
   Cluster cluster(scene, rest, plan, std::nullopt);
   const double seconds = cluster.run(ref.state.t, ref.state.t, false);
   const double error = cluster.ownedError(ref.state);
-  double waitSeconds = 0;
+  double waitSeconds = 0, sendSeconds = 0, receiveSeconds = 0, stepSeconds = 0;
   std::uint64_t waits = 0, steps = 0, datagrams = 0, retransmissions = 0, sendErrors = 0;
   for (const PeerId id : cluster.actors) {
+    const session::NetworkStats& st = cluster.peers.at(id)->stats();
+    sendSeconds = std::max(sendSeconds, st.lockstepSendSeconds);
+    receiveSeconds = std::max(receiveSeconds, st.lockstepReceiveSeconds);
+    stepSeconds = std::max(stepSeconds, st.lockstepStepSeconds);
     datagrams += cluster.peers.at(id)->exchange().counters().datagramsSent;
     retransmissions += cluster.peers.at(id)->exchange().counters().retransmissions;
     sendErrors += cluster.sockets.at(id)->counters().sendErrors;
@@ -415,6 +419,9 @@ void speedupLine(std::ostream& out, std::ostream& log) {
                         {"met", speedup >= target},
                         {"lockstep_waits", waits},
                         {"lockstep_wait_seconds", waitSeconds},
+                        {"send_seconds", sendSeconds},
+                        {"receive_seconds", receiveSeconds},
+                        {"step_seconds", stepSeconds},
                         {"datagrams_sent", datagrams},
                         {"retransmissions", retransmissions},
                         {"send_errors", sendErrors},
@@ -423,7 +430,8 @@ void speedupLine(std::ostream& out, std::ostream& log) {
       << std::endl;
   log << "bench network: speedup at level " << level << ", " << ref.steps << " rk4 steps: " << ref.seconds << " s on one peer, "
       << seconds << " s on two (" << speedup << "x; target " << target << " from STREAM's ratio " << ratio << "); waited "
-      << waitSeconds << " s for ghosts\n";
+      << waitSeconds << " s for ghosts; per actor at most " << sendSeconds << " s sending, " << receiveSeconds
+      << " s receiving, " << stepSeconds << " s stepping\n";
 }
 
 }  // namespace

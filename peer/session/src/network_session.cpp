@@ -415,6 +415,8 @@ void NetworkSession::flush() {
 
 void NetworkSession::lockstepStep() {
   const physics::State& s = simulator_->state();
+  const auto seconds = [](auto from, auto to) { return std::chrono::duration<double>(to - from).count(); };
+  const auto sending = std::chrono::steady_clock::now();
   for (const auto& [peer, tiles] : sendGhosts_) exchange_->send(tiles, s.x, s.v, step_, s.t, TileExchange::Mode::Reliable, peer);
   const auto ready = [&] {
     for (const auto& tile : ghostTiles_) {
@@ -426,6 +428,7 @@ void NetworkSession::lockstepStep() {
     return true;
   };
   const auto start = std::chrono::steady_clock::now();
+  stats_.lockstepSendSeconds += seconds(sending, start);
   receive();
   bool waited = false;
   while (!ready()) {
@@ -455,11 +458,14 @@ void NetworkSession::lockstepStep() {
     socket_.wait(std::chrono::milliseconds(1));
     receive();
   }
+  const auto received = std::chrono::steady_clock::now();
+  stats_.lockstepReceiveSeconds += seconds(start, received);
   if (waited) {
     ++stats_.lockstepWaits;
-    stats_.lockstepWaitSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    stats_.lockstepWaitSeconds += seconds(start, received);
   }
   const physics::RunReport report = simulator_->advanceTo(lockstepTarget(*simulator_, dt_));
+  stats_.lockstepStepSeconds += seconds(received, std::chrono::steady_clock::now());
   if (report.outcome != physics::RunOutcome::Completed) throw std::runtime_error("lockstep: " + report.message);
   ++step_;
   stats_.steps = simulator_->stats().acceptedSteps;

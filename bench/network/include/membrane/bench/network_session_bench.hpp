@@ -32,7 +32,9 @@
 //     whole surface, the same steps), speedup (one_peer_seconds / seconds), stream_one_thread_gbs
 //     and stream_two_threads_gbs (bench/stream's triad, two copies at once summed),
 //     stream_ratio, target (0.9 min(stream_ratio, 2)), met, lockstep_wait_seconds (the
-//     actors' NetworkStats::lockstepWaitSeconds, the larger), lockstep_waits, datagrams_sent and
+//     actors' NetworkStats::lockstepWaitSeconds, the larger), lockstep_waits, send_seconds,
+//     receive_seconds and step_seconds (where an actor's time went: sending its ghost tiles,
+//     receiving the other's, its own steps; the larger of the two actors' each), datagrams_sent and
 //     retransmissions (both actors' exchanges), send_errors (their sockets'), max_error.
 
 #include <chrono>

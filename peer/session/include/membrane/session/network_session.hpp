@@ -57,6 +57,9 @@ struct NetworkStats {
   std::uint64_t steps = 0;              // accepted steps of this peer's simulator
   std::uint64_t lockstepWaits = 0;      // lockstep steps that had to wait for a ghost
   double lockstepWaitSeconds = 0;       // wall time spent waiting for ghosts
+  // Where a lockstep step's wall time goes: sending this peer's ghost tiles, receiving the
+  // others' (from the first receive until all are in, waits included), and the step itself.
+  double lockstepSendSeconds = 0, lockstepReceiveSeconds = 0, lockstepStepSeconds = 0;
   std::uint64_t replications = 0;       // times the owned tiles were sent
   std::uint64_t replans = 0;
   std::uint64_t sleepChecks = 0;        // replication ticks that judged sleep
