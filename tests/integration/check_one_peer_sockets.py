@@ -28,7 +28,8 @@ def trace(command, log):
     """Runs command under strace -f (socket calls only); returns (exit code, stdout, socket lines)."""
     run = subprocess.run(["strace", "-f", "-qq", "-e", "trace=socket", "-o", log] + command,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=120)
-    if "ptrace" in run.stderr and ("Operation not permitted" in run.stderr or "PTRACE" in run.stderr):
+    refused = run.stderr.lower()
+    if "ptrace" in refused and ("not permitted" in refused or "permission denied" in refused):
         print("SKIP: this machine refuses ptrace, so strace cannot trace: %s" % run.stderr.strip()[:300])
         sys.exit(SKIP)
     calls = open(log).read().splitlines() if os.path.exists(log) else []
