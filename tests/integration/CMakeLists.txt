@@ -85,6 +85,9 @@ membrane_test(coordinator_client_test
   SOURCES coordinator_client_test.cpp
   LIBS membrane::control membrane::http membrane::geometry
   LABELS integration)
+# The same false maybe-uninitialized as coordinator_e2e_test's, in Beast's request parser: this
+# test runs the coordinator in-process (seen under ASan, RelWithDebInfo).
+target_compile_options(coordinator_client_test PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 
 # membrane-bench network: every field of the bandwidth lines, raw bit-exact, quantised within half
 # a quantum, error falling with bits, no loss on loopback, the target line consistent with them.
