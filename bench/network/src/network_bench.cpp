@@ -6,7 +6,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
-#include <limits>
 #include <optional>
 #include <ostream>
 #include <span>
@@ -24,6 +23,7 @@
 #include "membrane/protocol/tetra_grid.hpp"
 #include "membrane/protocol/tiles.hpp"
 #include "membrane/session/local_session.hpp"
+#include "membrane/session/network_session.hpp"
 
 namespace membrane::bench {
 namespace {
@@ -89,21 +89,6 @@ void checkOptions(const NetworkBenchOptions& options) {
   }
 }
 
-double boundingDiagonal(const geometry::GridField& surface) {
-  geometry::Vec3 lo{}, hi{};
-  lo.fill(std::numeric_limits<double>::infinity());
-  hi.fill(-std::numeric_limits<double>::infinity());
-  const std::size_t n = surface.grid().distinctNodeCount();
-  for (std::size_t i = 0; i < n; ++i) {
-    const geometry::Vec3 p = geometry::load(surface, protocol::DistinctId(i));
-    for (int k = 0; k < 3; ++k) {
-      lo[std::size_t(k)] = std::min(lo[std::size_t(k)], p[std::size_t(k)]);
-      hi[std::size_t(k)] = std::max(hi[std::size_t(k)], p[std::size_t(k)]);
-    }
-  }
-  return std::hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
-}
-
 // The scene on one peer, x and v recorded every 1/hz s.
 Frames simulate(const NetworkBenchOptions& options, int count, std::ostream& log) {
   const protocol::Scene scene = protocol::loadScene(options.scene);
@@ -113,7 +98,7 @@ Frames simulate(const NetworkBenchOptions& options, int count, std::ostream& log
   session::LocalSession session(scene, options.scene, sessionOptions);
   physics::Simulator& sim = session.simulator();
   Frames frames;
-  frames.diagonal = boundingDiagonal(sim.deformed());
+  frames.diagonal = session::boundingDiagonal(sim.deformed());
   const auto start = Clock::now();
   for (int k = 1; k <= count; ++k) {
     const physics::RunReport report = sim.advanceTo(double(k) / options.hz);

@@ -374,12 +374,16 @@ std::vector<TileArrival> TileExchange::receive(std::span<double> x, std::span<do
   if (faults_) faults_->pump(std::chrono::steady_clock::now());
   std::vector<TileArrival> arrivals;
   std::map<PeerId, std::vector<protocol::AckEntry>> acks;
-  // What waited aside first, in the order it came: the filter may take it now.
+  // What waited aside first, in the order it came: the filter may take it now. Each was
+  // acknowledged when it was set aside: no second ack.
+  std::map<PeerId, std::vector<protocol::AckEntry>> acknowledged;
   for (std::size_t i = 0, count = aside_.size(); i < count; ++i) {
     Aside a = std::move(aside_.front());
     aside_.pop_front();
     if (!peers_.count(a.header.sender)) continue;  // its sender left the session
-    if (consider(a.header, a.payload, a.handoffPlan, x, v, filter, arrivals, acks, true) == Taken::aside) aside_.push_back(std::move(a));
+    if (consider(a.header, a.payload, a.handoffPlan, x, v, filter, arrivals, acknowledged, true) == Taken::aside) {
+      aside_.push_back(std::move(a));
+    }
   }
   socket_.receive([&](const UdpEndpoint& from, std::span<const std::byte> bytes) { handle(from, bytes, x, v, filter, arrivals, acks); });
   for (auto& [peer, entries] : acks) {

@@ -197,7 +197,7 @@ void NetworkSession::updateDomain() {
   for (std::size_t i = 0; i < region_.tiles.size(); ++i) {
     if (awaiting_.count(region_.tiles[i].code())) continue;
     if (!rest_.empty() && rest_[i].asleep) continue;
-    const auto owned = tree_.ownedNodes(region_.tiles[i]);
+    const auto& owned = exchange_->nodesOf(region_.tiles[i]);
     nodes.insert(nodes.end(), owned.begin(), owned.end());
   }
   simulator_->setDomain(physics::NodeDomain::of(nodes));
@@ -269,7 +269,7 @@ TileExchange::Verdict NetworkSession::verdict(const net::TileArrival& state, pro
   if (index >= ownsTile_.size()) return TileExchange::Verdict::Skip;
   if (state.handoff) {  // the exact state of a tile handed to this peer
     if (ownsTile_[index] && awaiting_.count(state.tile.code())) return TileExchange::Verdict::Apply;
-    // Sent under a plan this peer has not heard of yet: it comes again once the plan is here.
+    // Sent under a plan this peer has not heard of yet: it waits aside in the exchange until the plan is here.
     return *state.handoff > membership_.plan.version ? TileExchange::Verdict::Defer : TileExchange::Verdict::Skip;
   }
   if (ownsTile_[index]) return TileExchange::Verdict::Skip;  // this peer's own tile: it holds the truth

@@ -167,7 +167,7 @@ class NetworkSession {
   std::unique_ptr<net::TileExchange> exchange_;
   std::unique_ptr<physics::Simulator> simulator_;  // null for a viewer
   physics::State viewerReplica_;                   // a viewer's replica (an actor's is its simulator's state)
-  std::vector<double> inboxX_, inboxV_;            // an actor's: what the exchange wrote, taken node by node
+  std::vector<double> inboxX_, inboxV_;            // an actor's staging for replica writes: what the exchange wrote, a takeover's v
   std::vector<protocol::DistinctId> takeX_, takeV_;
   Region region_;
   int rings_ = 1;
