@@ -21,7 +21,7 @@ static_assert(kNonceBytes == 12);
 static_assert(crypto_aead_chacha20poly1305_IETF_ABYTES == kPacketTagBytes);
 static_assert(crypto_aead_chacha20poly1305_IETF_KEYBYTES == SessionKey::kBytes);
 static_assert(maxRawValues(PacketType::tile) == 142 && maxRawValues(PacketType::handoff) == 141);
-static_assert(kMaxAckEntries == 81 && kMaxQuantisedStreamBytes == 1118);
+static_assert(kMaxAckEntries == 81 && kMaxPlainStreamBytes == 1118);
 
 constexpr std::uint8_t kFlagDelta = 1;
 constexpr std::uint8_t kFlagZstd = 2;
@@ -243,6 +243,7 @@ std::optional<std::vector<std::byte>> tileBody(const TilePayload& p, const std::
       flags |= kFlagZstd;
     }
   }
+  if (!(flags & kFlagZstd) && (stream.size() > kMaxPlainStreamBytes || count > kMaxPlainStreamBytes)) return std::nullopt;
   prefix();
   const std::size_t at = body.size();
   body.resize(at + kQuantisedPrefixBytes);
@@ -314,7 +315,7 @@ DropReason parseTile(Reader r, PacketType type, TilePayload& p, std::uint64_t* p
     q.baseStep = baseStep;
   else if (baseStep != 0)
     return DropReason::badBaseStep;
-  if (count > kMaxQuantisedStreamBytes) return DropReason::countOutOfRange;
+  if (count > ((flags & kFlagZstd) ? kMaxQuantisedStreamBytes : kMaxPlainStreamBytes)) return DropReason::countOutOfRange;
 
   std::array<std::byte, kMaxQuantisedStreamBytes> unpacked;
   Reader s = r;

@@ -96,6 +96,21 @@ std::array<TileId, 4> TileTree::children(const TileId& t) const {
            {t.root, d, 2 * t.row + 1, 2 * t.col + 1}}};
 }
 
+std::vector<TileId> TileTree::descendants(const TileId& t, int depth) const {
+  if (!isValid(t)) throw std::invalid_argument(describe(t) + " does not exist at grid level " + std::to_string(grid_.level()));
+  if (depth < t.depth || depth > grid_.level()) {
+    throw std::invalid_argument("descendants at depth " + std::to_string(depth) + " of " + describe(t) + ": not " +
+                                std::to_string(t.depth) + ".." + std::to_string(grid_.level()));
+  }
+  if (depth == t.depth) return {t};
+  std::vector<TileId> out;
+  for (const TileId& child : children(t)) {
+    const auto below = descendants(child, depth);
+    out.insert(out.end(), below.begin(), below.end());
+  }
+  return out;
+}
+
 TileTree::HalfOpen TileTree::ownedBox(const TileId& t) const {
   const NodeRange nr = range(t);
   return {nr.upperLeft.r, nr.lowerRight.r, nr.upperLeft.c, nr.lowerRight.c, nr.lowerRight.r == grid_.n()};

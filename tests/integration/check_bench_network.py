@@ -2,7 +2,7 @@
 """Runs `membrane-bench network --json --scene SCENE` and checks each JSON line: a bandwidth line
 per encoding (raw, raw_xv, quantised at 4 or more depths with delta and zstd, and at 16 bits
 with delta off and with zstd off), every field the issue names with a sane value, raw bit-exact,
-quantised replicas within half a quantum (2^-(bits+1) of the diagonal), error falling as bits
+quantised replicas within half a quantum, coarse tiles used and cheaper than plan tiles alone (2^-(bits+1) of the diagonal), error falling as bits
 rise, no loss on loopback, and the target line after them, consistent with the lines above it.
 Then the peers' lines: coupling (lockstep rk4 and symplectic_euler equal to the one-peer run to
 1e-12 m; loose rkf45 at several rates, paced, its error lower at the fastest rate than at the
@@ -14,7 +14,7 @@ import math
 import subprocess
 import sys
 
-INTS = ["level", "nodes", "tiles", "frames", "key_frames", "deltas", "raws", "sent", "applied", "lost"]
+INTS = ["level", "nodes", "tiles", "frames", "key_frames", "deltas", "raws", "coarse", "sent", "applied", "lost"]
 NUMBERS = ["hz", "seconds", "mbps", "data_mbps", "ack_mbps", "framing_mbps", "max_error", "datagrams_per_frame",
            "bytes_per_frame"]
 TARGET_MBPS = 2.0
@@ -41,7 +41,7 @@ def check_bandwidth(d):
     for key in NUMBERS:
         if not is_number(d.get(key)) or d[key] < 0:
             fail("%s is not a non-negative number in %r" % (key, d))
-    for key in ("delta", "compress", "meets_target"):
+    for key in ("delta", "compress", "merge", "meets_target"):
         if not isinstance(d.get(key), bool):
             fail("%s is not a boolean in %r" % (key, d))
     if not isinstance(d.get("counts"), str) or "28" not in d["counts"] or "ack" not in d["counts"]:
@@ -60,8 +60,11 @@ def check_bandwidth(d):
         fail("framing_mbps above mbps: %r" % d)
     if not math.isclose(d["mbps"], d["bytes_per_frame"] * d["frames"] * 8 / d["seconds"] / 1e6, rel_tol=1e-9):
         fail("mbps and bytes_per_frame disagree: %r" % d)
-    if d["sent"] != d["key_frames"] + d["deltas"] + d["raws"]:
-        fail("sent is not key_frames + deltas + raws: %r" % d)
+    data = d["key_frames"] + d["deltas"] + d["raws"]
+    if d["coarse"] > data:
+        fail("more coarse datagrams than data datagrams: %r" % d)
+    if (d["coarse"] > 0) != (data < d["sent"]):
+        fail("only coarse datagrams carry more than one tile's state: %r" % d)
     if d["lost"] != max(0, d["sent"] - d["applied"]):
         fail("lost is not sent - applied: %r" % d)
     if d["lost"] != 0:
@@ -69,7 +72,7 @@ def check_bandwidth(d):
     fields = 2 if d["encoding"] == "raw_xv" else 1
     if d["sent"] != fields * d["tiles"] * d["frames"]:
         fail("every tile's field must be sent every frame: %r" % d)
-    if d["datagrams_per_frame"] <= fields * d["tiles"]:
+    if not d["datagrams_per_frame"] > data / d["frames"]:
         fail("datagrams_per_frame must count the data and the acks: %r" % d)
     meets = d["lost"] == 0 and d["mbps"] <= TARGET_MBPS and d["max_error"] <= TARGET_ERROR
     if d["meets_target"] is not meets:
@@ -79,8 +82,8 @@ def check_bandwidth(d):
             fail("raw lines have bits null, delta and compress false: %r" % d)
         if d["max_error"] != 0:
             fail("raw must be bit-exact: %r" % d)
-        if d["raws"] != d["sent"]:
-            fail("raw lines send raw states only: %r" % d)
+        if d["raws"] != d["sent"] or d["merge"] or d["coarse"] != 0:
+            fail("raw lines send raw states of plan tiles only: %r" % d)
     elif d["encoding"] == "quantised":
         bits = d["bits"]
         if not is_int(bits) or not 1 <= bits <= 32:
@@ -89,6 +92,8 @@ def check_bandwidth(d):
             fail("quantised error above half a quantum (2^-%d): %r" % (bits + 1, d))
         if d["raws"] != 0:
             fail("quantised lines send no raw states: %r" % d)
+        if not d["merge"] and d["coarse"] != 0:
+            fail("coarse tiles with merging off: %r" % d)
         if d["delta"]:
             if not d["deltas"] > d["key_frames"]:
                 fail("acks should turn key frames into deltas: %r" % d)
@@ -124,7 +129,7 @@ def main():
         fail("one raw and one raw_xv line expected")
     if not raw_xv[0]["mbps"] > 1.9 * raw[0]["mbps"]:
         fail("raw_xv should be about twice raw: %r %r" % (raw[0], raw_xv[0]))
-    sweep = sorted(pick(bandwidth, encoding="quantised", delta=True, compress=True), key=lambda d: d["bits"])
+    sweep = sorted(pick(bandwidth, encoding="quantised", delta=True, compress=True, merge=True), key=lambda d: d["bits"])
     depths = [d["bits"] for d in sweep]
     if len(set(depths)) < 4 or len(set(depths)) != len(depths):
         fail("at least 4 distinct depths with delta and zstd, each once: %r" % depths)
@@ -138,10 +143,15 @@ def main():
         if not d["mbps"] < raw[0]["mbps"]:
             fail("quantised above raw: %r" % d)
     full = pick(sweep, bits=16)
-    no_delta = pick(bandwidth, encoding="quantised", bits=16, delta=False, compress=True)
-    no_zstd = pick(bandwidth, encoding="quantised", bits=16, delta=True, compress=False)
-    if len(full) != 1 or len(no_delta) != 1 or len(no_zstd) != 1:
-        fail("16 bits with delta and zstd, with delta off, with zstd off: one line each")
+    no_delta = pick(bandwidth, encoding="quantised", bits=16, delta=False, compress=True, merge=True)
+    no_zstd = pick(bandwidth, encoding="quantised", bits=16, delta=True, compress=False, merge=True)
+    no_merge = pick(bandwidth, encoding="quantised", bits=16, delta=True, compress=True, merge=False)
+    if len(full) != 1 or len(no_delta) != 1 or len(no_zstd) != 1 or len(no_merge) != 1:
+        fail("16 bits with delta, zstd and coarse tiles, with delta off, with zstd off, with merging off: one line each")
+    if not full[0]["coarse"] > 0:
+        fail("a whole surface from one sender should travel in coarse tiles: %r" % full[0])
+    if not no_merge[0]["mbps"] > full[0]["mbps"]:
+        fail("coarse tiles should save bandwidth: %r %r" % (no_merge[0], full[0]))
     if not no_delta[0]["mbps"] > full[0]["mbps"]:
         fail("delta should save bandwidth: %r %r" % (no_delta[0], full[0]))
     if not no_zstd[0]["mbps"] >= full[0]["mbps"]:
@@ -173,11 +183,15 @@ def main():
         fail("best_within_error %r" % target)
     if target.get("raw_mbps") != raw[0]["mbps"] or target.get("raw_xv_mbps") != raw_xv[0]["mbps"]:
         fail("raw_mbps or raw_xv_mbps disagree with the lines: %r" % target)
-    for key in ("floor_mbps", "paper_uncompressed_mbps", "paper_nodes"):
+    for key in ("floor_mbps", "plan_tile_floor_mbps", "coarsest_tiles", "paper_uncompressed_mbps", "paper_nodes"):
         if not is_number(target.get(key)) or not target[key] > 0:
             fail("%s %r" % (key, target))
     if not target["floor_mbps"] < min(d["mbps"] for d in bandwidth):
         fail("floor_mbps above a measured line: %r" % target)
+    if not target["plan_tile_floor_mbps"] < min(d["mbps"] for d in bandwidth if not d["merge"]):
+        fail("plan_tile_floor_mbps above a line of plan tiles: %r" % target)
+    if not math.isclose(target["plan_tile_floor_mbps"] / target["floor_mbps"], raw[0]["tiles"] / target["coarsest_tiles"]):
+        fail("the floors are not in the ratio of their tile counts: %r" % target)
     check_coupling(pick(lines, case="coupling"))
     check_sleep(pick(lines, case="sleep"), pick(lines, case="bandwidth_target_sleeping"))
     check_speedup(pick(lines, case="speedup"))

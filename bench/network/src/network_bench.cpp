@@ -35,7 +35,7 @@ constexpr int kMinLevel = 4;  // planning depth 1
 constexpr int kMaxLevel = 8;  // 2 M values a frame already; the bench is about level 6
 constexpr double kIpUdpHeaderBytes = 28;
 constexpr double kFramingBytes = kIpUdpHeaderBytes + double(protocol::kPacketHeaderBytes + protocol::kPacketTagBytes);
-constexpr int kDeltaOffBits = 16;  // the depth of the delta-off and zstd-off lines
+constexpr int kDeltaOffBits = 16;  // the depth of the delta-off, zstd-off and merge-off lines
 constexpr char kCounts[] =
     "UDP payload + 28 B IPv4/UDP header per datagram; data (sender to receiver) and acks (receiver to sender) both "
     "counted, per simulated second, for the one receiving peer";
@@ -50,6 +50,7 @@ struct Case {
   std::optional<int> bits;
   bool delta = false;
   bool compress = false;
+  bool merge = true;  // quantised: coarse tiles where they fit (net::ExchangeSettings::merge)
   bool withV() const { return encoding == "raw_xv"; }
 };
 
@@ -58,7 +59,7 @@ struct Result {
   double mbps = 0, dataMbps = 0, ackMbps = 0, framingMbps = 0;
   double maxError = 0;
   double datagramsPerFrame = 0, bytesPerFrame = 0;
-  std::uint64_t keyFrames = 0, deltas = 0, raws = 0, sent = 0, applied = 0, lost = 0;
+  std::uint64_t keyFrames = 0, deltas = 0, raws = 0, coarse = 0, sent = 0, applied = 0, lost = 0;
   bool meetsTarget() const { return lost == 0 && mbps <= kNetworkTargetMbps && maxError <= kNetworkTargetMaxError; }
 };
 
@@ -135,7 +136,6 @@ Result run(const Case& c, const Frames& frames, const NetworkBenchOptions& optio
   const protocol::TetraGrid grid(options.level);
   const protocol::TileTree tree(grid);
   const int depth = protocol::planningTileDepth(options.level);
-  const auto tiles = tree.tilesAtDepth(depth);
   const std::size_t n = grid.distinctNodeCount();
   const auto key = *protocol::SessionKey::fromHex(std::string(64, '5'));
 
@@ -145,6 +145,7 @@ Result run(const Case& c, const Frames& frames, const NetworkBenchOptions& optio
   settings.bits = c.bits.value_or(16);
   settings.delta = c.delta;
   settings.compress = c.compress;
+  settings.merge = c.merge;
   settings.scale = frames.diagonal;
   net::ExchangeSettings senderSettings = settings, receiverSettings = settings;
   senderSettings.self = 1;
@@ -156,8 +157,16 @@ Result run(const Case& c, const Frames& frames, const NetworkBenchOptions& optio
   sender.setPeers({{2, receiverSocket.localEndpoint()}});
   receiver.setPeers({{1, senderSocket.localEndpoint()}});
 
+  // The tiles under each coarsest tile together, and bursts of whole such groups, so that a
+  // burst's send may merge them.
+  std::vector<protocol::TileId> tiles;
+  for (const auto& top : tree.tilesAtDepth(sender.mergeDepth())) {
+    const auto under = tree.descendants(top, depth);
+    tiles.insert(tiles.end(), under.begin(), under.end());
+  }
+  const std::size_t group = tree.descendants(tree.tilesAtDepth(sender.mergeDepth()).front(), depth).size();
   const std::size_t fields = c.withV() ? 2 : 1;
-  const std::size_t burstTiles = std::max<std::size_t>(1, std::size_t(kNetworkBurstDatagrams) / fields);
+  const std::size_t burstTiles = std::max(group, std::size_t(kNetworkBurstDatagrams) / fields / group * group);
   std::vector<double> rx(n, 0.0), rv(c.withV() ? n : 0, 0.0);
   const std::span<const double> noV;
   Result result{c};
@@ -192,7 +201,8 @@ Result run(const Case& c, const Frames& frames, const NetworkBenchOptions& optio
   result.keyFrames = s.keyFrames;
   result.deltas = s.deltas;
   result.raws = s.raws;
-  result.sent = s.keyFrames + s.deltas + s.raws;
+  result.coarse = s.coarse;
+  result.sent = s.tilesSent;
   result.applied = r.tilesApplied;
   result.lost = result.sent > result.applied ? result.sent - result.applied : 0;
   return result;
@@ -202,8 +212,8 @@ nlohmann::json bitsJson(const std::optional<int>& bits) { return bits ? nlohmann
 
 nlohmann::json summary(const std::optional<Result>& r) {
   if (!r) return nullptr;
-  return {{"encoding", r->c.encoding}, {"bits", bitsJson(r->c.bits)}, {"delta", r->c.delta},
-          {"compress", r->c.compress}, {"mbps", r->mbps},          {"max_error", r->maxError}};
+  return {{"encoding", r->c.encoding}, {"bits", bitsJson(r->c.bits)}, {"delta", r->c.delta}, {"compress", r->c.compress},
+          {"merge", r->c.merge},       {"mbps", r->mbps},               {"max_error", r->maxError}};
 }
 
 }  // namespace
@@ -222,10 +232,11 @@ int runNetworkBench(const NetworkBenchOptions& options, std::ostream& out, std::
   const protocol::TetraGrid grid(options.level);
   const std::size_t tiles = protocol::TileTree(grid).tilesAtDepth(protocol::planningTileDepth(options.level)).size();
 
-  std::vector<Case> cases{{"raw", std::nullopt, false, false}, {"raw_xv", std::nullopt, false, false}};
-  for (const int b : options.bits) cases.push_back({"quantised", b, true, true});
-  cases.push_back({"quantised", kDeltaOffBits, false, true});
-  cases.push_back({"quantised", kDeltaOffBits, true, false});
+  std::vector<Case> cases{{"raw", std::nullopt, false, false, false}, {"raw_xv", std::nullopt, false, false, false}};
+  for (const int b : options.bits) cases.push_back({"quantised", b, true, true, true});
+  cases.push_back({"quantised", kDeltaOffBits, false, true, true});
+  cases.push_back({"quantised", kDeltaOffBits, true, false, true});
+  cases.push_back({"quantised", kDeltaOffBits, true, true, false});
 
   std::vector<Result> results;
   for (const Case& c : cases) {
@@ -244,6 +255,7 @@ int runNetworkBench(const NetworkBenchOptions& options, std::ostream& out, std::
                           {"bits", bitsJson(c.bits)},
                           {"delta", c.delta},
                           {"compress", c.compress},
+                          {"merge", c.merge},
                           {"mbps", r.mbps},
                           {"data_mbps", r.dataMbps},
                           {"ack_mbps", r.ackMbps},
@@ -255,6 +267,7 @@ int runNetworkBench(const NetworkBenchOptions& options, std::ostream& out, std::
                           {"key_frames", r.keyFrames},
                           {"deltas", r.deltas},
                           {"raws", r.raws},
+                          {"coarse", r.coarse},
                           {"sent", r.sent},
                           {"applied", r.applied},
                           {"lost", r.lost},
@@ -262,7 +275,9 @@ int runNetworkBench(const NetworkBenchOptions& options, std::ostream& out, std::
                 .dump()
         << std::endl;
     log << "bench network: " << c.encoding << (c.bits ? " " + std::to_string(*c.bits) + " bits" : std::string())
-        << (c.bits ? std::string(c.delta ? ", delta" : ", no delta") + (c.compress ? ", zstd" : ", no zstd") : std::string())
+        << (c.bits ? std::string(c.delta ? ", delta" : ", no delta") + (c.compress ? ", zstd" : ", no zstd") +
+                         (c.merge ? ", coarse tiles" : ", plan tiles only")
+                   : std::string())
         << ": " << r.mbps << " Mbit/s, max error " << r.maxError << (r.lost ? ", LOST " + std::to_string(r.lost) : std::string())
         << " (" << std::chrono::duration<double>(Clock::now() - start).count() << " s)\n";
   }
@@ -277,10 +292,15 @@ int runNetworkBench(const NetworkBenchOptions& options, std::ostream& out, std::
       bestWithinError = r;
     }
   }
-  // Per tile and frame: a quantised datagram carrying no values at all, and its ack entry.
+  // Per tile and frame: a quantised datagram carrying no values at all, and its ack entry; for
+  // the plan's tiles, and for the coarsest tiles replication may send.
   const double floorBytes = kFramingBytes + double(protocol::kTileBodyPrefixBytes + protocol::kQuantisedPrefixBytes) +
                             double(protocol::kAckEntryBytes);
-  const double floorMbps = floorBytes * double(tiles) * options.hz * 8 / 1e6;
+  const protocol::TileTree tree(grid);
+  const int planDepth = protocol::planningTileDepth(options.level);
+  const std::size_t coarsest = tree.tilesAtDepth(net::mergeDepthOf(tree, planDepth)).size();
+  const double planTileFloorMbps = floorBytes * double(tiles) * options.hz * 8 / 1e6;
+  const double floorMbps = floorBytes * double(coarsest) * options.hz * 8 / 1e6;
   out << nlohmann::json{{"bench", "network"},
                         {"case", "bandwidth_target"},
                         {"level", options.level},
@@ -294,6 +314,8 @@ int runNetworkBench(const NetworkBenchOptions& options, std::ostream& out, std::
                         {"raw_mbps", rawMbps},
                         {"raw_xv_mbps", rawXvMbps},
                         {"floor_mbps", floorMbps},
+                        {"coarsest_tiles", coarsest},
+                        {"plan_tile_floor_mbps", planTileFloorMbps},
                         {"paper_uncompressed_mbps", kPaperUncompressedMbps},
                         {"paper_nodes", kPaperNodes}}
               .dump()

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <numeric>
+#include <set>
 #include <stdexcept>
 #include <string>
 #include <variant>
@@ -40,6 +41,12 @@ void remember(History& history, std::uint64_t step, std::vector<double> values) 
 
 }  // namespace
 
+int mergeDepthOf(const protocol::TileTree& tree, int tileDepth) {
+  int depth = tileDepth;
+  while (depth > 0 && tree.maxOwnedNodes(depth - 1) <= kMaxMergedValues) --depth;
+  return depth;
+}
+
 std::uint64_t ExchangeCounters::droppedTotal() const { return std::accumulate(dropped.begin(), dropped.end(), std::uint64_t(0)); }
 
 TileExchange::TileExchange(UdpSocket& socket, const protocol::TileTree& tree, int tileDepth, const protocol::SessionKey& key,
@@ -56,6 +63,19 @@ TileExchange::TileExchange(UdpSocket& socket, const protocol::TileTree& tree, in
     throw std::invalid_argument("TileExchange: bits must be 1..32, got " + std::to_string(settings_.bits));
   }
   for (const auto& tile : tree_.tilesAtDepth(tileDepth)) owned_[tile.code()] = tree_.ownedNodes(tile);
+  mergeDepth_ = mergeDepthOf(tree_, tileDepth);
+  for (int depth = mergeDepth_; depth < tileDepth; ++depth) {
+    for (const auto& tile : tree_.tilesAtDepth(depth)) {
+      Coarse& c = coarse_[tile.code()];
+      c.parts = tree_.descendants(tile, tileDepth);
+      c.offsets.push_back(0);
+      for (const auto& part : c.parts) {
+        const auto& nodes = owned_.at(part.code());
+        c.nodes.insert(c.nodes.end(), nodes.begin(), nodes.end());
+        c.offsets.push_back(c.nodes.size());
+      }
+    }
+  }
 }
 
 void TileExchange::setPeers(const std::map<PeerId, UdpEndpoint>& peers) {
@@ -95,13 +115,17 @@ void TileExchange::transmit(const UdpEndpoint& to, const std::vector<std::byte>&
   }
 }
 
-void TileExchange::sendField(PeerId to, const protocol::TileId& tile, Field field, std::span<const double> values,
+bool TileExchange::sendField(PeerId to, const protocol::TileId& tile, Field field, std::span<const double> values,
                              std::uint64_t step, double time, Mode mode) {
   const auto peer = peers_.find(to);
-  if (peer == peers_.end()) return;
+  if (peer == peers_.end()) return false;
+  const bool coarse = tile.depth != tileDepth_;
+  const auto counter = counter_;
+  const auto sequence = sequence_;
   protocol::Packet packet;
   packet.header = header(step, time);
   std::optional<protocol::TilePayload> payload;
+  std::vector<double> reconstruction;  // what the receiver will hold: the base of the next delta
   Sent& sent = sent_[to][key(tile, field)];
   bool isDelta = false;
   if (mode == Mode::Replicate && settings_.encoding == protocol::TileEncoding::Quantised) {
@@ -118,38 +142,67 @@ void TileExchange::sendField(PeerId to, const protocol::TileId& tile, Field fiel
       payload = protocol::quantise(tile, field, values, q);
     }
     if (payload) {
-      // What the receiver will hold: the sender's base for the next delta.
-      std::vector<double> reconstruction(values.size());
+      reconstruction.resize(values.size());
       const std::span<const double> b = isDelta ? std::span<const double>(*base) : std::span<const double>();
-      if (protocol::reconstruct(*payload, b, reconstruction) != protocol::DropReason::none) {
-        payload.reset();
-      } else {
-        for (std::size_t i = 0; i < values.size(); ++i) {
-          counters_.largestSentError = std::max(counters_.largestSentError, std::abs(reconstruction[i] - values[i]));
-        }
-        remember(sent.history, step, std::move(reconstruction));
-      }
+      if (protocol::reconstruct(*payload, b, reconstruction) != protocol::DropReason::none) payload.reset();
     }
   }
-  if (!payload) {  // raw: lockstep, the scene's choice, or a state quantisation cannot code
+  if (!payload && !coarse) {  // raw: lockstep, the scene's choice, or a state quantisation cannot code
     payload = protocol::TilePayload{tile, field, protocol::Encoding::raw, std::vector<double>(values.begin(), values.end()), {}, {}};
-    remember(sent.history, step, payload->values);
+    reconstruction = payload->values;
     isDelta = false;
   }
-  const bool raw = payload->encoding == protocol::Encoding::raw;
-  packet.body = std::move(*payload);
-  const auto datagram = protocol::encodePacket(key_, packet, protocol::EncodeOptions{settings_.compress});
-  if (!datagram) {
-    ++counters_.encodeFailures;
-    return;
+  std::optional<std::vector<std::byte>> datagram;
+  if (payload) {
+    packet.body = std::move(*payload);
+    datagram = protocol::encodePacket(key_, packet, protocol::EncodeOptions{settings_.compress});
   }
+  if (!datagram) {
+    if (coarse) {  // no trace: the caller sends the children
+      counter_ = counter;
+      sequence_ = sequence;
+    } else {
+      ++counters_.encodeFailures;
+    }
+    return false;
+  }
+  const bool raw = std::get<protocol::TilePayload>(packet.body).encoding == protocol::Encoding::raw;
+  if (!raw) {
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      counters_.largestSentError = std::max(counters_.largestSentError, std::abs(reconstruction[i] - values[i]));
+    }
+  }
+  remember(sent.history, step, std::move(reconstruction));
   if (raw) ++counters_.raws;
   else if (isDelta) ++counters_.deltas;
   else ++counters_.keyFrames;
+  if (coarse) ++counters_.coarse;
+  counters_.tilesSent += coarse ? coarse_.at(tile.code()).parts.size() : 1;
   transmit(peer->second, *datagram);
   if (mode == Mode::Reliable) {
     pending_[{to, key(tile, field), step, protocol::AckKind::tileState}] = Pending{std::move(packet), protocol::EncodeOptions{settings_.compress}, std::chrono::steady_clock::now()};
   }
+  return true;
+}
+
+void TileExchange::sendCoarsest(PeerId to, const protocol::TileId& tile, Field field, std::span<const double> all,
+                                std::uint64_t step, double time, const std::map<std::uint32_t, std::size_t>& under) {
+  const auto wanted = under.find(tile.code());
+  if (wanted == under.end()) return;  // nothing under it is being sent
+  if (tile.depth == tileDepth_) {
+    const auto& nodes = owned_.at(tile.code());
+    scratch_.resize(nodes.size());
+    for (std::size_t i = 0; i < nodes.size(); ++i) scratch_[i] = all[nodes[i]];
+    sendField(to, tile, field, scratch_, step, time, Mode::Replicate);
+    return;
+  }
+  const Coarse& c = coarse_.at(tile.code());
+  if (wanted->second == c.parts.size()) {
+    scratch_.resize(c.nodes.size());
+    for (std::size_t i = 0; i < c.nodes.size(); ++i) scratch_[i] = all[c.nodes[i]];
+    if (sendField(to, tile, field, scratch_, step, time, Mode::Replicate)) return;
+  }
+  for (const auto& child : tree_.children(tile)) sendCoarsest(to, child, field, all, step, time, under);
 }
 
 void TileExchange::sendHandoff(std::span<const protocol::TileId> tiles, std::span<const double> x, std::span<const double> v,
@@ -222,8 +275,39 @@ void TileExchange::send(std::span<const protocol::TileId> tiles, std::span<const
     throw std::invalid_argument("TileExchange::send: x and v need " + std::to_string(n) + " entries");
   }
   for (const auto& tile : tiles) {
+    if (!owned_.count(tile.code())) throw std::invalid_argument("TileExchange::send: a tile not of the plan's depth");
+  }
+  if (mode == Mode::Replicate && settings_.encoding == protocol::TileEncoding::Quantised && settings_.merge &&
+      mergeDepth_ < tileDepth_) {
+    // The wanted plan tiles under each coarse tile, and the coarsest tiles to start from.
+    std::map<std::uint32_t, std::size_t> under;
+    std::vector<protocol::TileId> tops;
+    std::set<std::uint32_t> seen;
+    for (const auto& tile : tiles) {
+      if (!seen.insert(tile.code()).second) continue;  // named twice: sent once
+      under[tile.code()] = 1;
+      protocol::TileId t = tile;
+      while (t.depth > mergeDepth_) {
+        t = *tree_.parent(t);
+        ++under[t.code()];
+      }
+      if (t.depth < tileDepth_ && under[t.code()] == 1) tops.push_back(t);
+    }
+    for (const Field field : {Field::x, Field::v}) {
+      const std::span<const double> all = field == Field::x ? x : v;
+      if (all.empty()) continue;
+      for (const auto& top : tops) {
+        if (to) {
+          sendCoarsest(*to, top, field, all, step, time, under);
+          continue;
+        }
+        for (const auto& [peer, endpoint] : peers_) sendCoarsest(peer, top, field, all, step, time, under);
+      }
+    }
+    return;
+  }
+  for (const auto& tile : tiles) {
     const auto nodes = owned_.find(tile.code());
-    if (nodes == owned_.end()) throw std::invalid_argument("TileExchange::send: a tile not of the plan's depth");
     for (const Field field : {Field::x, Field::v}) {
       const std::span<const double> all = field == Field::x ? x : v;
       if (all.empty()) continue;
@@ -280,7 +364,11 @@ void TileExchange::handle(const UdpEndpoint& from, std::span<const std::byte> by
   }
   if (!payload) return;
   const auto nodes = owned_.find(payload->tile.code());
-  if (nodes == owned_.end() || nodes->second.size() != payload->count()) {
+  const auto coarse = coarse_.find(payload->tile.code());
+  const bool fits = nodes != owned_.end() ? nodes->second.size() == payload->count()
+                    : coarse != coarse_.end() && !handoffPlan && payload->encoding == protocol::Encoding::quantised &&
+                          coarse->second.nodes.size() == payload->count();
+  if (!fits) {  // not a tile of this plan (nor a quantised coarse one), or not its node count
     ++counters_.dropped[std::size_t(protocol::DropReason::countOutOfRange)];
     return;
   }
@@ -291,7 +379,8 @@ TileExchange::Taken TileExchange::consider(const protocol::PacketHeader& h, prot
                                            std::optional<std::uint64_t> handoffPlan, std::span<double> x, std::span<double> v,
                                            const Filter& filter, std::vector<TileArrival>& arrivals,
                                            std::map<PeerId, std::vector<protocol::AckEntry>>& acks, bool aside) {
-  const std::vector<protocol::DistinctId>& nodes = owned_.at(payload.tile.code());  // checked on arrival
+  if (payload.tile.depth != tileDepth_) return considerCoarse(h, payload, x, v, filter, arrivals, acks);  // checked on arrival
+  const std::vector<protocol::DistinctId>& nodes = owned_.at(payload.tile.code());
   const TileArrival arrival{h.sender, payload.tile, payload.field, h.step, h.time, handoffPlan};
   const protocol::AckEntry ackEntry{payload.tile, payload.field, h.step,
                                     handoffPlan ? protocol::AckKind::handoff : protocol::AckKind::tileState};
@@ -327,42 +416,89 @@ TileExchange::Taken TileExchange::consider(const protocol::PacketHeader& h, prot
     return Taken::yes;
   }
   Held& held = held_[key(payload.tile, payload.field)];
-  const bool haveAny = !held.history.empty();
+  const bool haveAny = !held.last.empty();
   if (haveAny && h.step <= held.arrival.step && h.sender == held.arrival.sender) {
     ++counters_.stale;
-    acks[h.sender].push_back(ackEntry);  // so a Reliable sender stops sending it
+    // Raw: so a Reliable sender stops sending it. Quantised: not held, so it must not become a
+    // delta base (one sender never sends a replicated state twice).
+    if (payload.encoding == protocol::Encoding::raw) acks[h.sender].push_back(ackEntry);
     return Taken::yes;
   }
+  std::vector<double> values;
+  if (!reconstruct(held, h, payload, values)) return Taken::yes;
+  apply(arrival, values, x, v, arrivals);
+  remember(held.history, h.step, std::move(values));
+  acks[h.sender].push_back(ackEntry);
+  return Taken::yes;
+}
+
+bool TileExchange::reconstruct(const Held& held, const protocol::PacketHeader& h, const protocol::TilePayload& payload,
+                               std::vector<double>& values) {
   std::span<const double> base;
   if (payload.encoding == protocol::Encoding::quantised && payload.quantisation.baseStep) {
     const std::vector<double>* found = find(held.history, *payload.quantisation.baseStep);
     if (!found || held.arrival.sender != h.sender) {
       ++counters_.missingBase;
-      return Taken::yes;
+      return false;
     }
     base = *found;
   }
-  std::vector<double> values(payload.count());
+  values.resize(payload.count());
   const protocol::DropReason result = protocol::reconstruct(payload, base, values);
   if (result != protocol::DropReason::none) {
     ++counters_.dropped[std::size_t(result)];
-    return Taken::yes;
+    return false;
   }
-  const std::span<double> into = payload.field == Field::x ? x : v;
+  return true;
+}
+
+void TileExchange::apply(const TileArrival& arrival, std::span<const double> values, std::span<double> x, std::span<double> v,
+                         std::vector<TileArrival>& arrivals) {
+  const std::vector<protocol::DistinctId>& nodes = owned_.at(arrival.tile.code());
+  Held& held = held_[key(arrival.tile, arrival.field)];
+  const std::span<double> into = arrival.field == Field::x ? x : v;
   if (!into.empty()) {
     for (std::size_t i = 0; i < values.size(); ++i) into[nodes[i]] = values[i];
   }
-  if (haveAny && held.arrival.sender != h.sender) {  // a new owner: its states only
+  if (!held.last.empty() && held.arrival.sender != arrival.sender) {  // a new owner: its states only
     held.history.clear();
+    held.previous.clear();
     held.before.reset();
-  } else if (haveAny) {
+  } else if (!held.last.empty()) {
     held.before = std::pair{held.arrival.step, held.arrival.time};
+    held.previous.swap(held.last);
   }
-  remember(held.history, h.step, std::move(values));
+  held.last.assign(values.begin(), values.end());
   held.arrival = arrival;
   ++counters_.tilesApplied;
-  arrivals.push_back(held.arrival);
-  acks[h.sender].push_back(ackEntry);
+  arrivals.push_back(arrival);
+}
+
+TileExchange::Taken TileExchange::considerCoarse(const protocol::PacketHeader& h, const protocol::TilePayload& payload,
+                                                 std::span<double> x, std::span<double> v, const Filter& filter,
+                                                 std::vector<TileArrival>& arrivals,
+                                                 std::map<PeerId, std::vector<protocol::AckEntry>>& acks) {
+  const Coarse& c = coarse_.at(payload.tile.code());
+  Held& held = held_[key(payload.tile, payload.field)];
+  const bool haveAny = !held.history.empty();
+  if (haveAny && h.step <= held.arrival.step && h.sender == held.arrival.sender) {
+    ++counters_.stale;  // not acknowledged: not held, so never a delta base
+    return Taken::yes;
+  }
+  std::vector<double> values;
+  if (!reconstruct(held, h, payload, values)) return Taken::yes;
+  for (std::size_t i = 0; i < c.parts.size(); ++i) {
+    const TileArrival part{h.sender, c.parts[i], payload.field, h.step, h.time, std::nullopt};
+    if (filter && filter(part, payload.encoding) != Verdict::Apply) continue;
+    const Held* mine = nullptr;
+    if (const auto found = held_.find(key(part.tile, part.field)); found != held_.end()) mine = &found->second;
+    if (mine && !mine->last.empty() && mine->arrival.sender == h.sender && mine->arrival.step >= h.step) continue;  // it came alone, newer
+    apply(part, std::span<const double>(values).subspan(c.offsets[i], c.offsets[i + 1] - c.offsets[i]), x, v, arrivals);
+  }
+  if (haveAny && held.arrival.sender != h.sender) held.history.clear();  // a new owner: its bases only
+  remember(held.history, h.step, std::move(values));
+  held.arrival = TileArrival{h.sender, payload.tile, payload.field, h.step, h.time, std::nullopt};
+  acks[h.sender].push_back(protocol::AckEntry{payload.tile, payload.field, h.step, protocol::AckKind::tileState});
   return Taken::yes;
 }
 
@@ -411,12 +547,10 @@ std::optional<std::vector<double>> TileExchange::rateOfChange(const protocol::Ti
   const auto held = held_.find(key(tile, field));
   if (held == held_.end() || !held->second.before) return std::nullopt;
   const Held& h = held->second;
-  const std::vector<double>* now = find(h.history, h.arrival.step);
-  const std::vector<double>* then = find(h.history, h.before->first);
   const double dt = h.arrival.time - h.before->second;
-  if (!now || !then || now->size() != then->size() || !(dt > 0)) return std::nullopt;
-  std::vector<double> rate(now->size());
-  for (std::size_t i = 0; i < rate.size(); ++i) rate[i] = ((*now)[i] - (*then)[i]) / dt;
+  if (h.last.empty() || h.last.size() != h.previous.size() || !(dt > 0)) return std::nullopt;
+  std::vector<double> rate(h.last.size());
+  for (std::size_t i = 0; i < rate.size(); ++i) rate[i] = (h.last[i] - h.previous[i]) / dt;
   return rate;
 }
 
@@ -428,7 +562,7 @@ std::optional<TileArrival> TileExchange::latestHandoff(const protocol::TileId& t
 
 std::optional<TileArrival> TileExchange::latest(const protocol::TileId& tile, Field field) const {
   const auto held = held_.find(key(tile, field));
-  if (held == held_.end() || held->second.history.empty()) return std::nullopt;
+  if (held == held_.end() || held->second.last.empty()) return std::nullopt;
   return held->second.arrival;
 }
 

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
+#include <set>
 #include <stdexcept>
 #include <string>
 
@@ -399,13 +401,47 @@ void NetworkSession::replicate(bool force) {
       exchange_->send(tiles, s.x, {}, step, s.t, TileExchange::Mode::Replicate, peer);
       continue;
     }
-    // Sleeping: awake tiles, and those that fell asleep at this tick (their last state).
+    // Sleeping: awake tiles, and those that fell asleep at this tick (their last state), and the
+    // resting ones that complete a coarse tile with them.
     std::vector<protocol::TileId> moving;
     for (std::size_t i = 0; i < rest_.size(); ++i) {
       if (!wasAsleep[i] && !awaiting_.count(region_.tiles[i].code())) moving.push_back(region_.tiles[i]);
     }
-    exchange_->send(moving, s.x, {}, step, s.t, TileExchange::Mode::Replicate, peer);
+    exchange_->send(withRestingSiblings(moving, tiles), s.x, {}, step, s.t, TileExchange::Mode::Replicate, peer);
   }
+}
+
+std::vector<protocol::TileId> NetworkSession::withRestingSiblings(const std::vector<protocol::TileId>& moving,
+                                                                const std::vector<protocol::TileId>& sendable) const {
+  const int planDepth = membership_.plan.tileDepth;
+  const int top = exchange_->mergeDepth();
+  if (moving.empty() || top >= planDepth || scene_.network.encoding != protocol::TileEncoding::Quantised) return moving;
+  std::set<std::uint32_t> mine, chosen;
+  for (const auto& tile : sendable) mine.insert(tile.code());
+  for (const auto& tile : moving) chosen.insert(tile.code());
+  std::vector<protocol::TileId> out = moving;
+  std::set<std::uint32_t> visited;
+  // Top down: the coarsest tile under which every plan tile is this peer's to send and one moves.
+  const std::function<void(const protocol::TileId&)> complete = [&](const protocol::TileId& tile) {
+    if (tile.depth == planDepth) return;
+    const auto parts = tree_.descendants(tile, planDepth);
+    const bool whole = std::all_of(parts.begin(), parts.end(), [&](const auto& p) { return mine.count(p.code()); });
+    const bool stirs = std::any_of(parts.begin(), parts.end(), [&](const auto& p) { return chosen.count(p.code()); });
+    if (!stirs) return;
+    if (whole) {
+      for (const auto& p : parts) {
+        if (chosen.insert(p.code()).second) out.push_back(p);
+      }
+      return;
+    }
+    for (const auto& child : tree_.children(tile)) complete(child);
+  };
+  for (const auto& tile : moving) {
+    protocol::TileId t = tile;
+    while (t.depth > top) t = *tree_.parent(t);
+    if (visited.insert(t.code()).second) complete(t);
+  }
+  return out;
 }
 
 void NetworkSession::flush() {

@@ -291,6 +291,23 @@ TEST(PacketRoundTrip, ZstdIsUsedOnlyWhenItIsSmaller) {
   EXPECT_FALSE(std::uint8_t((*detail::openBody(testKey(), *d))[kTileBodyPrefixBytes + 1]) & 2);
 }
 
+// A coarse tile's values (a thousand and more): the varint stream may exceed what a body holds
+// as it is, up to kMaxQuantisedStreamBytes, when zstd makes it fit; never without zstd.
+TEST(PacketRoundTrip, LongStreamsTravelOnlyCompressed) {
+  std::vector<double> values(2000), base(2000, 0.5);
+  for (std::size_t i = 0; i < values.size(); ++i) values[i] = 0.5 + 1e-3 * double(i % 3);
+  const auto p = quantise(kTile, Field::x, values, {16, 1.0, 9}, base);
+  ASSERT_TRUE(p);
+  const auto packed = encodePacket(testKey(), tilePacket(*p), {true});
+  ASSERT_TRUE(packed);
+  EXPECT_LE(packed->size(), kMaxDatagram);
+  EXPECT_EQ(std::get<TilePayload>(decodePacket(testKey(), kSession, *packed).packet.body), *p);
+  EXPECT_FALSE(encodePacket(testKey(), tilePacket(*p), {false})) << "2000 varints do not fit a body as they are";
+  const std::vector<double> tooMany(kMaxQuantisedStreamBytes + 1, 0.0);
+  EXPECT_FALSE(encodePacket(testKey(), tilePacket(*quantise(kTile, Field::x, tooMany, {16, 1.0, std::nullopt})), {true}))
+      << "beyond the decompression bound";
+}
+
 // Whenever quantise accepts, the bound holds, over magnitudes from far below to far above the
 // quantum and bases far from zero.
 TEST(PacketQuantise, ErrorBoundOverWideRanges) {
@@ -515,6 +532,10 @@ TEST(PacketMalformed, QuantisedBodies) {
   EXPECT_EQ(decodeSealed(kTileType, qt(1).quantised(8, 1, 1, 5).q(1).bytes), DropReason::none);
   EXPECT_EQ(decodeSealed(kTileType, qt(0).quantised(8, 0, 1, 0).bytes), DropReason::countOutOfRange);
   EXPECT_EQ(decodeSealed(kTileType, qt(std::uint16_t(kMaxQuantisedStreamBytes + 1)).quantised(8, 0, 1, 0).q(1).bytes),
+            DropReason::countOutOfRange);
+  // Without zstd a body holds at most kMaxPlainStreamBytes varints: a larger count is refused
+  // before any is read.
+  EXPECT_EQ(decodeSealed(kTileType, qt(std::uint16_t(kMaxPlainStreamBytes + 1)).quantised(8, 0, 1, 0).q(1).bytes),
             DropReason::countOutOfRange);
   // Varints: running past the end, over 8 bytes, overlong, beyond 2^52.
   EXPECT_EQ(decodeSealed(kTileType, qt(3).quantised(8, 0, 1, 0).q(1).q(2).bytes), DropReason::badVarint);

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <random>
 #include <set>
 #include <stdexcept>
@@ -74,6 +76,41 @@ TEST(TileTree, ChildrenSplitTheParent) {
     }
   EXPECT_FALSE(tree.parent({0, 0, 0, 0}).has_value());
   EXPECT_THROW(tree.children({0, 4, 0, 0}), std::logic_error);
+}
+
+// descendants: the tiles of a deeper depth under a tile, depth-first in children() order; their
+// owned nodes are the tile's own, each once.
+TEST(TileTree, DescendantsCoverTheTileDepthFirst) {
+  const TetraGrid g(5);
+  const TileTree tree(g);
+  for (int depth = 0; depth <= 2; ++depth)
+    for (const TileId& t : tree.tilesAtDepth(depth))
+      for (int below = depth; below <= 3; ++below) {
+        const auto parts = tree.descendants(t, below);
+        ASSERT_EQ(parts.size(), std::size_t(1) << (2 * (below - depth)));
+        std::vector<DistinctId> nodes;
+        for (const TileId& part : parts) {
+          ASSERT_EQ(part.depth, below);
+          protocol::TileId up = part;
+          while (up.depth > depth) up = *tree.parent(up);
+          ASSERT_EQ(up, t);
+          const auto owned = tree.ownedNodes(part);
+          nodes.insert(nodes.end(), owned.begin(), owned.end());
+        }
+        std::sort(nodes.begin(), nodes.end());
+        ASSERT_EQ(nodes, tree.ownedNodes(t));
+      }
+  const TileId root{1, 0, 0, 0};
+  const auto twoDown = tree.descendants(root, 2);
+  const auto children = tree.children(root);
+  for (std::size_t i = 0; i < 4; ++i) {
+    const auto grand = tree.children(children[i]);
+    for (std::size_t j = 0; j < 4; ++j) EXPECT_EQ(twoDown[4 * i + j], grand[j]) << "depth-first order";
+  }
+  EXPECT_EQ(tree.descendants(root, 0), std::vector<TileId>{root});
+  EXPECT_THROW(tree.descendants(children[0], 0), std::invalid_argument);
+  EXPECT_THROW(tree.descendants(root, 6), std::invalid_argument);
+  EXPECT_THROW(tree.descendants({2, 0, 0, 0}, 1), std::invalid_argument);
 }
 
 // Ownership is a partition of the distinct nodes at every depth, for every level 1..9.

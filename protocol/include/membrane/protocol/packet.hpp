@@ -3,11 +3,11 @@
 // hand-off of a tile's exact state, or an acknowledgement. Pure codec, no sockets: the network
 // layer owns the sockets, the counters, the replay windows and the stored reconstructions.
 //
-// Layout, version 1. Every integer is unsigned little-endian, every value an IEEE-754 binary64
+// Layout, version 2. Every integer is unsigned little-endian, every value an IEEE-754 binary64
 // little-endian; bytes are written one by one, never as a struct dump.
 //
 //   offset  size  field
-//        0     1  version   = 1
+//        0     1  version   = 2 (2: quantised tiles may be coarser than the plan's, below)
 //        1     1  type      1 tile, 2 ack, 3 hand-off
 //        2     2  sequence  16-bit, wrap-aware (sequenceNewer), per sender
 //        4     4  sender    the sender's peer id
@@ -30,7 +30,8 @@
 //              finite, > 0), 8 base step (the step the delta refers to; 0 without delta), then
 //              the rest of the body: count zig-zag LEB128 varints q_i (canonical, at most 8
 //              bytes, |q_i| <= 2^52), or with the zstd flag exactly one zstd frame (content size
-//              declared, at most kMaxQuantisedStreamBytes) that decompresses to them.
+//              declared, at most kMaxQuantisedStreamBytes = 4096) that decompresses to them:
+//              count is at most 1118 without zstd (the body) and 4096 with it.
 //              value_i = base_i + q_i * quantum, quantum = scale * 2^-bits, base_i = 0 without
 //              delta, else the receiver's reconstruction of this (sender, tile, field) at the
 //              base step, which the receiver acknowledged having.
@@ -38,6 +39,12 @@
 //   8 step, 1 field, 1 kind (0 tile state, 1 hand-off). An ack goes to the peer whose datagrams
 //   it acknowledges. It names the field too, because delta bases are kept per field.
 // Nothing may follow the last value or entry.
+//
+// Which tiles: a hand-off or a raw tile is a tile of the partition plan's depth, its values in
+// TileTree::ownedNodes order. A quantised tile may also be an ancestor of such tiles (replication
+// sends the coarsest one it can fit, net/tile_exchange.hpp): its values are those of the plan's
+// tiles under it, each in ownedNodes order, the tiles in the order of TileTree::descendants.
+// The codec knows no plan: the caller checks the depth and the count.
 //
 // Why x and v travel apart: a planning tile owns up to 72 nodes, and x and v together as
 // float64 (1152 bytes) would not fit the 1144-byte body; a sender that needs both sends two.
@@ -72,7 +79,7 @@
 namespace membrane::protocol {
 
 inline constexpr std::size_t kMaxDatagram = 1200;
-inline constexpr std::uint8_t kPacketVersion = 1;
+inline constexpr std::uint8_t kPacketVersion = 2;
 inline constexpr std::size_t kPacketHeaderBytes = 40;
 inline constexpr std::size_t kPacketTagBytes = 16;
 inline constexpr std::size_t kMaxBodyBytes = kMaxDatagram - kPacketHeaderBytes - kPacketTagBytes;  // 1144
@@ -80,9 +87,12 @@ inline constexpr std::size_t kTileBodyPrefixBytes = 8;   // code, field, encodin
 inline constexpr std::size_t kHandoffPlanBytes = 8;      // plan version, hand-offs only
 inline constexpr std::size_t kQuantisedPrefixBytes = 18; // bits, flags, scale, base step
 inline constexpr std::size_t kAckEntryBytes = 14;
-/// The largest varint stream a quantised body may carry, compressed or not: the zstd
-/// decompression bound (no frame can make the decoder allocate more than a datagram's worth).
-inline constexpr std::size_t kMaxQuantisedStreamBytes = kMaxBodyBytes - kTileBodyPrefixBytes - kQuantisedPrefixBytes;  // 1118
+/// The longest varint stream a quantised body carries as it is (no zstd): what the body holds.
+inline constexpr std::size_t kMaxPlainStreamBytes = kMaxBodyBytes - kTileBodyPrefixBytes - kQuantisedPrefixBytes;  // 1118
+/// The longest varint stream a zstd frame may decompress to: the decompression bound (no frame
+/// makes the decoder allocate more). Deltas of a moving surface take 3 to 6 bits a value after
+/// zstd, so a coarse tile of ~1,000 values, a stream of 1 to 3 KiB, fits a body.
+inline constexpr std::size_t kMaxQuantisedStreamBytes = 4096;
 inline constexpr std::size_t kMaxAckEntries = (kMaxBodyBytes - 2) / kAckEntryBytes;  // 81
 inline constexpr int kMinQuantisationBits = 1;
 inline constexpr int kMaxQuantisationBits = 32;
@@ -105,7 +115,7 @@ constexpr std::size_t maxRawValues(PacketType type) {
 /// differences, zstd); encodePacket says when they do not.
 constexpr std::size_t maxQuantisedValues(int bits) {
   if (bits < kMinQuantisationBits || bits > kMaxQuantisationBits) return 0;
-  return kMaxQuantisedStreamBytes / std::size_t((bits + 2 + 6) / 7);
+  return kMaxPlainStreamBytes / std::size_t((bits + 2 + 6) / 7);
 }
 
 /// The 16-digit hex session id (as the coordinator writes it, either case) as the number that

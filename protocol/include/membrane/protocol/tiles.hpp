@@ -56,6 +56,10 @@ class TileTree {
   std::optional<TileId> tileOf(const NodeRange& range) const;  // the tile with exactly this range
   std::optional<TileId> parent(const TileId& tile) const;      // nullopt for a root
   std::array<TileId, 4> children(const TileId& tile) const;    // logic_error at the deepest level
+  /// The tiles of `depth` (tile.depth .. level) under a tile, children before grandchildren's
+  /// next sibling (depth-first, children() order): the tile itself at its own depth.
+  /// invalid_argument for an invalid tile or depth.
+  std::vector<TileId> descendants(const TileId& tile, int depth) const;
 
   bool owns(const TileId& tile, DistinctId node) const;
   /// The tile of the given depth that owns a node.

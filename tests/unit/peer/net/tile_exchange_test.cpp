@@ -50,10 +50,12 @@ struct Pair {
   UdpSocket socketA{"127.0.0.1:0"}, socketB{"127.0.0.1:0"};
   std::unique_ptr<FaultInjector> faults;
   std::unique_ptr<TileExchange> a, b;
-  explicit Pair(protocol::TileEncoding encoding, std::optional<FaultConfig> fault = std::nullopt) {
+  explicit Pair(protocol::TileEncoding encoding, std::optional<FaultConfig> fault = std::nullopt, bool merge = true) {
     if (fault) faults = std::make_unique<FaultInjector>(socketA, *fault);
-    a = std::make_unique<TileExchange>(socketA, tree, depth, key('a'), settings(1, encoding), faults.get());
-    b = std::make_unique<TileExchange>(socketB, tree, depth, key('a'), settings(2, encoding));
+    ExchangeSettings sa = settings(1, encoding), sb = settings(2, encoding);
+    sa.merge = sb.merge = merge;
+    a = std::make_unique<TileExchange>(socketA, tree, depth, key('a'), sa, faults.get());
+    b = std::make_unique<TileExchange>(socketB, tree, depth, key('a'), sb);
     a->setPeers({{2, socketB.localEndpoint()}});
     b->setPeers({{1, socketA.localEndpoint()}});
   }
@@ -131,6 +133,177 @@ TEST(TileExchange, QuantisedReplicasStayWithinHalfAQuantumAndUseDeltas) {
   EXPECT_GT(p.b->counters().acksSent, 0u);
   EXPECT_EQ(p.b->counters().missingBase, 0u);
   EXPECT_EQ(p.b->counters().droppedTotal(), 0u);
+}
+
+// Level 5: 32 plan tiles of 64 to 81 nodes, and the two roots (1,089 nodes each) are the
+// coarsest tiles. A whole surface from one sender goes as 2 coarse datagrams a step, not 32.
+TEST(TileExchange, AWholeSurfaceTravelsInCoarseTilesAndCostsLess) {
+  Pair coarse(protocol::TileEncoding::Quantised), plain(protocol::TileEncoding::Quantised, std::nullopt, false);
+  ASSERT_EQ(coarse.a->mergeDepth(), 0);
+  ASSERT_EQ(plain.a->mergeDepth(), 0);  // the same tree: merging is what differs
+  const double worst = replicate(coarse, 12), plainWorst = replicate(plain, 12);
+  EXPECT_LE(worst, 0.5 + 1e-9);
+  EXPECT_LE(plainWorst, 0.5 + 1e-9);
+  const ExchangeCounters& c = coarse.a->counters();
+  EXPECT_EQ(c.tilesSent, 12u * 32u);
+  EXPECT_EQ(c.coarse, 12u * 2u);
+  EXPECT_EQ(c.keyFrames + c.deltas, 12u * 2u);
+  EXPECT_GT(c.deltas, c.keyFrames) << "coarse tiles are acknowledged and become delta bases";
+  EXPECT_EQ(coarse.b->counters().tilesApplied, 12u * 32u);
+  EXPECT_EQ(coarse.b->counters().missingBase, 0u);
+  EXPECT_EQ(plain.a->counters().coarse, 0u);
+  EXPECT_EQ(plain.a->counters().keyFrames + plain.a->counters().deltas, 12u * 32u);
+  EXPECT_LT(c.bytesSent + coarse.b->counters().bytesSent, plain.a->counters().bytesSent + plain.b->counters().bytesSent);
+  // What a takeover reads: the rate of change of a plan tile that came inside a coarse one.
+  const auto tiles = coarse.tree.tilesAtDepth(coarse.depth);
+  const auto rate = coarse.b->rateOfChange(tiles[5], protocol::Field::x);
+  ASSERT_TRUE(rate);
+  const auto& nodes = coarse.b->nodesOf(tiles[5]);
+  const std::vector<double> x11 = field(coarse.n(), 11 / 30.0, 0), x12 = field(coarse.n(), 12 / 30.0, 0);
+  for (std::size_t i = 0; i < nodes.size(); ++i) {
+    EXPECT_NEAR((*rate)[i], (x12[nodes[i]] - x11[nodes[i]]) * 30.0, coarse.a->quantum() * 30.0 + 1e-12) << i;
+  }
+}
+
+// Only what is sent travels, coarse where a whole subtree is sent and plan tiles elsewhere; the
+// sent set may change from step to step (bases are kept per tile, coarse or not) and the
+// replica stays within half a quantum of every tile that was sent.
+TEST(TileExchange, PartsOfCoarseTilesAndChangingSetsStayExact) {
+  Pair p(protocol::TileEncoding::Quantised);
+  const auto all = p.tree.tilesAtDepth(p.depth);
+  const auto root0 = p.tree.descendants({0, 0, 0, 0}, p.depth), root1 = p.tree.descendants({1, 0, 0, 0}, p.depth);
+  // Root 1 whole; of root 0, the first depth-1 quarter whole and two tiles of the second.
+  std::vector<protocol::TileId> some(root1.begin(), root1.end());
+  some.insert(some.end(), root0.begin(), root0.begin() + 6);
+  std::vector<double> rx(p.n(), 0.0), none;
+  for (int step = 1; step <= 9; ++step) {
+    const std::vector<protocol::TileId>& sent = step % 3 == 2 ? some : all;
+    const std::vector<double> x = field(p.n(), step / 30.0, 0);
+    const auto before = p.a->counters();
+    p.a->send(sent, x, none, std::uint64_t(step), step / 30.0, TileExchange::Mode::Replicate);
+    const auto& after = p.a->counters();
+    if (sent.size() == some.size()) {
+      EXPECT_EQ(after.coarse - before.coarse, 2u) << "root 1 and the whole quarter of root 0";
+      EXPECT_EQ(after.keyFrames + after.deltas - before.keyFrames - before.deltas, 4u) << "and 2 plan tiles alone";
+    }
+    p.settle(rx, none, [&] {
+      for (const auto& tile : sent) {
+        const auto held = p.b->latest(tile, protocol::Field::x);
+        if (!held || held->step != std::uint64_t(step)) return false;
+      }
+      return true;
+    });
+    for (const auto& tile : sent) {
+      for (const auto node : p.b->nodesOf(tile)) ASSERT_LE(std::abs(rx[node] - x[node]), p.a->quantum() / 2 + 1e-15) << step;
+    }
+    if (sent.size() == some.size()) {
+      for (auto it = root0.begin() + 6; it != root0.end(); ++it) EXPECT_EQ(p.b->latest(*it, protocol::Field::x)->step, std::uint64_t(step - 1));
+    }
+  }
+  EXPECT_EQ(p.b->counters().missingBase, 0u);
+  EXPECT_EQ(p.b->counters().droppedTotal(), 0u);
+  EXPECT_GT(p.a->counters().deltas, p.a->counters().keyFrames);
+}
+
+// The receiver's filter sees plan tiles, whatever carried them: a coarse datagram's tiles it
+// skips are not written, and the coarse tile is still acknowledged (the next is a delta).
+TEST(TileExchange, TheFilterJudgesEachPlanTileOfACoarseOne) {
+  Pair p(protocol::TileEncoding::Quantised);
+  const auto all = p.tree.tilesAtDepth(p.depth);
+  std::vector<double> rx(p.n(), 0.0), none;
+  const auto skipRoot0 = [](const TileArrival& state, protocol::Encoding) {
+    return state.tile.root == 0 ? TileExchange::Verdict::Skip : TileExchange::Verdict::Apply;
+  };
+  for (int step = 1; step <= 3; ++step) {
+    const std::vector<double> x = field(p.n(), step / 30.0, 0);
+    p.a->send(all, x, none, std::uint64_t(step), step / 30.0, TileExchange::Mode::Replicate);
+    const auto arrived = [&] {
+      for (const auto& tile : all) {
+        const auto held = p.b->latest(tile, protocol::Field::x);
+        if (tile.root == 1 && (!held || held->step != std::uint64_t(step))) return false;
+      }
+      return p.b->counters().datagramsReceived >= std::uint64_t(2 * step) && p.a->counters().acksReceived == p.b->counters().acksSent;
+    };
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(1);
+    while (!arrived() && std::chrono::steady_clock::now() < deadline) {
+      p.socketB.wait(std::chrono::milliseconds(2));
+      p.b->receive(rx, none, skipRoot0);
+      p.a->receive(none, none);
+    }
+    for (const auto& tile : all) {
+      const bool skipped = tile.root == 0;
+      EXPECT_EQ(p.b->latest(tile, protocol::Field::x).has_value(), !skipped);
+      for (const auto node : p.b->nodesOf(tile)) {
+        if (skipped) ASSERT_EQ(rx[node], 0.0);
+        else ASSERT_LE(std::abs(rx[node] - x[node]), p.a->quantum() / 2 + 1e-15);
+      }
+    }
+  }
+  EXPECT_EQ(p.b->counters().tilesApplied, 3u * 16u);
+  EXPECT_EQ(p.a->counters().deltas, 4u) << "both roots as deltas after the first step";
+}
+
+// A coarse tile that fits no datagram (noise of 41-bit integers: 6 bytes a value, zstd cannot
+// help) goes as its children, down to the plan's tiles, and nothing of the failed attempts
+// reaches the wire or the counters.
+TEST(TileExchange, ACoarseTileThatDoesNotFitGoesAsItsChildren) {
+  Pair p(protocol::TileEncoding::Quantised);
+  ExchangeSettings wide = settings(1);
+  wide.bits = 32;
+  wide.scale = 1e-3;  // quantum 2.3e-13: |q_i| up to 2^41
+  UdpSocket socket("127.0.0.1:0");
+  TileExchange sender(socket, p.tree, p.depth, key('a'), wide);
+  sender.setPeers({{2, p.socketB.localEndpoint()}});
+  p.b->setPeers({{1, socket.localEndpoint()}});
+  const auto all = p.tree.tilesAtDepth(p.depth);
+  std::vector<double> x(p.n()), rx(p.n(), 0.0), none;
+  std::uint64_t state = 12345;
+  for (double& value : x) {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    value = double(state >> 11) * 0x1.0p-53 - 0.5;
+  }
+  sender.send(all, x, none, 1, 0.0, TileExchange::Mode::Replicate);
+  EXPECT_EQ(sender.counters().coarse, 0u);
+  EXPECT_EQ(sender.counters().datagramsSent, all.size());
+  EXPECT_EQ(sender.counters().keyFrames, all.size());
+  EXPECT_EQ(sender.counters().encodeFailures, 0u);
+  p.settle(rx, none, [&] { return p.b->counters().tilesApplied == all.size(); });
+  ASSERT_EQ(p.b->counters().tilesApplied, all.size());
+  EXPECT_EQ(p.b->counters().replays, 0u) << "a failed attempt must not spend counters out of order";
+  for (std::size_t i = 0; i < p.n(); ++i) ASSERT_LE(std::abs(rx[i] - x[i]), sender.quantum() / 2 * (1 + 1e-9)) << i;
+}
+
+// A coarse tile must be quantised and carry exactly the nodes under it.
+TEST(TileExchange, MalformedCoarseTilesAreDropped) {
+  Pair p(protocol::TileEncoding::Quantised);
+  UdpSocket socket("127.0.0.1:0");
+  p.b->setPeers({{1, socket.localEndpoint()}});
+  const protocol::TileId root{0, 0, 0, 0};
+  std::vector<double> rx(p.n(), 0.0), none;
+  std::uint64_t counter = 0;
+  const auto sendPayload = [&](protocol::TilePayload payload) {
+    protocol::Packet packet;
+    packet.header.session = settings(1).session;
+    packet.header.sender = 1;
+    packet.header.counter = ++counter;
+    packet.header.step = counter;
+    packet.body = std::move(payload);
+    const auto datagram = protocol::encodePacket(key('a'), packet);
+    ASSERT_TRUE(datagram);
+    socket.sendTo(p.socketB.localEndpoint(), *datagram);
+  };
+  // One value short of the root's nodes; a raw coarse tile (of any count).
+  const std::size_t nodes = p.tree.ownedNodeCount(root);
+  sendPayload(*protocol::quantise(root, protocol::Field::x, std::vector<double>(nodes - 1, 0.1), {12, 1.0, std::nullopt}));
+  sendPayload(protocol::TilePayload{root, protocol::Field::x, protocol::Encoding::raw, std::vector<double>(100, 0.1), {}, {}});
+  p.settle(rx, none, [&] { return p.b->counters().datagramsReceived >= 2; });
+  EXPECT_EQ(p.b->counters().dropped[std::size_t(protocol::DropReason::countOutOfRange)], 2u);
+  EXPECT_EQ(p.b->counters().tilesApplied, 0u);
+  EXPECT_TRUE(std::all_of(rx.begin(), rx.end(), [](double value) { return value == 0; }));
+  // The control: the right count is taken, every tile under it written.
+  sendPayload(*protocol::quantise(root, protocol::Field::x, std::vector<double>(nodes, 0.1), {12, 1.0, std::nullopt}));
+  p.settle(rx, none, [&] { return p.b->counters().tilesApplied >= 16; });
+  EXPECT_EQ(p.b->counters().tilesApplied, 16u);
 }
 
 TEST(TileExchange, LossNeverCorruptsAReplicaAndRecoveryIsImmediate) {

@@ -12,7 +12,9 @@
 // simulated second. A frame's step in the packets is its number.
 //
 // Per frame, every tile of the planning depth is sent (TileExchange::Mode::Replicate, the
-// case's encoding) in bursts of kNetworkBurstDatagrams datagrams; after each burst the
+// case's encoding; quantised, as coarse tiles where they fit unless the case turns merging off)
+// in bursts of about kNetworkBurstDatagrams tiles, whole groups under one coarsest tile, so
+// that a burst can be merged; after each burst the
 // receiver drains its socket (TileExchange::receive, which sends the acks) until the burst's
 // states are applied, and then the sender drains the acks, so deltas always have an
 // acknowledged base. IMPORTANT: the bursts exist because Linux's default receive buffer holds
@@ -20,15 +22,16 @@
 // arrive (within kNetworkPatienceMs of its burst) is counted in `lost`.
 //
 // Cases: raw (float64 x), raw_xv (float64 x and v, two datagrams a tile: what a peer would send
-// if replicas carried v), quantised at each of `bits` with delta and zstd, and quantised at 16
-// bits with delta off and with zstd off. The raw encodings have no zstd (the codec compresses
+// if replicas carried v), quantised at each of `bits` with delta, zstd and coarse tiles, and
+// quantised at 16 bits with delta off, with zstd off, and with merging off (the plan's tiles
+// only, a datagram each). The raw encodings have no zstd (the codec compresses
 // quantised bodies only): compress false.
 //
 // One JSON object per line:
 //   case "bandwidth": bench "network", level, nodes, tiles, hz, seconds, frames, encoding ("raw",
 //     "raw_xv", "quantised"), bits (null for raw), delta, compress, mbps, data_mbps, ack_mbps,
 //     framing_mbps, counts, max_error, datagrams_per_frame, bytes_per_frame, key_frames,
-//     deltas, raws, sent, applied, lost, meets_target.
+//     deltas, raws, coarse, sent, applied, lost, meets_target, merge.
 //     mbps: bytes on the wire per simulated second, in Mbit/s (1e6 bits), for the link between
 //     the sender and its one receiving peer: every datagram's UDP payload plus 28 bytes of IPv4
 //     and UDP header, data from sender to receiver and acks back both counted (`counts` says
@@ -38,15 +41,18 @@
 //     max_error: the largest |replica x - sender x| over every node and frame, read after the
 //     frame's last burst is received, divided by the rest surface's bounding-box diagonal (also
 //     the quantisation's scale, so a quantised replica is within 2^-(bits+1) of it).
-//     sent: tile states sent (key_frames + deltas + raws); applied: the receiver's tilesApplied;
-//     lost = sent - applied (0 unless the loopback dropped datagrams; then the line cannot meet
-//     the target).
+//     key_frames, deltas, raws: the data datagrams by kind; coarse: how many of them carried a
+//     coarse tile. sent: plan tiles' states sent (a coarse datagram counts the tiles under it);
+//     applied: the receiver's tilesApplied; lost = sent - applied (0 unless the loopback
+//     dropped datagrams; then the line cannot meet the target).
 //   case "bandwidth_target" (after them; network_session_bench.hpp's lines follow): mbps_target (2), max_error_target (1e-4), met, best (the
 //     lowest-mbps line with lost 0 and both targets met: encoding, bits, delta, compress, mbps,
 //     max_error; null if none), best_within_error (the same among lines meeting the error
 //     target alone), raw_mbps, raw_xv_mbps, floor_mbps (the framing of one quantised datagram a
-//     tile a frame, header and quantised prefix with no values at all, plus one ack entry a
-//     tile: below this no encoding that sends every tile every frame can go), and the paper's
+//     coarsest tile a frame, header and quantised prefix with no values at all, plus one ack
+//     entry each: below this no encoding that sends the whole surface every frame can go),
+//     coarsest_tiles (their count), plan_tile_floor_mbps (the same for a datagram per plan tile:
+//     what sending the plan's tiles alone can never undercut), and the paper's
 //     reference: paper_uncompressed_mbps 20 for paper_nodes ~10,000 (its "uncompressed" figure,
 //     for comparison with raw and raw_xv).
 

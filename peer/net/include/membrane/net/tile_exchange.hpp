@@ -7,6 +7,13 @@
 //   receiver acknowledged, when the sender still holds that state, else a key frame (no base);
 //   the sender keeps the receiver's reconstruction, never its own exact values, as the base, so
 //   errors never accumulate: every value a receiver holds is within quantum/2 of what was sent.
+// - Coarse tiles (settings.merge): where a quantised send covers every plan tile under a coarser
+//   tile (down to mergeDepth(): at most kMaxMergedValues nodes), that one tile travels in one
+//   datagram if it fits, else its four children are tried, down to the plan's tiles. Each
+//   datagram costs 84 bytes of framing and zstd codes a thousand values far better than sixty,
+//   so at level 6 this sends a fully owned surface in about 8 datagrams instead of 128. A coarse
+//   tile has delta bases and acks of its own; the receiver writes each plan tile under it as the
+//   filter allows, as if that tile had come alone (TileArrival names plan tiles only).
 // - Lockstep ghosts and hand-offs are raw float64: exact.
 // - Acknowledgements: after each receive, one ack datagram per sender naming the newest step of
 //   each tile and field that arrived. A Reliable datagram not acknowledged in time is sealed
@@ -46,13 +53,24 @@ struct ExchangeSettings {
   bool delta = true;
   bool compress = true;
   double scale = 1;                    // the quantisation's scale: the surface's bounding diagonal (m)
+  bool merge = true;                   // quantised replication sends coarse tiles where it can (above)
 };
+
+/// The most values a coarse tile may hold: at more, a body of 1,144 bytes would need under 6 bits
+/// a value, which the deltas of a moving surface seldom take (they take 3 to 6 after zstd).
+inline constexpr std::size_t kMaxMergedValues = 1536;
+
+/// The shallowest depth whose tiles hold at most kMaxMergedValues nodes, down to tileDepth: the
+/// coarsest tiles replication sends.
+int mergeDepthOf(const protocol::TileTree& tree, int tileDepth);
 
 struct ExchangeCounters {
   std::uint64_t datagramsSent = 0, bytesSent = 0;          // as handed to the socket (or the fault injector)
   std::uint64_t datagramsReceived = 0, bytesReceived = 0;  // everything the socket delivered
   std::uint64_t tilesApplied = 0;                          // tile states written into the replica
-  std::uint64_t keyFrames = 0, deltas = 0, raws = 0;       // what was sent, by kind
+  std::uint64_t keyFrames = 0, deltas = 0, raws = 0;       // datagrams of tile states sent, by kind
+  std::uint64_t tilesSent = 0;                             // plan tiles' states sent (a coarse tile counts those under it)
+  std::uint64_t coarse = 0;                                // datagrams that carried a coarse tile
   std::uint64_t acksSent = 0, acksReceived = 0;
   std::uint64_t retransmissions = 0;                       // Reliable datagrams sent again
   std::uint64_t handoffsSent = 0, handoffsReceived = 0;    // hand-off datagrams (one a field)
@@ -62,7 +80,7 @@ struct ExchangeCounters {
   std::uint64_t encodeFailures = 0;                        // a state that fit no datagram (not sent)
   std::uint64_t strangers = 0;                             // authenticated, from a peer not in the list
   std::uint64_t replays = 0;                               // a counter seen before or too old
-  std::uint64_t stale = 0;                                 // a tile state older than the one held
+  std::uint64_t stale = 0;                                 // a tile state not newer than the one held
   std::uint64_t missingBase = 0;                           // a delta against a state no longer held
   std::array<std::uint64_t, 32> dropped{};                 // decodePacket's refusals, by DropReason
   std::uint64_t droppedTotal() const;
@@ -144,6 +162,8 @@ class TileExchange {
   /// The nodes a tile of the plan's depth owns, in the order its datagrams carry them.
   /// out_of_range for a tile of another depth.
   const std::vector<protocol::DistinctId>& nodesOf(const protocol::TileId& tile) const { return owned_.at(tile.code()); }
+  /// The shallowest depth a coarse tile may have (the plan's depth when nothing is coarser).
+  int mergeDepth() const { return mergeDepth_; }
 
   const ExchangeCounters& counters() const { return counters_; }
   /// The largest quantum replication uses (0 for raw): every replicated value is within half of it.
@@ -154,17 +174,39 @@ class TileExchange {
     std::deque<std::pair<std::uint64_t, std::vector<double>>> history;
     std::optional<std::uint64_t> acked;
   };
-  struct Held {  // what this peer holds of one tile's field
-    TileArrival arrival;
-    std::deque<std::pair<std::uint64_t, std::vector<double>>> history;  // reconstructions by step: delta bases
-    std::optional<std::pair<std::uint64_t, double>> before;  // the state before arrival's (same sender): step, time
+  struct Held {  // what this peer holds of one tile's field (plan tile or coarse tile)
+    TileArrival arrival;  // the newest state applied (a coarse tile: the newest that arrived)
+    std::deque<std::pair<std::uint64_t, std::vector<double>>> history;  // reconstructions of this tile's own datagrams: delta bases
+    // Plan tiles: the newest state applied (whichever datagram carried it) and the one before,
+    // from the same sender (rateOfChange); `before` is the latter's step and time.
+    std::vector<double> last, previous;
+    std::optional<std::pair<std::uint64_t, double>> before;
+  };
+  struct Coarse {  // a tile coarser than the plan's: the plan tiles under it and their nodes
+    std::vector<protocol::TileId> parts;          // TileTree::descendants order
+    std::vector<protocol::DistinctId> nodes;      // each part's owned nodes, in turn
+    std::vector<std::size_t> offsets;             // part i's values: nodes[offsets[i] .. offsets[i+1])
   };
   static std::uint64_t key(const protocol::TileId& tile, protocol::Field field) { return std::uint64_t(tile.code()) * 2 + std::uint64_t(field); }
 
   void transmit(const UdpEndpoint& to, const std::vector<std::byte>& datagram);
   protocol::PacketHeader header(std::uint64_t step, double time);
-  void sendField(protocol::PeerId to, const protocol::TileId& tile, protocol::Field field, std::span<const double> values,
+  // Sends one tile's field; false when nothing was sent. A coarse tile is sent only quantised
+  // and only if it fits, and a failure leaves no trace (the caller tries its children).
+  bool sendField(protocol::PeerId to, const protocol::TileId& tile, protocol::Field field, std::span<const double> values,
                  std::uint64_t step, double time, Mode mode);
+  // Replication of the wanted plan tiles under `tile` (mergeDepth_ .. plan depth): the coarsest
+  // complete tiles that fit. `under` counts the wanted plan tiles under each tile (a wanted plan
+  // tile: 1; absent: none wanted).
+  void sendCoarsest(protocol::PeerId to, const protocol::TileId& tile, protocol::Field field, std::span<const double> all,
+                    std::uint64_t step, double time, const std::map<std::uint32_t, std::size_t>& under);
+  // A state's values against the delta base it names (held's history); false, counted, when the
+  // base is gone or the payload does not reconstruct.
+  bool reconstruct(const Held& held, const protocol::PacketHeader& h, const protocol::TilePayload& payload,
+                   std::vector<double>& values);
+  // Writes a plan tile's state (from its own datagram or a coarse one) and what is kept of it.
+  void apply(const TileArrival& arrival, std::span<const double> values, std::span<double> x, std::span<double> v,
+             std::vector<TileArrival>& arrivals);
   void handle(const UdpEndpoint& from, std::span<const std::byte> bytes, std::span<double> x, std::span<double> v,
               const Filter& filter, std::vector<TileArrival>& arrivals,
               std::map<protocol::PeerId, std::vector<protocol::AckEntry>>& acks);
@@ -174,6 +216,11 @@ class TileExchange {
   Taken consider(const protocol::PacketHeader& h, protocol::TilePayload& payload, std::optional<std::uint64_t> handoffPlan,
                  std::span<double> x, std::span<double> v, const Filter& filter, std::vector<TileArrival>& arrivals,
                  std::map<protocol::PeerId, std::vector<protocol::AckEntry>>& acks, bool aside);
+  // A coarse tile's state: kept as its delta base, acknowledged, and each plan tile under it
+  // written as the filter allows (only Apply writes; its ack names the coarse tile alone).
+  Taken considerCoarse(const protocol::PacketHeader& h, const protocol::TilePayload& payload, std::span<double> x,
+                       std::span<double> v, const Filter& filter, std::vector<TileArrival>& arrivals,
+                       std::map<protocol::PeerId, std::vector<protocol::AckEntry>>& acks);
   struct Aside {  // an exact state the filter deferred
     protocol::PacketHeader header;
     protocol::TilePayload payload;
@@ -203,6 +250,8 @@ class TileExchange {
   std::uint64_t counter_ = 0;
   std::uint16_t sequence_ = 0;
   std::map<std::uint32_t, std::vector<protocol::DistinctId>> owned_;  // tile code -> owned nodes, cached
+  int mergeDepth_ = 0;
+  std::map<std::uint32_t, Coarse> coarse_;  // tile code -> its plan tiles, for depths mergeDepth_ .. plan depth - 1
   std::map<protocol::PeerId, std::map<std::uint64_t, Sent>> sent_;
   std::map<std::uint64_t, Held> held_;
   ExchangeCounters counters_;

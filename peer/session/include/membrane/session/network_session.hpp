@@ -155,6 +155,11 @@ class NetworkSession {
   void settleHandoffs();
   bool sleeping() const { return scene_.network.sleepThreshold > 0 && scene_.network.coupling == protocol::Coupling::Loose; }
   void replicate(bool force);
+  // Sleeping tiles are not sent alone; but where the others of a coarse tile move (the exchange
+  // then sends them in one datagram), a resting one rides along at almost no cost (its deltas
+  // are 0): its moving siblings alone would go a datagram each. `sendable`: what may be sent.
+  std::vector<protocol::TileId> withRestingSiblings(const std::vector<protocol::TileId>& moving,
+                                                    const std::vector<protocol::TileId>& sendable) const;
   void lockstepStep();
   net::TileExchange::Verdict verdict(const net::TileArrival& state, protocol::Encoding encoding) const;
 
