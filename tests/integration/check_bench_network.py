@@ -7,7 +7,7 @@ rise, no loss on loopback, and the target line after them, consistent with the l
 Then the peers' lines: coupling (lockstep rk4 and symplectic_euler equal to the one-peer run to
 1e-12 m; loose rkf45 at several rates, paced, its error lower at the fastest rate than at the
 slowest), sleep (tiles_awake 1 and max_error 0 with sleeping off, tiles_awake falling as the
-threshold rises), the sleeping target line, and the speedup line's fields.
+threshold rises), the sleeping target line, and the two speedup lines' fields (lockstep, loose).
 Bandwidth and timing figures are the bench's to report; only their consistency is checked here."""
 import json
 import math
@@ -281,19 +281,12 @@ def check_sleep(lines, targets):
         fail("best must be null when no sleep line meets the target: %r" % t)
 
 
-def check_speedup(lines):
-    if len(lines) != 1:
-        fail("one speedup line expected")
-    d = lines[0]
+def check_speedup_figures(d):
     check_numbers(d, ["seconds", "one_peer_seconds", "speedup", "stream_one_thread_gbs", "stream_two_threads_gbs",
                       "stream_ratio", "target"], positive=True)
-    check_numbers(d, ["lockstep_wait_seconds", "max_error"])
-    for key in ("steps", "actor_steps", "lockstep_waits", "datagrams_sent", "retransmissions", "send_errors"):
-        if not is_int(d.get(key)) or d[key] < 0:
-            fail("%s is not a non-negative integer in %r" % (key, d))
-    if d.get("coupling") != "lockstep" or d.get("integrator") != "rk4" or d.get("level") != 8 or d.get("actors") != 2:
-        fail("speedup: two lockstep rk4 actors at level 8: %r" % d)
-    if d["steps"] < 1 or d["actor_steps"] != d["steps"]:
+    if d.get("integrator") != "rk4" or d.get("level") != 8 or d.get("actors") != 2:
+        fail("speedup: two rk4 actors at level 8: %r" % d)
+    if not is_int(d.get("steps")) or d["steps"] < 1 or d.get("actor_steps") != d["steps"]:
         fail("the actors take the one peer's steps: %r" % d)
     if not math.isclose(d["speedup"], d["one_peer_seconds"] / d["seconds"], rel_tol=1e-9):
         fail("speedup is not one_peer_seconds / seconds: %r" % d)
@@ -301,6 +294,28 @@ def check_speedup(lines):
         fail("target is not 0.9 min(stream_ratio, 2): %r" % d)
     if d.get("met") is not (d["speedup"] >= d["target"]):
         fail("met disagrees with speedup and target: %r" % d)
+
+
+def check_speedup(lines):
+    lockstep, loose = pick(lines, coupling="lockstep"), pick(lines, coupling="loose")
+    if len(lockstep) != 1 or len(loose) != 1 or len(lines) != 2:
+        fail("one lockstep and one loose speedup line expected: %r" % lines)
+    for d in lines:
+        check_speedup_figures(d)
+    if lockstep[0]["stream_ratio"] != loose[0]["stream_ratio"]:
+        fail("both lines measure against the same STREAM run: %r" % lines)
+    d = loose[0]
+    check_numbers(d, ["max_error", "relative_error", "simulated_seconds", "replication_hz"])
+    for key in ("datagrams_sent", "send_errors"):
+        if not is_int(d.get(key)) or d[key] < 0:
+            fail("%s is not a non-negative integer in %r" % (key, d))
+    if not d["max_error"] > 0:
+        fail("loose coupling cannot be exact: %r" % d)
+    d = lockstep[0]
+    check_numbers(d, ["lockstep_wait_seconds", "max_error"])
+    for key in ("lockstep_waits", "datagrams_sent", "retransmissions", "send_errors"):
+        if not is_int(d.get(key)) or d[key] < 0:
+            fail("%s is not a non-negative integer in %r" % (key, d))
     if not d["lockstep_wait_seconds"] <= d["seconds"]:
         fail("the wait cannot exceed the run: %r" % d)
     check_numbers(d, ["send_seconds", "receive_seconds", "step_seconds"], positive=True)

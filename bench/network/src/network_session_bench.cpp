@@ -65,6 +65,19 @@ protocol::PartitionPlan halvesPlan(int level, const std::vector<PeerId>& actors)
   return plan;
 }
 
+// Tiles of the planning depth split by tile row, both roots: the upper half of the rows to
+// actor 1, the lower to actor 2. Distinct node ids run row by row across both roots, so each
+// actor's nodes are one range of ids (a root each is 257 ranges of 256 ids: every stream of
+// the sweep restarts every 2 KiB, 24% slower per node, measured on one thread at level 8).
+protocol::PartitionPlan rowsPlan(int level, const std::vector<PeerId>& actors) {
+  protocol::PartitionPlan plan = halvesPlan(level, actors);
+  const protocol::TetraGrid grid(level);
+  const auto tiles = protocol::TileTree(grid).tilesAtDepth(plan.tileDepth);
+  const int half = 1 << (plan.tileDepth - 1);
+  for (std::size_t i = 0; i < tiles.size(); ++i) plan.owners[i] = tiles[i].row < half ? actors[0] : actors[1];
+  return plan;
+}
+
 // A poke on a face touching each actor's ghost ring: on the boundary between the two.
 std::vector<protocol::Poke> boundaryPokes(const protocol::PartitionPlan& plan) {
   const protocol::TetraGrid grid(plan.level);
@@ -203,9 +216,10 @@ struct Reference {
 };
 
 // The one-peer run: lockstep's targets one step at a time (at most maxSteps, up to end), or
-// loose's single advanceTo(end).
+// loose's advanceTo(end), in calls of `chunk` when given (as Cluster::run's actors call it, so
+// that both land on the same times and take the same steps).
 Reference onePeer(const protocol::Scene& scene, const geometry::GridField& rest, double end, bool stepwise,
-                  std::uint64_t maxSteps = UINT64_MAX) {
+                  std::uint64_t maxSteps = UINT64_MAX, double chunk = 0) {
   physics::Simulator sim(rest, session::material(scene.material), session::simulationSettings(scene.integrator), scene.pokes);
   Reference r;
   const auto start = Clock::now();
@@ -217,8 +231,15 @@ Reference onePeer(const protocol::Scene& scene, const geometry::GridField& rest,
       ++r.steps;
     }
   } else {
-    const physics::RunReport report = sim.advanceTo(end);
-    if (report.outcome != physics::RunOutcome::Completed) throw std::runtime_error("bench network: one peer: " + report.message);
+    std::vector<double> targets;
+    if (chunk > 0) {
+      for (double t = chunk; t <= end + 1e-12; t += chunk) targets.push_back(t);
+    }
+    if (targets.empty() || targets.back() < end) targets.push_back(end);
+    for (const double t : targets) {
+      const physics::RunReport report = sim.advanceTo(std::min(t, end));
+      if (report.outcome != physics::RunOutcome::Completed) throw std::runtime_error("bench network: one peer: " + report.message);
+    }
     r.steps = sim.stats().acceptedSteps;
   }
   r.seconds = since(start);
@@ -365,7 +386,7 @@ void sleepLines(const NetworkBenchOptions& options, std::ostream& out, std::ostr
 void speedupLine(std::ostream& out, std::ostream& log) {
   const int level = kSpeedupLevel;
   const geometry::GridField rest = geometry::spherePositions(level);
-  const protocol::PartitionPlan plan = halvesPlan(level, {1, 2});
+  const protocol::PartitionPlan plan = rowsPlan(level, {1, 2});
   protocol::Scene scene = makeScene(level, protocol::Coupling::Lockstep, "rk4", 30, {"actor", "actor"}, 20);
   scene.pokes = boundaryPokes(plan);
   for (protocol::Poke& p : scene.pokes) p.durationSeconds = 1;  // acting over the whole run
@@ -406,7 +427,7 @@ void speedupLine(std::ostream& out, std::ostream& log) {
                         {"level", level},
                         {"nodes", rest.grid().distinctNodeCount()},
                         {"actors", 2},
-                        {"plan", "one quad-tree root each"},
+                        {"plan", "half the tile rows each"},
                         {"steps", ref.steps},
                         {"actor_steps", steps},
                         {"seconds", seconds},
@@ -432,6 +453,51 @@ void speedupLine(std::ostream& out, std::ostream& log) {
       << seconds << " s on two (" << speedup << "x; target " << target << " from STREAM's ratio " << ratio << "); waited "
       << waitSeconds << " s for ghosts; per actor at most " << sendSeconds << " s sending, " << receiveSeconds
       << " s receiving, " << stepSeconds << " s stepping\n";
+
+  // Loose, the paper's coupling: the same scene and rk4 step, ghosts exchanged by replication
+  // at 30 Hz instead of every step; unpaced, each actor in calls of one replication period.
+  protocol::Scene loose = makeScene(level, protocol::Coupling::Loose, "rk4", kSpeedupLooseHz, {"actor", "actor"}, 16);
+  loose.pokes = scene.pokes;
+  const Reference looseRef = onePeer(loose, rest, kSpeedupLooseSeconds, false, UINT64_MAX, 1.0 / kSpeedupLooseHz);
+  Cluster looseCluster(loose, rest, plan, std::nullopt);
+  const double looseSeconds = looseCluster.run(kSpeedupLooseSeconds, 1.0 / kSpeedupLooseHz, false);
+  const double looseError = looseCluster.ownedError(looseRef.state);
+  std::uint64_t looseSteps = 0, looseDatagrams = 0, looseSendErrors = 0;
+  for (const PeerId id : looseCluster.actors) {
+    looseSteps = std::max(looseSteps, looseCluster.peers.at(id)->stats().steps);
+    looseDatagrams += looseCluster.peers.at(id)->exchange().counters().datagramsSent;
+    looseSendErrors += looseCluster.sockets.at(id)->counters().sendErrors;
+  }
+  const double looseSpeedup = looseRef.seconds / looseSeconds;
+  out << nlohmann::json{{"bench", "network"},
+                        {"case", "speedup"},
+                        {"coupling", "loose"},
+                        {"integrator", "rk4"},
+                        {"replication_hz", kSpeedupLooseHz},
+                        {"level", level},
+                        {"nodes", rest.grid().distinctNodeCount()},
+                        {"actors", 2},
+                        {"plan", "half the tile rows each"},
+                        {"simulated_seconds", kSpeedupLooseSeconds},
+                        {"steps", looseRef.steps},
+                        {"actor_steps", looseSteps},
+                        {"seconds", looseSeconds},
+                        {"one_peer_seconds", looseRef.seconds},
+                        {"speedup", looseSpeedup},
+                        {"stream_one_thread_gbs", one.medianGBs},
+                        {"stream_two_threads_gbs", twoGBs},
+                        {"stream_ratio", ratio},
+                        {"target", target},
+                        {"met", looseSpeedup >= target},
+                        {"datagrams_sent", looseDatagrams},
+                        {"send_errors", looseSendErrors},
+                        {"max_error", looseError},
+                        {"relative_error", looseError / std::max(largest(looseRef.state.x), 1e-300)}}
+             .dump()
+      << std::endl;
+  log << "bench network: loose speedup at level " << level << ", " << looseRef.steps << " rk4 steps: " << looseRef.seconds
+      << " s on one peer, " << looseSeconds << " s on two (" << looseSpeedup << "x; target " << target << "); max error "
+      << looseError << " m\n";
 }
 
 }  // namespace

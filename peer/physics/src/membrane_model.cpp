@@ -152,6 +152,15 @@ double MembraneModel::energy(std::span<const double> x, std::span<const double> 
   return 0.5 * e;
 }
 
+double MembraneModel::domainEnergy(std::span<const double> x, std::span<const double> v) const {
+  if (x.size() != size() || v.size() != size()) throw std::invalid_argument("domainEnergy: vectors must have " + std::to_string(size()) + " entries");
+  double e = 0;
+  domain_.forEachRange([&](std::size_t begin, std::size_t end) {
+    K_.sweep(x.data(), begin, end, [&](std::size_t i, double Kx) { e += mass_[i] * v[i] * v[i] + x[i] * (Kx + foundation_[i] * x[i]); });
+  });
+  return 0.5 * e;
+}
+
 double MembraneModel::energyOf(std::span<const std::uint32_t> rows, std::span<const double> x, std::span<const double> v) const {
   if (x.size() != size() || v.size() != size()) throw std::invalid_argument("energyOf: vectors must have " + std::to_string(size()) + " entries");
   double e = 0;

@@ -89,6 +89,7 @@ void Simulator::setState(State state) {
   }
   if (!std::isfinite(state.t)) throw std::invalid_argument("setState: t is not finite");
   state_ = std::move(state);
+  ++outsideVersion_;
   integrator_->restart();
   forcesValidUntil_ = -std::numeric_limits<double>::infinity();
   energyBound_ = peakBound_ = energy();
@@ -98,6 +99,7 @@ void Simulator::setDomain(NodeDomain domain) {
   NodeDomain outside = domain.complement(size());  // throws for a node beyond size()
   model_.setDomain(std::move(domain));
   outside_ = std::move(outside);
+  ++outsideVersion_;  // nodes that were the domain's are outside now
   integrator_->restart();
 }
 
@@ -130,8 +132,12 @@ void Simulator::updateReplica(std::span<const std::uint32_t> nodesX, std::span<c
   }
   for (const std::uint32_t i : nodesV) gather(i);
   const double before = model_.energyOf(rows_, state_.x, state_.v);
-  for (const std::uint32_t i : nodesX) state_.x[i] = x[i];
-  for (const std::uint32_t i : nodesV) state_.v[i] = v[i];
+  // Into the state, and into the other buffers that hold its outside as it is: they stay so.
+  for (State* s : {&state_, previousOutside_ == outsideVersion_ ? &previous_ : nullptr, nextOutside_ == outsideVersion_ ? &next_ : nullptr}) {
+    if (!s) continue;
+    for (const std::uint32_t i : nodesX) s->x[i] = x[i];
+    for (const std::uint32_t i : nodesV) s->v[i] = v[i];
+  }
   const double gained = model_.energyOf(rows_, state_.x, state_.v) - before;
   for (const std::uint32_t i : rows_) mark_[i] = 0;
   integrator_->restart();
@@ -230,9 +236,6 @@ RunReport Simulator::advanceTo(double t, std::size_t stepBudget) {
     energyBound_ = peakBound_ = energy();
     started_ = true;
   }
-  previous_.x.assign(state_.x.begin(), state_.x.end());  // into storage sized at construction
-  previous_.v.assign(state_.v.begin(), state_.v.end());
-  previous_.t = state_.t;
   bool havePrevious = false;  // previous_ holds the state before the last accepted step
   double previousWork = 0;
   const double end = t;
@@ -244,6 +247,7 @@ RunReport Simulator::advanceTo(double t, std::size_t stepBudget) {
     if (havePrevious) {
       std::swap(state_, previous_);
       energyBound_ -= previousWork;
+      ++outsideVersion_;  // the state's outside is previous_'s now: the other buffers copy it again
     }
     integrator_->restart();
     return what + " at step " + std::to_string(stepNumber) + ", t = " + seconds(badTime) + " (" +
@@ -309,10 +313,13 @@ RunReport Simulator::advanceTo(double t, std::size_t stepBudget) {
       continue;
     }
     // Nodes outside the domain keep their values (replicas of other peers' tiles).
-    outside_.forEachRange([&](std::size_t begin, std::size_t end) {
-      std::copy(state_.x.begin() + std::ptrdiff_t(begin), state_.x.begin() + std::ptrdiff_t(end), next_.x.begin() + std::ptrdiff_t(begin));
-      std::copy(state_.v.begin() + std::ptrdiff_t(begin), state_.v.begin() + std::ptrdiff_t(end), next_.v.begin() + std::ptrdiff_t(begin));
-    });
+    if (integrator_->implicit() || nextOutside_ != outsideVersion_) {
+      outside_.forEachRange([&](std::size_t begin, std::size_t end) {
+        std::copy(state_.x.begin() + std::ptrdiff_t(begin), state_.x.begin() + std::ptrdiff_t(end), next_.x.begin() + std::ptrdiff_t(begin));
+        std::copy(state_.v.begin() + std::ptrdiff_t(begin), state_.v.begin() + std::ptrdiff_t(end), next_.v.begin() + std::ptrdiff_t(begin));
+      });
+      nextOutside_ = outsideVersion_;
+    }
     // Accepted: rotate the buffers (previous <- state <- next) without copying.
     double work = 0;
     if (forced) {  // outside the domain next equals state: the domain's rows are the work
@@ -322,6 +329,8 @@ RunReport Simulator::advanceTo(double t, std::size_t stepBudget) {
     }
     std::swap(previous_, state_);
     std::swap(state_, next_);
+    nextOutside_ = previousOutside_;  // next_ is the old previous_
+    previousOutside_ = outsideVersion_;
     havePrevious = true;
     previousWork = work;
     energyBound_ += work;
@@ -360,8 +369,9 @@ RunReport Simulator::advanceTo(double t, std::size_t stepBudget) {
       havePrevious = false;
     }
   }
-  // The last state's energy, which no later step has checked.
-  if (auto fault = checkEnergy(energy(), state_)) {
+  // The last state's energy, which no later step has checked: the domain's terms, as each
+  // step's first stage sums them (the whole surface on one peer).
+  if (auto fault = checkEnergy(model_.domainEnergy(state_.x, state_.v), state_)) {
     const std::string message = rollBack(*fault, stats_.acceptedSteps);
     report.outcome = RunOutcome::UnstableDetected;
     report.message = message;

@@ -269,5 +269,72 @@ TEST(Simulator, ReplicaWriteTakesTheNamedNodesAndRaisesTheBound) {
   EXPECT_EQ(r.outcome, RunOutcome::Completed) << r.message;
 }
 
+// Outside the domain a step keeps the values the replica writes left, whichever of the step
+// buffers the state lands in: written before a run of steps, between single steps, not at all
+// for a while, after the domain changed, with explicit and implicit methods (the latter solve
+// the whole surface, and their outside is put back every step).
+TEST(Simulator, OutsideTheDomainTheLastReplicaWriteStandsOverEveryStep) {
+  const auto sphere = geometry::spherePositions(4);
+  for (const char* method : {"rk4", "rkf45", "implicit_bdf2"}) {
+    SimulationSettings settings;
+    settings.method = method;
+    const std::vector<protocol::Poke> pokes{{4, 7, {0.2, 0.3, 0.5}, 1.0, 0.0, 0.0, 1.0}};
+    Simulator sim(sphere, {1.0, 1.0, 0.1, 0.0}, settings, pokes);
+    const std::size_t n = sim.size();
+    std::vector<std::uint32_t> mine, theirs;
+    for (std::uint32_t i = 0; i < n; ++i) (i < n / 2 ? mine : theirs).push_back(i);
+    sim.setDomain(NodeDomain::of(mine));
+    std::vector<double> x(n, 0.0), v(n, 0.0);
+    double t = 0;
+    for (int round = 0; round < 12; ++round) {
+      if (round == 7) {  // the domain moves: what was inside is a replica now, and back
+        mine.resize(mine.size() - 40);
+        sim.setDomain(NodeDomain::of(mine));
+        theirs.clear();
+        for (std::uint32_t i = std::uint32_t(mine.size()); i < n; ++i) theirs.push_back(i);
+      }
+      if (round % 3 != 2) {  // every third round writes nothing
+        for (const auto i : theirs) {
+          x[i] = 1e-3 * std::sin(0.1 * double(i) + round);
+          v[i] = 1e-2 * std::cos(0.2 * double(i) - round);
+        }
+        sim.updateReplica(theirs, theirs, x, v);
+      }
+      const int steps = round % 2 ? 1 : 4;  // one step a call, or several
+      for (int k = 0; k < steps; ++k) {
+        t += 0.004;
+        const RunReport r = sim.advanceTo(t);
+        ASSERT_EQ(r.outcome, RunOutcome::Completed) << method << ": " << r.message;
+        for (const auto i : theirs) {
+          ASSERT_EQ(sim.state().x[i], x[i]) << method << " round " << round << " node " << i;
+          ASSERT_EQ(sim.state().v[i], v[i]) << method << " round " << round << " node " << i;
+        }
+      }
+    }
+    EXPECT_GT(sim.stats().acceptedSteps, 12u);
+  }
+}
+
+// domainEnergy: the domain's terms of energy(), the whole of it bit for bit on one peer.
+TEST(MembraneModel, DomainEnergyIsTheDomainsShareOfTheEnergy) {
+  const auto sphere = geometry::spherePositions(4);
+  MembraneModel model(sphere, {1.0, 1.0, 0.1, 0.5});
+  const std::size_t n = model.size();
+  std::vector<double> x(n), v(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    x[i] = 1e-3 * std::sin(0.3 * double(i));
+    v[i] = 1e-2 * std::cos(0.7 * double(i));
+  }
+  EXPECT_EQ(model.domainEnergy(x, v), model.energy(x, v));
+  std::vector<std::uint32_t> half, rest;
+  for (std::uint32_t i = 0; i < n; ++i) (i % 3 ? half : rest).push_back(i);
+  model.setDomain(NodeDomain::of(half));
+  const double inside = model.domainEnergy(x, v);
+  model.setDomain(NodeDomain::of(rest));
+  const double outside = model.domainEnergy(x, v);
+  EXPECT_NEAR(inside + outside, model.energy(x, v), 1e-12 * model.energy(x, v));
+  EXPECT_NEAR(inside, model.energyOf(half, x, v), 1e-12 * std::abs(inside));
+}
+
 }  // namespace
 }  // namespace membrane::physics

@@ -28,7 +28,7 @@
 //     (the cheapest sleep line with mbps and relative_error within both; null if none),
 //     off_mbps (the line with sleeping off).
 //   case "speedup" (level kSpeedupLevel, two lockstep rk4 actors, no viewer, the plan gives
-//     each actor one root of the quad-tree): steps, seconds, one_peer_seconds (a simulator on the
+//     each actor half the rows of planning tiles, both roots: one range of node ids each): steps, seconds, one_peer_seconds (a simulator on the
 //     whole surface, the same steps), speedup (one_peer_seconds / seconds), stream_one_thread_gbs
 //     and stream_two_threads_gbs (bench/stream's triad, two copies at once summed),
 //     stream_ratio, target (0.9 min(stream_ratio, 2)), met, lockstep_wait_seconds (the
@@ -36,6 +36,11 @@
 //     receive_seconds and step_seconds (where an actor's time went: sending its ghost tiles,
 //     receiving the other's, its own steps; the larger of the two actors' each), datagrams_sent and
 //     retransmissions (both actors' exchanges), send_errors (their sockets'), max_error.
+//     Then the same with coupling "loose" (the paper's: ghosts from replication at
+//     replication_hz 30, quantised 16 bits), unpaced, over simulated_seconds
+//     kSpeedupLooseSeconds, the actors and the one peer both advancing in calls of one
+//     replication period (the same steps): no lockstep fields; max_error over the owned nodes
+//     against the one peer, relative_error over its largest |x|.
 
 #include <chrono>
 #include <iosfwd>
@@ -50,6 +55,8 @@ inline constexpr std::chrono::milliseconds kPathDelay{50}, kPathJitter{20};  // 
 inline constexpr double kSleepThresholds[] = {0, 1e-6, 1e-5, 1e-4};
 inline constexpr int kSpeedupLevel = 8;
 inline constexpr int kSpeedupSteps = 60;
+inline constexpr double kSpeedupLooseHz = 30;
+inline constexpr double kSpeedupLooseSeconds = 0.5;  // simulated: about 240 rk4 steps at level 8
 
 /// Writes the coupling, sleep, bandwidth_target_sleeping and speedup lines. runtime_error when a
 /// peer fails (a lockstep stall, a guard).

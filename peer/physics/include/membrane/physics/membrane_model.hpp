@@ -54,6 +54,9 @@ class MembraneModel {
 
   /// Kinetic plus elastic energy of the whole surface, whatever the domain: v'Mv/2 + x'(K+F)x/2.
   double energy(std::span<const double> x, std::span<const double> v) const;
+  /// energy()'s terms of the domain's rows, as acceleration() sums them (energy() itself, bit
+  /// for bit, when the domain is every node).
+  double domainEnergy(std::span<const double> x, std::span<const double> v) const;
   /// The terms of energy() of the given rows only (any nodes, each once): what a change of a
   /// few nodes does to energy() is energyOf(the rows they reach: their own and, for a changed
   /// x, their neighbours') after, less before.

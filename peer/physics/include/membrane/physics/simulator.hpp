@@ -136,6 +136,12 @@ class Simulator {
   PokeLoads loads_;
   std::unique_ptr<Integrator> integrator_;
   State state_, previous_, next_;  // now, before the last accepted step, being computed
+  // The nodes outside the domain keep their values over a step: next_ must hold state_'s there
+  // before it becomes state_. Each buffer remembers which version of state_'s outside it holds
+  // (updateReplica writes the same values into the buffers that are current, so a partitioned
+  // peer copies the outside only after setState, setDomain or a roll-back, not every step);
+  // an implicit method writes the whole of next_, which then is copied every step.
+  std::uint64_t outsideVersion_ = 0, previousOutside_ = 0, nextOutside_ = 0;
   SimulationStats stats_;
   bool started_ = false;
   std::size_t retiredRhs_ = 0, retiredFactorizations_ = 0;  // of the integrators switched from
