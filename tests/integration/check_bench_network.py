@@ -294,6 +294,17 @@ def check_speedup_figures(d):
         fail("target is not 0.9 min(stream_ratio, 2): %r" % d)
     if d.get("met") is not (d["speedup"] >= d["target"]):
         fail("met disagrees with speedup and target: %r" % d)
+    reps = d.get("repetitions")
+    if not is_int(reps) or reps < 3:
+        fail("speedup: 3 or more repetitions: %r" % d)
+    for key, median_key in (("speedups", "speedup"), ("stream_ratios", "stream_ratio")):
+        values = d.get(key)
+        if not isinstance(values, list) or len(values) != reps or not all(is_number(v) and v > 0 for v in values):
+            fail("%s: one positive figure a repetition: %r" % (key, d))
+        if sorted(values)[reps // 2] != d[median_key]:
+            fail("%s is not the median of %s: %r" % (median_key, key, d))
+    if not math.isclose(d["stream_ratio"], d["stream_two_threads_gbs"] / d["stream_one_thread_gbs"], rel_tol=1e-9):
+        fail("stream_ratio is not the two-thread over the one-thread triad: %r" % d)
 
 
 def check_speedup(lines):
@@ -302,8 +313,8 @@ def check_speedup(lines):
         fail("one lockstep and one loose speedup line expected: %r" % lines)
     for d in lines:
         check_speedup_figures(d)
-    if lockstep[0]["stream_ratio"] != loose[0]["stream_ratio"]:
-        fail("both lines measure against the same STREAM run: %r" % lines)
+    if lockstep[0]["stream_ratios"] != loose[0]["stream_ratios"]:
+        fail("both lines measure against the same STREAM runs: %r" % lines)
     d = loose[0]
     check_numbers(d, ["max_error", "relative_error", "simulated_seconds", "replication_hz"])
     for key in ("datagrams_sent", "send_errors"):
@@ -313,7 +324,7 @@ def check_speedup(lines):
         fail("loose coupling cannot be exact: %r" % d)
     d = lockstep[0]
     check_numbers(d, ["lockstep_wait_seconds", "max_error"])
-    for key in ("lockstep_waits", "datagrams_sent", "retransmissions", "send_errors"):
+    for key in ("lockstep_waits", "datagrams_sent", "retransmissions", "send_errors", "steps_per_exchange"):
         if not is_int(d.get(key)) or d[key] < 0:
             fail("%s is not a non-negative integer in %r" % (key, d))
     if not d["lockstep_wait_seconds"] <= d["seconds"]:

@@ -383,17 +383,20 @@ void sleepLines(const NetworkBenchOptions& options, std::ostream& out, std::ostr
       << std::endl;
 }
 
-void speedupLine(std::ostream& out, std::ostream& log) {
-  const int level = kSpeedupLevel;
-  const geometry::GridField rest = geometry::spherePositions(level);
-  const protocol::PartitionPlan plan = rowsPlan(level, {1, 2});
-  protocol::Scene scene = makeScene(level, protocol::Coupling::Lockstep, "rk4", 30, {"actor", "actor"}, 20);
-  scene.pokes = boundaryPokes(plan);
-  for (protocol::Poke& p : scene.pokes) p.durationSeconds = 1;  // acting over the whole run
+// One measured repetition of a speedup case: the one-peer run, then the two actors.
+struct SpeedupRun {
+  double seconds = 0, onePeerSeconds = 0;
+  double speedup() const { return onePeerSeconds / seconds; }
+  nlohmann::json fields;  // the case's own figures
+};
+
+// Lockstep rk4: kSpeedupSteps steps, ghosts exchanged as the coupling does.
+SpeedupRun lockstepSpeedup(const protocol::Scene& scene, const geometry::GridField& rest, const protocol::PartitionPlan& plan) {
   const Reference ref = onePeer(scene, rest, 1e9, true, kSpeedupSteps);
   Cluster cluster(scene, rest, plan, std::nullopt);
-  const double seconds = cluster.run(ref.state.t, ref.state.t, false);
-  const double error = cluster.ownedError(ref.state);
+  SpeedupRun run;
+  run.seconds = cluster.run(ref.state.t, ref.state.t, false);
+  run.onePeerSeconds = ref.seconds;
   double waitSeconds = 0, sendSeconds = 0, receiveSeconds = 0, stepSeconds = 0;
   std::uint64_t waits = 0, steps = 0, datagrams = 0, retransmissions = 0, sendErrors = 0;
   for (const PeerId id : cluster.actors) {
@@ -404,100 +407,126 @@ void speedupLine(std::ostream& out, std::ostream& log) {
     datagrams += cluster.peers.at(id)->exchange().counters().datagramsSent;
     retransmissions += cluster.peers.at(id)->exchange().counters().retransmissions;
     sendErrors += cluster.sockets.at(id)->counters().sendErrors;
-    waitSeconds = std::max(waitSeconds, cluster.peers.at(id)->stats().lockstepWaitSeconds);
-    waits = std::max(waits, cluster.peers.at(id)->stats().lockstepWaits);
-    steps = std::max(steps, cluster.peers.at(id)->stats().steps);
+    waitSeconds = std::max(waitSeconds, st.lockstepWaitSeconds);
+    waits = std::max(waits, st.lockstepWaits);
+    steps = std::max(steps, st.steps);
   }
+  run.fields = {{"steps", ref.steps},
+                {"actor_steps", steps},
+                {"steps_per_exchange", protocol::kLockstepStepsPerExchange},
+                {"lockstep_waits", waits},
+                {"lockstep_wait_seconds", waitSeconds},
+                {"send_seconds", sendSeconds},
+                {"receive_seconds", receiveSeconds},
+                {"step_seconds", stepSeconds},
+                {"datagrams_sent", datagrams},
+                {"retransmissions", retransmissions},
+                {"send_errors", sendErrors},
+                {"max_error", cluster.ownedError(ref.state)}};
+  return run;
+}
 
+// Loose, the paper's coupling: the same scene and rk4 step, ghosts by replication at
+// kSpeedupLooseHz; unpaced, the actors and the one peer in calls of one replication period.
+SpeedupRun looseSpeedup(const protocol::Scene& scene, const geometry::GridField& rest, const protocol::PartitionPlan& plan) {
+  const Reference ref = onePeer(scene, rest, kSpeedupLooseSeconds, false, UINT64_MAX, 1.0 / kSpeedupLooseHz);
+  Cluster cluster(scene, rest, plan, std::nullopt);
+  SpeedupRun run;
+  run.seconds = cluster.run(kSpeedupLooseSeconds, 1.0 / kSpeedupLooseHz, false);
+  run.onePeerSeconds = ref.seconds;
+  const double error = cluster.ownedError(ref.state);
+  std::uint64_t steps = 0, datagrams = 0, sendErrors = 0;
+  for (const PeerId id : cluster.actors) {
+    steps = std::max(steps, cluster.peers.at(id)->stats().steps);
+    datagrams += cluster.peers.at(id)->exchange().counters().datagramsSent;
+    sendErrors += cluster.sockets.at(id)->counters().sendErrors;
+  }
+  run.fields = {{"replication_hz", kSpeedupLooseHz},
+                {"simulated_seconds", kSpeedupLooseSeconds},
+                {"steps", ref.steps},
+                {"actor_steps", steps},
+                {"datagrams_sent", datagrams},
+                {"send_errors", sendErrors},
+                {"max_error", error},
+                {"relative_error", error / std::max(largest(ref.state.x), 1e-300)}};
+  return run;
+}
+
+// The two-thread STREAM triad (two copies at once, summed) over the one-thread one.
+struct StreamRatio {
+  double oneGBs = 0, twoGBs = 0;
+  double ratio() const { return twoGBs / oneGBs; }
+};
+StreamRatio measureStreamRatio() {
   const StreamTriadResult one = measureStreamTriad();
   StreamTriadResult two[2];
-  {
-    std::thread other([&two] { two[1] = measureStreamTriad(); });
-    two[0] = measureStreamTriad();
-    other.join();
-  }
-  const double twoGBs = two[0].medianGBs + two[1].medianGBs;
-  const double ratio = twoGBs / one.medianGBs;
-  const double speedup = ref.seconds / seconds;
-  const double target = 0.9 * std::min(ratio, 2.0);
-  out << nlohmann::json{{"bench", "network"},
-                        {"case", "speedup"},
-                        {"coupling", "lockstep"},
-                        {"integrator", "rk4"},
-                        {"level", level},
-                        {"nodes", rest.grid().distinctNodeCount()},
-                        {"actors", 2},
-                        {"plan", "half the tile rows each"},
-                        {"steps", ref.steps},
-                        {"actor_steps", steps},
-                        {"seconds", seconds},
-                        {"one_peer_seconds", ref.seconds},
-                        {"speedup", speedup},
-                        {"stream_one_thread_gbs", one.medianGBs},
-                        {"stream_two_threads_gbs", twoGBs},
-                        {"stream_ratio", ratio},
-                        {"target", target},
-                        {"met", speedup >= target},
-                        {"lockstep_waits", waits},
-                        {"lockstep_wait_seconds", waitSeconds},
-                        {"send_seconds", sendSeconds},
-                        {"receive_seconds", receiveSeconds},
-                        {"step_seconds", stepSeconds},
-                        {"datagrams_sent", datagrams},
-                        {"retransmissions", retransmissions},
-                        {"send_errors", sendErrors},
-                        {"max_error", error}}
-             .dump()
-      << std::endl;
-  log << "bench network: speedup at level " << level << ", " << ref.steps << " rk4 steps: " << ref.seconds << " s on one peer, "
-      << seconds << " s on two (" << speedup << "x; target " << target << " from STREAM's ratio " << ratio << "); waited "
-      << waitSeconds << " s for ghosts; per actor at most " << sendSeconds << " s sending, " << receiveSeconds
-      << " s receiving, " << stepSeconds << " s stepping\n";
+  std::thread other([&two] { two[1] = measureStreamTriad(); });
+  two[0] = measureStreamTriad();
+  other.join();
+  return {one.medianGBs, two[0].medianGBs + two[1].medianGBs};
+}
 
-  // Loose, the paper's coupling: the same scene and rk4 step, ghosts exchanged by replication
-  // at 30 Hz instead of every step; unpaced, each actor in calls of one replication period.
+template <class T, class Key>
+const T& median(const std::vector<T>& items, Key key) {
+  std::vector<const T*> sorted;
+  for (const T& item : items) sorted.push_back(&item);
+  std::sort(sorted.begin(), sorted.end(), [&](const T* a, const T* b) { return key(*a) < key(*b); });
+  return *sorted[sorted.size() / 2];
+}
+
+void speedupLine(std::ostream& out, std::ostream& log) {
+  const int level = kSpeedupLevel;
+  const geometry::GridField rest = geometry::spherePositions(level);
+  const protocol::PartitionPlan plan = rowsPlan(level, {1, 2});
+  protocol::Scene lockstep = makeScene(level, protocol::Coupling::Lockstep, "rk4", 30, {"actor", "actor"}, 20);
+  lockstep.pokes = boundaryPokes(plan);
+  for (protocol::Poke& p : lockstep.pokes) p.durationSeconds = 1;  // acting over the whole run
   protocol::Scene loose = makeScene(level, protocol::Coupling::Loose, "rk4", kSpeedupLooseHz, {"actor", "actor"}, 16);
-  loose.pokes = scene.pokes;
-  const Reference looseRef = onePeer(loose, rest, kSpeedupLooseSeconds, false, UINT64_MAX, 1.0 / kSpeedupLooseHz);
-  Cluster looseCluster(loose, rest, plan, std::nullopt);
-  const double looseSeconds = looseCluster.run(kSpeedupLooseSeconds, 1.0 / kSpeedupLooseHz, false);
-  const double looseError = looseCluster.ownedError(looseRef.state);
-  std::uint64_t looseSteps = 0, looseDatagrams = 0, looseSendErrors = 0;
-  for (const PeerId id : looseCluster.actors) {
-    looseSteps = std::max(looseSteps, looseCluster.peers.at(id)->stats().steps);
-    looseDatagrams += looseCluster.peers.at(id)->exchange().counters().datagramsSent;
-    looseSendErrors += looseCluster.sockets.at(id)->counters().sendErrors;
+  loose.pokes = lockstep.pokes;
+  // Interleaved, so that the machine's moods fall on every figure alike; medians reported.
+  std::vector<SpeedupRun> lockstepRuns, looseRuns;
+  std::vector<StreamRatio> streams;
+  for (int r = 0; r < kSpeedupRepetitions; ++r) {
+    lockstepRuns.push_back(lockstepSpeedup(lockstep, rest, plan));
+    looseRuns.push_back(looseSpeedup(loose, rest, plan));
+    streams.push_back(measureStreamRatio());
+    log << "bench network: speedup repetition " << r + 1 << " of " << kSpeedupRepetitions << ": lockstep "
+        << lockstepRuns.back().speedup() << "x, loose " << looseRuns.back().speedup() << "x, STREAM ratio "
+        << streams.back().ratio() << "\n";
   }
-  const double looseSpeedup = looseRef.seconds / looseSeconds;
-  out << nlohmann::json{{"bench", "network"},
-                        {"case", "speedup"},
-                        {"coupling", "loose"},
-                        {"integrator", "rk4"},
-                        {"replication_hz", kSpeedupLooseHz},
-                        {"level", level},
-                        {"nodes", rest.grid().distinctNodeCount()},
-                        {"actors", 2},
-                        {"plan", "half the tile rows each"},
-                        {"simulated_seconds", kSpeedupLooseSeconds},
-                        {"steps", looseRef.steps},
-                        {"actor_steps", looseSteps},
-                        {"seconds", looseSeconds},
-                        {"one_peer_seconds", looseRef.seconds},
-                        {"speedup", looseSpeedup},
-                        {"stream_one_thread_gbs", one.medianGBs},
-                        {"stream_two_threads_gbs", twoGBs},
-                        {"stream_ratio", ratio},
-                        {"target", target},
-                        {"met", looseSpeedup >= target},
-                        {"datagrams_sent", looseDatagrams},
-                        {"send_errors", looseSendErrors},
-                        {"max_error", looseError},
-                        {"relative_error", looseError / std::max(largest(looseRef.state.x), 1e-300)}}
-             .dump()
-      << std::endl;
-  log << "bench network: loose speedup at level " << level << ", " << looseRef.steps << " rk4 steps: " << looseRef.seconds
-      << " s on one peer, " << looseSeconds << " s on two (" << looseSpeedup << "x; target " << target << "); max error "
-      << looseError << " m\n";
+  const StreamRatio& stream = median(streams, [](const StreamRatio& s) { return s.ratio(); });
+  const double target = 0.9 * std::min(stream.ratio(), 2.0);
+  nlohmann::json ratios = nlohmann::json::array();
+  for (const auto& s : streams) ratios.push_back(s.ratio());
+  for (const auto& [coupling, runs] : {std::pair{"lockstep", &lockstepRuns}, std::pair{"loose", &looseRuns}}) {
+    const SpeedupRun& run = median(*runs, [](const SpeedupRun& s) { return s.speedup(); });
+    nlohmann::json speedups = nlohmann::json::array();
+    for (const auto& each : *runs) speedups.push_back(each.speedup());
+    nlohmann::json line = {{"bench", "network"},
+                           {"case", "speedup"},
+                           {"coupling", coupling},
+                           {"integrator", "rk4"},
+                           {"level", level},
+                           {"nodes", rest.grid().distinctNodeCount()},
+                           {"actors", 2},
+                           {"plan", "half the tile rows each"},
+                           {"repetitions", kSpeedupRepetitions},
+                           {"seconds", run.seconds},
+                           {"one_peer_seconds", run.onePeerSeconds},
+                           {"speedup", run.speedup()},
+                           {"speedups", speedups},
+                           {"stream_one_thread_gbs", stream.oneGBs},
+                           {"stream_two_threads_gbs", stream.twoGBs},
+                           {"stream_ratio", stream.ratio()},
+                           {"stream_ratios", ratios},
+                           {"target", target},
+                           {"met", run.speedup() >= target}};
+    line.update(run.fields);
+    out << line.dump() << std::endl;
+    log << "bench network: " << coupling << " speedup at level " << level << ", median of " << kSpeedupRepetitions << ": "
+        << run.onePeerSeconds << " s on one peer, " << run.seconds << " s on two (" << run.speedup() << "x; target " << target
+        << " from STREAM's median ratio " << stream.ratio() << "); max error " << run.fields["max_error"].get<double>() << " m\n";
+  }
 }
 
 }  // namespace

@@ -55,6 +55,11 @@ NetworkSession::NetworkSession(const protocol::Scene& scene, const geometry::Gri
     throw std::invalid_argument("scene.network.coupling: lockstep needs rk4 or symplectic_euler, not " +
                                 std::string(protocol::toString(scene.integrator.method)));
   }
+  if (options_.lockstepStepsPerExchange < 1) {
+    throw std::invalid_argument("NetworkSession: lockstepStepsPerExchange must be >= 1, got " +
+                                std::to_string(options_.lockstepStepsPerExchange));
+  }
+  if (lockstep) rings_ *= options_.lockstepStepsPerExchange;
   if (options_.faults) faults_ = std::make_unique<net::FaultInjector>(socket_, *options_.faults);
   net::ExchangeSettings settings;
   settings.session = membership_.session;
@@ -453,6 +458,13 @@ void NetworkSession::lockstepStep() {
   const physics::State& s = simulator_->state();
   const auto seconds = [](auto from, auto to) { return std::chrono::duration<double>(to - from).count(); };
   const auto sending = std::chrono::steady_clock::now();
+  if (step_ % std::uint64_t(options_.lockstepStepsPerExchange) != 0) {  // between exchanges: the ghosts of the last one serve
+    receive();
+    const auto stepping = std::chrono::steady_clock::now();
+    stats_.lockstepReceiveSeconds += seconds(sending, stepping);
+    advanceOneStep(stepping);
+    return;
+  }
   for (const auto& [peer, tiles] : sendGhosts_) exchange_->send(tiles, s.x, s.v, step_, s.t, TileExchange::Mode::Reliable, peer);
   const auto ready = [&] {
     for (const auto& tile : ghostTiles_) {
@@ -500,8 +512,12 @@ void NetworkSession::lockstepStep() {
     ++stats_.lockstepWaits;
     stats_.lockstepWaitSeconds += seconds(start, received);
   }
+  advanceOneStep(received);
+}
+
+void NetworkSession::advanceOneStep(std::chrono::steady_clock::time_point from) {
   const physics::RunReport report = simulator_->advanceTo(lockstepTarget(*simulator_, dt_));
-  stats_.lockstepStepSeconds += seconds(received, std::chrono::steady_clock::now());
+  stats_.lockstepStepSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - from).count();
   if (report.outcome != physics::RunOutcome::Completed) throw std::runtime_error("lockstep: " + report.message);
   ++step_;
   stats_.steps = simulator_->stats().acceptedSteps;

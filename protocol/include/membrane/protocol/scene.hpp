@@ -66,6 +66,12 @@ bool isFixedStepExplicit(IntegratorMethod method);
 /// three accelerations after the first reach one ring further each; peer/session's region_test
 /// shows 3 exact and 2 wrong); 0 for the methods that cannot run in lockstep.
 int lockstepGhostRings(IntegratorMethod method);
+/// Lockstep peers exchange ghosts every this many steps, with lockstepGhostRings times as many
+/// rings: between exchanges the spoilt rings creep inward, ring by ring, and stop short of the
+/// owned nodes. Every peer of a session must use the same: each computes the others' ghost
+/// rings. 2 halves the datagrams a step for 3 more rings of redundant work (rk4: 6 rings, within
+/// one planning tile of 8 cells; at level 8 the two actors' datagram time was a third of a step).
+inline constexpr int kLockstepStepsPerExchange = 2;
 
 inline constexpr std::string_view kSphereSource = "sphere";
 

@@ -47,7 +47,8 @@ struct Cluster {
   std::map<PeerId, std::unique_ptr<net::UdpSocket>> sockets;
   std::map<PeerId, std::unique_ptr<NetworkSession>> peers;
 
-  Cluster(const protocol::Scene& s, std::optional<net::FaultConfig> faults = std::nullopt) {
+  Cluster(const protocol::Scene& s, std::optional<net::FaultConfig> faults = std::nullopt,
+          int stepsPerExchange = protocol::kLockstepStepsPerExchange) {
     std::map<PeerId, net::UdpEndpoint> endpoints;
     for (const PeerId id : {PeerId(1), PeerId(2), PeerId(3)}) {
       sockets[id] = std::make_unique<net::UdpSocket>("127.0.0.1:0");
@@ -62,6 +63,7 @@ struct Cluster {
       m.peers.erase(id);
       m.plan = test_support::twoActorPlan(kLevel);
       NetworkSession::Options options;
+      options.lockstepStepsPerExchange = stepsPerExchange;
       if (faults && id != 3) {
         faults->seed = id;
         options.faults = faults;
@@ -173,19 +175,20 @@ double largest(const std::vector<double>& values) {
 struct LockstepCase {
   const char* method;
   double loss;
+  int stepsPerExchange = protocol::kLockstepStepsPerExchange;
 };
 
 class Lockstep : public ::testing::TestWithParam<LockstepCase> {};
 
 TEST_P(Lockstep, OverUdpEqualsOnePeerBitForBit) {
-  const auto [method, loss] = GetParam();
+  const auto [method, loss, stepsPerExchange] = GetParam();
   const protocol::Scene s = scene(protocol::Coupling::Lockstep, method);
   std::optional<net::FaultConfig> faults;
   if (loss > 0) {
     faults.emplace();
     faults->loss = loss;
   }
-  Cluster c(s, faults);
+  Cluster c(s, faults, stepsPerExchange);
   c.run(0.06, 0.01);
   const physics::State ref = reference(s, 0.06, 0.01, true);
   EXPECT_EQ(c.peers[1]->time(), ref.t);
@@ -209,10 +212,14 @@ TEST_P(Lockstep, OverUdpEqualsOnePeerBitForBit) {
 }
 
 INSTANTIATE_TEST_SUITE_P(MethodsAndLoss, Lockstep,
+                         // Ghosts every step, every 2 (the default), and every 3 (rk4: 9 rings, past one tile).
                          ::testing::Values(LockstepCase{"rk4", 0}, LockstepCase{"symplectic_euler", 0}, LockstepCase{"rk4", 0.1},
-                                           LockstepCase{"symplectic_euler", 0.1}),
+                                           LockstepCase{"symplectic_euler", 0.1}, LockstepCase{"rk4", 0, 1},
+                                           LockstepCase{"symplectic_euler", 0, 1}, LockstepCase{"rk4", 0, 3},
+                                           LockstepCase{"rk4", 0.1, 3}),
                          [](const auto& info) {
-                           return std::string(info.param.method) + (info.param.loss > 0 ? "_lossy" : "");
+                           return std::string(info.param.method) + (info.param.loss > 0 ? "_lossy" : "") + "_every_" +
+                                  std::to_string(info.param.stepsPerExchange);
                          });
 
 TEST(NetworkSession, LooseStaysCloseToOnePeerAndStableUnderLoss) {

@@ -28,7 +28,10 @@
 //     (the cheapest sleep line with mbps and relative_error within both; null if none),
 //     off_mbps (the line with sleeping off).
 //   case "speedup" (level kSpeedupLevel, two lockstep rk4 actors, no viewer, the plan gives
-//     each actor half the rows of planning tiles, both roots: one range of node ids each): steps, seconds, one_peer_seconds (a simulator on the
+//     each actor half the rows of planning tiles, both roots: one range of node ids each; the
+//     lockstep and loose runs and the STREAM ratio are measured kSpeedupRepetitions times,
+//     interleaved, and each line gives the median run: repetitions, speedups and stream_ratios
+//     list them all; steps_per_exchange: protocol::kLockstepStepsPerExchange): steps, seconds, one_peer_seconds (a simulator on the
 //     whole surface, the same steps), speedup (one_peer_seconds / seconds), stream_one_thread_gbs
 //     and stream_two_threads_gbs (bench/stream's triad, two copies at once summed),
 //     stream_ratio, target (0.9 min(stream_ratio, 2)), met, lockstep_wait_seconds (the
@@ -57,6 +60,7 @@ inline constexpr int kSpeedupLevel = 8;
 inline constexpr int kSpeedupSteps = 60;
 inline constexpr double kSpeedupLooseHz = 30;
 inline constexpr double kSpeedupLooseSeconds = 0.5;  // simulated: about 240 rk4 steps at level 8
+inline constexpr int kSpeedupRepetitions = 3;  // each speedup and the STREAM ratio: medians of these
 
 /// Writes the coupling, sleep, bandwidth_target_sleeping and speedup lines. runtime_error when a
 /// peer fails (a lockstep stall, a guard).

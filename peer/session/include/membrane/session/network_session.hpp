@@ -90,6 +90,9 @@ class NetworkSession {
     std::chrono::milliseconds retransmitAfter{20};
     std::chrono::milliseconds lockstepPatience{5000};  // longest wait for one step's ghosts
     std::chrono::milliseconds handoffPatience{500};    // longest wait for a gained tile's hand-off
+    /// Lockstep: steps between ghost exchanges (protocol::kLockstepStepsPerExchange; the same for
+    /// every peer of a session), >= 1.
+    int lockstepStepsPerExchange = protocol::kLockstepStepsPerExchange;
     /// This peer joins a session whose actors already simulate: its first plan took its tiles
     /// from them, so each waits for its hand-off (loose coupling) before it is integrated.
     bool joiningRunningSession = false;
@@ -161,6 +164,7 @@ class NetworkSession {
   std::vector<protocol::TileId> withRestingSiblings(const std::vector<protocol::TileId>& moving,
                                                     const std::vector<protocol::TileId>& sendable) const;
   void lockstepStep();
+  void advanceOneStep(std::chrono::steady_clock::time_point from);  // lockstep: the step itself, timed from `from`
   net::TileExchange::Verdict verdict(const net::TileArrival& state, protocol::Encoding encoding) const;
 
   protocol::Scene scene_;

@@ -11,6 +11,7 @@
 // - lockstep: with R = protocol::lockstepGhostRings(method) (symplectic_euler 1, rk4 3) the
 //   owned nodes come out exact, bit for bit the one-peer result, and rings 1..R-1 are wrong
 //   until the neighbours' next states overwrite them (tests/unit/peer/session/region_test.cpp);
+//   k steps between exchanges need k R rings (NetworkSession, protocol::kLockstepStepsPerExchange);
 // - loose: R = 1, the domain is the owned nodes, and ring 1 is whatever arrived last, frozen
 //   over each step: an error of first order in the time between exchanges (the same test).
 
