@@ -37,6 +37,12 @@ if(MEMBRANE_SANITIZE_THREADS)
   target_compile_options(membrane_options INTERFACE -fsanitize=thread -fno-omit-frame-pointer -Wno-tsan)
   target_link_options(membrane_options INTERFACE -fsanitize=thread)
 endif()
+if(MEMBRANE_SANITIZE OR MEMBRANE_SANITIZE_THREADS)
+  # Line tables only (after RelWithDebInfo's -g, so this one stands): a sanitizer's report still
+  # names file and line, and the CI build that carries it compiles a fifth faster (54 s to 42 s
+  # for network_session_test.cpp under ASan).
+  target_compile_options(membrane_options INTERFACE -g1)
+endif()
 set(CMAKE_CXX_EXTENSIONS OFF)
 
 # membrane_library(<name> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
