@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <numeric>
-#include <set>
 #include <stdexcept>
 #include <string>
 #include <variant>
@@ -282,16 +281,14 @@ void TileExchange::send(std::span<const protocol::TileId> tiles, std::span<const
     // The wanted plan tiles under each coarse tile, and the coarsest tiles to start from.
     std::map<std::uint32_t, std::size_t> under;
     std::vector<protocol::TileId> tops;
-    std::set<std::uint32_t> seen;
     for (const auto& tile : tiles) {
-      if (!seen.insert(tile.code()).second) continue;  // named twice: sent once
-      under[tile.code()] = 1;
+      if (!under.emplace(tile.code(), 1).second) continue;  // named twice: sent once
       protocol::TileId t = tile;
       while (t.depth > mergeDepth_) {
         t = *tree_.parent(t);
         ++under[t.code()];
       }
-      if (t.depth < tileDepth_ && under[t.code()] == 1) tops.push_back(t);
+      if (under[t.code()] == 1) tops.push_back(t);
     }
     for (const Field field : {Field::x, Field::v}) {
       const std::span<const double> all = field == Field::x ? x : v;
