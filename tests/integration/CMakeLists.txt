@@ -90,12 +90,14 @@ membrane_test(coordinator_client_test
 target_compile_options(coordinator_client_test PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 
 # membrane-bench network: every field of the bandwidth lines, raw bit-exact, quantised within half
-# a quantum, error falling with bits, no loss on loopback, the target line consistent with them.
+# a quantum, error falling with bits, no loss on loopback, the target line consistent with them;
+# the peers' lines (loose error falling as the rate rises: paced, so alone on the machine, where a
+# CI run once saw 240 Hz worse than 30 Hz while another test shared the two cores).
 if(MEMBRANE_WITH_BENCH)
   add_test(NAME integration.bench_network_fields
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_network.py $<TARGET_FILE:membrane-bench>
             ${PROJECT_SOURCE_DIR}/scenes/poked-sphere.json)
-  set_tests_properties(integration.bench_network_fields PROPERTIES LABELS integration TIMEOUT 120)
+  set_tests_properties(integration.bench_network_fields PROPERTIES LABELS integration TIMEOUT 120 RUN_SERIAL TRUE)
 endif()
 
 # A one-peer run opens no network socket (strace sees its socket calls; a control proves it would

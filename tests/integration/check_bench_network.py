@@ -6,7 +6,7 @@ quantised replicas within half a quantum, coarse tiles used and cheaper than pla
 rise, no loss on loopback, and the target line after them, consistent with the lines above it.
 Then the peers' lines: coupling (lockstep rk4 and symplectic_euler equal to the one-peer run to
 1e-12 m; loose rkf45 at several rates, paced, its error lower at the fastest rate than at the
-slowest), sleep (tiles_awake 1 and max_error 0 with sleeping off, tiles_awake falling as the
+slowest, medians of 3 runs), sleep (tiles_awake 1 and max_error 0 with sleeping off, tiles_awake falling as the
 threshold rises), the sleeping target line, and the two speedup lines' fields (lockstep, loose).
 Bandwidth and timing figures are the bench's to report; only their consistency is checked here."""
 import json
@@ -210,6 +210,12 @@ def check_coupling(lines):
         check_numbers(d, ["max_error", "relative_error"])
         if not math.isclose(d["relative_error"], d["max_error"] / d["largest_displacement"], rel_tol=1e-9, abs_tol=1e-300):
             fail("relative_error is not max_error over largest_displacement: %r" % d)
+        errors = d.get("max_errors")
+        paced_runs = 3 if d.get("paced") else 1
+        if d.get("repetitions") != paced_runs or not isinstance(errors, list) or len(errors) != paced_runs:
+            fail("%d repetitions and their max_errors expected: %r" % (paced_runs, d))
+        if not all(is_number(e) and e >= 0 for e in errors) or sorted(errors)[len(errors) // 2] != d["max_error"]:
+            fail("max_error is not the median of max_errors: %r" % d)
     lockstep = pick(lines, coupling="lockstep")
     if sorted(d.get("integrator") for d in lockstep) != ["rk4", "symplectic_euler"]:
         fail("lockstep lines for rk4 and symplectic_euler expected: %r" % lockstep)

@@ -247,6 +247,14 @@ Reference onePeer(const protocol::Scene& scene, const geometry::GridField& rest,
   return r;
 }
 
+template <class T, class Key>
+const T& median(const std::vector<T>& items, Key key) {
+  std::vector<const T*> sorted;
+  for (const T& item : items) sorted.push_back(&item);
+  std::sort(sorted.begin(), sorted.end(), [&](const T* a, const T* b) { return key(*a) < key(*b); });
+  return *sorted[sorted.size() / 2];
+}
+
 void couplingLines(std::ostream& out, std::ostream& log) {
   const int level = kCouplingLevel;
   const geometry::GridField rest = geometry::spherePositions(level);
@@ -257,27 +265,49 @@ void couplingLines(std::ostream& out, std::ostream& log) {
     std::string method;
     std::optional<double> hz;
     std::chrono::milliseconds delay{0}, jitter{0};  // each way, by the fault injector
+    struct Measured {
+      double seconds = 0, error = 0;
+    };
+    std::vector<Measured> repetitions{};
   };
   std::vector<Run> runs{{protocol::Coupling::Lockstep, "rk4", std::nullopt},
                         {protocol::Coupling::Lockstep, "symplectic_euler", std::nullopt}};
   for (const double hz : kLooseRatesHz) runs.push_back({protocol::Coupling::Loose, "rkf45", hz});
   // A continental internet path, which the paper left as future work.
   runs.push_back({protocol::Coupling::Loose, "rkf45", 30, kPathDelay, kPathJitter});
-  for (const Run& run : runs) {
-    const bool lockstep = run.coupling == protocol::Coupling::Lockstep;
+  const auto sceneOf = [&](const Run& run) {
     protocol::Scene scene = makeScene(level, run.coupling, run.method, run.hz.value_or(30), roles, 20);
     scene.pokes = boundaryPokes(plan);
-    const Reference ref = onePeer(scene, rest, kCouplingSeconds, lockstep);
-    std::optional<net::FaultConfig> faults;
-    if (run.delay.count() > 0) {
-      faults.emplace();
-      faults->delay = run.delay;
-      faults->jitter = run.jitter;
+    return scene;
+  };
+  std::vector<Reference> refs;
+  for (const Run& run : runs) refs.push_back(onePeer(sceneOf(run), rest, kCouplingSeconds, run.coupling == protocol::Coupling::Lockstep));
+  // Paced runs depend on the scheduler (an actor held off the CPU for 20 ms lets the other run
+  // on stale ghosts): repeated, interleaved over the rates, the median reported. Lockstep is
+  // deterministic and runs once.
+  for (int r = 0; r < kCouplingRepetitions; ++r) {
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      Run& run = runs[i];
+      const bool lockstep = run.coupling == protocol::Coupling::Lockstep;
+      if (lockstep && r > 0) continue;
+      std::optional<net::FaultConfig> faults;
+      if (run.delay.count() > 0) {
+        faults.emplace();
+        faults->delay = run.delay;
+        faults->jitter = run.jitter;
+      }
+      Cluster cluster(sceneOf(run), rest, plan, kViewer, faults);
+      const double seconds = cluster.run(kCouplingSeconds, kLockstepChunk, !lockstep);
+      run.repetitions.push_back({seconds, cluster.ownedError(refs[i].state)});
     }
-    Cluster cluster(scene, rest, plan, kViewer, faults);
-    const double seconds = cluster.run(kCouplingSeconds, kLockstepChunk, !lockstep);
-    const double error = cluster.ownedError(ref.state);
-    const double scale = largest(ref.state.x);
+  }
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    const Run& run = runs[i];
+    const bool lockstep = run.coupling == protocol::Coupling::Lockstep;
+    const auto& [seconds, error] = median(run.repetitions, [](const Run::Measured& m) { return m.error; });
+    nlohmann::json errors = nlohmann::json::array();
+    for (const auto& each : run.repetitions) errors.push_back(each.error);
+    const double scale = largest(refs[i].state.x);
     out << nlohmann::json{{"bench", "network"},
                           {"case", "coupling"},
                           {"coupling", protocol::toString(run.coupling)},
@@ -289,8 +319,10 @@ void couplingLines(std::ostream& out, std::ostream& log) {
                           {"level", level},
                           {"actors", 2},
                           {"simulated_seconds", kCouplingSeconds},
+                          {"repetitions", run.repetitions.size()},
+                          {"max_errors", errors},
                           {"seconds", seconds},
-                          {"one_peer_seconds", ref.seconds},
+                          {"one_peer_seconds", refs[i].seconds},
                           {"max_error", error},
                           {"relative_error", error / scale},
                           {"largest_displacement", scale}}
@@ -299,8 +331,9 @@ void couplingLines(std::ostream& out, std::ostream& log) {
     log << "bench network: coupling " << protocol::toString(run.coupling) << " " << run.method
         << (run.hz ? " at " + std::to_string(int(*run.hz)) + " Hz" : std::string())
         << (run.delay.count() ? ", " + std::to_string(run.delay.count()) + " ms delay and " + std::to_string(run.jitter.count()) + " ms jitter each way" : std::string())
-        << ": max error " << error << " m ("
-        << error / scale << " of the largest displacement), " << seconds << " s against " << ref.seconds << " s\n";
+        << ": max error " << error << " m (" << error / scale << " of the largest displacement"
+        << (run.repetitions.size() > 1 ? ", the median of " + std::to_string(run.repetitions.size()) + " runs" : std::string()) << "), " << seconds
+        << " s against " << refs[i].seconds << " s\n";
   }
 }
 
@@ -466,13 +499,6 @@ StreamRatio measureStreamRatio() {
   return {one.medianGBs, two[0].medianGBs + two[1].medianGBs};
 }
 
-template <class T, class Key>
-const T& median(const std::vector<T>& items, Key key) {
-  std::vector<const T*> sorted;
-  for (const T& item : items) sorted.push_back(&item);
-  std::sort(sorted.begin(), sorted.end(), [&](const T* a, const T* b) { return key(*a) < key(*b); });
-  return *sorted[sorted.size() / 2];
-}
 
 void speedupLine(std::ostream& out, std::ostream& log) {
   const int level = kSpeedupLevel;

@@ -16,6 +16,9 @@
 //     run's largest |x|), largest_displacement (m). Lockstep with rk4 and symplectic_euler (max_error
 //     is 0 to round-off), loose rkf45 at each of kLooseRatesHz, and loose rkf45 at 30 Hz over a
 //     path of kPathDelay delay and kPathJitter jitter each way (delay_ms, jitter_ms; 0 on the others).
+//     The paced (loose) runs hang on the scheduler, so each is run kCouplingRepetitions times,
+//     interleaved over the rates, and its line gives the median max_error's run (repetitions;
+//     max_errors lists them all); lockstep, deterministic, runs once (repetitions 1).
 //   case "sleep" (options.level, one actor owning every tile and a viewer, one poke on one side,
 //     loose rkf45, quantised 16 bits with delta and zstd at 30 Hz): sleep_threshold (m; 0 = off),
 //     tiles_awake (NetworkStats::meanAwakeFraction), seconds (the actor's wall time, unpaced),
@@ -55,6 +58,7 @@ namespace membrane::bench {
 inline constexpr int kCouplingLevel = 5;
 inline constexpr double kLooseRatesHz[] = {30, 60, 120, 240};
 inline constexpr std::chrono::milliseconds kPathDelay{50}, kPathJitter{20};  // the delayed loose line's path, each way
+inline constexpr int kCouplingRepetitions = 3;  // each paced coupling line: the median of these
 inline constexpr double kSleepThresholds[] = {0, 1e-6, 1e-5, 1e-4};
 inline constexpr int kSpeedupLevel = 8;
 inline constexpr int kSpeedupSteps = 60;
