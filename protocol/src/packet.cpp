@@ -266,7 +266,7 @@ std::optional<std::vector<std::byte>> ackBody(const AckPayload& a) {
     const auto back = TileId::fromCode(e.tile.code());
     if (!back || !(*back == e.tile)) return std::nullopt;
     if (e.field != Field::x && e.field != Field::v) return std::nullopt;
-    if (e.kind != AckKind::tileState && e.kind != AckKind::handoff) return std::nullopt;
+    if (std::uint8_t(e.kind) > std::uint8_t(AckKind::replan)) return std::nullopt;
     w.u32(e.tile.code());
     w.u64(e.step);
     w.u8(std::uint8_t(e.field));
@@ -350,7 +350,7 @@ DropReason parseAck(Reader r, AckPayload& a) {
     if (field > std::uint8_t(Field::v)) return DropReason::badField;
     e.field = Field(field);
     const std::uint8_t kind = r.u8();
-    if (kind > std::uint8_t(AckKind::handoff)) return DropReason::badAckKind;
+    if (kind > std::uint8_t(AckKind::replan)) return DropReason::badAckKind;
     e.kind = AckKind(kind);
   }
   return DropReason::none;
@@ -475,7 +475,8 @@ PacketType Packet::type() const {
   switch (body.index()) {
     case 0: return PacketType::tile;
     case 1: return PacketType::ack;
-    default: return PacketType::handoff;
+    case 2: return PacketType::handoff;
+    default: return PacketType::replan;
   }
 }
 
@@ -488,9 +489,14 @@ std::optional<std::vector<std::byte>> encodePacket(const SessionKey& key, const 
     body = tileBody(*t, nullptr, options);
   } else if (const auto* a = std::get_if<AckPayload>(&packet.body)) {
     body = ackBody(*a);
+  } else if (const auto* h = std::get_if<HandoffPayload>(&packet.body)) {
+    body = tileBody(h->state, &h->planVersion, options);
   } else {
-    const auto& h = std::get<HandoffPayload>(packet.body);
-    body = tileBody(h.state, &h.planVersion, options);
+    const auto& r = std::get<ReplanPayload>(packet.body);
+    body.emplace(kReplanBodyBytes);
+    Writer w{body->data()};
+    w.u64(r.planVersion);
+    w.u64(r.switchStep);
   }
   if (!body || body->size() > kMaxBodyBytes) return std::nullopt;
   return seal(key, packet.header, std::uint8_t(packet.type()), *body);
@@ -507,7 +513,7 @@ DecodeResult decodePacket(const SessionKey& key, std::uint64_t session, std::spa
   if (datagram.size() > kMaxDatagram) return fail(DropReason::oversized);
   if (std::uint8_t(datagram[0]) != kPacketVersion) return fail(DropReason::badVersion);
   const std::uint8_t type = std::uint8_t(datagram[1]);
-  if (type < std::uint8_t(PacketType::tile) || type > std::uint8_t(PacketType::handoff)) return fail(DropReason::badType);
+  if (type < std::uint8_t(PacketType::tile) || type > std::uint8_t(PacketType::replan)) return fail(DropReason::badType);
   const PacketHeader header = readHeader(datagram.data());
   if (header.session != session) return fail(DropReason::wrongSession);
   if (!sodiumReady()) return fail(DropReason::cryptoUnavailable);
@@ -529,6 +535,19 @@ DecodeResult decodePacket(const SessionKey& key, std::uint64_t session, std::spa
       case PacketType::handoff: {
         auto& h = result.packet.body.emplace<HandoffPayload>();
         why = parseTile(r, PacketType::handoff, h.state, &h.planVersion);
+        break;
+      }
+      case PacketType::replan: {
+        Reader body = r;
+        if (!body.has(kReplanBodyBytes)) {
+          why = DropReason::truncatedBody;
+        } else if (body.left() != kReplanBodyBytes) {
+          why = DropReason::trailingBytes;
+        } else {
+          auto& p = result.packet.body.emplace<ReplanPayload>();
+          p.planVersion = body.u64();
+          p.switchStep = body.u64();
+        }
         break;
       }
     }

@@ -155,6 +155,15 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
       peer.startAt(offset);
       err << "peer " << membership.self << ": joining at the session's t = " << offset << " s\n";
     }
+  } else if (othersActing && o.role == protocol::PeerRole::Actor && !peer.region().tiles.empty()) {
+    // Lockstep: the hand-offs of this peer's tiles give it the session's step and time.
+    try {
+      peer.awaitJoin();
+    } catch (const session::LockstepStalled& e) {
+      throw std::runtime_error(std::string(e.what()) + " (was the coordinator's new plan delivered to the other actors?)");
+    }
+    offset = peer.time();
+    err << "peer " << membership.self << ": joining at the session's step " << peer.step() << ", t = " << offset << " s\n";
   }
 
   const bool terminal = ::isatty(STDERR_FILENO);
@@ -167,9 +176,10 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
   std::uint64_t stalls = 0;
   double behindMost = 0;
   bool refreshPeers = false;
-  while (!stopRequested) {
-    const double wall = wallSecondsSince(start);
-    if (o.seconds && wall >= *o.seconds) break;
+  // What the coordinator's control channel brought: plans, pokes, who came and went. Taken
+  // between steps, and while a lockstep actor waits for the others (which may be waiting for it
+  // to hear of the same plan).
+  const auto takeControl = [&] {
     for (auto& event : control.poll()) {
       switch (event.kind) {
         case control::ControlEvent::Kind::Hello:
@@ -186,10 +196,7 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
               }
             }
             refreshPeers = true;
-            peer.setPlan(*event.partition);
-            ownedOverTime.push_back({{"t", peer.time()}, {"tiles", peer.region().tiles.size()}});
-            err << "peer " << membership.self << ": partition " << event.partition->version << ": " << peer.region().tiles.size()
-                << " tiles of " << event.partition->owners.size() << "\n";
+            peer.setPlan(*event.partition);  // lockstep: in force at the step the actors agree on
           }
           break;
         case control::ControlEvent::Kind::Poke:
@@ -212,6 +219,13 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
         case control::ControlEvent::Kind::Dropped: break;
       }
     }
+  };
+  peer.setWaitHook(takeControl);
+  std::uint64_t planInForce = peer.plan().version;
+  while (!stopRequested) {
+    const double wall = wallSecondsSince(start);
+    if (o.seconds && wall >= *o.seconds) break;
+    takeControl();
     if (refreshPeers) {
       try {
         peer.setPeers(endpointsOf(client.listPeers(joined.sessionId), membership.self, err));
@@ -225,6 +239,12 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
     } catch (const session::LockstepStalled& stalled) {
       ++stalls;
       err << "peer " << membership.self << ": " << stalled.what() << "; waiting for a re-plan\n";
+    }
+    if (peer.plan().version != planInForce) {
+      planInForce = peer.plan().version;
+      ownedOverTime.push_back({{"t", peer.time()}, {"tiles", peer.region().tiles.size()}});
+      err << "peer " << membership.self << ": partition " << planInForce << " at t = " << peer.time() << " s: "
+          << peer.region().tiles.size() << " tiles of " << peer.plan().owners.size() << "\n";
     }
     behindMost = std::max(behindMost, offset + wall - peer.time());
     const auto now = Clock::now();

@@ -234,6 +234,28 @@ void TileExchange::sendHandoff(std::span<const protocol::TileId> tiles, std::spa
   }
 }
 
+void TileExchange::sendReplan(std::uint64_t planVersion, std::uint64_t switchStep, std::uint64_t step, double time, PeerId to) {
+  const auto peer = peers_.find(to);
+  if (peer == peers_.end()) return;
+  protocol::Packet packet;
+  packet.header = header(step, time);
+  packet.body = protocol::ReplanPayload{planVersion, switchStep};
+  const auto datagram = protocol::encodePacket(key_, packet);
+  if (!datagram) {
+    ++counters_.encodeFailures;
+    return;
+  }
+  ++counters_.replansSent;
+  transmit(peer->second, *datagram);
+  pending_[{to, key(protocol::TileId{}, Field::x), planVersion, protocol::AckKind::replan}] =
+      Pending{std::move(packet), {}, std::chrono::steady_clock::now()};
+}
+
+std::map<PeerId, std::uint64_t> TileExchange::proposals(std::uint64_t planVersion) const {
+  const auto found = replans_.find(planVersion);
+  return found == replans_.end() ? std::map<PeerId, std::uint64_t>{} : found->second;
+}
+
 std::size_t TileExchange::retransmit(std::chrono::steady_clock::duration after) {
   const auto now = std::chrono::steady_clock::now();
   std::size_t count = 0;
@@ -350,6 +372,14 @@ void TileExchange::handle(const UdpEndpoint& from, std::span<const std::byte> by
       Sent& sent = mine[key(entry.tile, entry.field)];
       if (!sent.acked || entry.step > *sent.acked) sent.acked = entry.step;
     }
+    return;
+  }
+  if (const auto* replan = std::get_if<protocol::ReplanPayload>(&decoded.packet.body)) {
+    ++counters_.replansReceived;
+    replans_[replan->planVersion].emplace(h.sender, replan->switchStep);  // a retransmission says the same
+    while (replans_.size() > kMaxReplanVersions) replans_.erase(replans_.begin());
+    acks[h.sender].push_back(protocol::AckEntry{protocol::TileId{}, Field::x, replan->planVersion, protocol::AckKind::replan});
+    replay_.accept(h.sender, h.counter);
     return;
   }
   protocol::TilePayload* payload = nullptr;

@@ -83,14 +83,14 @@ NetworkSession::NetworkSession(const protocol::Scene& scene, const geometry::Gri
   }
   replan();
   // Joining a session where other actors simulate: the plan that gave this peer its tiles took
-  // them from those actors, whose hand-offs are on their way (or never come, for tiles nobody had).
-  if (simulator_ && scene.network.coupling == protocol::Coupling::Loose && options_.joiningRunningSession) {
-    const bool othersAct = std::any_of(plan.actors.begin(), plan.actors.end(), [&](protocol::PeerId a) { return a != membership_.self; });
-    if (othersAct) {
-      const auto now = std::chrono::steady_clock::now();
-      for (const auto& tile : region_.tiles) awaiting_[tile.code()] = now;
-      updateDomain();
-    }
+  // them from those actors, whose hand-offs are on their way (or never come, for tiles nobody
+  // had). A lockstep joiner also takes its step and time from them (awaitJoin).
+  const bool othersAct = std::any_of(plan.actors.begin(), plan.actors.end(), [&](protocol::PeerId a) { return a != membership_.self; });
+  if (simulator_ && options_.joiningRunningSession && othersAct && !region_.tiles.empty()) {
+    const auto now = std::chrono::steady_clock::now();
+    for (const auto& tile : region_.tiles) awaiting_[tile.code()] = now;
+    joining_ = lockstep;
+    updateDomain();
   }
 }
 
@@ -109,15 +109,116 @@ void NetworkSession::setPlan(const protocol::PartitionPlan& plan) {
                                 std::to_string(plan.tileDepth) + " for a session of level " + std::to_string(membership_.plan.level) +
                                 " depth " + std::to_string(membership_.plan.tileDepth));
   }
+  if (simulator_ && scene_.network.coupling == protocol::Coupling::Lockstep) {
+    const std::uint64_t newest = upcoming_.empty() ? membership_.plan.version : upcoming_.back().plan.version;
+    if (plan.version <= newest) return;  // told again (a reconnect's hello): queued or in force already
+    upcoming_.push_back({plan, std::nullopt});
+    proposeUpcoming();
+    return;
+  }
   const protocol::PartitionPlan before = membership_.plan;
   membership_.plan = plan;
   ++stats_.replans;
   replan();
-  if (simulator_ && scene_.network.coupling == protocol::Coupling::Loose) handOver(before);
+  if (simulator_) handOver(before, ++handoffStep_);
   updateDomain();
 }
 
-void NetworkSession::handOver(const protocol::PartitionPlan& before) {
+void NetworkSession::proposeUpcoming() {
+  if (upcoming_.empty() || upcoming_.front().proposal) return;
+  Upcoming& next = upcoming_.front();
+  // Two exchanges after the next one: the others hear of it before they get there, mostly.
+  const std::uint64_t every = std::uint64_t(options_.lockstepStepsPerExchange);
+  const std::uint64_t at = ((step_ + every - 1) / every + 2) * every;
+  next.proposal = at;
+  std::set<protocol::PeerId> to(membership_.plan.actors.begin(), membership_.plan.actors.end());
+  to.insert(next.plan.actors.begin(), next.plan.actors.end());
+  to.erase(membership_.self);
+  const physics::State& s = simulator_->state();
+  for (const protocol::PeerId peer : to) exchange_->sendReplan(next.plan.version, at, step_, s.t, peer);
+}
+
+std::optional<std::uint64_t> NetworkSession::agreedSwitchStep() const {
+  if (upcoming_.empty() || !upcoming_.front().proposal) return std::nullopt;
+  const Upcoming& next = upcoming_.front();
+  const auto& actors = next.plan.actors;
+  const auto staysIn = [&](protocol::PeerId a) { return std::find(actors.begin(), actors.end(), a) != actors.end(); };
+  // A leaving peer's own proposal does not count (nobody waits for it); a staying one's does.
+  std::optional<std::uint64_t> at;
+  if (staysIn(membership_.self)) at = next.proposal;
+  const auto proposed = exchange_->proposals(next.plan.version);
+  for (const protocol::PeerId a : membership_.plan.actors) {
+    if (a == membership_.self || !staysIn(a)) continue;
+    const auto p = proposed.find(a);
+    if (p == proposed.end()) return std::nullopt;
+    at = std::max(at.value_or(0), p->second);
+  }
+  return at ? at : next.proposal;  // nobody stays: this peer's own
+}
+
+void NetworkSession::switchPlan() {
+  const protocol::PartitionPlan before = membership_.plan;
+  membership_.plan = upcoming_.front().plan;
+  upcoming_.pop_front();
+  ++stats_.replans;
+  replan();
+  handOver(before, step_);  // the exact state of this very step
+  updateDomain();
+  awaitHandoffs();
+  proposeUpcoming();
+}
+
+void NetworkSession::awaitHandoffs() {
+  // The gained tiles' states before this peer sends them as ghosts or steps them.
+  waitFor([&] { return awaiting_.empty(); }, [&] {
+    return "lockstep: " + std::to_string(awaiting_.size()) + " tiles' hand-offs for plan " + std::to_string(membership_.plan.version) +
+           " at step " + std::to_string(step_) + " did not arrive within " + std::to_string(options_.lockstepPatience.count()) + " ms";
+  });
+}
+
+void NetworkSession::awaitJoin() {
+  if (!joining_) return;
+  waitFor([&] { return awaiting_.empty(); }, [&] {
+    return "lockstep: joining a running session, the hand-offs of " + std::to_string(awaiting_.size()) + " of " +
+           std::to_string(region_.tiles.size()) + " tiles did not arrive within " + std::to_string(options_.lockstepPatience.count()) + " ms";
+  });
+  std::optional<std::pair<std::uint64_t, double>> at;
+  for (const auto& tile : region_.tiles) {
+    const auto x = exchange_->latestHandoff(tile, Field::x);
+    const std::pair<std::uint64_t, double> here{x->step, x->time};
+    if (at && *at != here) {
+      throw std::runtime_error("lockstep: joining a running session, hand-offs of steps " + std::to_string(at->first) + " and " +
+                               std::to_string(here.first) + " came for one plan");
+    }
+    at = here;
+  }
+  physics::State state = simulator_->state();
+  state.t = at->second;
+  simulator_->setState(std::move(state));
+  step_ = at->first;
+  nextReplication_ = at->second;
+  joining_ = false;
+  dt_ = simulator_->nextStep();
+}
+
+bool NetworkSession::waitFor(const std::function<bool()>& done, const std::function<std::string()>& what) {
+  const auto start = std::chrono::steady_clock::now();
+  receive();
+  bool waited = false;
+  while (!done()) {
+    waited = true;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - start > options_.lockstepPatience) throw LockstepStalled(what());
+    if (faults_) faults_->pump(now);
+    exchange_->retransmit(options_.retransmitAfter);
+    socket_.wait(std::chrono::milliseconds(1));
+    if (onWait_) onWait_();
+    receive();
+  }
+  return waited;
+}
+
+void NetworkSession::handOver(const protocol::PartitionPlan& before, std::uint64_t step) {
   const protocol::PartitionPlan& after = membership_.plan;
   if (before.owners.size() != after.owners.size()) return;
   const auto all = tree_.tilesAtDepth(after.tileDepth);
@@ -144,7 +245,7 @@ void NetworkSession::handOver(const protocol::PartitionPlan& before) {
   }
   const physics::State& s = simulator_->state();
   for (const auto& [to, tiles] : lost) {
-    exchange_->sendHandoff(tiles, s.x, s.v, ++handoffStep_, s.t, after.version, to);
+    exchange_->sendHandoff(tiles, s.x, s.v, step, s.t, after.version, to);
     stats_.handoffsOut += tiles.size();
   }
 }
@@ -157,7 +258,7 @@ void NetworkSession::settleHandoffs() {
     const protocol::TileId tile = *protocol::TileId::fromCode(it->first);
     const auto x = exchange_->latestHandoff(tile, Field::x), v = exchange_->latestHandoff(tile, Field::v);
     const bool arrived = x && v && x->handoff == membership_.plan.version && v->handoff == membership_.plan.version;
-    if (arrived || now - it->second > options_.handoffPatience) {
+    if (arrived || (!joining_ && now - it->second > options_.handoffPatience)) {  // a joiner needs their step
       (arrived ? stats_.handoffsIn : stats_.handoffTimeouts) += 1;
       if (!arrived) takeOver(tile);
       it = awaiting_.erase(it);
@@ -455,10 +556,23 @@ void NetworkSession::flush() {
 }
 
 void NetworkSession::lockstepStep() {
+  const std::uint64_t every = std::uint64_t(options_.lockstepStepsPerExchange);
+  if (!awaiting_.empty()) awaitHandoffs();  // a switch whose hand-offs were late (LockstepStalled)
+  if (!upcoming_.empty() && step_ % every == 0) {
+    // Re-planning: this peer stays at its own proposal until it knows every staying actor's.
+    if (!agreedSwitchStep() && step_ >= upcoming_.front().proposal.value_or(0)) {
+      waitFor([&] { return agreedSwitchStep().has_value(); }, [&] {
+        return "lockstep: not every staying actor proposed a step for plan " + std::to_string(upcoming_.front().plan.version) +
+               " within " + std::to_string(options_.lockstepPatience.count()) + " ms (at step " + std::to_string(step_) + ")";
+      });
+    }
+    const auto at = agreedSwitchStep();
+    if (at && *at <= step_) switchPlan();  // below it only for a leaving peer that heard late
+  }
   const physics::State& s = simulator_->state();
   const auto seconds = [](auto from, auto to) { return std::chrono::duration<double>(to - from).count(); };
   const auto sending = std::chrono::steady_clock::now();
-  if (step_ % std::uint64_t(options_.lockstepStepsPerExchange) != 0) {  // between exchanges: the ghosts of the last one serve
+  if (step_ % every != 0) {  // between exchanges: the ghosts of the last one serve
     receive();
     const auto stepping = std::chrono::steady_clock::now();
     stats_.lockstepReceiveSeconds += seconds(sending, stepping);
@@ -466,46 +580,45 @@ void NetworkSession::lockstepStep() {
     return;
   }
   for (const auto& [peer, tiles] : sendGhosts_) exchange_->send(tiles, s.x, s.v, step_, s.t, TileExchange::Mode::Reliable, peer);
+  const auto start = std::chrono::steady_clock::now();
+  stats_.lockstepSendSeconds += seconds(sending, start);
+  // The ghosts of an actor a coming plan drops (it left or died) are not waited for past the
+  // hand-off patience: its tiles resume from the replica at the switch.
+  const auto dropped = [&](protocol::PeerId owner) {
+    return std::any_of(upcoming_.begin(), upcoming_.end(), [&](const Upcoming& u) {
+      return std::find(u.plan.actors.begin(), u.plan.actors.end(), owner) == u.plan.actors.end();
+    });
+  };
+  const auto missing = [&](const protocol::TileId& tile, Field field) {
+    const auto held = exchange_->latest(tile, field);
+    if (held && held->step == step_) return false;
+    return upcoming_.empty() || std::chrono::steady_clock::now() - start <= options_.handoffPatience ||
+           !dropped(membership_.plan.owners[tile.code() - firstCode_]);
+  };
   const auto ready = [&] {
     for (const auto& tile : ghostTiles_) {
-      for (const Field field : {Field::x, Field::v}) {
-        const auto held = exchange_->latest(tile, field);
-        if (!held || held->step != step_) return false;
-      }
+      if (missing(tile, Field::x) || missing(tile, Field::v)) return false;
     }
     return true;
   };
-  const auto start = std::chrono::steady_clock::now();
-  stats_.lockstepSendSeconds += seconds(sending, start);
-  receive();
-  bool waited = false;
-  while (!ready()) {
-    waited = true;
-    const auto now = std::chrono::steady_clock::now();
-    if (now - start > options_.lockstepPatience) {
-      std::string missing;
-      for (const auto& tile : ghostTiles_) {
-        for (const Field field : {Field::x, Field::v}) {
-          const auto held = exchange_->latest(tile, field);
-          if (held && held->step == step_) continue;
-          missing = "tile " + std::to_string(tile.code()) + (field == Field::x ? " x" : " v") +
-                    (held ? " (held: step " + std::to_string(held->step) + " from peer " + std::to_string(held->sender) + ")" : " (never received)");
-          break;
-        }
-        if (!missing.empty()) break;
+  const bool waited = waitFor(ready, [&] {
+    std::string what;
+    for (const auto& tile : ghostTiles_) {
+      for (const Field field : {Field::x, Field::v}) {
+        if (!missing(tile, field)) continue;
+        const auto held = exchange_->latest(tile, field);
+        what = "tile " + std::to_string(tile.code()) + (field == Field::x ? " x" : " v") +
+               (held ? " (held: step " + std::to_string(held->step) + " from peer " + std::to_string(held->sender) + ")" : " (never received)");
+        break;
       }
-      throw LockstepStalled("lockstep: the ghosts of step " + std::to_string(step_) + " did not all arrive within " +
-                            std::to_string(options_.lockstepPatience.count()) + " ms; missing " + missing + "; " +
-                            std::to_string(exchange_->counters().heldAside) + " held aside, " +
-                            std::to_string(exchange_->counters().deferred) + " deferred, " +
-                            std::to_string(exchange_->counters().replays) + " replays, " +
-                            std::to_string(exchange_->counters().stale) + " stale");
+      if (!what.empty()) break;
     }
-    if (faults_) faults_->pump(now);
-    exchange_->retransmit(options_.retransmitAfter);
-    socket_.wait(std::chrono::milliseconds(1));
-    receive();
-  }
+    return "lockstep: the ghosts of step " + std::to_string(step_) + " did not all arrive within " +
+           std::to_string(options_.lockstepPatience.count()) + " ms; missing " + what + "; " +
+           std::to_string(exchange_->counters().heldAside) + " held aside, " + std::to_string(exchange_->counters().deferred) +
+           " deferred, " + std::to_string(exchange_->counters().replays) + " replays, " +
+           std::to_string(exchange_->counters().stale) + " stale";
+  });
   const auto received = std::chrono::steady_clock::now();
   stats_.lockstepReceiveSeconds += seconds(start, received);
   if (waited) {
@@ -531,6 +644,7 @@ void NetworkSession::advanceTo(double t) {
     return;
   }
   if (scene_.network.coupling == protocol::Coupling::Lockstep) {
+    awaitJoin();
     while (lockstepTarget(*simulator_, dt_) <= t * (1 + 1e-12)) {
       lockstepStep();
       replicate(false);

@@ -105,9 +105,10 @@ std::vector<Bytes> validDatagrams() {
   Quantisation abs{16, 4.0, std::nullopt};
   out.push_back(*encodePacket(testKey(), tilePacket(*quantise(kTile, Field::x, values, abs)), {false}));
   AckPayload ack;
-  for (int i = 0; i < 5; ++i) ack.entries.push_back({TileId{0, 3, i, 1}, Field(i % 2), 900 + std::uint64_t(i), AckKind(i % 2)});
+  for (int i = 0; i < 5; ++i) ack.entries.push_back({TileId{0, 3, i, 1}, Field(i % 2), 900 + std::uint64_t(i), AckKind(i % 3)});
   out.push_back(*encodePacket(testKey(), Packet{testHeader(), ack}));
   out.push_back(*encodePacket(testKey(), Packet{testHeader(), HandoffPayload{17, {kTile, Field::v, Encoding::raw, values, {}, {}}}}));
+  out.push_back(*encodePacket(testKey(), Packet{testHeader(), ReplanPayload{3, 1234}}));
   return out;
 }
 
@@ -205,6 +206,19 @@ TEST(PacketRoundTrip, HandoffIsBitExactAtTheLargestCount) {
   EXPECT_FALSE(encodePacket(testKey(), Packet{testHeader(), HandoffPayload{1, *q}}));
 }
 
+TEST(PacketRoundTrip, ReplanIsExactAtEveryWidth) {
+  for (const auto& [version, step] : {std::pair<std::uint64_t, std::uint64_t>{0, 0}, {1, 2}, {0xfedcba9876543210ULL, ~std::uint64_t(0)}}) {
+    const Packet sent{testHeader(), ReplanPayload{version, step}};
+    const auto d = encodePacket(testKey(), sent);
+    ASSERT_TRUE(d);
+    EXPECT_EQ(d->size(), kPacketHeaderBytes + kReplanBodyBytes + kPacketTagBytes);
+    const DecodeResult got = decodePacket(testKey(), kSession, *d);
+    ASSERT_TRUE(got) << toString(got.reason);
+    EXPECT_EQ(got.packet, sent);
+    EXPECT_EQ(got.packet.type(), PacketType::replan);
+  }
+}
+
 TEST(PacketRoundTrip, AckAtTheLargestCount) {
   AckPayload ack;
   std::mt19937_64 rng(5);
@@ -212,7 +226,7 @@ TEST(PacketRoundTrip, AckAtTheLargestCount) {
     const int depth = int(rng() % (kMaxLevel + 1));
     const int side = 1 << depth;
     ack.entries.push_back({TileId{int(rng() % 2), depth, int(rng() % std::uint64_t(side)), int(rng() % std::uint64_t(side))},
-                           Field(rng() % 2), rng(), AckKind(rng() % 2)});
+                           Field(rng() % 2), rng(), AckKind(rng() % 3)});
   }
   const Packet sent{testHeader(), ack};
   const auto d = encodePacket(testKey(), sent);
@@ -479,11 +493,11 @@ TEST(PacketHostile, AnotherSessionOrKeyIsRejected) {
 
 // ---- authentic but malformed bodies -----------------------------------------------------------
 
-constexpr std::uint8_t kTileType = 1, kAckType = 2, kHandoffType = 3;
+constexpr std::uint8_t kTileType = 1, kAckType = 2, kHandoffType = 3, kReplanType = 4;
 
 TEST(PacketMalformed, HeaderFields) {
   EXPECT_EQ(decodeSealed(0, Body{}.tile(kTile.code(), 0, 0, 1).f64(1).bytes), DropReason::badType);
-  EXPECT_EQ(decodeSealed(4, Body{}.tile(kTile.code(), 0, 0, 1).f64(1).bytes), DropReason::badType);
+  EXPECT_EQ(decodeSealed(5, Body{}.tile(kTile.code(), 0, 0, 1).f64(1).bytes), DropReason::badType);
   PacketHeader h = testHeader();
   h.time = std::numeric_limits<double>::infinity();
   EXPECT_EQ(decodeSealed(kTileType, Body{}.tile(kTile.code(), 0, 0, 1).f64(1).bytes, h), DropReason::nonFiniteTime);
@@ -613,10 +627,17 @@ TEST(PacketMalformed, AckBodies) {
   badKind.u16(1);
   entry(badCode, 0xFFFFFFF0u, 0, 0);
   entry(badField, code, 2, 0);
-  entry(badKind, code, 0, 2);
+  entry(badKind, code, 0, 3);
   EXPECT_EQ(decodeSealed(kAckType, badCode.bytes), DropReason::badTileCode);
   EXPECT_EQ(decodeSealed(kAckType, badField.bytes), DropReason::badField);
   EXPECT_EQ(decodeSealed(kAckType, badKind.bytes), DropReason::badAckKind);
+}
+
+TEST(PacketMalformed, ReplanBodies) {
+  EXPECT_EQ(decodeSealed(kReplanType, Body{}.u64(2).u64(40).bytes), DropReason::none);  // the control
+  EXPECT_EQ(decodeSealed(kReplanType, {}), DropReason::truncatedBody);
+  EXPECT_EQ(decodeSealed(kReplanType, Body{}.u64(2).u32(40).bytes), DropReason::truncatedBody);
+  EXPECT_EQ(decodeSealed(kReplanType, Body{}.u64(2).u64(40).u8(0).bytes), DropReason::trailingBytes);
 }
 
 // ---- replay window and sequences --------------------------------------------------------------

@@ -1,14 +1,15 @@
 #pragma once
 // The UDP datagram between peers (DESIGN.md, "Tiles, partitions, packets"): one tile's state, a
-// hand-off of a tile's exact state, or an acknowledgement. Pure codec, no sockets: the network
+// hand-off of a tile's exact state, an acknowledgement, or a lockstep actor's proposal of the
+// step at which the session switches to a new partition plan. Pure codec, no sockets: the network
 // layer owns the sockets, the counters, the replay windows and the stored reconstructions.
 //
-// Layout, version 2. Every integer is unsigned little-endian, every value an IEEE-754 binary64
+// Layout, version 3. Every integer is unsigned little-endian, every value an IEEE-754 binary64
 // little-endian; bytes are written one by one, never as a struct dump.
 //
 //   offset  size  field
-//        0     1  version   = 2 (2: quantised tiles may be coarser than the plan's, below)
-//        1     1  type      1 tile, 2 ack, 3 hand-off
+//        0     1  version   = 3 (2: quantised tiles may be coarser than the plan's, below; 3: re-plan type)
+//        1     1  type      1 tile, 2 ack, 3 hand-off, 4 re-plan
 //        2     2  sequence  16-bit, wrap-aware (sequenceNewer), per sender
 //        4     4  sender    the sender's peer id
 //        8     8  session   the coordinator's session id (sessionIdFromHex)
@@ -36,8 +37,12 @@
 //              delta, else the receiver's reconstruction of this (sender, tile, field) at the
 //              base step, which the receiver acknowledged having.
 // Ack body (type 2): 2 entry count (0..kMaxAckEntries), then 14 bytes an entry: 4 tile code,
-//   8 step, 1 field, 1 kind (0 tile state, 1 hand-off). An ack goes to the peer whose datagrams
-//   it acknowledges. It names the field too, because delta bases are kept per field.
+//   8 step, 1 field, 1 kind (0 tile state, 1 hand-off, 2 re-plan). An ack goes to the peer whose
+//   datagrams it acknowledges. It names the field too, because delta bases are kept per field.
+//   A re-plan's ack names tile code 0, field 0, and the plan version as its step.
+// Re-plan body (type 4): 8 plan version, 8 switch step: the sender proposes to switch to that
+//   plan at that step (lockstep; the session switches at the largest proposal, see
+//   session/network_session.hpp). Exactly 16 bytes.
 // Nothing may follow the last value or entry.
 //
 // Which tiles: a hand-off or a raw tile is a tile of the partition plan's depth, its values in
@@ -79,7 +84,7 @@
 namespace membrane::protocol {
 
 inline constexpr std::size_t kMaxDatagram = 1200;
-inline constexpr std::uint8_t kPacketVersion = 2;
+inline constexpr std::uint8_t kPacketVersion = 3;
 inline constexpr std::size_t kPacketHeaderBytes = 40;
 inline constexpr std::size_t kPacketTagBytes = 16;
 inline constexpr std::size_t kMaxBodyBytes = kMaxDatagram - kPacketHeaderBytes - kPacketTagBytes;  // 1144
@@ -87,6 +92,7 @@ inline constexpr std::size_t kTileBodyPrefixBytes = 8;   // code, field, encodin
 inline constexpr std::size_t kHandoffPlanBytes = 8;      // plan version, hand-offs only
 inline constexpr std::size_t kQuantisedPrefixBytes = 18; // bits, flags, scale, base step
 inline constexpr std::size_t kAckEntryBytes = 14;
+inline constexpr std::size_t kReplanBodyBytes = 16;     // plan version, switch step
 /// The longest varint stream a quantised body carries as it is (no zstd): what the body holds.
 inline constexpr std::size_t kMaxPlainStreamBytes = kMaxBodyBytes - kTileBodyPrefixBytes - kQuantisedPrefixBytes;  // 1118
 /// The longest varint stream a zstd frame may decompress to: the decompression bound (no frame
@@ -99,10 +105,10 @@ inline constexpr int kMaxQuantisationBits = 32;
 /// |q_i| beyond this is refused: q_i * quantum stays exact in a double's 53-bit significand.
 inline constexpr std::int64_t kMaxQuantisedInteger = std::int64_t(1) << 52;
 
-enum class PacketType : std::uint8_t { tile = 1, ack = 2, handoff = 3 };
+enum class PacketType : std::uint8_t { tile = 1, ack = 2, handoff = 3, replan = 4 };
 enum class Field : std::uint8_t { x = 0, v = 1 };
 enum class Encoding : std::uint8_t { raw = 0, quantised = 1 };
-enum class AckKind : std::uint8_t { tileState = 0, handoff = 1 };
+enum class AckKind : std::uint8_t { tileState = 0, handoff = 1, replan = 2 };
 
 /// Raw values that fit one datagram: 142 for a tile, 141 for a hand-off (its plan version).
 constexpr std::size_t maxRawValues(PacketType type) {
@@ -212,6 +218,14 @@ struct HandoffPayload {
   friend bool operator==(const HandoffPayload&, const HandoffPayload&) = default;
 };
 
+/// A lockstep actor's proposal: switch to plan planVersion at step switchStep (the header's
+/// step and time are the sender's own when it proposed).
+struct ReplanPayload {
+  std::uint64_t planVersion = 0;
+  std::uint64_t switchStep = 0;
+  friend bool operator==(const ReplanPayload&, const ReplanPayload&) = default;
+};
+
 struct AckEntry {
   TileId tile;
   Field field = Field::x;
@@ -234,7 +248,7 @@ struct PacketHeader {
   friend bool operator==(const PacketHeader&, const PacketHeader&) = default;
 };
 
-using PacketBody = std::variant<TilePayload, AckPayload, HandoffPayload>;
+using PacketBody = std::variant<TilePayload, AckPayload, HandoffPayload, ReplanPayload>;
 
 struct Packet {
   PacketHeader header;

@@ -8,10 +8,13 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cstdio>
 #include <cmath>
+#include <map>
 #include <memory>
+#include <set>
 #include <thread>
 #include <vector>
 
@@ -484,6 +487,210 @@ TEST(NetworkSession, HandoffsMoveTheExactStateAndNoTileIsEverIntegratedTwice) {
   EXPECT_EQ(a2.stats().handoffsIn, moved.size());
   EXPECT_EQ(a2.stats().handoffTimeouts, 0u);
   EXPECT_GT(largest(a2.replica().x), 1e-3);
+}
+
+// Lockstep re-planning, each actor stepping in its own thread and hearing of each new plan at a
+// step of its own (actor 1 first, actor 2 a few steps later, then the other way round): the
+// actors switch at one agreed step, the moved tiles travel as hand-offs of their exact state, at
+// every step each tile is integrated by exactly one actor, and the run ends bit for bit equal to
+// the one-peer run. With 10% loss each way too (re-plans, hand-offs and ghosts retransmitted).
+class LockstepReplan : public ::testing::TestWithParam<double> {};
+
+TEST_P(LockstepReplan, SwitchesAtOneAgreedStepWithExactHandoffs) {
+  const double loss = GetParam();
+  const protocol::Scene s = scene(protocol::Coupling::Lockstep, "rk4");
+  std::optional<net::FaultConfig> faults;
+  if (loss > 0) {
+    faults.emplace();
+    faults->loss = loss;
+  }
+  Cluster c(s, faults);
+  const protocol::TileTree tree(c.rest.grid());
+  const auto tiles = tree.tilesAtDepth(test_support::twoActorPlan(kLevel).tileDepth);
+  std::vector<protocol::PartitionPlan> plans(3, test_support::twoActorPlan(kLevel));
+  for (std::size_t i = 0; i < tiles.size(); ++i) {
+    if (i % 4 == 1) plans[1].owners[i] = plans[1].owners[i] == 1 ? 2 : 1;  // a quarter changes hands
+    plans[2].owners[i] = i % 3 == 0 ? 2 : 1;                               // most of them
+  }
+  plans[1].version = 2;
+  plans[2].version = 3;
+  // The steps (1-based calls) at which each actor hears of plan 2 and plan 3, unless it hears of
+  // it earlier while it waits (its wait hook: the coordinator told both, the other took it first).
+  const std::map<PeerId, std::array<int, 2>> hears{{1, {10, 41}}, {2, {17, 33}}};
+  std::array<std::atomic<bool>, 2> published{};
+  std::map<PeerId, std::array<bool, 2>> taken{{1, {false, false}}, {2, {false, false}}};
+  for (const PeerId id : {PeerId(1), PeerId(2)}) {
+    c.peers[id]->setWaitHook([&, id] {
+      for (std::size_t p = 0; p < 2; ++p) {
+        if (published[p] && !taken[id][p]) {
+          taken[id][p] = true;
+          c.peers[id]->setPlan(plans[p + 1]);
+        }
+      }
+    });
+  }
+  const int steps = 60;
+  std::vector<double> targets;  // lockstep's step ends, as the one-peer reference takes them
+  {
+    physics::Simulator sim(c.rest, material(s.material), simulationSettings(s.integrator), s.pokes);
+    const double dt = sim.nextStep();
+    for (int k = 0; k < steps; ++k) {
+      sim.advanceTo(lockstepTarget(sim, dt));
+      targets.push_back(sim.state().t);
+    }
+  }
+  // owned[id][k]: the tiles actor id integrated in step k (its region when the step was taken).
+  std::map<PeerId, std::vector<std::vector<std::uint32_t>>> owned;
+  std::map<PeerId, std::vector<std::uint64_t>> versions;
+  std::vector<std::string> errors(2);
+  std::atomic<int> running{2};
+  std::vector<std::thread> threads;
+  for (const PeerId id : {PeerId(1), PeerId(2)}) {
+    threads.emplace_back([&, id] {
+      try {
+        NetworkSession& peer = *c.peers[id];
+        for (int k = 1; k <= steps; ++k) {
+          for (std::size_t p = 0; p < 2; ++p) {
+            if (k == hears.at(id)[p] && !taken[id][p]) {
+              taken[id][p] = true;
+              published[p] = true;
+              peer.setPlan(plans[p + 1]);
+            }
+          }
+          const std::uint64_t before = peer.step();
+          peer.advanceTo(targets[std::size_t(k - 1)]);
+          if (peer.step() != before + 1) throw std::runtime_error("one step a call expected");
+          std::vector<std::uint32_t> mine;
+          for (const auto& tile : peer.region().tiles) mine.push_back(tile.code());
+          owned[id].push_back(std::move(mine));
+          versions[id].push_back(peer.plan().version);
+        }
+        peer.flush();
+        const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+        --running;
+        while (running > 0 && std::chrono::steady_clock::now() < until) {
+          peer.receive();
+          peer.flush();
+          c.sockets[id]->wait(std::chrono::milliseconds(5));
+        }
+      } catch (const std::exception& e) {
+        errors[id - 1] = e.what();
+        --running;
+      }
+    });
+  }
+  for (auto& t : threads) t.join();
+  ASSERT_EQ(errors[0], "");
+  ASSERT_EQ(errors[1], "");
+  ASSERT_EQ(owned[1].size(), std::size_t(steps));
+  ASSERT_EQ(owned[2].size(), std::size_t(steps));
+  std::set<std::uint64_t> switched;
+  for (int k = 0; k < steps; ++k) {
+    ASSERT_EQ(versions[1][std::size_t(k)], versions[2][std::size_t(k)]) << "the actors took step " << k << " under different plans";
+    std::vector<int> count(tiles.size(), 0);
+    for (const PeerId id : {PeerId(1), PeerId(2)}) {
+      for (const auto code : owned[id][std::size_t(k)]) ++count[code - tiles.front().code()];
+    }
+    for (std::size_t i = 0; i < tiles.size(); ++i) ASSERT_EQ(count[i], 1) << "tile " << tiles[i].code() << " at step " << k;
+    if (k > 0 && versions[1][std::size_t(k)] != versions[1][std::size_t(k - 1)]) switched.insert(std::uint64_t(k));
+  }
+  EXPECT_EQ(switched.size(), 2u) << "plans 2 and 3 each took effect once";
+  EXPECT_EQ(versions[1].back(), 3u);
+  for (const auto at : switched) EXPECT_EQ(at % std::uint64_t(protocol::kLockstepStepsPerExchange), 0u) << "a switch between exchanges";
+  std::size_t moved = 0;
+  for (std::size_t i = 0; i < tiles.size(); ++i) moved += (plans[0].owners[i] != plans[1].owners[i]) + (plans[1].owners[i] != plans[2].owners[i]);
+  EXPECT_EQ(c.peers[1]->stats().handoffsOut + c.peers[2]->stats().handoffsOut, moved);
+  EXPECT_EQ(c.peers[1]->stats().handoffsIn + c.peers[2]->stats().handoffsIn, moved);
+  EXPECT_EQ(c.peers[1]->stats().takeovers + c.peers[2]->stats().takeovers, 0u);
+  const physics::State ref = reference(s, targets.back(), 0, true);
+  EXPECT_EQ(c.peers[1]->time(), ref.t);
+  EXPECT_EQ(ownedError(c, ref), 0.0);
+  EXPECT_GT(largest(ref.x), 1e-3);
+  std::printf("lockstep re-plans at steps %llu and %llu (heard at 10 and 33 first), %zu tiles handed over, loss %.0f%%: bit for bit\n",
+              static_cast<unsigned long long>(*switched.begin()), static_cast<unsigned long long>(*switched.rbegin()), moved, 100 * loss);
+}
+
+INSTANTIATE_TEST_SUITE_P(Loss, LockstepReplan, ::testing::Values(0.0, 0.1),
+                         [](const auto& info) { return info.param > 0 ? std::string("TenPercentLoss") : std::string("NoLoss"); });
+
+// A lockstep actor joining a running session: actor 1 steps alone (owning every tile), then
+// hears of the plan that gives actor 2 its tiles; actor 2, started later, waits for their
+// hand-offs, takes their step and time, and the pair ends bit for bit equal to the one-peer run.
+TEST(NetworkSession, ALockstepJoinerTakesItsStepFromItsHandoffs) {
+  const protocol::Scene s = scene(protocol::Coupling::Lockstep, "rk4");
+  const geometry::GridField rest = geometry::spherePositions(kLevel);
+  net::UdpSocket socket1("127.0.0.1:0"), socket2("127.0.0.1:0");
+  protocol::PartitionPlan alone = test_support::twoActorPlan(kLevel);
+  alone.actors = {1};
+  std::fill(alone.owners.begin(), alone.owners.end(), 1u);
+  protocol::PartitionPlan pair = test_support::twoActorPlan(kLevel);
+  pair.version = 2;
+  const int steps = 50, heard = 21;
+  std::vector<double> targets;
+  {
+    physics::Simulator sim(rest, material(s.material), simulationSettings(s.integrator), s.pokes);
+    const double dt = sim.nextStep();
+    for (int k = 0; k < steps; ++k) {
+      sim.advanceTo(lockstepTarget(sim, dt));
+      targets.push_back(sim.state().t);
+    }
+  }
+  NetworkSession a1(s, rest, sessionKey(), {42, 1, protocol::PeerRole::Actor, {{2, socket2.localEndpoint()}}, alone}, socket1, {});
+  std::string error2;
+  std::optional<std::uint64_t> joinedAt;
+  std::atomic<bool> done{false};
+  std::unique_ptr<NetworkSession> a2;
+  std::thread joiner;
+  for (int k = 1; k <= steps; ++k) {
+    if (k == heard) {
+      a1.setPlan(pair);
+      joiner = std::thread([&] {
+        try {
+          NetworkSession::Options options;
+          options.joiningRunningSession = true;
+          a2 = std::make_unique<NetworkSession>(s, rest, sessionKey(), Membership{42, 2, protocol::PeerRole::Actor, {{1, socket1.localEndpoint()}}, pair},
+                                                socket2, options);
+          a2->awaitJoin();
+          joinedAt = a2->step();
+          for (std::size_t j = std::size_t(*joinedAt); j < targets.size(); ++j) a2->advanceTo(targets[j]);
+          a2->flush();
+          while (!done) {
+            a2->receive();
+            socket2.wait(std::chrono::milliseconds(5));
+          }
+        } catch (const std::exception& e) {
+          error2 = e.what();
+        }
+      });
+    }
+    a1.advanceTo(targets[std::size_t(k - 1)]);
+  }
+  a1.flush();
+  const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
+  while (std::chrono::steady_clock::now() < until) {
+    a1.receive();
+    socket1.wait(std::chrono::milliseconds(5));
+  }
+  done = true;
+  joiner.join();
+  ASSERT_EQ(error2, "");
+  ASSERT_TRUE(joinedAt);
+  EXPECT_GT(*joinedAt, std::uint64_t(heard));
+  EXPECT_EQ(a1.plan().version, 2u);
+  EXPECT_EQ(a2->stats().handoffsIn, std::size_t(std::count(pair.owners.begin(), pair.owners.end(), 2u)));
+  physics::Simulator one(rest, material(s.material), simulationSettings(s.integrator), s.pokes);
+  const double dt = one.nextStep();
+  for (int k = 0; k < steps; ++k) one.advanceTo(lockstepTarget(one, dt));
+  EXPECT_EQ(a1.time(), one.state().t);
+  EXPECT_EQ(a2->time(), one.state().t);
+  double error = 0;
+  for (const NetworkSession* peer : {&a1, a2.get()}) {
+    for (const auto node : peer->region().owned.ids()) {
+      error = std::max({error, std::abs(peer->replica().x[node] - one.state().x[node]), std::abs(peer->replica().v[node] - one.state().v[node])});
+    }
+  }
+  EXPECT_EQ(error, 0.0);
+  std::printf("a lockstep joiner heard of at step %d joined at step %llu: bit for bit\n", heard, static_cast<unsigned long long>(*joinedAt));
 }
 
 }  // namespace

@@ -13,6 +13,16 @@
 //   acknowledged) and wait until every tile this peer's ghost rings touch has arrived at this
 //   very step (a later step's state waits aside in the exchange, an earlier one is skipped). The owned nodes then
 //   equal the one-peer run bit for bit. Replication to viewers follows replication_hz.
+//   A new plan takes effect at a step the actors agree on: each actor that stays proposes the
+//   exchange step two exchanges after its own (a re-plan datagram to every actor), waits there
+//   until every staying actor's proposal is in, and all switch at the largest. At that step a
+//   tile changing owner goes from its old owner to its new one as a hand-off of its exact x and
+//   v, which the new owner waits for before it sends ghosts or steps: the run stays bit for bit
+//   the one-peer run, and at no step is a tile integrated by two actors or by none. An actor
+//   the new plan drops (it left or died) is not waited for once its ghosts are handoffPatience
+//   late: its tiles resume from the replica at the switch, as in loose coupling. An actor joining
+//   a running lockstep session waits for the hand-offs of its tiles and takes their step and
+//   time as its own (awaitJoin).
 // - a viewer integrates nothing: it only receives.
 // A one-peer scene needs none of this: LocalSession, no socket.
 //
@@ -21,6 +31,8 @@
 
 #include <chrono>
 #include <cstdint>
+#include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -114,8 +126,24 @@ class NetworkSession {
   /// and no longer integrated; a tile it gains from a peer still in the session is integrated
   /// only once that hand-off arrived (or after handoffPatience: from the replica, a dead
   /// owner's case). So no tile is ever integrated by two peers, and one in transit is held by
-  /// its hand-off. Lockstep: the region follows at once (no hand-off yet).
+  /// its hand-off. Lockstep actors queue the plan and switch at the agreed step (the header
+  /// comment); a lockstep viewer switches at once.
   void setPlan(const protocol::PartitionPlan& plan);
+  /// Called about every millisecond while a lockstep actor waits (for ghosts, proposals,
+  /// hand-offs): the caller's chance to hand it what its control channel brought meanwhile
+  /// (setPlan, setPeers, addPoke), since an actor blocked at its proposal waits for the others to
+  /// hear of the plan too. The hook must not advance this session.
+  void setWaitHook(std::function<void()> hook) { onWait_ = std::move(hook); }
+  /// Lockstep plans received and not yet in force.
+  std::size_t upcomingPlans() const { return upcoming_.size(); }
+  /// Lockstep: the step the next plan takes effect at, once every staying actor proposed.
+  std::optional<std::uint64_t> agreedSwitchStep() const;
+  /// Lockstep: steps taken (the session's step count: a joiner takes it from its hand-offs).
+  std::uint64_t step() const { return step_; }
+  /// A lockstep actor joining a running session (Options::joiningRunningSession): waits until
+  /// the hand-offs of all its tiles arrived and takes their step and time. LockstepStalled after
+  /// lockstepPatience. Nothing to do otherwise; advanceTo calls it first.
+  void awaitJoin();
   /// Whether this peer integrates a tile now (owned, not asleep, not awaiting its hand-off).
   bool integrates(const protocol::TileId& tile) const;
   /// Tiles owned but waiting for their hand-off.
@@ -154,7 +182,7 @@ class NetworkSession {
   void judgeSleep();
   void updateDomain();
   void takeOver(const protocol::TileId& tile);
-  void handOver(const protocol::PartitionPlan& before);
+  void handOver(const protocol::PartitionPlan& before, std::uint64_t step);  // step: the hand-offs' label (lockstep: the switch step)
   void settleHandoffs();
   bool sleeping() const { return scene_.network.sleepThreshold > 0 && scene_.network.coupling == protocol::Coupling::Loose; }
   void replicate(bool force);
@@ -164,6 +192,14 @@ class NetworkSession {
   std::vector<protocol::TileId> withRestingSiblings(const std::vector<protocol::TileId>& moving,
                                                     const std::vector<protocol::TileId>& sendable) const;
   void lockstepStep();
+  // Lockstep re-planning: proposes the first upcoming plan's switch step to the other actors (once).
+  void proposeUpcoming();
+  // The first upcoming plan takes effect now (step_ is its agreed step): hand-offs out, and in.
+  void switchPlan();
+  void awaitHandoffs();  // lockstep: until every gained tile's hand-off is in
+  // Receives until done() (retransmitting, pumping faults); LockstepStalled with what() after
+  // lockstepPatience. Whether it had to wait.
+  bool waitFor(const std::function<bool()>& done, const std::function<std::string()>& what);
   void advanceOneStep(std::chrono::steady_clock::time_point from);  // lockstep: the step itself, timed from `from`
   net::TileExchange::Verdict verdict(const net::TileArrival& state, protocol::Encoding encoding) const;
 
@@ -203,6 +239,13 @@ class NetworkSession {
   std::vector<TileRest> rest_;
   std::vector<double> forces_, nextForces_;
   std::map<std::uint32_t, std::chrono::steady_clock::time_point> awaiting_;  // tile code -> since when
+  struct Upcoming {                                // lockstep: a plan not yet in force
+    protocol::PartitionPlan plan;
+    std::optional<std::uint64_t> proposal;         // this peer's proposed switch step, once sent
+  };
+  std::deque<Upcoming> upcoming_;
+  std::function<void()> onWait_;
+  bool joining_ = false;                           // lockstep: waiting for the hand-offs that give this joiner its step
 
  public:
   /// The owned tiles awake now (all of them without sleeping).
