@@ -16,6 +16,9 @@ second actor and a viewer, real processes on 127.0.0.1, scenes/shared-sphere.jso
    within the session's heartbeat timeout (1 s here) and its tiles go to the survivor.
 5. A coordinator restart: the peers keep exchanging over UDP and re-attach their control
    sockets (the restarted coordinator sees them connected again).
+6. Lockstep (the shared sphere at level 5, rk4): a second actor joins a running host, takes
+   its step and time from the hand-offs of its tiles, both switch plans at an agreed step,
+   neither stalls; the joiner leaves first and the host takes its tiles back without waiting.
 
 Usage: check_peers.py <membrane-coordinator> <membrane-peer> <source dir> <scratch dir>
 """
@@ -335,6 +338,49 @@ def scenario_restart(coord_bin, peer, source, scratch):
           (host_s["packets_in"], actor_s["packets_in"]))
 
 
+def scenario_lockstep(coord_bin, peer, source, scratch):
+    coord = Coordinator(coord_bin, os.path.join(scratch, "lockstep"))
+    with open(os.path.join(source, "scenes", "shared-sphere.json")) as f:
+        scene = json.load(f)
+    scene["name"] = "lockstep-sphere"
+    scene["geometry"]["level"] = scene["levels"]["physics"] = 5
+    scene["integrator"] = {"method": "rk4"}
+    scene["network"]["coupling"] = "lockstep"
+    for poke in scene["pokes"]:
+        poke["level"], poke["face"] = 5, 520
+    path = os.path.join(scratch, "lockstep-sphere.json")
+    with open(path, "w") as f:
+        json.dump(scene, f)
+    logs = {name: os.path.join(scratch, "lockstep-" + name + ".log") for name in ["host", "actor"]}
+    host = start_peer(peer, ["host", path, "--coordinator", coord.url, "--seconds", "5"], logs["host"])
+    hosted = joined_line(host, "lockstep host")
+    time.sleep(1.0)
+    actor = start_peer(peer, ["join", "--coordinator", coord.url, "--session", hosted["session"], "--token", hosted["owner_token"],
+                              "--seconds", "2.5"], logs["actor"])
+    joined_line(actor, "lockstep actor")
+    host_s = summary_of(host, "lockstep host", logs["host"])
+    actor_s = summary_of(actor, "lockstep actor", logs["actor"])
+    check_summary(host_s, "lockstep host", "actor")
+    check_summary(actor_s, "lockstep actor", "actor")
+    for s, what in [(host_s, "host"), (actor_s, "actor")]:
+        if s["coupling"] != "lockstep" or s["lockstep_stalls"] != 0:
+            fail("lockstep %s: coupling %r, %d stalls" % (what, s["coupling"], s["lockstep_stalls"]))
+    joined_at = [l for l in open(logs["actor"]).read().splitlines() if "joining at the session's step" in l]
+    if len(joined_at) != 1:
+        fail("the lockstep joiner did not say at which step it joined: %s" % open(logs["actor"]).read()[-2000:])
+    if actor_s["started_at_s"] < 0.5:
+        fail("the lockstep joiner started at t = %r s, not the session's time" % actor_s["started_at_s"])
+    tiles = [entry["tiles"] for entry in host_s["owned_tiles"]]
+    if len(tiles) < 3 or tiles[0] != tiles[-1] or min(tiles) >= tiles[0]:
+        fail("the lockstep host's tiles over time %r: all, fewer once the actor joined, all again" % tiles)
+    given = tiles[0] - min(tiles)
+    if host_s["handoffs"]["out"] != given or actor_s["handoffs"]["in"] != given:
+        fail("lockstep hand-offs: host %r, actor %r, %d tiles moved" % (host_s["handoffs"], actor_s["handoffs"], given))
+    coord.stop()
+    print("lockstep: the joiner joined at %s; host tiles %r, %d handed over exactly; host %d steps, actor %d steps, no stalls" % (
+        joined_at[0].split("joining at the session's ")[1], tiles, given, host_s["steps"], actor_s["steps"]))
+
+
 def main():
     if len(sys.argv) != 5:
         print(__doc__)
@@ -347,6 +393,7 @@ def main():
     scenario_kill(coord_bin, peer, source, scratch)
     scenario_hang(coord_bin, peer, source, scratch)
     scenario_restart(coord_bin, peer, source, scratch)
+    scenario_lockstep(coord_bin, peer, source, scratch)
     print("ok")
     return 0
 

@@ -219,13 +219,6 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
         case control::ControlEvent::Kind::Dropped: break;
       }
     }
-  };
-  peer.setWaitHook(takeControl);
-  std::uint64_t planInForce = peer.plan().version;
-  while (!stopRequested) {
-    const double wall = wallSecondsSince(start);
-    if (o.seconds && wall >= *o.seconds) break;
-    takeControl();
     if (refreshPeers) {
       try {
         peer.setPeers(endpointsOf(client.listPeers(joined.sessionId), membership.self, err));
@@ -234,6 +227,13 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
         err << "peer " << membership.self << ": cannot list the peers: " << e.what() << "\n";  // tried again next time
       }
     }
+  };
+  peer.setWaitHook(takeControl);
+  std::uint64_t planInForce = peer.plan().version;
+  while (!stopRequested) {
+    const double wall = wallSecondsSince(start);
+    if (o.seconds && wall >= *o.seconds) break;
+    takeControl();
     try {
       peer.advanceTo(offset + wall);
     } catch (const session::LockstepStalled& stalled) {

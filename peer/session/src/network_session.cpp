@@ -583,7 +583,8 @@ void NetworkSession::lockstepStep() {
   const auto start = std::chrono::steady_clock::now();
   stats_.lockstepSendSeconds += seconds(sending, start);
   // The ghosts of an actor a coming plan drops (it left or died) are not waited for past the
-  // hand-off patience: its tiles resume from the replica at the switch.
+  // hand-off patience, nor at all once it is gone from the peer list: its tiles resume from the
+  // replica at the switch.
   const auto dropped = [&](protocol::PeerId owner) {
     return std::any_of(upcoming_.begin(), upcoming_.end(), [&](const Upcoming& u) {
       return std::find(u.plan.actors.begin(), u.plan.actors.end(), owner) == u.plan.actors.end();
@@ -592,8 +593,9 @@ void NetworkSession::lockstepStep() {
   const auto missing = [&](const protocol::TileId& tile, Field field) {
     const auto held = exchange_->latest(tile, field);
     if (held && held->step == step_) return false;
-    return upcoming_.empty() || std::chrono::steady_clock::now() - start <= options_.handoffPatience ||
-           !dropped(membership_.plan.owners[tile.code() - firstCode_]);
+    const protocol::PeerId owner = membership_.plan.owners[tile.code() - firstCode_];
+    if (upcoming_.empty() || !dropped(owner)) return true;
+    return knows(owner) && std::chrono::steady_clock::now() - start <= options_.handoffPatience;  // gone from the list: at once
   };
   const auto ready = [&] {
     for (const auto& tile : ghostTiles_) {

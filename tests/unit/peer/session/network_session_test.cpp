@@ -693,5 +693,36 @@ TEST(NetworkSession, ALockstepJoinerTakesItsStepFromItsHandoffs) {
   std::printf("a lockstep joiner heard of at step %d joined at step %llu: bit for bit\n", heard, static_cast<unsigned long long>(*joinedAt));
 }
 
+// A lockstep actor whose partner is dead (it never sends a ghost): the plan without the dead one
+// takes effect at this peer's own proposal (nobody else stays), the dead one's ghosts are not
+// awaited past the hand-off patience meanwhile, and its tiles resume from the replica.
+TEST(NetworkSession, ALockstepSurvivorDoesNotWaitForADroppedActor) {
+  const protocol::Scene s = scene(protocol::Coupling::Lockstep, "rk4");
+  const geometry::GridField rest = geometry::spherePositions(kLevel);
+  net::UdpSocket socket1("127.0.0.1:0"), dead("127.0.0.1:0");
+  NetworkSession::Options options;
+  options.handoffPatience = std::chrono::milliseconds(50);
+  options.lockstepPatience = std::chrono::milliseconds(2000);
+  NetworkSession a1(s, rest, sessionKey(), {42, 1, protocol::PeerRole::Actor, {{2, dead.localEndpoint()}}, test_support::twoActorPlan(kLevel)},
+                    socket1, options);
+  protocol::PartitionPlan survivor = test_support::twoActorPlan(kLevel);
+  const std::size_t lost = std::size_t(std::count(survivor.owners.begin(), survivor.owners.end(), 2u));
+  survivor.version = 2;
+  survivor.actors = {1};
+  std::fill(survivor.owners.begin(), survivor.owners.end(), 1u);
+  a1.setPlan(survivor);
+  a1.setPeers({});
+  EXPECT_EQ(a1.agreedSwitchStep(), std::optional<std::uint64_t>(2 * protocol::kLockstepStepsPerExchange));
+  const auto start = std::chrono::steady_clock::now();
+  a1.advanceTo(0.02);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_EQ(a1.plan().version, 2u);
+  EXPECT_EQ(a1.upcomingPlans(), 0u);
+  EXPECT_EQ(a1.region().tiles.size(), survivor.owners.size());
+  EXPECT_EQ(a1.stats().takeovers, lost);
+  EXPECT_LT(seconds, 1.0) << "two exchanges of 50 ms patience, not the 2 s lockstep patience";
+  for (const double x : a1.replica().x) ASSERT_TRUE(std::isfinite(x));
+}
+
 }  // namespace
 }  // namespace membrane::session

@@ -20,7 +20,8 @@
 //   v, which the new owner waits for before it sends ghosts or steps: the run stays bit for bit
 //   the one-peer run, and at no step is a tile integrated by two actors or by none. An actor
 //   the new plan drops (it left or died) is not waited for once its ghosts are handoffPatience
-//   late: its tiles resume from the replica at the switch, as in loose coupling. An actor joining
+//   late, or gone from the peer list: its tiles resume from the replica at the switch, as in
+//   loose coupling. An actor joining
 //   a running lockstep session waits for the hand-offs of its tiles and takes their step and
 //   time as its own (awaitJoin).
 // - a viewer integrates nothing: it only receives.
