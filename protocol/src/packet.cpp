@@ -266,7 +266,7 @@ std::optional<std::vector<std::byte>> ackBody(const AckPayload& a) {
     const auto back = TileId::fromCode(e.tile.code());
     if (!back || !(*back == e.tile)) return std::nullopt;
     if (e.field != Field::x && e.field != Field::v) return std::nullopt;
-    if (std::uint8_t(e.kind) > std::uint8_t(AckKind::replan)) return std::nullopt;
+    if (std::uint8_t(e.kind) > std::uint8_t(AckKind::proposal)) return std::nullopt;
     w.u32(e.tile.code());
     w.u64(e.step);
     w.u8(std::uint8_t(e.field));
@@ -350,13 +350,68 @@ DropReason parseAck(Reader r, AckPayload& a) {
     if (field > std::uint8_t(Field::v)) return DropReason::badField;
     e.field = Field(field);
     const std::uint8_t kind = r.u8();
-    if (kind > std::uint8_t(AckKind::replan)) return DropReason::badAckKind;
+    if (kind > std::uint8_t(AckKind::proposal)) return DropReason::badAckKind;
     e.kind = AckKind(kind);
   }
   return DropReason::none;
 }
 
+void pokeBytes(const Poke& p, std::byte* out) {
+  Writer w{out};
+  w.u8(std::uint8_t(p.level));
+  w.u32(std::uint32_t(p.face));
+  for (const double b : p.barycentric) w.f64(b);
+  w.f64(p.forceNewtons);
+  w.f64(p.radius);
+  w.f64(p.onsetSeconds);
+  w.f64(p.durationSeconds);
+}
+
+std::optional<std::vector<std::byte>> proposalBody(const ProposalPayload& p) {
+  const bool poke = p.subject == ProposalSubject::poke;
+  if ((p.subject != ProposalSubject::plan && !poke) || poke != p.poke.has_value()) return std::nullopt;
+  if (poke && (validate(*p.poke) || p.poke->level < 0 || p.poke->level > 255 || p.id != pokeId(*p.poke))) return std::nullopt;
+  std::vector<std::byte> body(kProposalBodyBytes + (poke ? kPokeBytes : 0));
+  Writer w{body.data()};
+  w.u8(std::uint8_t(p.subject));
+  w.u64(p.id);
+  w.u64(p.step);
+  if (poke) pokeBytes(*p.poke, w.at);
+  return body;
+}
+
+DropReason parseProposal(Reader r, ProposalPayload& p) {
+  if (!r.has(kProposalBodyBytes)) return DropReason::truncatedBody;
+  const std::uint8_t subject = r.u8();
+  if (subject > std::uint8_t(ProposalSubject::poke)) return DropReason::badProposal;
+  p.subject = ProposalSubject(subject);
+  p.id = r.u64();
+  p.step = r.u64();
+  if (p.subject == ProposalSubject::plan) return r.left() == 0 ? DropReason::none : DropReason::trailingBytes;
+  if (!r.has(kPokeBytes)) return DropReason::truncatedBody;
+  if (r.left() != kPokeBytes) return DropReason::trailingBytes;
+  Poke poke;
+  poke.level = r.u8();
+  poke.face = FaceId(r.u32());
+  for (double& b : poke.barycentric) b = r.f64();
+  poke.forceNewtons = r.f64();
+  poke.radius = r.f64();
+  poke.onsetSeconds = r.f64();
+  poke.durationSeconds = r.f64();
+  if (validate(poke) || p.id != pokeId(poke)) return DropReason::badProposal;
+  p.poke = poke;
+  return DropReason::none;
+}
+
 }  // namespace packet_codec
+
+std::uint64_t pokeId(const Poke& poke) {
+  std::array<std::byte, kPokeBytes> bytes{};
+  packet_codec::pokeBytes(poke, bytes.data());
+  std::uint64_t h = 0xcbf29ce484222325ULL;  // FNV-1a, 64 bits
+  for (const std::byte b : bytes) h = (h ^ std::uint64_t(b)) * 0x100000001b3ULL;
+  return h;
+}
 
 // ---- public --------------------------------------------------------------------------------
 
@@ -409,6 +464,7 @@ std::string_view toString(DropReason reason) noexcept {
     case DropReason::badZstdFrame: return "bad zstd frame";
     case DropReason::zstdTooLarge: return "zstd frame too large";
     case DropReason::badAckKind: return "bad ack kind";
+    case DropReason::badProposal: return "bad proposal";
     case DropReason::trailingBytes: return "trailing bytes";
     case DropReason::baseLengthMismatch: return "base length mismatch";
     case DropReason::outputLengthMismatch: return "output length mismatch";
@@ -476,7 +532,7 @@ PacketType Packet::type() const {
     case 0: return PacketType::tile;
     case 1: return PacketType::ack;
     case 2: return PacketType::handoff;
-    default: return PacketType::replan;
+    default: return PacketType::proposal;
   }
 }
 
@@ -492,11 +548,7 @@ std::optional<std::vector<std::byte>> encodePacket(const SessionKey& key, const 
   } else if (const auto* h = std::get_if<HandoffPayload>(&packet.body)) {
     body = tileBody(h->state, &h->planVersion, options);
   } else {
-    const auto& r = std::get<ReplanPayload>(packet.body);
-    body.emplace(kReplanBodyBytes);
-    Writer w{body->data()};
-    w.u64(r.planVersion);
-    w.u64(r.switchStep);
+    body = proposalBody(std::get<ProposalPayload>(packet.body));
   }
   if (!body || body->size() > kMaxBodyBytes) return std::nullopt;
   return seal(key, packet.header, std::uint8_t(packet.type()), *body);
@@ -513,7 +565,7 @@ DecodeResult decodePacket(const SessionKey& key, std::uint64_t session, std::spa
   if (datagram.size() > kMaxDatagram) return fail(DropReason::oversized);
   if (std::uint8_t(datagram[0]) != kPacketVersion) return fail(DropReason::badVersion);
   const std::uint8_t type = std::uint8_t(datagram[1]);
-  if (type < std::uint8_t(PacketType::tile) || type > std::uint8_t(PacketType::replan)) return fail(DropReason::badType);
+  if (type < std::uint8_t(PacketType::tile) || type > std::uint8_t(PacketType::proposal)) return fail(DropReason::badType);
   const PacketHeader header = readHeader(datagram.data());
   if (header.session != session) return fail(DropReason::wrongSession);
   if (!sodiumReady()) return fail(DropReason::cryptoUnavailable);
@@ -537,19 +589,9 @@ DecodeResult decodePacket(const SessionKey& key, std::uint64_t session, std::spa
         why = parseTile(r, PacketType::handoff, h.state, &h.planVersion);
         break;
       }
-      case PacketType::replan: {
-        Reader body = r;
-        if (!body.has(kReplanBodyBytes)) {
-          why = DropReason::truncatedBody;
-        } else if (body.left() != kReplanBodyBytes) {
-          why = DropReason::trailingBytes;
-        } else {
-          auto& p = result.packet.body.emplace<ReplanPayload>();
-          p.planVersion = body.u64();
-          p.switchStep = body.u64();
-        }
+      case PacketType::proposal:
+        why = parseProposal(r, result.packet.body.emplace<ProposalPayload>());
         break;
-      }
     }
     if (why != DropReason::none) return fail(why);
   } catch (const std::bad_alloc&) {

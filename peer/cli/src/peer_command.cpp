@@ -202,9 +202,7 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
         case control::ControlEvent::Kind::Poke:
           if (event.poke && std::find(applied.begin(), applied.end(), *event.poke) == applied.end()) {
             applied.push_back(*event.poke);
-            protocol::Poke poke = *event.poke;
-            poke.onsetSeconds = std::max(poke.onsetSeconds, peer.time());
-            peer.addPoke(poke);
+            peer.addPoke(*event.poke);  // past onsets act from now (loose) or from the agreed step (lockstep)
           }
           break;
         case control::ControlEvent::Kind::SessionEvent: {

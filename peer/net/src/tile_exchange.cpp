@@ -6,6 +6,7 @@
 #include <numeric>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <variant>
 
 namespace membrane::net {
@@ -234,27 +235,30 @@ void TileExchange::sendHandoff(std::span<const protocol::TileId> tiles, std::spa
   }
 }
 
-void TileExchange::sendReplan(std::uint64_t planVersion, std::uint64_t switchStep, std::uint64_t step, double time, PeerId to) {
+void TileExchange::sendProposal(const protocol::ProposalPayload& proposal, std::uint64_t step, double time, PeerId to) {
   const auto peer = peers_.find(to);
   if (peer == peers_.end()) return;
   protocol::Packet packet;
   packet.header = header(step, time);
-  packet.body = protocol::ReplanPayload{planVersion, switchStep};
+  packet.body = proposal;
   const auto datagram = protocol::encodePacket(key_, packet);
   if (!datagram) {
     ++counters_.encodeFailures;
     return;
   }
-  ++counters_.replansSent;
+  ++counters_.proposalsSent;
   transmit(peer->second, *datagram);
-  pending_[{to, key(protocol::TileId{}, Field::x), planVersion, protocol::AckKind::replan}] =
+  const Field field = proposal.subject == protocol::ProposalSubject::plan ? Field::x : Field::v;  // the ack's field names the subject
+  pending_[{to, key(protocol::TileId{}, field), proposal.id, protocol::AckKind::proposal}] =
       Pending{std::move(packet), {}, std::chrono::steady_clock::now()};
 }
 
-std::map<PeerId, std::uint64_t> TileExchange::proposals(std::uint64_t planVersion) const {
-  const auto found = replans_.find(planVersion);
-  return found == replans_.end() ? std::map<PeerId, std::uint64_t>{} : found->second;
+std::map<PeerId, std::uint64_t> TileExchange::proposals(protocol::ProposalSubject subject, std::uint64_t id) const {
+  const auto found = proposals_.find({subject, id});
+  return found == proposals_.end() ? std::map<PeerId, std::uint64_t>{} : found->second;
 }
+
+std::vector<protocol::Poke> TileExchange::takeProposedPokes() { return std::exchange(proposedPokes_, {}); }
 
 std::size_t TileExchange::retransmit(std::chrono::steady_clock::duration after) {
   const auto now = std::chrono::steady_clock::now();
@@ -374,11 +378,21 @@ void TileExchange::handle(const UdpEndpoint& from, std::span<const std::byte> by
     }
     return;
   }
-  if (const auto* replan = std::get_if<protocol::ReplanPayload>(&decoded.packet.body)) {
-    ++counters_.replansReceived;
-    replans_[replan->planVersion].emplace(h.sender, replan->switchStep);  // a retransmission says the same
-    while (replans_.size() > kMaxReplanVersions) replans_.erase(replans_.begin());
-    acks[h.sender].push_back(protocol::AckEntry{protocol::TileId{}, Field::x, replan->planVersion, protocol::AckKind::replan});
+  if (const auto* proposal = std::get_if<protocol::ProposalPayload>(&decoded.packet.body)) {
+    ++counters_.proposalsReceived;
+    const ProposalKey subject{proposal->subject, proposal->id};
+    auto [entry, fresh] = proposals_.try_emplace(subject);
+    if (fresh) {
+      proposalOrder_.push_back(subject);
+      if (proposal->poke) proposedPokes_.push_back(*proposal->poke);
+      while (proposalOrder_.size() > kMaxProposals) {
+        proposals_.erase(proposalOrder_.front());
+        proposalOrder_.pop_front();
+      }
+    }
+    entry->second.emplace(h.sender, proposal->step);  // the newest is never evicted; a retransmission says the same
+    const Field field = proposal->subject == protocol::ProposalSubject::plan ? Field::x : Field::v;
+    acks[h.sender].push_back(protocol::AckEntry{protocol::TileId{}, field, proposal->id, protocol::AckKind::proposal});
     replay_.accept(h.sender, h.counter);
     return;
   }

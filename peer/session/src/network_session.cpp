@@ -135,7 +135,8 @@ void NetworkSession::proposeUpcoming() {
   to.insert(next.plan.actors.begin(), next.plan.actors.end());
   to.erase(membership_.self);
   const physics::State& s = simulator_->state();
-  for (const protocol::PeerId peer : to) exchange_->sendReplan(next.plan.version, at, step_, s.t, peer);
+  const protocol::ProposalPayload proposal{protocol::ProposalSubject::plan, next.plan.version, at, std::nullopt};
+  for (const protocol::PeerId peer : to) exchange_->sendProposal(proposal, step_, s.t, peer);
 }
 
 std::optional<std::uint64_t> NetworkSession::agreedSwitchStep() const {
@@ -146,7 +147,7 @@ std::optional<std::uint64_t> NetworkSession::agreedSwitchStep() const {
   // A leaving peer's own proposal does not count (nobody waits for it); a staying one's does.
   std::optional<std::uint64_t> at;
   if (staysIn(membership_.self)) at = next.proposal;
-  const auto proposed = exchange_->proposals(next.plan.version);
+  const auto proposed = exchange_->proposals(protocol::ProposalSubject::plan, next.plan.version);
   for (const protocol::PeerId a : membership_.plan.actors) {
     if (a == membership_.self || !staysIn(a)) continue;
     const auto p = proposed.find(a);
@@ -312,7 +313,67 @@ void NetworkSession::updateDomain() {
 }
 
 void NetworkSession::addPoke(const protocol::Poke& poke) {
-  if (simulator_) simulator_->addPoke(poke);
+  if (!simulator_) return;
+  if (scene_.network.coupling == protocol::Coupling::Lockstep) {
+    proposePoke(poke);
+    return;
+  }
+  protocol::Poke now = poke;  // loose: an onset already past acts from now
+  now.onsetSeconds = std::max(now.onsetSeconds, time());
+  simulator_->addPoke(now);
+}
+
+void NetworkSession::proposePoke(const protocol::Poke& poke) {
+  const std::uint64_t id = protocol::pokeId(poke);
+  if (!knownPokes_.insert(id).second) return;  // heard of already (from the coordinator, or another actor's proposal)
+  const std::uint64_t every = std::uint64_t(options_.lockstepStepsPerExchange);
+  const std::uint64_t at = ((step_ + every - 1) / every + 2) * every;
+  pendingPokes_.push_back({poke, id, at});
+  const protocol::ProposalPayload proposal{protocol::ProposalSubject::poke, id, at, poke};
+  const physics::State& s = simulator_->state();
+  for (const protocol::PeerId peer : membership_.plan.actors) {
+    if (peer != membership_.self) exchange_->sendProposal(proposal, step_, s.t, peer);
+  }
+}
+
+bool NetworkSession::leaving(protocol::PeerId actor) const {
+  if (actor != membership_.self && !knows(actor)) return true;
+  return std::any_of(upcoming_.begin(), upcoming_.end(), [&](const Upcoming& u) {
+    return std::find(u.plan.actors.begin(), u.plan.actors.end(), actor) == u.plan.actors.end();
+  });
+}
+
+std::optional<std::uint64_t> NetworkSession::agreedPokeStep(const PendingPoke& pending) const {
+  std::uint64_t at = pending.proposal;
+  const auto proposed = exchange_->proposals(protocol::ProposalSubject::poke, pending.id);
+  for (const protocol::PeerId a : membership_.plan.actors) {
+    if (a == membership_.self || leaving(a)) continue;  // one leaving (or gone) is not waited for
+    const auto p = proposed.find(a);
+    if (p == proposed.end()) return std::nullopt;
+    at = std::max(at, p->second);
+  }
+  return at;
+}
+
+void NetworkSession::startAgreedPokes() {
+  for (std::size_t i = 0; i < pendingPokes_.size();) {
+    const PendingPoke& pending = pendingPokes_[i];
+    if (!agreedPokeStep(pending) && step_ >= pending.proposal) {
+      waitFor([&] { return agreedPokeStep(pendingPokes_[i]).has_value(); }, [&] {
+        return "lockstep: not every actor proposed a step for a poke on face " + std::to_string(pendingPokes_[i].poke.face) +
+               " within " + std::to_string(options_.lockstepPatience.count()) + " ms (at step " + std::to_string(step_) + ")";
+      });
+    }
+    const auto at = agreedPokeStep(pendingPokes_[i]);
+    if (at && *at <= step_) {
+      protocol::Poke poke = pendingPokes_[i].poke;  // an onset already past acts from this step, on every actor alike
+      poke.onsetSeconds = std::max(poke.onsetSeconds, simulator_->state().t);
+      simulator_->addPoke(poke);
+      pendingPokes_.erase(pendingPokes_.begin() + std::ptrdiff_t(i));
+    } else {
+      ++i;
+    }
+  }
 }
 
 void NetworkSession::replan() {
@@ -412,6 +473,9 @@ void NetworkSession::receive() {
   }
   for (const auto& a : arrivals) latestPeerTime_ = std::max(latestPeerTime_.value_or(a.time), a.time);
   if (simulator_) settleHandoffs();
+  if (simulator_ && scene_.network.coupling == protocol::Coupling::Lockstep) {
+    for (const auto& poke : exchange_->takeProposedPokes()) proposePoke(poke);  // heard of from another actor first
+  }
 }
 
 void NetworkSession::startAt(double t) {
@@ -569,6 +633,7 @@ void NetworkSession::lockstepStep() {
     const auto at = agreedSwitchStep();
     if (at && *at <= step_) switchPlan();  // below it only for a leaving peer that heard late
   }
+  if (!pendingPokes_.empty() && step_ % every == 0) startAgreedPokes();
   const physics::State& s = simulator_->state();
   const auto seconds = [](auto from, auto to) { return std::chrono::duration<double>(to - from).count(); };
   const auto sending = std::chrono::steady_clock::now();
@@ -585,16 +650,11 @@ void NetworkSession::lockstepStep() {
   // The ghosts of an actor a coming plan drops (it left or died) are not waited for past the
   // hand-off patience, nor at all once it is gone from the peer list: its tiles resume from the
   // replica at the switch.
-  const auto dropped = [&](protocol::PeerId owner) {
-    return std::any_of(upcoming_.begin(), upcoming_.end(), [&](const Upcoming& u) {
-      return std::find(u.plan.actors.begin(), u.plan.actors.end(), owner) == u.plan.actors.end();
-    });
-  };
   const auto missing = [&](const protocol::TileId& tile, Field field) {
     const auto held = exchange_->latest(tile, field);
     if (held && held->step == step_) return false;
     const protocol::PeerId owner = membership_.plan.owners[tile.code() - firstCode_];
-    if (upcoming_.empty() || !dropped(owner)) return true;
+    if (upcoming_.empty() || !leaving(owner)) return true;
     return knows(owner) && std::chrono::steady_clock::now() - start <= options_.handoffPatience;  // gone from the list: at once
   };
   const auto ready = [&] {

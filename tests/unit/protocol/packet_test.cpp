@@ -92,6 +92,8 @@ bool sameBits(std::span<const double> a, std::span<const double> b) {
 
 Packet tilePacket(TilePayload p) { return Packet{testHeader(), PacketBody{std::move(p)}}; }
 
+Poke testPoke() { return Poke{5, 300, {0.25, 0.25, 0.5}, -1.5, 0.1, 0.02, 0.05}; }
+
 // A few valid datagrams of every type and encoding, for the corruption tests.
 std::vector<Bytes> validDatagrams() {
   std::vector<Bytes> out;
@@ -108,7 +110,8 @@ std::vector<Bytes> validDatagrams() {
   for (int i = 0; i < 5; ++i) ack.entries.push_back({TileId{0, 3, i, 1}, Field(i % 2), 900 + std::uint64_t(i), AckKind(i % 3)});
   out.push_back(*encodePacket(testKey(), Packet{testHeader(), ack}));
   out.push_back(*encodePacket(testKey(), Packet{testHeader(), HandoffPayload{17, {kTile, Field::v, Encoding::raw, values, {}, {}}}}));
-  out.push_back(*encodePacket(testKey(), Packet{testHeader(), ReplanPayload{3, 1234}}));
+  out.push_back(*encodePacket(testKey(), Packet{testHeader(), ProposalPayload{ProposalSubject::plan, 3, 1234, std::nullopt}}));
+  out.push_back(*encodePacket(testKey(), Packet{testHeader(), ProposalPayload{ProposalSubject::poke, pokeId(testPoke()), 88, testPoke()}}));
   return out;
 }
 
@@ -206,17 +209,44 @@ TEST(PacketRoundTrip, HandoffIsBitExactAtTheLargestCount) {
   EXPECT_FALSE(encodePacket(testKey(), Packet{testHeader(), HandoffPayload{1, *q}}));
 }
 
-TEST(PacketRoundTrip, ReplanIsExactAtEveryWidth) {
+TEST(PacketRoundTrip, ProposalsOfPlansAndPokesAreExact) {
   for (const auto& [version, step] : {std::pair<std::uint64_t, std::uint64_t>{0, 0}, {1, 2}, {0xfedcba9876543210ULL, ~std::uint64_t(0)}}) {
-    const Packet sent{testHeader(), ReplanPayload{version, step}};
+    const Packet sent{testHeader(), ProposalPayload{ProposalSubject::plan, version, step, std::nullopt}};
     const auto d = encodePacket(testKey(), sent);
     ASSERT_TRUE(d);
-    EXPECT_EQ(d->size(), kPacketHeaderBytes + kReplanBodyBytes + kPacketTagBytes);
+    EXPECT_EQ(d->size(), kPacketHeaderBytes + kProposalBodyBytes + kPacketTagBytes);
     const DecodeResult got = decodePacket(testKey(), kSession, *d);
     ASSERT_TRUE(got) << toString(got.reason);
     EXPECT_EQ(got.packet, sent);
-    EXPECT_EQ(got.packet.type(), PacketType::replan);
+    EXPECT_EQ(got.packet.type(), PacketType::proposal);
   }
+  Poke poke = testPoke();
+  poke.onsetSeconds = 0.1 + 0.2;  // bit for bit, not to a printed precision
+  const Packet sent{testHeader(), ProposalPayload{ProposalSubject::poke, pokeId(poke), 40, poke}};
+  const auto d = encodePacket(testKey(), sent);
+  ASSERT_TRUE(d);
+  EXPECT_EQ(d->size(), kPacketHeaderBytes + kProposalBodyBytes + kPokeBytes + kPacketTagBytes);
+  const DecodeResult got = decodePacket(testKey(), kSession, *d);
+  ASSERT_TRUE(got) << toString(got.reason);
+  EXPECT_EQ(got.packet, sent);
+  // The encoder refuses what the decoder would drop: a wrong id, an invalid poke, a plan with a poke.
+  EXPECT_FALSE(encodePacket(testKey(), Packet{testHeader(), ProposalPayload{ProposalSubject::poke, pokeId(poke) + 1, 40, poke}}));
+  Poke bad = poke;
+  bad.durationSeconds = -1;
+  EXPECT_FALSE(encodePacket(testKey(), Packet{testHeader(), ProposalPayload{ProposalSubject::poke, pokeId(bad), 40, bad}}));
+  EXPECT_FALSE(encodePacket(testKey(), Packet{testHeader(), ProposalPayload{ProposalSubject::plan, 2, 40, poke}}));
+  EXPECT_FALSE(encodePacket(testKey(), Packet{testHeader(), ProposalPayload{ProposalSubject::poke, 2, 40, std::nullopt}}));
+}
+
+TEST(PacketIds, PokeIdsTellPokesApart) {
+  const Poke poke = testPoke();
+  EXPECT_EQ(pokeId(poke), pokeId(testPoke()));
+  Poke later = poke;
+  later.onsetSeconds = std::nextafter(poke.onsetSeconds, 1.0);
+  Poke elsewhere = poke;
+  elsewhere.face += 1;
+  EXPECT_NE(pokeId(later), pokeId(poke));
+  EXPECT_NE(pokeId(elsewhere), pokeId(poke));
 }
 
 TEST(PacketRoundTrip, AckAtTheLargestCount) {
@@ -493,7 +523,7 @@ TEST(PacketHostile, AnotherSessionOrKeyIsRejected) {
 
 // ---- authentic but malformed bodies -----------------------------------------------------------
 
-constexpr std::uint8_t kTileType = 1, kAckType = 2, kHandoffType = 3, kReplanType = 4;
+constexpr std::uint8_t kTileType = 1, kAckType = 2, kHandoffType = 3, kProposalType = 4;
 
 TEST(PacketMalformed, HeaderFields) {
   EXPECT_EQ(decodeSealed(0, Body{}.tile(kTile.code(), 0, 0, 1).f64(1).bytes), DropReason::badType);
@@ -633,11 +663,30 @@ TEST(PacketMalformed, AckBodies) {
   EXPECT_EQ(decodeSealed(kAckType, badKind.bytes), DropReason::badAckKind);
 }
 
-TEST(PacketMalformed, ReplanBodies) {
-  EXPECT_EQ(decodeSealed(kReplanType, Body{}.u64(2).u64(40).bytes), DropReason::none);  // the control
-  EXPECT_EQ(decodeSealed(kReplanType, {}), DropReason::truncatedBody);
-  EXPECT_EQ(decodeSealed(kReplanType, Body{}.u64(2).u32(40).bytes), DropReason::truncatedBody);
-  EXPECT_EQ(decodeSealed(kReplanType, Body{}.u64(2).u64(40).u8(0).bytes), DropReason::trailingBytes);
+TEST(PacketMalformed, ProposalBodies) {
+  EXPECT_EQ(decodeSealed(kProposalType, Body{}.u8(0).u64(2).u64(40).bytes), DropReason::none);  // the control
+  EXPECT_EQ(decodeSealed(kProposalType, {}), DropReason::truncatedBody);
+  EXPECT_EQ(decodeSealed(kProposalType, Body{}.u8(0).u64(2).u32(40).bytes), DropReason::truncatedBody);
+  EXPECT_EQ(decodeSealed(kProposalType, Body{}.u8(0).u64(2).u64(40).u8(0).bytes), DropReason::trailingBytes);
+  EXPECT_EQ(decodeSealed(kProposalType, Body{}.u8(2).u64(2).u64(40).bytes), DropReason::badProposal);
+  const Poke poke = testPoke();
+  const auto pokeBody = [&](const Poke& p, std::uint64_t id) {
+    Body b;
+    b.u8(1).u64(id).u64(40).u8(std::uint8_t(p.level)).u32(p.face);
+    for (const double w : p.barycentric) b.f64(w);
+    b.f64(p.forceNewtons).f64(p.radius).f64(p.onsetSeconds).f64(p.durationSeconds);
+    return b;
+  };
+  EXPECT_EQ(decodeSealed(kProposalType, pokeBody(poke, pokeId(poke)).bytes), DropReason::none);  // the control
+  EXPECT_EQ(decodeSealed(kProposalType, pokeBody(poke, pokeId(poke) ^ 1).bytes), DropReason::badProposal);
+  EXPECT_EQ(decodeSealed(kProposalType, pokeBody(poke, pokeId(poke)).u8(0).bytes), DropReason::trailingBytes);
+  EXPECT_EQ(decodeSealed(kProposalType, Body{}.u8(1).u64(pokeId(poke)).u64(40).u32(7).bytes), DropReason::truncatedBody);
+  Poke nan = poke;
+  nan.forceNewtons = std::nan("");
+  EXPECT_EQ(decodeSealed(kProposalType, pokeBody(nan, pokeId(nan)).bytes), DropReason::badProposal);
+  Poke offGrid = poke;
+  offGrid.face = 1u << 30;
+  EXPECT_EQ(decodeSealed(kProposalType, pokeBody(offGrid, pokeId(offGrid)).bytes), DropReason::badProposal);
 }
 
 // ---- replay window and sequences --------------------------------------------------------------

@@ -1,15 +1,15 @@
 #pragma once
 // The UDP datagram between peers (DESIGN.md, "Tiles, partitions, packets"): one tile's state, a
 // hand-off of a tile's exact state, an acknowledgement, or a lockstep actor's proposal of the
-// step at which the session switches to a new partition plan. Pure codec, no sockets: the network
+// step at which a new partition plan or a poke takes effect in the session. Pure codec, no sockets: the network
 // layer owns the sockets, the counters, the replay windows and the stored reconstructions.
 //
 // Layout, version 3. Every integer is unsigned little-endian, every value an IEEE-754 binary64
 // little-endian; bytes are written one by one, never as a struct dump.
 //
 //   offset  size  field
-//        0     1  version   = 3 (2: quantised tiles may be coarser than the plan's, below; 3: re-plan type)
-//        1     1  type      1 tile, 2 ack, 3 hand-off, 4 re-plan
+//        0     1  version   = 3 (2: quantised tiles may be coarser than the plan's, below; 3: proposals)
+//        1     1  type      1 tile, 2 ack, 3 hand-off, 4 proposal
 //        2     2  sequence  16-bit, wrap-aware (sequenceNewer), per sender
 //        4     4  sender    the sender's peer id
 //        8     8  session   the coordinator's session id (sessionIdFromHex)
@@ -37,12 +37,16 @@
 //              delta, else the receiver's reconstruction of this (sender, tile, field) at the
 //              base step, which the receiver acknowledged having.
 // Ack body (type 2): 2 entry count (0..kMaxAckEntries), then 14 bytes an entry: 4 tile code,
-//   8 step, 1 field, 1 kind (0 tile state, 1 hand-off, 2 re-plan). An ack goes to the peer whose
+//   8 step, 1 field, 1 kind (0 tile state, 1 hand-off, 2 proposal). An ack goes to the peer whose
 //   datagrams it acknowledges. It names the field too, because delta bases are kept per field.
-//   A re-plan's ack names tile code 0, field 0, and the plan version as its step.
-// Re-plan body (type 4): 8 plan version, 8 switch step: the sender proposes to switch to that
-//   plan at that step (lockstep; the session switches at the largest proposal, see
-//   session/network_session.hpp). Exactly 16 bytes.
+//   A proposal's ack names tile code 0, field 0 for a plan and 1 for a poke, and the
+//   proposal's id as its step.
+// Proposal body (type 4): 1 subject (0 plan, 1 poke), 8 id (a plan's version; a poke's
+//   pokeId), 8 step: the sender proposes that the subject take effect at that step (lockstep:
+//   the session takes the largest proposal, session/network_session.hpp). A poke's proposal
+//   carries the poke (61 bytes: 1 level, 4 face, 3 f64 barycentric, f64 force_n, f64 radius_m,
+//   f64 onset_s, f64 duration_s; valid as protocol::validate says, and id == pokeId of it), so
+//   an actor that did not hear of the poke elsewhere learns of it here. 17 or 78 bytes exactly.
 // Nothing may follow the last value or entry.
 //
 // Which tiles: a hand-off or a raw tile is a tile of the partition plan's depth, its values in
@@ -79,6 +83,7 @@
 #include <vector>
 
 #include "membrane/protocol/partition.hpp"
+#include "membrane/protocol/poke.hpp"
 #include "membrane/protocol/tiles.hpp"
 
 namespace membrane::protocol {
@@ -92,7 +97,8 @@ inline constexpr std::size_t kTileBodyPrefixBytes = 8;   // code, field, encodin
 inline constexpr std::size_t kHandoffPlanBytes = 8;      // plan version, hand-offs only
 inline constexpr std::size_t kQuantisedPrefixBytes = 18; // bits, flags, scale, base step
 inline constexpr std::size_t kAckEntryBytes = 14;
-inline constexpr std::size_t kReplanBodyBytes = 16;     // plan version, switch step
+inline constexpr std::size_t kProposalBodyBytes = 17;   // subject, id, step
+inline constexpr std::size_t kPokeBytes = 61;           // a poke in a proposal
 /// The longest varint stream a quantised body carries as it is (no zstd): what the body holds.
 inline constexpr std::size_t kMaxPlainStreamBytes = kMaxBodyBytes - kTileBodyPrefixBytes - kQuantisedPrefixBytes;  // 1118
 /// The longest varint stream a zstd frame may decompress to: the decompression bound (no frame
@@ -105,10 +111,11 @@ inline constexpr int kMaxQuantisationBits = 32;
 /// |q_i| beyond this is refused: q_i * quantum stays exact in a double's 53-bit significand.
 inline constexpr std::int64_t kMaxQuantisedInteger = std::int64_t(1) << 52;
 
-enum class PacketType : std::uint8_t { tile = 1, ack = 2, handoff = 3, replan = 4 };
+enum class PacketType : std::uint8_t { tile = 1, ack = 2, handoff = 3, proposal = 4 };
 enum class Field : std::uint8_t { x = 0, v = 1 };
 enum class Encoding : std::uint8_t { raw = 0, quantised = 1 };
-enum class AckKind : std::uint8_t { tileState = 0, handoff = 1, replan = 2 };
+enum class AckKind : std::uint8_t { tileState = 0, handoff = 1, proposal = 2 };
+enum class ProposalSubject : std::uint8_t { plan = 0, poke = 1 };
 
 /// Raw values that fit one datagram: 142 for a tile, 141 for a hand-off (its plan version).
 constexpr std::size_t maxRawValues(PacketType type) {
@@ -168,6 +175,7 @@ enum class DropReason : std::uint8_t {
   badZstdFrame,          // not exactly one well-formed zstd frame with its content size
   zstdTooLarge,          // the frame would decompress beyond kMaxQuantisedStreamBytes
   badAckKind,
+  badProposal,           // an unknown subject, or a poke that is not valid or not the id's
   trailingBytes,         // bytes after the last value or entry, or a stream longer than count
   baseLengthMismatch,    // reconstruct: a delta's base has not count values, or a base without delta
   outputLengthMismatch,  // reconstruct: out has not count values
@@ -218,13 +226,20 @@ struct HandoffPayload {
   friend bool operator==(const HandoffPayload&, const HandoffPayload&) = default;
 };
 
-/// A lockstep actor's proposal: switch to plan planVersion at step switchStep (the header's
-/// step and time are the sender's own when it proposed).
-struct ReplanPayload {
-  std::uint64_t planVersion = 0;
-  std::uint64_t switchStep = 0;
-  friend bool operator==(const ReplanPayload&, const ReplanPayload&) = default;
+/// A lockstep actor's proposal of the step at which a plan (id: its version) or a poke (id:
+/// pokeId(poke), carried whole) takes effect (the header's step and time are the sender's own
+/// when it proposed).
+struct ProposalPayload {
+  ProposalSubject subject = ProposalSubject::plan;
+  std::uint64_t id = 0;
+  std::uint64_t step = 0;
+  std::optional<Poke> poke;  // subject poke only
+  friend bool operator==(const ProposalPayload&, const ProposalPayload&) = default;
 };
+
+/// A poke's identity among a session's peers: a 64-bit FNV-1a hash of its 61 wire bytes (the
+/// same poke, bit for bit, from the coordinator or from a proposal, has the same id).
+std::uint64_t pokeId(const Poke& poke);
 
 struct AckEntry {
   TileId tile;
@@ -248,7 +263,7 @@ struct PacketHeader {
   friend bool operator==(const PacketHeader&, const PacketHeader&) = default;
 };
 
-using PacketBody = std::variant<TilePayload, AckPayload, HandoffPayload, ReplanPayload>;
+using PacketBody = std::variant<TilePayload, AckPayload, HandoffPayload, ProposalPayload>;
 
 struct Packet {
   PacketHeader header;

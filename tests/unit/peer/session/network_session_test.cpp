@@ -613,6 +613,107 @@ TEST_P(LockstepReplan, SwitchesAtOneAgreedStepWithExactHandoffs) {
 INSTANTIATE_TEST_SUITE_P(Loss, LockstepReplan, ::testing::Values(0.0, 0.1),
                          [](const auto& info) { return info.param > 0 ? std::string("TenPercentLoss") : std::string("NoLoss"); });
 
+// Pokes in lockstep (from REST or another actor: onsets already past): actor 1 hears of the
+// first at its 12th step, actor 2 later (at its 19th, or while it waits); only actor 2 hears of
+// the second, at its 30th, and actor 1 learns of it from actor 2's proposal. Both start each
+// poke at one agreed step, from that step's time, and the run ends bit for bit equal to one peer
+// that adds the same pokes at those steps.
+TEST(NetworkSession, LockstepPokesStartAtOneAgreedStep) {
+  const protocol::Scene s = scene(protocol::Coupling::Lockstep, "rk4");
+  Cluster c(s);
+  const auto late = test_support::boundaryPokes(kLevel);
+  std::array<protocol::Poke, 2> pokes{late[0], late[1]};
+  for (auto& p : pokes) {
+    p.onsetSeconds = 0;  // past by the time anyone hears of it
+    p.durationSeconds = 0.03;
+  }
+  pokes[1].forceNewtons = 1.5;
+  const int steps = 60;
+  std::vector<double> targets;
+  {
+    physics::Simulator sim(c.rest, material(s.material), simulationSettings(s.integrator), s.pokes);
+    const double dt = sim.nextStep();
+    for (int k = 0; k < steps; ++k) {
+      sim.advanceTo(lockstepTarget(sim, dt));
+      targets.push_back(sim.state().t);
+    }
+  }
+  std::atomic<bool> published{false};
+  std::map<PeerId, bool> heard{{1, false}, {2, false}};
+  c.peers[2]->setWaitHook([&] {
+    if (published && !heard[2]) {
+      heard[2] = true;
+      c.peers[2]->addPoke(pokes[0]);
+    }
+  });
+  std::map<PeerId, std::vector<std::uint64_t>> started;  // the steps at which a poke started
+  std::vector<std::string> errors(2);
+  std::atomic<int> running{2};
+  std::vector<std::thread> threads;
+  for (const PeerId id : {PeerId(1), PeerId(2)}) {
+    threads.emplace_back([&, id] {
+      try {
+        NetworkSession& peer = *c.peers[id];
+        for (int k = 1; k <= steps; ++k) {
+          if (id == 1 && k == 12) {
+            heard[1] = true;
+            published = true;
+            peer.addPoke(pokes[0]);
+          }
+          if (id == 2 && k == 19 && !heard[2]) {
+            heard[2] = true;
+            peer.addPoke(pokes[0]);
+          }
+          if (id == 2 && k == 30) peer.addPoke(pokes[1]);
+          const std::size_t pending = peer.pendingPokes();
+          const std::uint64_t step = peer.step();
+          peer.advanceTo(targets[std::size_t(k - 1)]);
+          for (std::size_t n = peer.pendingPokes(); n < pending; ++n) started[id].push_back(step);
+        }
+        peer.flush();
+        const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+        --running;
+        while (running > 0 && std::chrono::steady_clock::now() < until) {
+          peer.receive();
+          peer.flush();
+          c.sockets[id]->wait(std::chrono::milliseconds(5));
+        }
+      } catch (const std::exception& e) {
+        errors[id - 1] = e.what();
+        --running;
+      }
+    });
+  }
+  for (auto& t : threads) t.join();
+  ASSERT_EQ(errors[0], "");
+  ASSERT_EQ(errors[1], "");
+  ASSERT_EQ(started[1].size(), 2u);
+  EXPECT_EQ(started[1], started[2]) << "the actors started the pokes at different steps";
+  EXPECT_EQ(c.peers[1]->pendingPokes() + c.peers[2]->pendingPokes(), 0u);
+  // One peer, the same pokes at the same steps.
+  physics::Simulator one(c.rest, material(s.material), simulationSettings(s.integrator), s.pokes);
+  const double dt = one.nextStep();
+  for (std::uint64_t k = 0; k < std::uint64_t(steps); ++k) {
+    for (std::size_t p = 0; p < 2; ++p) {
+      if (started[1][p] == k) {
+        protocol::Poke poke = pokes[p];
+        poke.onsetSeconds = one.state().t;
+        one.addPoke(poke);
+      }
+    }
+    one.advanceTo(lockstepTarget(one, dt));
+  }
+  EXPECT_EQ(c.peers[1]->time(), one.state().t);
+  EXPECT_EQ(ownedError(c, one.state()), 0.0);
+  // Against the run without them: the pokes did something.
+  const physics::State without = reference(s, one.state().t, 0, true);
+  double moved = 0;
+  for (std::size_t i = 0; i < without.x.size(); ++i) moved = std::max(moved, std::abs(without.x[i] - one.state().x[i]));
+  EXPECT_GT(moved, 1e-4);
+  std::printf("lockstep pokes started at steps %llu and %llu on both actors: bit for bit, %.3g m from the run without them\n",
+              static_cast<unsigned long long>(started[1][0]), static_cast<unsigned long long>(started[1][1]), moved);
+}
+
 // A lockstep actor joining a running session: actor 1 steps alone (owning every tile), then
 // hears of the plan that gives actor 2 its tiles; actor 2, started later, waits for their
 // hand-offs, takes their step and time, and the pair ends bit for bit equal to the one-peer run.

@@ -74,7 +74,7 @@ struct ExchangeCounters {
   std::uint64_t acksSent = 0, acksReceived = 0;
   std::uint64_t retransmissions = 0;                       // Reliable datagrams sent again
   std::uint64_t handoffsSent = 0, handoffsReceived = 0;    // hand-off datagrams (one a field)
-  std::uint64_t replansSent = 0, replansReceived = 0;      // lockstep switch proposals (first sends, and arrivals)
+  std::uint64_t proposalsSent = 0, proposalsReceived = 0;  // lockstep proposals of plans and pokes (first sends, and arrivals)
   std::uint64_t deferred = 0;                              // states a filter held back, not taken (sent again later)
   std::uint64_t heldAside = 0;                             // exact states a filter deferred, kept here until it took them
   double largestSentError = 0;                             // largest |what a receiver reconstructs - the value| sent (m)
@@ -127,14 +127,16 @@ class TileExchange {
   void sendHandoff(std::span<const protocol::TileId> tiles, std::span<const double> x, std::span<const double> v,
                    std::uint64_t step, double time, std::uint64_t planVersion, protocol::PeerId to);
 
-  /// Lockstep re-planning: proposes to `to` that the session switch to plan `planVersion` at step
-  /// `switchStep` (the header carries this peer's step and time now), kept and sent again by
-  /// retransmit() until acknowledged.
-  void sendReplan(std::uint64_t planVersion, std::uint64_t switchStep, std::uint64_t step, double time, protocol::PeerId to);
-  /// The switch step each peer proposed for a plan version, as received (its first proposal;
-  /// proposals for the newest kMaxReplanVersions versions are kept).
-  std::map<protocol::PeerId, std::uint64_t> proposals(std::uint64_t planVersion) const;
-  static constexpr std::size_t kMaxReplanVersions = 64;
+  /// Lockstep agreement: proposes to `to` the step at which a plan or a poke takes effect (the
+  /// header carries this peer's step and time now), kept and sent again by retransmit() until
+  /// acknowledged.
+  void sendProposal(const protocol::ProposalPayload& proposal, std::uint64_t step, double time, protocol::PeerId to);
+  /// The step each peer proposed for a plan (id: its version) or a poke (id: pokeId), as
+  /// received (its first proposal; the newest kMaxProposals subjects are kept).
+  std::map<protocol::PeerId, std::uint64_t> proposals(protocol::ProposalSubject subject, std::uint64_t id) const;
+  /// The pokes first heard of in proposals since the last call.
+  std::vector<protocol::Poke> takeProposedPokes();
+  static constexpr std::size_t kMaxProposals = 256;
 
   /// What receive() does with an authenticated tile state (lockstep: a ghost tile's state of a
   /// later step must wait until this peer has used the current one).
@@ -248,7 +250,10 @@ class TileExchange {
   // (receiver, tile-and-field key, step, kind) -> the datagram
   std::map<std::tuple<protocol::PeerId, std::uint64_t, std::uint64_t, protocol::AckKind>, Pending> pending_;
   std::map<std::uint64_t, TileArrival> handoffs_;  // the last hand-off received per tile and field
-  std::map<std::uint64_t, std::map<protocol::PeerId, std::uint64_t>> replans_;  // plan version -> sender -> switch step
+  using ProposalKey = std::pair<protocol::ProposalSubject, std::uint64_t>;  // subject, id
+  std::map<ProposalKey, std::map<protocol::PeerId, std::uint64_t>> proposals_;  // -> sender -> step
+  std::deque<ProposalKey> proposalOrder_;                                     // first heard first: evicted first
+  std::vector<protocol::Poke> proposedPokes_;                                 // not yet taken
 
   UdpSocket& socket_;
   protocol::TileTree tree_;

@@ -37,6 +37,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 
 #include "membrane/geometry/grid_field.hpp"
@@ -149,7 +150,15 @@ class NetworkSession {
   bool integrates(const protocol::TileId& tile) const;
   /// Tiles owned but waiting for their hand-off.
   std::size_t awaitingHandoffs() const { return awaiting_.size(); }
+  /// A poke from the coordinator (REST, another actor) or this peer's own. Loose: it acts from
+  /// its onset, or from now if that is past. Lockstep: the actors agree on the step it starts at
+  /// as they agree on plans (each proposes one two exchanges ahead, carrying the poke, so an actor
+  /// that did not hear of it learns of it; all start it at the largest), and an onset already
+  /// past acts from that step's time: the same on every actor, so the run stays bit for bit the
+  /// one-peer run with the poke starting there. A poke heard twice is taken once.
   void addPoke(const protocol::Poke& poke);
+  /// Lockstep pokes heard of and not yet started.
+  std::size_t pendingPokes() const { return pendingPokes_.size(); }
 
   /// Advances to simulated time t (see the header comment). LockstepStalled when a ghost does
   /// not come within the patience; the state is then that of the last completed step.
@@ -198,6 +207,16 @@ class NetworkSession {
   // The first upcoming plan takes effect now (step_ is its agreed step): hand-offs out, and in.
   void switchPlan();
   void awaitHandoffs();  // lockstep: until every gained tile's hand-off is in
+  struct PendingPoke {   // lockstep: a poke waiting for its agreed step
+    protocol::Poke poke;
+    std::uint64_t id = 0;        // protocol::pokeId
+    std::uint64_t proposal = 0;  // this peer's proposed step
+  };
+  void proposePoke(const protocol::Poke& poke);
+  std::optional<std::uint64_t> agreedPokeStep(const PendingPoke& pending) const;
+  void startAgreedPokes();  // at an exchange step: the pokes agreed to start here (waiting at this peer's proposal)
+  // An actor a coming plan drops, or gone from the peer list: not waited for.
+  bool leaving(protocol::PeerId actor) const;
   // Receives until done() (retransmitting, pumping faults); LockstepStalled with what() after
   // lockstepPatience. Whether it had to wait.
   bool waitFor(const std::function<bool()>& done, const std::function<std::string()>& what);
@@ -246,6 +265,8 @@ class NetworkSession {
   };
   std::deque<Upcoming> upcoming_;
   std::function<void()> onWait_;
+  std::vector<PendingPoke> pendingPokes_;
+  std::set<std::uint64_t> knownPokes_;             // lockstep: ids of the pokes proposed or started
   bool joining_ = false;                           // lockstep: waiting for the hand-offs that give this joiner its step
 
  public:
