@@ -18,7 +18,8 @@ second actor and a viewer, real processes on 127.0.0.1, scenes/shared-sphere.jso
    sockets (the restarted coordinator sees them connected again).
 6. Lockstep (the shared sphere at level 5, rk4): a second actor joins a running host, takes
    its step and time from the hand-offs of its tiles, both switch plans at an agreed step,
-   neither stalls; the joiner leaves first and the host takes its tiles back without waiting.
+   a poke from REST reaches both (started at a step they agree on), neither stalls; the joiner
+   leaves first and the host takes its tiles back without waiting.
 
 Usage: check_peers.py <membrane-coordinator> <membrane-peer> <source dir> <scratch dir>
 """
@@ -358,6 +359,21 @@ def scenario_lockstep(coord_bin, peer, source, scratch):
     actor = start_peer(peer, ["join", "--coordinator", coord.url, "--session", hosted["session"], "--token", hosted["owner_token"],
                               "--seconds", "2.5"], logs["actor"])
     joined_line(actor, "lockstep actor")
+    # A poke from REST while both step: the actors agree on the step it starts at.
+    deadline = time.time() + 5
+    while True:
+        peers = coord.get("/api/v1/sessions/%s" % hosted["session"]).get("peers", [])
+        if len(coord.get("/api/v1/sessions/%s/partition" % hosted["session"])["actors"]) == 2 and \
+                len(peers) == 2 and all(p.get("connected") for p in peers):
+            break
+        if time.time() > deadline:
+            fail("the lockstep actor never got tiles and a control connection: %r" % peers)
+        time.sleep(0.05)
+    routed = coord.post("/api/v1/sessions/%s/pokes" % hosted["session"],
+                        {"level": 5, "face": 2600, "barycentric": [0.3, 0.3, 0.4], "force_n": 0.5, "duration_s": 0.2},
+                        hosted["owner_token"])
+    if len(routed.get("delivered_to", [])) != 2:
+        fail("the REST poke did not reach both lockstep actors: %r" % routed)
     host_s = summary_of(host, "lockstep host", logs["host"])
     actor_s = summary_of(actor, "lockstep actor", logs["actor"])
     check_summary(host_s, "lockstep host", "actor")
@@ -365,6 +381,8 @@ def scenario_lockstep(coord_bin, peer, source, scratch):
     for s, what in [(host_s, "host"), (actor_s, "actor")]:
         if s["coupling"] != "lockstep" or s["lockstep_stalls"] != 0:
             fail("lockstep %s: coupling %r, %d stalls" % (what, s["coupling"], s["lockstep_stalls"]))
+        if s["pokes"]["from_others"] != 1:
+            fail("lockstep %s: pokes %r (the REST one expected)" % (what, s["pokes"]))
     joined_at = [l for l in open(logs["actor"]).read().splitlines() if "joining at the session's step" in l]
     if len(joined_at) != 1:
         fail("the lockstep joiner did not say at which step it joined: %s" % open(logs["actor"]).read()[-2000:])

@@ -330,10 +330,11 @@ void NetworkSession::proposePoke(const protocol::Poke& poke) {
   const std::uint64_t at = ((step_ + every - 1) / every + 2) * every;
   pendingPokes_.push_back({poke, id, at});
   const protocol::ProposalPayload proposal{protocol::ProposalSubject::poke, id, at, poke};
+  std::set<protocol::PeerId> to(membership_.plan.actors.begin(), membership_.plan.actors.end());
+  for (const Upcoming& u : upcoming_) to.insert(u.plan.actors.begin(), u.plan.actors.end());  // a joiner too
+  to.erase(membership_.self);
   const physics::State& s = simulator_->state();
-  for (const protocol::PeerId peer : membership_.plan.actors) {
-    if (peer != membership_.self) exchange_->sendProposal(proposal, step_, s.t, peer);
-  }
+  for (const protocol::PeerId peer : to) exchange_->sendProposal(proposal, step_, s.t, peer);
 }
 
 bool NetworkSession::leaving(protocol::PeerId actor) const {
