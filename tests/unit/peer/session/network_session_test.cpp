@@ -12,6 +12,7 @@
 #include <atomic>
 #include <cstdio>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <memory>
 #include <set>
@@ -90,6 +91,43 @@ struct Cluster {
     }
   }
 
+  // Lockstep, one step a call: each actor in its own thread advances to targets[k - 1] for k =
+  // 1, 2, ..., with before(id, k) ahead of each call and after(id, k) behind it (in that
+  // thread), then flushes and keeps answering until the other is done. Each actor's error, ""
+  // for none.
+  std::vector<std::string> stepEach(const std::vector<double>& targets, const std::function<void(PeerId, int)>& before,
+                                    const std::function<void(PeerId, int)>& after) {
+    std::vector<std::string> errors(2);
+    std::atomic<int> running{2};
+    std::vector<std::thread> threads;
+    for (const PeerId id : {PeerId(1), PeerId(2)}) {
+      threads.emplace_back([&, id] {
+        try {
+          for (int k = 1; k <= int(targets.size()); ++k) {
+            before(id, k);
+            const std::uint64_t step = peers[id]->step();
+            peers[id]->advanceTo(targets[std::size_t(k - 1)]);
+            if (peers[id]->step() != step + 1) throw std::runtime_error("one step a call expected");
+            after(id, k);
+          }
+          peers[id]->flush();
+          const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+          --running;
+          while (running > 0 && std::chrono::steady_clock::now() < until) {
+            peers[id]->receive();
+            peers[id]->flush();
+            sockets[id]->wait(std::chrono::milliseconds(5));
+          }
+        } catch (const std::exception& e) {
+          errors[id - 1] = e.what();
+          --running;
+        }
+      });
+    }
+    for (auto& t : threads) t.join();
+    return errors;
+  }
+
   // The actors advance to `end` in calls of `chunk` s of simulated time, each in its own thread
   // (lockstep peers wait for each other); the viewer receives meanwhile. Then everyone flushes and the viewer catches up.
   // paced: each actor advances to the wall clock's time since the start instead (as the peer
@@ -145,6 +183,19 @@ struct Cluster {
     }
   }
 };
+
+// Lockstep's step ends, as the one-peer reference takes them: the targets of `steps` calls of
+// advanceTo that take one step each.
+std::vector<double> lockstepTargets(const protocol::Scene& s, const geometry::GridField& rest, int steps) {
+  physics::Simulator sim(rest, material(s.material), simulationSettings(s.integrator), s.pokes);
+  const double dt = sim.nextStep();
+  std::vector<double> targets;
+  for (int k = 0; k < steps; ++k) {
+    sim.advanceTo(lockstepTarget(sim, dt));
+    targets.push_back(sim.state().t);
+  }
+  return targets;
+}
 
 physics::State reference(const protocol::Scene& s, double end, double chunk, bool stepwise) {
   physics::Simulator sim(geometry::spherePositions(kLevel), material(s.material), simulationSettings(s.integrator), s.pokes);
@@ -530,56 +581,28 @@ TEST_P(LockstepReplan, SwitchesAtOneAgreedStepWithExactHandoffs) {
     });
   }
   const int steps = 60;
-  std::vector<double> targets;  // lockstep's step ends, as the one-peer reference takes them
-  {
-    physics::Simulator sim(c.rest, material(s.material), simulationSettings(s.integrator), s.pokes);
-    const double dt = sim.nextStep();
-    for (int k = 0; k < steps; ++k) {
-      sim.advanceTo(lockstepTarget(sim, dt));
-      targets.push_back(sim.state().t);
-    }
-  }
+  const std::vector<double> targets = lockstepTargets(s, c.rest, steps);
   // owned[id][k]: the tiles actor id integrated in step k (its region when the step was taken).
-  std::map<PeerId, std::vector<std::vector<std::uint32_t>>> owned;
-  std::map<PeerId, std::vector<std::uint64_t>> versions;
-  std::vector<std::string> errors(2);
-  std::atomic<int> running{2};
-  std::vector<std::thread> threads;
-  for (const PeerId id : {PeerId(1), PeerId(2)}) {
-    threads.emplace_back([&, id] {
-      try {
-        NetworkSession& peer = *c.peers[id];
-        for (int k = 1; k <= steps; ++k) {
-          for (std::size_t p = 0; p < 2; ++p) {
-            if (k == hears.at(id)[p] && !taken[id][p]) {
-              taken[id][p] = true;
-              published[p] = true;
-              peer.setPlan(plans[p + 1]);
-            }
+  // (Each map holds both keys before the threads start: each thread touches its own entry only.)
+  std::map<PeerId, std::vector<std::vector<std::uint32_t>>> owned{{1, {}}, {2, {}}};
+  std::map<PeerId, std::vector<std::uint64_t>> versions{{1, {}}, {2, {}}};
+  const auto errors = c.stepEach(
+      targets,
+      [&](PeerId id, int k) {
+        for (std::size_t p = 0; p < 2; ++p) {
+          if (k == hears.at(id)[p] && !taken[id][p]) {
+            taken[id][p] = true;
+            published[p] = true;
+            c.peers[id]->setPlan(plans[p + 1]);
           }
-          const std::uint64_t before = peer.step();
-          peer.advanceTo(targets[std::size_t(k - 1)]);
-          if (peer.step() != before + 1) throw std::runtime_error("one step a call expected");
-          std::vector<std::uint32_t> mine;
-          for (const auto& tile : peer.region().tiles) mine.push_back(tile.code());
-          owned[id].push_back(std::move(mine));
-          versions[id].push_back(peer.plan().version);
         }
-        peer.flush();
-        const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-        --running;
-        while (running > 0 && std::chrono::steady_clock::now() < until) {
-          peer.receive();
-          peer.flush();
-          c.sockets[id]->wait(std::chrono::milliseconds(5));
-        }
-      } catch (const std::exception& e) {
-        errors[id - 1] = e.what();
-        --running;
-      }
-    });
-  }
-  for (auto& t : threads) t.join();
+      },
+      [&](PeerId id, int) {
+        std::vector<std::uint32_t> mine;
+        for (const auto& tile : c.peers[id]->region().tiles) mine.push_back(tile.code());
+        owned[id].push_back(std::move(mine));
+        versions[id].push_back(c.peers[id]->plan().version);
+      });
   ASSERT_EQ(errors[0], "");
   ASSERT_EQ(errors[1], "");
   ASSERT_EQ(owned[1].size(), std::size_t(steps));
@@ -629,15 +652,7 @@ TEST(NetworkSession, LockstepPokesStartAtOneAgreedStep) {
   }
   pokes[1].forceNewtons = 1.5;
   const int steps = 60;
-  std::vector<double> targets;
-  {
-    physics::Simulator sim(c.rest, material(s.material), simulationSettings(s.integrator), s.pokes);
-    const double dt = sim.nextStep();
-    for (int k = 0; k < steps; ++k) {
-      sim.advanceTo(lockstepTarget(sim, dt));
-      targets.push_back(sim.state().t);
-    }
-  }
+  const std::vector<double> targets = lockstepTargets(s, c.rest, steps);
   std::atomic<bool> published{false};
   std::map<PeerId, bool> heard{{1, false}, {2, false}};
   c.peers[2]->setWaitHook([&] {
@@ -646,45 +661,27 @@ TEST(NetworkSession, LockstepPokesStartAtOneAgreedStep) {
       c.peers[2]->addPoke(pokes[0]);
     }
   });
-  std::map<PeerId, std::vector<std::uint64_t>> started;  // the steps at which a poke started
-  std::vector<std::string> errors(2);
-  std::atomic<int> running{2};
-  std::vector<std::thread> threads;
-  for (const PeerId id : {PeerId(1), PeerId(2)}) {
-    threads.emplace_back([&, id] {
-      try {
-        NetworkSession& peer = *c.peers[id];
-        for (int k = 1; k <= steps; ++k) {
-          if (id == 1 && k == 12) {
-            heard[1] = true;
-            published = true;
-            peer.addPoke(pokes[0]);
-          }
-          if (id == 2 && k == 19 && !heard[2]) {
-            heard[2] = true;
-            peer.addPoke(pokes[0]);
-          }
-          if (id == 2 && k == 30) peer.addPoke(pokes[1]);
-          const std::size_t pending = peer.pendingPokes();
-          const std::uint64_t step = peer.step();
-          peer.advanceTo(targets[std::size_t(k - 1)]);
-          for (std::size_t n = peer.pendingPokes(); n < pending; ++n) started[id].push_back(step);
+  // (Each map holds both keys before the threads start: each thread touches its own entry only.)
+  std::map<PeerId, std::vector<std::uint64_t>> started{{1, {}}, {2, {}}};  // the steps at which a poke started
+  std::map<PeerId, std::pair<std::size_t, std::uint64_t>> before{{1, {}}, {2, {}}};  // pending pokes and the step, before a call
+  const auto errors = c.stepEach(
+      targets,
+      [&](PeerId id, int k) {
+        if (id == 1 && k == 12) {
+          heard[1] = true;
+          published = true;
+          c.peers[1]->addPoke(pokes[0]);
         }
-        peer.flush();
-        const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-        --running;
-        while (running > 0 && std::chrono::steady_clock::now() < until) {
-          peer.receive();
-          peer.flush();
-          c.sockets[id]->wait(std::chrono::milliseconds(5));
+        if (id == 2 && k == 19 && !heard[2]) {
+          heard[2] = true;
+          c.peers[2]->addPoke(pokes[0]);
         }
-      } catch (const std::exception& e) {
-        errors[id - 1] = e.what();
-        --running;
-      }
-    });
-  }
-  for (auto& t : threads) t.join();
+        if (id == 2 && k == 30) c.peers[2]->addPoke(pokes[1]);
+        before[id] = {c.peers[id]->pendingPokes(), c.peers[id]->step()};
+      },
+      [&](PeerId id, int) {
+        for (std::size_t n = c.peers[id]->pendingPokes(); n < before[id].first; ++n) started[id].push_back(before[id].second);
+      });
   ASSERT_EQ(errors[0], "");
   ASSERT_EQ(errors[1], "");
   ASSERT_EQ(started[1].size(), 2u);
@@ -727,15 +724,7 @@ TEST(NetworkSession, ALockstepJoinerTakesItsStepFromItsHandoffs) {
   protocol::PartitionPlan pair = test_support::twoActorPlan(kLevel);
   pair.version = 2;
   const int steps = 50, heard = 21;
-  std::vector<double> targets;
-  {
-    physics::Simulator sim(rest, material(s.material), simulationSettings(s.integrator), s.pokes);
-    const double dt = sim.nextStep();
-    for (int k = 0; k < steps; ++k) {
-      sim.advanceTo(lockstepTarget(sim, dt));
-      targets.push_back(sim.state().t);
-    }
-  }
+  const std::vector<double> targets = lockstepTargets(s, rest, steps);
   NetworkSession a1(s, rest, sessionKey(), {42, 1, protocol::PeerRole::Actor, {{2, socket2.localEndpoint()}}, alone}, socket1, {});
   std::string error2;
   std::optional<std::uint64_t> joinedAt;
