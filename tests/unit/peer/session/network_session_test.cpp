@@ -91,66 +91,18 @@ struct Cluster {
     }
   }
 
-  // Lockstep, one step a call: each actor in its own thread advances to targets[k - 1] for k =
-  // 1, 2, ..., with before(id, k) ahead of each call and after(id, k) behind it (in that
-  // thread), then flushes and keeps answering until the other is done. Each actor's error, ""
-  // for none.
-  std::vector<std::string> stepEach(const std::vector<double>& targets, const std::function<void(PeerId, int)>& before,
-                                    const std::function<void(PeerId, int)>& after) {
-    std::vector<std::string> errors(2);
+  // Each actor in its own thread: drive(id), then flush and keep answering (acks,
+  // retransmissions) until the other actor is done too; meanwhile() runs in this thread until
+  // both are. Each actor's error, "" for none.
+  std::vector<std::string> inThreads(const std::function<void(PeerId)>& drive, const std::function<void()>& meanwhile) {
     std::atomic<int> running{2};
-    std::vector<std::thread> threads;
-    for (const PeerId id : {PeerId(1), PeerId(2)}) {
-      threads.emplace_back([&, id] {
-        try {
-          for (int k = 1; k <= int(targets.size()); ++k) {
-            before(id, k);
-            const std::uint64_t step = peers[id]->step();
-            peers[id]->advanceTo(targets[std::size_t(k - 1)]);
-            if (peers[id]->step() != step + 1) throw std::runtime_error("one step a call expected");
-            after(id, k);
-          }
-          peers[id]->flush();
-          const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-          --running;
-          while (running > 0 && std::chrono::steady_clock::now() < until) {
-            peers[id]->receive();
-            peers[id]->flush();
-            sockets[id]->wait(std::chrono::milliseconds(5));
-          }
-        } catch (const std::exception& e) {
-          errors[id - 1] = e.what();
-          --running;
-        }
-      });
-    }
-    for (auto& t : threads) t.join();
-    return errors;
-  }
-
-  // The actors advance to `end` in calls of `chunk` s of simulated time, each in its own thread
-  // (lockstep peers wait for each other); the viewer receives meanwhile. Then everyone flushes and the viewer catches up.
-  // paced: each actor advances to the wall clock's time since the start instead (as the peer
-  // command does; a delayed path only means something in wall time).
-  void run(double end, double chunk, bool paced = false) {
-    std::atomic<int> running{2};
-    const auto start = std::chrono::steady_clock::now();
     std::vector<std::thread> threads;
     std::vector<std::string> errors(2);
     for (const PeerId id : {PeerId(1), PeerId(2)}) {
       threads.emplace_back([&, id] {
         try {
-          if (paced) {
-            while (peers[id]->time() < end) {
-              const double now = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-              peers[id]->advanceTo(std::min(end, now));
-              sockets[id]->wait(std::chrono::milliseconds(1));
-            }
-          } else {
-            for (double t = chunk; t <= end + 1e-12; t += chunk) peers[id]->advanceTo(t);
-          }
+          drive(id);
           peers[id]->flush();
-          // Keep answering (acks, retransmissions) until the other actor is done too.
           const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
           --running;
           while (running > 0 && std::chrono::steady_clock::now() < until) {
@@ -164,11 +116,50 @@ struct Cluster {
         }
       });
     }
-    while (running > 0) {
-      peers[3]->receive();
-      sockets[3]->wait(std::chrono::milliseconds(2));
-    }
+    while (running > 0) meanwhile();
     for (auto& t : threads) t.join();
+    return errors;
+  }
+
+  // Lockstep, one step a call: each actor advances to targets[k - 1] for k = 1, 2, ..., with
+  // before(id, k) ahead of each call and after(id, k) behind it, in its own thread (inThreads).
+  std::vector<std::string> stepEach(const std::vector<double>& targets, const std::function<void(PeerId, int)>& before,
+                                    const std::function<void(PeerId, int)>& after) {
+    return inThreads(
+        [&](PeerId id) {
+          for (int k = 1; k <= int(targets.size()); ++k) {
+            before(id, k);
+            const std::uint64_t step = peers[id]->step();
+            peers[id]->advanceTo(targets[std::size_t(k - 1)]);
+            if (peers[id]->step() != step + 1) throw std::runtime_error("one step a call expected");
+            after(id, k);
+          }
+        },
+        [] { std::this_thread::sleep_for(std::chrono::milliseconds(2)); });
+  }
+
+  // The actors advance to `end` in calls of `chunk` s of simulated time, each in its own thread
+  // (lockstep peers wait for each other); the viewer receives meanwhile. Then everyone flushes and the viewer catches up.
+  // paced: each actor advances to the wall clock's time since the start instead (as the peer
+  // command does; a delayed path only means something in wall time).
+  void run(double end, double chunk, bool paced = false) {
+    const auto start = std::chrono::steady_clock::now();
+    const auto errors = inThreads(
+        [&](PeerId id) {
+          if (paced) {
+            while (peers[id]->time() < end) {
+              const double now = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+              peers[id]->advanceTo(std::min(end, now));
+              sockets[id]->wait(std::chrono::milliseconds(1));
+            }
+          } else {
+            for (double t = chunk; t <= end + 1e-12; t += chunk) peers[id]->advanceTo(t);
+          }
+        },
+        [&] {
+          peers[3]->receive();
+          sockets[3]->wait(std::chrono::milliseconds(2));
+        });
     ASSERT_EQ(errors[0], "");
     ASSERT_EQ(errors[1], "");
     // The loss stops and the last flush reaches the viewer: replicas agree again at once.
