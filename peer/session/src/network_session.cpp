@@ -186,6 +186,7 @@ void NetworkSession::awaitJoin() {
   std::optional<std::pair<std::uint64_t, double>> at;
   for (const auto& tile : region_.tiles) {
     const auto x = exchange_->latestHandoff(tile, Field::x);
+    if (!x) throw std::logic_error("lockstep: joining, tile " + std::to_string(tile.code()) + " is no longer awaited but has no hand-off");
     const std::pair<std::uint64_t, double> here{x->step, x->time};
     if (at && *at != here) {
       throw std::runtime_error("lockstep: joining a running session, hand-offs of steps " + std::to_string(at->first) + " and " +
