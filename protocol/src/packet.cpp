@@ -368,9 +368,10 @@ void pokeBytes(const Poke& p, std::byte* out) {
 }
 
 std::optional<std::vector<std::byte>> proposalBody(const ProposalPayload& p) {
-  const bool poke = p.subject == ProposalSubject::poke;
+  const bool poke = p.subject == ProposalSubject::poke || p.subject == ProposalSubject::pokeInForce;
   if ((p.subject != ProposalSubject::plan && !poke) || poke != p.poke.has_value()) return std::nullopt;
-  if (poke && (validate(*p.poke) || p.poke->level < 0 || p.poke->level > 255 || p.id != pokeId(*p.poke))) return std::nullopt;
+  if (poke && (validate(*p.poke) || p.poke->level < 0 || p.poke->level > 255)) return std::nullopt;
+  if (p.subject == ProposalSubject::poke && p.id != pokeId(*p.poke)) return std::nullopt;
   std::vector<std::byte> body(kProposalBodyBytes + (poke ? kPokeBytes : 0));
   Writer w{body.data()};
   w.u8(std::uint8_t(p.subject));
@@ -383,7 +384,7 @@ std::optional<std::vector<std::byte>> proposalBody(const ProposalPayload& p) {
 DropReason parseProposal(Reader r, ProposalPayload& p) {
   if (!r.has(kProposalBodyBytes)) return DropReason::truncatedBody;
   const std::uint8_t subject = r.u8();
-  if (subject > std::uint8_t(ProposalSubject::poke)) return DropReason::badProposal;
+  if (subject > std::uint8_t(ProposalSubject::pokeInForce)) return DropReason::badProposal;
   p.subject = ProposalSubject(subject);
   p.id = r.u64();
   p.step = r.u64();
@@ -398,12 +399,20 @@ DropReason parseProposal(Reader r, ProposalPayload& p) {
   poke.radius = r.f64();
   poke.onsetSeconds = r.f64();
   poke.durationSeconds = r.f64();
-  if (validate(poke) || p.id != pokeId(poke)) return DropReason::badProposal;
+  if (validate(poke) || (p.subject == ProposalSubject::poke && p.id != pokeId(poke))) return DropReason::badProposal;
   p.poke = poke;
   return DropReason::none;
 }
 
 }  // namespace packet_codec
+
+std::pair<TileId, Field> proposalAckTile(ProposalSubject subject) {
+  switch (subject) {
+    case ProposalSubject::plan: return {TileId{0, 0, 0, 0}, Field::x};
+    case ProposalSubject::poke: return {TileId{0, 0, 0, 0}, Field::v};
+    default: return {TileId{1, 0, 0, 0}, Field::x};
+  }
+}
 
 std::uint64_t pokeId(const Poke& poke) {
   std::array<std::byte, kPokeBytes> bytes{};

@@ -248,8 +248,8 @@ void TileExchange::sendProposal(const protocol::ProposalPayload& proposal, std::
   }
   ++counters_.proposalsSent;
   transmit(peer->second, *datagram);
-  const Field field = proposal.subject == protocol::ProposalSubject::plan ? Field::x : Field::v;  // the ack's field names the subject
-  pending_[{to, key(protocol::TileId{}, field), proposal.id, protocol::AckKind::proposal}] =
+  const auto [tile, field] = protocol::proposalAckTile(proposal.subject);
+  pending_[{to, key(tile, field), proposal.id, protocol::AckKind::proposal}] =
       Pending{std::move(packet), {}, std::chrono::steady_clock::now()};
 }
 
@@ -259,6 +259,14 @@ std::map<PeerId, std::uint64_t> TileExchange::proposals(protocol::ProposalSubjec
 }
 
 std::vector<protocol::Poke> TileExchange::takeProposedPokes() { return std::exchange(proposedPokes_, {}); }
+
+std::vector<std::pair<std::uint64_t, protocol::Poke>> TileExchange::takePokesInForce() { return std::exchange(pokesInForce_, {}); }
+
+std::size_t TileExchange::unacknowledgedProposals(PeerId to) const {
+  return std::size_t(std::count_if(pending_.begin(), pending_.end(), [&](const auto& p) {
+    return std::get<0>(p.first) == to && std::get<3>(p.first) == protocol::AckKind::proposal;
+  }));
+}
 
 std::size_t TileExchange::retransmit(std::chrono::steady_clock::duration after) {
   const auto now = std::chrono::steady_clock::now();
@@ -380,6 +388,13 @@ void TileExchange::handle(const UdpEndpoint& from, std::span<const std::byte> by
   }
   if (const auto* proposal = std::get_if<protocol::ProposalPayload>(&decoded.packet.body)) {
     ++counters_.proposalsReceived;
+    const auto [ackTile, ackField] = protocol::proposalAckTile(proposal->subject);
+    acks[h.sender].push_back(protocol::AckEntry{ackTile, ackField, proposal->id, protocol::AckKind::proposal});
+    replay_.accept(h.sender, h.counter);
+    if (proposal->subject == protocol::ProposalSubject::pokeInForce) {
+      if (pokesInForce_.size() < kMaxProposals) pokesInForce_.emplace_back(proposal->id, *proposal->poke);  // the taker dedups
+      return;
+    }
     const ProposalKey subject{proposal->subject, proposal->id};
     auto [entry, fresh] = proposals_.try_emplace(subject);
     if (fresh) {
@@ -391,9 +406,6 @@ void TileExchange::handle(const UdpEndpoint& from, std::span<const std::byte> by
       }
     }
     entry->second.emplace(h.sender, proposal->step);  // the newest is never evicted; a retransmission says the same
-    const Field field = proposal->subject == protocol::ProposalSubject::plan ? Field::x : Field::v;
-    acks[h.sender].push_back(protocol::AckEntry{protocol::TileId{}, field, proposal->id, protocol::AckKind::proposal});
-    replay_.accept(h.sender, h.counter);
     return;
   }
   protocol::TilePayload* payload = nullptr;

@@ -247,6 +247,22 @@ void NetworkSession::handOver(const protocol::PartitionPlan& before, std::uint64
   }
   const physics::State& s = simulator_->state();
   for (const auto& [to, tiles] : lost) {
+    // A peer joining the session first hears of the pokes acting now, as this peer applies them
+    // (lockstep: before its tiles, which it waits for and then steps).
+    if (std::find(before.actors.begin(), before.actors.end(), to) == before.actors.end()) {
+      bool told = false;
+      for (const auto& [id, poke] : started_) {
+        if (poke.onsetSeconds + poke.durationSeconds <= s.t) continue;
+        exchange_->sendProposal({protocol::ProposalSubject::pokeInForce, id, step, poke}, step, s.t, to);
+        told = true;
+      }
+      if (told && scene_.network.coupling == protocol::Coupling::Lockstep) {
+        waitFor([&] { return exchange_->unacknowledgedProposals(to) == 0; }, [&] {
+          return "lockstep: peer " + std::to_string(to) + " did not acknowledge the pokes in force within " +
+                 std::to_string(options_.lockstepPatience.count()) + " ms";
+        });
+      }
+    }
     exchange_->sendHandoff(tiles, s.x, s.v, step, s.t, after.version, to);
     stats_.handoffsOut += tiles.size();
   }
@@ -319,9 +335,24 @@ void NetworkSession::addPoke(const protocol::Poke& poke) {
     proposePoke(poke);
     return;
   }
+  const std::uint64_t id = protocol::pokeId(poke);
+  if (!knownPokes_.insert(id).second) return;  // told of it already (by the coordinator, or as a poke in force)
   protocol::Poke now = poke;  // loose: an onset already past acts from now
   now.onsetSeconds = std::max(now.onsetSeconds, time());
   simulator_->addPoke(now);
+  started_.emplace_back(id, now);
+}
+
+void NetworkSession::adoptPokesInForce() {
+  for (const auto& [id, poke] : exchange_->takePokesInForce()) {
+    if (std::any_of(started_.begin(), started_.end(), [&](const auto& s) { return s.first == id; })) continue;
+    // As its sender applies it: a proposal of the same poke still pending here is void.
+    pendingPokes_.erase(std::remove_if(pendingPokes_.begin(), pendingPokes_.end(), [&](const PendingPoke& p) { return p.id == id; }),
+                        pendingPokes_.end());
+    knownPokes_.insert(id);
+    simulator_->addPoke(poke);
+    started_.emplace_back(id, poke);
+  }
 }
 
 void NetworkSession::proposePoke(const protocol::Poke& poke) {
@@ -371,6 +402,7 @@ void NetworkSession::startAgreedPokes() {
       protocol::Poke poke = pendingPokes_[i].poke;  // an onset already past acts from this step, on every actor alike
       poke.onsetSeconds = std::max(poke.onsetSeconds, simulator_->state().t);
       simulator_->addPoke(poke);
+      started_.emplace_back(pendingPokes_[i].id, poke);
       pendingPokes_.erase(pendingPokes_.begin() + std::ptrdiff_t(i));
     } else {
       ++i;
@@ -475,6 +507,7 @@ void NetworkSession::receive() {
   }
   for (const auto& a : arrivals) latestPeerTime_ = std::max(latestPeerTime_.value_or(a.time), a.time);
   if (simulator_) settleHandoffs();
+  if (simulator_) adoptPokesInForce();
   if (simulator_ && scene_.network.coupling == protocol::Coupling::Lockstep) {
     for (const auto& poke : exchange_->takeProposedPokes()) proposePoke(poke);  // heard of from another actor first
   }

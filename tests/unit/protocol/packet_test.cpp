@@ -236,6 +236,21 @@ TEST(PacketRoundTrip, ProposalsOfPlansAndPokesAreExact) {
   EXPECT_FALSE(encodePacket(testKey(), Packet{testHeader(), ProposalPayload{ProposalSubject::poke, pokeId(bad), 40, bad}}));
   EXPECT_FALSE(encodePacket(testKey(), Packet{testHeader(), ProposalPayload{ProposalSubject::plan, 2, 40, poke}}));
   EXPECT_FALSE(encodePacket(testKey(), Packet{testHeader(), ProposalPayload{ProposalSubject::poke, 2, 40, std::nullopt}}));
+  // A poke in force: its id names the poke first heard of, not the one carried (its onset moved).
+  const Packet inForce{testHeader(), ProposalPayload{ProposalSubject::pokeInForce, pokeId(testPoke()), 40, poke}};
+  const auto f = encodePacket(testKey(), inForce);
+  ASSERT_TRUE(f);
+  const DecodeResult back = decodePacket(testKey(), kSession, *f);
+  ASSERT_TRUE(back) << toString(back.reason);
+  EXPECT_EQ(back.packet, inForce);
+  EXPECT_FALSE(encodePacket(testKey(), Packet{testHeader(), ProposalPayload{ProposalSubject::pokeInForce, 2, 40, bad}}));
+  // Each subject's ack names its own tile and field.
+  std::set<std::pair<std::uint32_t, Field>> acks;
+  for (const auto subject : {ProposalSubject::plan, ProposalSubject::poke, ProposalSubject::pokeInForce}) {
+    const auto [tile, field] = proposalAckTile(subject);
+    acks.insert({tile.code(), field});
+  }
+  EXPECT_EQ(acks.size(), 3u);
 }
 
 TEST(PacketIds, PokeIdsTellPokesApart) {
@@ -668,7 +683,8 @@ TEST(PacketMalformed, ProposalBodies) {
   EXPECT_EQ(decodeSealed(kProposalType, {}), DropReason::truncatedBody);
   EXPECT_EQ(decodeSealed(kProposalType, Body{}.u8(0).u64(2).u32(40).bytes), DropReason::truncatedBody);
   EXPECT_EQ(decodeSealed(kProposalType, Body{}.u8(0).u64(2).u64(40).u8(0).bytes), DropReason::trailingBytes);
-  EXPECT_EQ(decodeSealed(kProposalType, Body{}.u8(2).u64(2).u64(40).bytes), DropReason::badProposal);
+  EXPECT_EQ(decodeSealed(kProposalType, Body{}.u8(3).u64(2).u64(40).bytes), DropReason::badProposal);
+  EXPECT_EQ(decodeSealed(kProposalType, Body{}.u8(2).u64(2).u64(40).bytes), DropReason::truncatedBody);  // a poke in force without its poke
   const Poke poke = testPoke();
   const auto pokeBody = [&](const Poke& p, std::uint64_t id) {
     Body b;

@@ -39,14 +39,17 @@
 // Ack body (type 2): 2 entry count (0..kMaxAckEntries), then 14 bytes an entry: 4 tile code,
 //   8 step, 1 field, 1 kind (0 tile state, 1 hand-off, 2 proposal). An ack goes to the peer whose
 //   datagrams it acknowledges. It names the field too, because delta bases are kept per field.
-//   A proposal's ack names tile code 0, field 0 for a plan and 1 for a poke, and the
-//   proposal's id as its step.
-// Proposal body (type 4): 1 subject (0 plan, 1 poke), 8 id (a plan's version; a poke's
-//   pokeId), 8 step: the sender proposes that the subject take effect at that step (lockstep:
-//   the session takes the largest proposal, session/network_session.hpp). A poke's proposal
-//   carries the poke (61 bytes: 1 level, 4 face, 3 f64 barycentric, f64 force_n, f64 radius_m,
-//   f64 onset_s, f64 duration_s; valid as protocol::validate says, and id == pokeId of it), so
-//   an actor that did not hear of the poke elsewhere learns of it here. 17 or 78 bytes exactly.
+//   A proposal's ack names the proposal's id as its step, and its subject by tile and field
+//   (proposalAckTile): tile code 0 field 0 a plan, code 0 field 1 a poke, code 1 field 0 a poke
+//   in force.
+// Proposal body (type 4): 1 subject (0 plan, 1 poke, 2 poke in force), 8 id (a plan's version;
+//   a poke's pokeId), 8 step: the sender proposes that the subject take effect at that step
+//   (lockstep: the session takes the largest proposal, session/network_session.hpp). A poke's
+//   proposal carries the poke (61 bytes: 1 level, 4 face, 3 f64 barycentric, f64 force_n, f64
+//   radius_m, f64 onset_s, f64 duration_s; valid as protocol::validate says, and id == pokeId of
+//   it), so an actor that did not hear of the poke elsewhere learns of it here. A poke in force
+//   tells a joining peer of a poke already acting, as the sender applies it (its onset may
+//   differ from the poke first heard of, whose pokeId is the id). 17 or 78 bytes exactly.
 // Nothing may follow the last value or entry.
 //
 // Which tiles: a hand-off or a raw tile is a tile of the partition plan's depth, its values in
@@ -79,6 +82,7 @@
 #include <span>
 #include <string_view>
 #include <unordered_map>
+#include <utility>
 #include <variant>
 #include <vector>
 
@@ -115,7 +119,7 @@ enum class PacketType : std::uint8_t { tile = 1, ack = 2, handoff = 3, proposal 
 enum class Field : std::uint8_t { x = 0, v = 1 };
 enum class Encoding : std::uint8_t { raw = 0, quantised = 1 };
 enum class AckKind : std::uint8_t { tileState = 0, handoff = 1, proposal = 2 };
-enum class ProposalSubject : std::uint8_t { plan = 0, poke = 1 };
+enum class ProposalSubject : std::uint8_t { plan = 0, poke = 1, pokeInForce = 2 };
 
 /// Raw values that fit one datagram: 142 for a tile, 141 for a hand-off (its plan version).
 constexpr std::size_t maxRawValues(PacketType type) {
@@ -233,9 +237,12 @@ struct ProposalPayload {
   ProposalSubject subject = ProposalSubject::plan;
   std::uint64_t id = 0;
   std::uint64_t step = 0;
-  std::optional<Poke> poke;  // subject poke only
+  std::optional<Poke> poke;  // subjects poke and pokeInForce only
   friend bool operator==(const ProposalPayload&, const ProposalPayload&) = default;
 };
+
+/// The tile and field a proposal's ack names for its subject (packet layout above).
+std::pair<TileId, Field> proposalAckTile(ProposalSubject subject);
 
 /// A poke's identity among a session's peers: a 64-bit FNV-1a hash of its 61 wire bytes (the
 /// same poke, bit for bit, from the coordinator or from a proposal, has the same id).

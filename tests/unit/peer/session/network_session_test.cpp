@@ -702,9 +702,10 @@ TEST(NetworkSession, LockstepPokesStartAtOneAgreedStep) {
               static_cast<unsigned long long>(started[1][0]), static_cast<unsigned long long>(started[1][1]), moved);
 }
 
-// A lockstep actor joining a running session: actor 1 steps alone (owning every tile), then
-// hears of the plan that gives actor 2 its tiles; actor 2, started later, waits for their
-// hand-offs, takes their step and time, and the pair ends bit for bit equal to the one-peer run.
+// A lockstep actor joining a running session: actor 1 steps alone (owning every tile) and takes
+// a poke from REST, then hears of the plan that gives actor 2 its tiles; actor 2, started later,
+// hears of the poke in force, waits for the hand-offs, takes their step and time, and the pair
+// ends bit for bit equal to the one-peer run with the poke where actor 1 started it.
 TEST(NetworkSession, ALockstepJoinerTakesItsStepFromItsHandoffs) {
   const protocol::Scene s = scene(protocol::Coupling::Lockstep, "rk4");
   const geometry::GridField rest = geometry::spherePositions(kLevel);
@@ -722,7 +723,12 @@ TEST(NetworkSession, ALockstepJoinerTakesItsStepFromItsHandoffs) {
   std::atomic<bool> done{false};
   std::unique_ptr<NetworkSession> a2;
   std::thread joiner;
+  protocol::Poke poke = test_support::boundaryPokes(kLevel)[1];
+  poke.onsetSeconds = 0;  // past: it starts at the step actor 1 agrees with itself on
+  poke.durationSeconds = 0.5;  // acting still when actor 2 joins
+  std::optional<std::uint64_t> pokeStep;
   for (int k = 1; k <= steps; ++k) {
+    if (k == 10) a1.addPoke(poke);
     if (k == heard) {
       a1.setPlan(pair);
       joiner = std::thread([&] {
@@ -744,7 +750,10 @@ TEST(NetworkSession, ALockstepJoinerTakesItsStepFromItsHandoffs) {
         }
       });
     }
+    const std::size_t pending = a1.pendingPokes();
+    const std::uint64_t step = a1.step();
     a1.advanceTo(targets[std::size_t(k - 1)]);
+    if (a1.pendingPokes() < pending) pokeStep = step;
   }
   a1.flush();
   const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
@@ -759,9 +768,17 @@ TEST(NetworkSession, ALockstepJoinerTakesItsStepFromItsHandoffs) {
   EXPECT_GT(*joinedAt, std::uint64_t(heard));
   EXPECT_EQ(a1.plan().version, 2u);
   EXPECT_EQ(a2->stats().handoffsIn, std::size_t(std::count(pair.owners.begin(), pair.owners.end(), 2u)));
+  ASSERT_TRUE(pokeStep);
   physics::Simulator one(rest, material(s.material), simulationSettings(s.integrator), s.pokes);
   const double dt = one.nextStep();
-  for (int k = 0; k < steps; ++k) one.advanceTo(lockstepTarget(one, dt));
+  for (int k = 0; k < steps; ++k) {
+    if (std::uint64_t(k) == *pokeStep) {
+      protocol::Poke started = poke;
+      started.onsetSeconds = one.state().t;
+      one.addPoke(started);
+    }
+    one.advanceTo(lockstepTarget(one, dt));
+  }
   EXPECT_EQ(a1.time(), one.state().t);
   EXPECT_EQ(a2->time(), one.state().t);
   double error = 0;
@@ -771,7 +788,8 @@ TEST(NetworkSession, ALockstepJoinerTakesItsStepFromItsHandoffs) {
     }
   }
   EXPECT_EQ(error, 0.0);
-  std::printf("a lockstep joiner heard of at step %d joined at step %llu: bit for bit\n", heard, static_cast<unsigned long long>(*joinedAt));
+  std::printf("a lockstep joiner heard of at step %d joined at step %llu, told of a poke started at step %llu: bit for bit\n", heard,
+              static_cast<unsigned long long>(*joinedAt), static_cast<unsigned long long>(*pokeStep));
 }
 
 // A lockstep actor whose partner is dead (it never sends a ghost): the plan without the dead one

@@ -136,6 +136,11 @@ class TileExchange {
   std::map<protocol::PeerId, std::uint64_t> proposals(protocol::ProposalSubject subject, std::uint64_t id) const;
   /// The pokes first heard of in proposals since the last call.
   std::vector<protocol::Poke> takeProposedPokes();
+  /// The pokes in force other peers told of since the last call: (pokeId of the poke as first
+  /// heard of, the poke as its sender applies it).
+  std::vector<std::pair<std::uint64_t, protocol::Poke>> takePokesInForce();
+  /// Proposals (of any subject) sent to `to` and not yet acknowledged.
+  std::size_t unacknowledgedProposals(protocol::PeerId to) const;
   static constexpr std::size_t kMaxProposals = 256;
 
   /// What receive() does with an authenticated tile state (lockstep: a ghost tile's state of a
@@ -254,6 +259,7 @@ class TileExchange {
   std::map<ProposalKey, std::map<protocol::PeerId, std::uint64_t>> proposals_;  // -> sender -> step
   std::deque<ProposalKey> proposalOrder_;                                     // first heard first: evicted first
   std::vector<protocol::Poke> proposedPokes_;                                 // not yet taken
+  std::vector<std::pair<std::uint64_t, protocol::Poke>> pokesInForce_;         // not yet taken
 
   UdpSocket& socket_;
   protocol::TileTree tree_;

@@ -155,7 +155,9 @@ class NetworkSession {
   /// as they agree on plans (each proposes one two exchanges ahead, carrying the poke, so an actor
   /// that did not hear of it learns of it; all start it at the largest), and an onset already
   /// past acts from that step's time: the same on every actor, so the run stays bit for bit the
-  /// one-peer run with the poke starting there. A poke heard twice is taken once.
+  /// one-peer run with the poke starting there. A poke heard twice is taken once. A peer that
+  /// hands tiles to one joining the session first tells it of the pokes acting now (as applied
+  /// here; lockstep waits for its acknowledgement), which it takes as they are.
   void addPoke(const protocol::Poke& poke);
   /// Lockstep pokes heard of and not yet started.
   std::size_t pendingPokes() const { return pendingPokes_.size(); }
@@ -217,6 +219,7 @@ class NetworkSession {
   void startAgreedPokes();  // at an exchange step: the pokes agreed to start here (waiting at this peer's proposal)
   // An actor a coming plan drops, or gone from the peer list: not waited for.
   bool leaving(protocol::PeerId actor) const;
+  void adoptPokesInForce();  // what a peer handing this one tiles said acts now
   // Receives until done() (retransmitting, pumping faults); LockstepStalled with what() after
   // lockstepPatience. Whether it had to wait.
   bool waitFor(const std::function<bool()>& done, const std::function<std::string()>& what);
@@ -266,7 +269,8 @@ class NetworkSession {
   std::deque<Upcoming> upcoming_;
   std::function<void()> onWait_;
   std::vector<PendingPoke> pendingPokes_;
-  std::set<std::uint64_t> knownPokes_;             // lockstep: ids of the pokes proposed or started
+  std::set<std::uint64_t> knownPokes_;             // ids of the pokes proposed (lockstep) or started
+  std::vector<std::pair<std::uint64_t, protocol::Poke>> started_;  // pokes added (not the scene's): id as first heard, as applied
   bool joining_ = false;                           // lockstep: waiting for the hand-offs that give this joiner its step
 
  public:
