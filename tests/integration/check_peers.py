@@ -126,6 +126,9 @@ def check_summary(s, what, role):
     # (Strangers are not faults here: a peer that left is one, and its last datagrams may arrive after.)
     if s["dropped"] != 0:
         fail("%s dropped datagrams on a clean loopback: %r" % (what, s))
+    # The scenes observe nothing: no peer may make a GL context (the frames issue relies on it).
+    if s.get("gl_contexts") != 0:
+        fail("%s made %r GL contexts with nothing to observe" % (what, s.get("gl_contexts")))
     if role == "actor":
         if s["steps"] <= 0:
             fail("%s took no steps" % what)

@@ -36,6 +36,9 @@
 #include "membrane/protocol/scene.hpp"
 #include "membrane/session/local_session.hpp"
 #include "membrane/session/network_session.hpp"
+#ifdef MEMBRANE_WITH_RENDER
+#include "membrane/render/offscreen_context.hpp"
+#endif
 
 namespace membrane::cli {
 namespace {
@@ -94,6 +97,15 @@ std::vector<protocol::Poke> pokesOf(const PeerRunOptions& o, const protocol::Sce
     out.push_back(poke);
   }
   return out;
+}
+
+// GL contexts this process made (none can be without rendering in the build).
+std::uint64_t glContextsCreated() {
+#ifdef MEMBRANE_WITH_RENDER
+  return render::OffscreenContext::contextsCreated();
+#else
+  return 0;
+#endif
 }
 
 std::unique_ptr<net::UdpSocket> bindUdp(const std::string& address) {
@@ -314,7 +326,9 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
                   // its own --pokes, and those that came from REST or the other actors
                   {"pokes", {{"own", ownPokes}, {"from_others", applied.size() - ownPokes}}},
                   {"tiles_awake", peer.stats().meanAwakeFraction()},
-                  {"largest_replica_error_m", c.largestSentError}};
+                  {"largest_replica_error_m", c.largestSentError},
+                  // GL contexts this process made (a raster-lookup remesh makes one; frames will): none for a sphere scene observed by nobody
+                  {"gl_contexts", glContextsCreated()}};
   if (peer.faults()) summary["faults_dropped"] = peer.faults()->counters().dropped;
   if (o.stateOut) {
     std::ofstream file(*o.stateOut);

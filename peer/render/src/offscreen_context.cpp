@@ -4,12 +4,16 @@
 #include <GL/osmesa.h>
 
 #include <algorithm>
+#include <atomic>
 #include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
 
 namespace membrane::render {
+
+std::atomic<std::uint64_t> OffscreenContext::contextsCreated_{0};
+
 namespace {
 
 std::string sizeText(int width, int height) { return std::to_string(width) + " x " + std::to_string(height); }
@@ -88,6 +92,7 @@ OffscreenContext::OffscreenContext(int width, int height, PixelFormat format) : 
                              (format == PixelFormat::RgbaFloat32 ? "float" : "RGBA8") +
                              " context (compatibility profile)");
   }
+  ++contextsCreated_;
   d.makeCurrent();
 
   if (format == PixelFormat::RgbaFloat32) {

@@ -116,6 +116,15 @@ TEST(OffscreenContext, RowsRunBottomToTopAndPixelCentresDecideCoverage) {
   EXPECT_EQ(alpha(7, 3), 0.0f);
 }
 
+TEST(OffscreenContext, CountsTheContextsItCreates) {
+  const std::uint64_t before = OffscreenContext::contextsCreated();
+  { OffscreenContext a(4, 4, PixelFormat::Rgba8); }
+  OffscreenContext b(2, 2, PixelFormat::RgbaFloat32);
+  EXPECT_EQ(OffscreenContext::contextsCreated(), before + 2);
+  EXPECT_THROW(OffscreenContext(0, 4, PixelFormat::Rgba8), std::invalid_argument);
+  EXPECT_EQ(OffscreenContext::contextsCreated(), before + 2) << "a refused size creates none";
+}
+
 TEST(OffscreenContext, TwoContextsKeepTheirOwnBuffers) {
   OffscreenContext a(8, 8, PixelFormat::RgbaFloat32);
   OffscreenContext b(4, 4, PixelFormat::RgbaFloat32);

@@ -10,6 +10,7 @@
 // This header: OffscreenContext, one OSMesa context drawing into a buffer it owns.
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -75,7 +76,12 @@ class OffscreenContext {
   /// Largest width and height OSMesa accepts (llvmpipe's largest 2D texture).
   static int maxSize();
 
+  /// GL contexts this process has created so far (any thread): what a peer with nothing to
+  /// observe must leave at 0 (its summary reports it).
+  static std::uint64_t contextsCreated() { return contextsCreated_.load(); }
+
  private:
+  static std::atomic<std::uint64_t> contextsCreated_;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
