@@ -127,16 +127,23 @@ void NetworkSession::setPlan(const protocol::PartitionPlan& plan) {
 void NetworkSession::proposeUpcoming() {
   if (upcoming_.empty() || upcoming_.front().proposal) return;
   Upcoming& next = upcoming_.front();
+  next.proposal = proposalStep();
+  sendProposal({protocol::ProposalSubject::plan, next.plan.version, *next.proposal, std::nullopt});
+}
+
+std::uint64_t NetworkSession::proposalStep() const {
   // Two exchanges after the next one: the others hear of it before they get there, mostly.
   const std::uint64_t every = std::uint64_t(options_.lockstepStepsPerExchange);
-  const std::uint64_t at = ((step_ + every - 1) / every + 2) * every;
-  next.proposal = at;
+  return ((step_ + every - 1) / every + 2) * every;
+}
+
+void NetworkSession::sendProposal(const protocol::ProposalPayload& proposal) {
+  // Every actor of the plan in force and of those coming (a joiner too).
   std::set<protocol::PeerId> to(membership_.plan.actors.begin(), membership_.plan.actors.end());
-  to.insert(next.plan.actors.begin(), next.plan.actors.end());
+  for (const Upcoming& u : upcoming_) to.insert(u.plan.actors.begin(), u.plan.actors.end());
   to.erase(membership_.self);
-  const physics::State& s = simulator_->state();
-  const protocol::ProposalPayload proposal{protocol::ProposalSubject::plan, next.plan.version, at, std::nullopt};
-  for (const protocol::PeerId peer : to) exchange_->sendProposal(proposal, step_, s.t, peer);
+  const double t = simulator_->state().t;
+  for (const protocol::PeerId peer : to) exchange_->sendProposal(proposal, step_, t, peer);
 }
 
 std::optional<std::uint64_t> NetworkSession::agreedSwitchStep() const {
@@ -358,15 +365,9 @@ void NetworkSession::adoptPokesInForce() {
 void NetworkSession::proposePoke(const protocol::Poke& poke) {
   const std::uint64_t id = protocol::pokeId(poke);
   if (!knownPokes_.insert(id).second) return;  // heard of already (from the coordinator, or another actor's proposal)
-  const std::uint64_t every = std::uint64_t(options_.lockstepStepsPerExchange);
-  const std::uint64_t at = ((step_ + every - 1) / every + 2) * every;
+  const std::uint64_t at = proposalStep();
   pendingPokes_.push_back({poke, id, at});
-  const protocol::ProposalPayload proposal{protocol::ProposalSubject::poke, id, at, poke};
-  std::set<protocol::PeerId> to(membership_.plan.actors.begin(), membership_.plan.actors.end());
-  for (const Upcoming& u : upcoming_) to.insert(u.plan.actors.begin(), u.plan.actors.end());  // a joiner too
-  to.erase(membership_.self);
-  const physics::State& s = simulator_->state();
-  for (const protocol::PeerId peer : to) exchange_->sendProposal(proposal, step_, s.t, peer);
+  sendProposal({protocol::ProposalSubject::poke, id, at, poke});
 }
 
 bool NetworkSession::leaving(protocol::PeerId actor) const {

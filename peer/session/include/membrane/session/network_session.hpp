@@ -215,6 +215,8 @@ class NetworkSession {
     std::uint64_t proposal = 0;  // this peer's proposed step
   };
   void proposePoke(const protocol::Poke& poke);
+  std::uint64_t proposalStep() const;                            // the step this peer proposes now
+  void sendProposal(const protocol::ProposalPayload& proposal);  // to the actors of the plans in force and coming
   std::optional<std::uint64_t> agreedPokeStep(const PendingPoke& pending) const;
   void startAgreedPokes();  // at an exchange step: the pokes agreed to start here (waiting at this peer's proposal)
   // An actor a coming plan drops, or gone from the peer list: not waited for.
