@@ -18,6 +18,7 @@ membrane_library(protocol
     src/partition.cpp
     src/endpoint.cpp
     src/packet.cpp
+    src/frame.cpp
   PUBLIC_DEPS nlohmann_json::nlohmann_json
   PRIVATE_DEPS ZLIB::ZLIB PkgConfig::SODIUM PkgConfig::ZSTD)
 # One translation unit (CMake's unity build): nlohmann-json compiles once, not once a file.

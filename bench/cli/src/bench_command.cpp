@@ -11,6 +11,9 @@
 #include "membrane/bench/partition_bench.hpp"
 #include "membrane/bench/physics_bench.hpp"
 #include "membrane/bench/remesh_bench.hpp"
+#ifdef MEMBRANE_WITH_RENDER
+#include "membrane/bench/render_bench.hpp"
+#endif
 #include "membrane/bench/stability_bench.hpp"
 #include "membrane/bench/subdivide_bench.hpp"
 #include "membrane/bench/work_precision_bench.hpp"
@@ -170,6 +173,34 @@ Subcommand addNetwork(CLI::App& app) {
   return {command, [options](std::ostream& out, std::ostream& err) { return bench::runNetworkBench(*options, out, err); }};
 }
 
+#ifdef MEMBRANE_WITH_RENDER
+Subcommand addRender(CLI::App& app) {
+  auto options = std::make_shared<bench::RenderBenchOptions>();
+  auto* command = app.add_subcommand(
+      "render", "Frames of a level-8 surface off-screen (OSMesa, one core) with JPEG: fps, the level drawn and its cost "
+                "in PSNR, bytes a frame, against the plain Gouraud drawing of the full level");
+  addJsonFlag(command);
+  command->add_option("--frames", options->frames, "timed frames per line (median reported)")
+      ->check(CLI::Range(5, 10000))
+      ->capture_default_str();
+  command->add_option("--edge-pixels", options->edgePixels, "the renderer's level knob: on-screen edge length")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  command->add_option("--images", options->images, "write each line's last frame into this folder (JPEG)");
+  command->add_option("--quality", options->quality, "JPEG quality")->check(CLI::Range(1, 100))->capture_default_str();
+  command->add_flag_callback("--quick", [options] {
+    options->frames = 5;
+    options->level = 6;
+    options->sizes = {{320, 240}};
+    options->sweepLevels = {4, 5};
+  }, "a level-6 surface at 320x240, 5 frames: a smoke test for CI");
+  return {command, [options](std::ostream& out, std::ostream& err) {
+            bench::runRenderBench(*options, out, &err);
+            return kExitOk;
+          }};
+}
+#endif
+
 }  // namespace
 
 int runBenchCommand(int argc, char** argv, std::ostream& out, std::ostream& err) {
@@ -179,7 +210,11 @@ int runBenchCommand(int argc, char** argv, std::ostream& out, std::ostream& err)
   app.require_subcommand(1);
   const std::vector<Subcommand> subcommands{addSubdivide(app), addRemesh(app),  addWorkPrecision(app),
                                             addStability(app), addPhysics(app), addPartition(app),
-                                            addNetwork(app)};
+                                            addNetwork(app)
+#ifdef MEMBRANE_WITH_RENDER
+                                            , addRender(app)
+#endif
+  };
   return cli::runSubcommands(app, subcommands, argc, argv, out, err);
 }
 

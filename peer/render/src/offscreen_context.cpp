@@ -64,7 +64,7 @@ struct OffscreenContext::Impl {
   }
 };
 
-OffscreenContext::OffscreenContext(int width, int height, PixelFormat format) : impl_(std::make_unique<Impl>()) {
+OffscreenContext::OffscreenContext(int width, int height, PixelFormat format, DepthBuffer depth) : impl_(std::make_unique<Impl>()) {
   if (width < 1 || height < 1) {
     throw std::invalid_argument("an off-screen context needs at least 1 x 1 pixels, not " + sizeText(width, height));
   }
@@ -84,7 +84,8 @@ OffscreenContext::OffscreenContext(int width, int height, PixelFormat format) : 
     d.bytes.assign(values, 0);
   }
 
-  const int attributes[] = {OSMESA_FORMAT,     OSMESA_RGBA, OSMESA_DEPTH_BITS, 0, OSMESA_STENCIL_BITS, 0,
+  const int depthBits = depth == DepthBuffer::Depth24 ? 24 : 0;
+  const int attributes[] = {OSMESA_FORMAT,     OSMESA_RGBA, OSMESA_DEPTH_BITS, depthBits, OSMESA_STENCIL_BITS, 0,
                             OSMESA_ACCUM_BITS, 0,           OSMESA_PROFILE,    OSMESA_COMPAT_PROFILE, 0};
   d.context = OSMesaCreateContextAttribs(attributes, nullptr);
   if (d.context == nullptr) {

@@ -9,7 +9,7 @@ membrane_test(protocol_vocabulary_test
   LABELS unit)
 
 membrane_test(protocol_packet_test
-  SOURCES packet_test.cpp
+  SOURCES packet_test.cpp frame_test.cpp
   LIBS membrane::protocol
   LABELS unit)
 

@@ -22,6 +22,10 @@ namespace membrane::render {
 /// values outside [0, 1] come back at float precision (the raster lookup's positions).
 enum class PixelFormat { Rgba8, RgbaFloat32 };
 
+/// Whether the context has a depth buffer: the raster lookup draws flat triangles that must not
+/// hide each other (None); frames of a closed surface need hidden surfaces removed (Depth24).
+enum class DepthBuffer { None, Depth24 };
+
 /// A rectangle of the plane mapped onto the whole buffer (an orthographic projection):
 /// left..right across the columns, bottom..top up the rows.
 struct Window2D {
@@ -31,7 +35,7 @@ struct Window2D {
   double top = 1;
 };
 
-/// An OSMesa context with its own colour buffer (no depth or stencil buffer), legacy
+/// An OSMesa context with its own colour buffer (a depth buffer if asked, no stencil), legacy
 /// (compatibility-profile) GL. Rows are stored bottom to top (GL's convention), 4 channels
 /// (R, G, B, A) per pixel, row-major: pixel (column i, row j) starts at 4 * (j * width + i).
 ///
@@ -42,7 +46,7 @@ class OffscreenContext {
  public:
   /// invalid_argument for a size below 1 pixel; runtime_error when OSMesa cannot create the
   /// context or bind a buffer of this size and format (the message says which).
-  OffscreenContext(int width, int height, PixelFormat format);
+  OffscreenContext(int width, int height, PixelFormat format, DepthBuffer depth = DepthBuffer::None);
   ~OffscreenContext();
   OffscreenContext(OffscreenContext&&) noexcept;
   OffscreenContext& operator=(OffscreenContext&&) noexcept;
