@@ -20,7 +20,7 @@ membrane_library(api
     src/coordinator.cpp src/websockets.cpp src/state.cpp src/auth.cpp src/views.cpp src/request_fields.cpp
     src/responses.cpp src/route_table.cpp
     src/sessions_routes.cpp src/geometry_routes.cpp src/peers_routes.cpp src/partition_routes.cpp
-    src/pokes_routes.cpp src/events_routes.cpp src/metrics_routes.cpp src/static_routes.cpp
+    src/pokes_routes.cpp src/frames.cpp src/events_routes.cpp src/metrics_routes.cpp src/static_routes.cpp
     src/request_target.cpp src/tokens.cpp ${openapi_cpp}
   PUBLIC_DEPS membrane::protocol Boost::headers
   PRIVATE_DEPS membrane::planner membrane::store nlohmann_json::nlohmann_json PkgConfig::SODIUM)

@@ -70,9 +70,17 @@ class RecordingSink : public EventSink {
     std::lock_guard lock(mutex_);
     messages_.push_back(json::parse(*message));
   }
+  void deliverFrame(std::shared_ptr<const std::string> frame) override {
+    std::lock_guard lock(mutex_);
+    frames_.push_back(std::move(frame));
+  }
   void close() override {
     std::lock_guard lock(mutex_);
     closed_ = true;
+  }
+  std::vector<std::shared_ptr<const std::string>> frames() const {
+    std::lock_guard lock(mutex_);
+    return frames_;
   }
   std::vector<json> messages() const {
     std::lock_guard lock(mutex_);
@@ -94,6 +102,7 @@ class RecordingSink : public EventSink {
  private:
   mutable std::mutex mutex_;
   std::vector<json> messages_;
+  std::vector<std::shared_ptr<const std::string>> frames_;
   bool closed_ = false;
 };
 

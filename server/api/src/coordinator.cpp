@@ -98,10 +98,8 @@ void Coordinator::beginShutdown() {
     std::lock_guard lock(st.mutex);
     st.shuttingDown = true;
     for (auto& [id, s] : st.sessions) {
-      for (const auto& sink : s.observers) closing.push_back(sink);
-      for (auto& [pid, p] : s.peers) {
-        if (p.control) closing.push_back(p.control);
-      }
+      const auto sinks = st.sinksOf(s);
+      closing.insert(closing.end(), sinks.begin(), sinks.end());
     }
   }
   for (const auto& sink : closing) sink->close();

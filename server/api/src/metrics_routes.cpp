@@ -1,5 +1,6 @@
 // /healthz (is it up, and how much does it hold) and /metrics (Prometheus' text format 0.0.4:
-// sessions, peers, WebSocket clients, requests by route, events and what slow clients lost).
+// sessions, peers, WebSocket clients, requests by route, events and what slow clients lost,
+// frames relayed and dropped).
 #include "routes.hpp"
 
 #include <sstream>
@@ -14,6 +15,12 @@ std::size_t peerCount(const State& state) {
   std::size_t peers = 0;
   for (const auto& [id, s] : state.sessions) peers += s.peers.size();
   return peers;
+}
+
+std::size_t viewCount(const State& state) {
+  std::size_t views = 0;
+  for (const auto& [id, s] : state.sessions) views += s.frames.views.size();
+  return views;
 }
 
 }  // namespace
@@ -47,7 +54,16 @@ Reply metrics(State& state, const Call& call) {
       << "membrane_events_dropped_total " << connections.eventsDropped.load() << "\n"
       << "# HELP membrane_relayed_bytes_total Bytes sent to WebSocket clients.\n"
       << "# TYPE membrane_relayed_bytes_total counter\n"
-      << "membrane_relayed_bytes_total " << connections.bytesRelayed.load() << "\n";
+      << "membrane_relayed_bytes_total " << connections.bytesRelayed.load() << "\n"
+      << "# HELP membrane_frames_relayed_total Frames written to observers.\n"
+      << "# TYPE membrane_frames_relayed_total counter\n"
+      << "membrane_frames_relayed_total " << connections.framesRelayed.load() << "\n"
+      << "# HELP membrane_frames_dropped_total Frames replaced by a newer one before a slow observer took them.\n"
+      << "# TYPE membrane_frames_dropped_total counter\n"
+      << "membrane_frames_dropped_total " << connections.framesDropped.load() << "\n"
+      << "# HELP membrane_frame_views Distinct views observers watch, over all sessions.\n"
+      << "# TYPE membrane_frame_views gauge\n"
+      << "membrane_frame_views " << viewCount(state) << "\n";
   return bodyResponse(call.request, 200, "text/plain; version=0.0.4; charset=utf-8", out.str());
 }
 

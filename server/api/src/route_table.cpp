@@ -51,7 +51,10 @@ const std::vector<Route>& routes() {
       {"/api/v1/sessions/{id}/peers/{peer}/heartbeat", {{verb::post, heartbeat}}},
       {"/api/v1/sessions/{id}/peers/{peer}/control", {{verb::get, controlWithoutUpgrade}}, controlUpgrade},
       {"/api/v1/sessions/{id}/partition", {{verb::get, getPartition}, {verb::post, requestPartition}}},
+      {"/api/v1/sessions/{id}/peers/{peer}/frames", {{verb::get, upgradeRequired}}, frameUploadUpgrade},
       {"/api/v1/sessions/{id}/pokes", {{verb::post, poke}}},
+      {"/api/v1/sessions/{id}/picks", {{verb::post, pick}}},
+      {"/api/v1/sessions/{id}/frames", {{verb::get, upgradeRequired}}, framesUpgrade},
       {"/api/v1/sessions/{id}/events", {{verb::get, eventLog}}, eventsUpgrade},
   });
   return table;

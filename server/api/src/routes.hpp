@@ -94,6 +94,11 @@ Reply poke(State& state, const Call& call);
 // events_routes.cpp
 Reply eventLog(State& state, const Call& call);
 WebSocketRoute eventsUpgrade(State& state, const Call& call);
+// frames.cpp
+WebSocketRoute framesUpgrade(State& state, const Call& call);
+WebSocketRoute frameUploadUpgrade(State& state, const Call& call);
+Reply pick(State& state, const Call& call);
+Reply upgradeRequired(State& state, const Call& call);
 // metrics_routes.cpp
 Reply healthz(State& state, const Call& call);
 Reply metrics(State& state, const Call& call);

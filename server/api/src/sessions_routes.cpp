@@ -85,10 +85,7 @@ Reply deleteSession(State& state, const Call& call) {
   requireOwner(authorize(s, bearer(call.request)), "deleting a session");
   const std::string id = s.record.id;
   state.publish(s, "session_deleted", json::object(), false);
-  std::vector<std::shared_ptr<EventSink>> closing = s.observers;
-  for (auto& [pid, p] : s.peers) {
-    if (p.control) closing.push_back(p.control);
-  }
+  const std::vector<std::shared_ptr<EventSink>> closing = state.sinksOf(s);
   for (const auto& sink : closing) state.sinks.erase(sink.get());
   state.store.deleteSession(id);
   state.sessions.erase(id);

@@ -75,6 +75,13 @@ void State::dropPeer(SessionState& s, PeerId id, std::string_view eventType, std
   const bool actor = found->second.role == protocol::PeerRole::Actor;
   std::shared_ptr<EventSink> control = std::move(found->second.control);
   if (control) sinks.erase(control.get());
+  std::shared_ptr<EventSink> upload;  // the frames it rendered stop with it
+  if (s.frames.upload && s.frames.renderer == id) {
+    upload = std::move(s.frames.upload);
+    sinks.erase(upload.get());
+    s.frames.renderer = 0;
+    announceRenderer(s);
+  }
   s.peers.erase(found);
   store.transaction([&] {
     store.deletePeer(s.record.id, id);
@@ -84,6 +91,7 @@ void State::dropPeer(SessionState& s, PeerId id, std::string_view eventType, std
     if (actor) replan(s);
   });
   if (control) control->close();
+  if (upload) upload->close();
 }
 
 void State::heard(SessionState& s, PeerState& p, const json* stats) {

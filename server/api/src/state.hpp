@@ -17,6 +17,7 @@
 
 #include "membrane/api/coordinator.hpp"
 #include "membrane/planner/partition_planner.hpp"
+#include "membrane/protocol/frame.hpp"
 #include "membrane/protocol/partition.hpp"
 #include "membrane/protocol/scene.hpp"
 #include "membrane/store/store.hpp"
@@ -41,6 +42,25 @@ struct PeerState {
   std::shared_ptr<EventSink> control;
 };
 
+/// One view some observers watch (protocol/frame.hpp): observers with equal views share it.
+struct ObservedView {
+  protocol::View view;
+  std::vector<std::shared_ptr<EventSink>> observers;
+  std::uint64_t lastFrame = 0;  // the renderer's number of the last frame relayed
+  std::uint64_t lastTaken = 0;  // the last frame the renderer was told an observer took
+};
+
+/// Frames of a session: the renderer's upload connection, the observers and their views.
+struct FrameRelay {
+  std::shared_ptr<EventSink> upload;  // the rendering peer's connection; null: nobody renders
+  PeerId renderer = 0;
+  std::map<std::uint64_t, ObservedView> views;  // by id
+  std::uint64_t nextViewId = 1;
+  std::map<const EventSink*, std::uint64_t> watching;  // each frame observer's view id (0: none, paused)
+  std::vector<std::shared_ptr<EventSink>> observers;   // every frame observer, watching or not
+  std::uint64_t nextPick = 1;
+};
+
 struct SessionState {
   store::SessionRecord record;
   protocol::Scene scene;
@@ -50,6 +70,7 @@ struct SessionState {
   std::uint64_t lastSeq = 0;
   bool hasGeometry = false;
   std::vector<std::shared_ptr<EventSink>> observers;
+  FrameRelay frames;
   /// GET /sessions/{id}'s body, serialised once per change (observers poll it; building the JSON
   /// tree for every request was most of the route's time). Every change of the session or its
   /// peers goes through publish(), heard() or a control connection, which reset it.
@@ -98,6 +119,16 @@ struct State {
   /// Writes every peer heard since its last write, in one transaction; a failed store is tried
   /// again on the next call.
   std::size_t saveHeard();
+
+  // Frames (frames.cpp).
+  /// Tells the renderer the views observers watch now ({"type": "views", ...}).
+  void announceViews(SessionState& s);
+  /// Tells the frame observers who renders ({"type": "renderer", "peer": id or null}).
+  void announceRenderer(SessionState& s);
+  /// An observer stops watching its view (the view goes when nobody watches it); announces.
+  void unwatch(SessionState& s, const EventSink* observer);
+  /// Every sink of the session: event and frame observers, control and upload connections.
+  std::vector<std::shared_ptr<EventSink>> sinksOf(const SessionState& s) const;
 };
 
 /// Hands one message to a sink, if there is one (a peer without a control connection has none).

@@ -55,8 +55,29 @@ bool Coordinator::attach(const WebSocketRoute& route, const std::shared_ptr<Even
     }
     return true;
   }
+  if (route.kind == WebSocketRoute::Kind::Frames) {
+    st.sinks[sink.get()] = {route.kind, s.record.id, 0};
+    s.frames.observers.push_back(sink);
+    s.frames.watching[sink.get()] = 0;
+    sink->deliver(std::make_shared<const std::string>(
+        json{{"type", "hello"}, {"session", s.record.id}, {"renderer", s.frames.upload ? json(s.frames.renderer) : json(nullptr)}}
+            .dump()));
+    return true;
+  }
   const auto peer = s.peers.find(route.peerId);
   if (peer == s.peers.end()) return false;
+  if (route.kind == WebSocketRoute::Kind::FrameUpload) {
+    if (s.frames.upload && s.frames.renderer != route.peerId) return false;  // another peer renders
+    std::shared_ptr<EventSink> previous = std::move(s.frames.upload);
+    if (previous) st.sinks.erase(previous.get());
+    s.frames.upload = sink;
+    s.frames.renderer = route.peerId;
+    st.sinks[sink.get()] = {route.kind, s.record.id, route.peerId};
+    st.announceViews(s);  // the views watched now, possibly none
+    if (!previous) st.announceRenderer(s);
+    if (previous) previous->close();
+    return true;
+  }
   PeerState& p = peer->second;
   std::shared_ptr<EventSink> previous = std::move(p.control);
   if (previous) st.sinks.erase(previous.get());
@@ -83,6 +104,19 @@ void Coordinator::detach(const std::shared_ptr<EventSink>& sink) {
   if (s == st.sessions.end()) return;
   if (info.kind == WebSocketRoute::Kind::Events) {
     std::erase(s->second.observers, sink);
+    return;
+  }
+  if (info.kind == WebSocketRoute::Kind::Frames) {
+    st.unwatch(s->second, sink.get());
+    s->second.frames.watching.erase(sink.get());
+    std::erase(s->second.frames.observers, sink);
+    return;
+  }
+  if (info.kind == WebSocketRoute::Kind::FrameUpload) {
+    if (s->second.frames.upload != sink) return;
+    s->second.frames.upload.reset();
+    s->second.frames.renderer = 0;
+    st.announceRenderer(s->second);
     return;
   }
   const auto p = s->second.peers.find(info.peerId);

@@ -45,7 +45,8 @@ void fail(const beast::error_code& ec, const char* what) {
 
 class Registry;
 
-/// A WebSocket: an event stream or a peer's control connection. Bounded queue, one write in flight.
+/// A WebSocket: an event stream, a peer's control connection, an observer's frame stream or the
+/// renderer's upload. Bounded text queue, one frame slot (the newest wins), one write in flight.
 class WebSocketSession : public api::EventSink, public std::enable_shared_from_this<WebSocketSession> {
  public:
   WebSocketSession(beast::tcp_stream&& stream, api::Coordinator& coordinator, api::WebSocketRoute route,
@@ -58,13 +59,23 @@ class WebSocketSession : public api::EventSink, public std::enable_shared_from_t
   void run(api::Request request) {
     beast::get_lowest_layer(ws_).expires_never();
     ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
-    ws_.read_message_max(64 * 1024);
+    ws_.read_message_max(route_.kind == api::WebSocketRoute::Kind::FrameUpload ? api::kMaxFrameUploadBytes
+                                                                               : api::kMaxClientMessageBytes);
     ws_.async_accept(request, beast::bind_front_handler(&WebSocketSession::onAccept, shared_from_this()));
   }
 
   void deliver(std::shared_ptr<const std::string> message) override {
     asio::post(ws_.get_executor(), [self = shared_from_this(), message = std::move(message)]() mutable {
       self->enqueue(std::move(message));
+    });
+  }
+
+  void deliverFrame(std::shared_ptr<const std::string> frame) override {
+    asio::post(ws_.get_executor(), [self = shared_from_this(), frame = std::move(frame)]() mutable {
+      if (self->closing_ || self->finished_) return;
+      if (self->frame_) self->coordinator_.connectionMetrics().framesDropped++;  // the newest wins
+      self->frame_ = std::move(frame);
+      if (!self->writing_ && self->accepted_) self->doWrite();
     });
   }
 
@@ -96,12 +107,16 @@ class WebSocketSession : public api::EventSink, public std::enable_shared_from_t
       finish();
       return;
     }
-    if (route_.kind == api::WebSocketRoute::Kind::Control && ws_.got_text()) {
-      const std::string text = beast::buffers_to_string(buffer_.data());
-      if (auto reply = coordinator_.onControlMessage(shared_from_this(), text)) {
-        enqueue(std::make_shared<const std::string>(std::move(*reply)));
-      }
+    std::optional<std::string> reply;
+    using Kind = api::WebSocketRoute::Kind;
+    if (route_.kind == Kind::Control && ws_.got_text()) {
+      reply = coordinator_.onControlMessage(shared_from_this(), beast::buffers_to_string(buffer_.data()));
+    } else if (route_.kind == Kind::Frames && ws_.got_text()) {
+      reply = coordinator_.onObserverMessage(shared_from_this(), beast::buffers_to_string(buffer_.data()));
+    } else if (route_.kind == Kind::FrameUpload && ws_.got_binary()) {
+      reply = coordinator_.onFrame(shared_from_this(), beast::buffers_to_string(buffer_.data()));
     }
+    if (reply) enqueue(std::make_shared<const std::string>(std::move(*reply)));
     buffer_.consume(buffer_.size());
     doRead();
   }
@@ -124,6 +139,14 @@ class WebSocketSession : public api::EventSink, public std::enable_shared_from_t
     } else if (!queue_.empty()) {
       current_ = std::move(queue_.front());
       queue_.pop_front();
+    } else if (frame_) {
+      current_ = std::move(frame_);
+      frame_.reset();
+      writing_ = true;
+      writingFrame_ = true;
+      ws_.binary(true);
+      ws_.async_write(asio::buffer(*current_), beast::bind_front_handler(&WebSocketSession::onWrite, shared_from_this()));
+      return;
     } else {
       writing_ = false;
       if (closing_) doClose();
@@ -142,6 +165,11 @@ class WebSocketSession : public api::EventSink, public std::enable_shared_from_t
       return;
     }
     coordinator_.connectionMetrics().bytesRelayed += bytes;
+    if (writingFrame_) {
+      writingFrame_ = false;
+      coordinator_.connectionMetrics().framesRelayed++;
+      coordinator_.frameSent(shared_from_this());
+    }
     doWrite();
   }
 
@@ -157,6 +185,7 @@ class WebSocketSession : public api::EventSink, public std::enable_shared_from_t
     if (finished_) return;
     finished_ = true;
     queue_.clear();
+    frame_.reset();
     coordinator_.detach(shared_from_this());
   }
 
@@ -167,6 +196,8 @@ class WebSocketSession : public api::EventSink, public std::enable_shared_from_t
   beast::flat_buffer buffer_;
   std::deque<std::shared_ptr<const std::string>> queue_;
   std::shared_ptr<const std::string> current_;
+  std::shared_ptr<const std::string> frame_;  // the newest frame not yet written (observers)
+  bool writingFrame_ = false;
   std::uint64_t droppedUnsent_ = 0;
   bool accepted_ = false;
   bool writing_ = false;

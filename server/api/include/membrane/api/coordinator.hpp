@@ -75,13 +75,19 @@ class EventSink {
   virtual ~EventSink() = default;
   /// IMPORTANT: called with the coordinator's lock held: must not block nor call back in.
   virtual void deliver(std::shared_ptr<const std::string> message) = 0;
+  /// A frame (protocol/frame.hpp's binary message) for an observer: it replaces a frame still
+  /// waiting to be written (the newest wins: a slow observer gets fewer frames, never a queue),
+  /// and the sink calls Coordinator::frameSent once it is written. Same contract as deliver().
+  virtual void deliverFrame(std::shared_ptr<const std::string> frame) = 0;
   /// Closes the connection after what is queued (session deleted, peer dropped, shutdown).
   virtual void close() = 0;
 };
 
 /// What an accepted upgrade request is for.
 struct WebSocketRoute {
-  enum class Kind { Events, Control } kind = Kind::Events;
+  /// Events: a session's event stream. Control: a peer's control connection. Frames: an
+  /// observer's frame stream (views asked, frames relayed). FrameUpload: the rendering peer's.
+  enum class Kind { Events, Control, Frames, FrameUpload } kind = Kind::Events;
   std::string sessionId;
   std::uint32_t peerId = 0;      // Control only
   std::uint64_t replayAfter = 0; // Events: replay the logged events after this seq (?after=)
@@ -94,7 +100,14 @@ struct ConnectionMetrics {
   std::atomic<std::uint64_t> eventsDropped{0};
   std::atomic<std::uint64_t> bytesRelayed{0};
   std::atomic<std::uint64_t> httpConnections{0};
+  std::atomic<std::uint64_t> framesRelayed{0};  // frames written to observers
+  std::atomic<std::uint64_t> framesDropped{0};  // frames replaced by a newer one before an observer took them
 };
+
+/// The largest WebSocket message a client may send us; the renderer's frames may be larger
+/// (protocol::kMaxFrameBytes).
+inline constexpr std::size_t kMaxClientMessageBytes = 64 * 1024;
+inline constexpr std::size_t kMaxFrameUploadBytes = 4u << 20;
 
 struct CoordinatorOptions {
   std::filesystem::path dataDir;             // the SQLite file lives here
@@ -127,6 +140,15 @@ class Coordinator {
   /// A text message from a peer's control connection ({"type": "heartbeat", "stats": {...}}).
   /// Returns an error text for the peer when the message is not understood.
   std::optional<std::string> onControlMessage(const std::shared_ptr<EventSink>& sink, std::string_view text);
+  /// A text message from an observer's frame stream: {"type": "view", "view": {...}} (watch this
+  /// view, protocol/frame.hpp) or {"type": "pause"} (a hidden tab). Returns the reply: the view's
+  /// id, or an error naming the field (and nothing changes).
+  std::optional<std::string> onObserverMessage(const std::shared_ptr<EventSink>& sink, std::string_view text);
+  /// A binary message from the rendering peer's upload connection: a frame, relayed to every
+  /// observer of its view. Returns an error text for the peer when the bytes are not a frame.
+  std::optional<std::string> onFrame(const std::shared_ptr<EventSink>& sink, std::string bytes);
+  /// An observer's sink wrote a frame: the renderer may draw the next of that view.
+  void frameSent(const std::shared_ptr<EventSink>& sink);
 
   /// Drops every peer silent for longer than its session's heartbeat timeout; server/http calls
   /// it from a timer. Returns how many were dropped.
