@@ -7,6 +7,8 @@ membrane_library(control
   SOURCES
     src/coordinator_client.cpp
     src/control_channel.cpp
+    src/reconnecting_socket.cpp
+    src/frame_channel.cpp
   PUBLIC_DEPS membrane::protocol nlohmann_json::nlohmann_json
   PRIVATE_DEPS Boost::headers Threads::Threads)  # Beast stays behind the headers (pimpl)
 # IMPORTANT: Beast's string_view is std::string_view, as in server/api (which sets it PUBLIC). The

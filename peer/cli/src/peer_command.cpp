@@ -37,7 +37,9 @@
 #include "membrane/session/local_session.hpp"
 #include "membrane/session/network_session.hpp"
 #ifdef MEMBRANE_WITH_RENDER
+#include "membrane/control/frame_channel.hpp"
 #include "membrane/render/offscreen_context.hpp"
+#include "membrane/session/frame_source.hpp"
 #endif
 
 namespace membrane::cli {
@@ -148,6 +150,55 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
   }
 
   control::ControlChannel control(o.coordinator, joined.sessionId, membership.self, joined.kit.peerToken);
+  // Pokes this peer heard of, with the time each acts from here: frames say how many act in them.
+  std::vector<double> pokeOnsets;
+  for (const auto& poke : joined.scene.pokes) pokeOnsets.push_back(poke.onsetSeconds);
+  for (const auto& poke : applied) pokeOnsets.push_back(poke.onsetSeconds);
+  const auto pokesBy = [&](double t) { return std::uint64_t(std::count_if(pokeOnsets.begin(), pokeOnsets.end(), [t](double s) { return s <= t; })); };
+#ifdef MEMBRANE_WITH_RENDER
+  // A viewer of a scene that is observed renders for the observers: the frame connection says
+  // which views they watch (the renderer and its GL context exist only while someone does).
+  std::unique_ptr<control::FrameChannel> frames;
+  std::unique_ptr<session::FrameSource> frameSource;
+  if (o.role == protocol::PeerRole::Viewer && joined.scene.observe) {
+    frames = std::make_unique<control::FrameChannel>(o.coordinator, joined.sessionId, membership.self, joined.kit.peerToken);
+    frameSource = std::make_unique<session::FrameSource>(joined.scene, joined.rest);
+  }
+  const auto serveObservers = [&] {
+    if (!frames) return;
+    for (const auto& line : frames->takeProblems()) err << "peer " << membership.self << ": frames: " << line << "\n";
+    if (auto views = frames->takeViews()) {
+      std::vector<session::FrameSource::Watched> watched;
+      for (const auto& v : *views) watched.push_back({v.id, v.view});
+      const bool before = frameSource->rendering();
+      frameSource->setViews(std::move(watched));
+      if (before != frameSource->rendering()) {
+        err << "peer " << membership.self << ": " << (frameSource->rendering() ? "observers watch: rendering" : "nobody watches: renderer closed") << "\n";
+      }
+    }
+    const session::SurfaceSnapshot snapshot{peer.replica().x, peer.latestPeerStep().value_or(peer.step()), peer.time(),
+                                            &peer.plan(), pokesBy(peer.time())};
+    for (const auto& pick : frames->takePicks()) {
+      try {
+        const auto poke = frameSource->pick(snapshot, pick.view, pick.x, pick.y, pick.forceNewtons, pick.radius,
+                                            pick.durationSeconds, 0);
+        if (!poke) {
+          err << "peer " << membership.self << ": pick " << pick.id << ": no surface under (" << pick.x << ", " << pick.y << ")\n";
+          continue;
+        }
+        client.postPoke(joined.sessionId, joined.kit.peerToken, *poke);
+        err << "peer " << membership.self << ": pick " << pick.id << ": poke at face " << poke->face << " of level " << poke->level << "\n";
+      } catch (const std::exception& e) {
+        err << "peer " << membership.self << ": pick " << pick.id << ": " << e.what() << "\n";
+      }
+    }
+    for (auto& frame : frameSource->render(snapshot, [&](std::uint64_t view) { return frames->taken(view); })) {
+      frames->sendFrame(std::move(frame));
+    }
+  };
+#else
+  const auto serveObservers = [] {};
+#endif
   std::signal(SIGINT, requestStop);
   std::signal(SIGTERM, requestStop);
 
@@ -215,11 +266,21 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
           if (event.poke && std::find(applied.begin(), applied.end(), *event.poke) == applied.end()) {
             applied.push_back(*event.poke);
             peer.addPoke(*event.poke);  // past onsets act from now (loose) or from the agreed step (lockstep)
+            pokeOnsets.push_back(std::max(event.poke->onsetSeconds, peer.time()));
           }
           break;
         case control::ControlEvent::Kind::SessionEvent: {
           const std::string type = event.json.value("type", "");
           if (type == "peer_joined" || type == "peer_left") refreshPeers = true;
+          // A viewer gets no pokes to apply; the session's poke events say when one came.
+          if (type == "poke" && o.role == protocol::PeerRole::Viewer && event.json.contains("poke")) {
+            try {
+              const auto poke = protocol::pokeFromJson(event.json["poke"]);
+              pokeOnsets.push_back(std::max(poke.onsetSeconds, peer.time()));
+            } catch (const std::exception&) {
+              // Not a poke this peer can read: frames simply do not count it.
+            }
+          }
           break;
         }
         case control::ControlEvent::Kind::Error:
@@ -256,6 +317,7 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
       err << "peer " << membership.self << ": partition " << planInForce << " at t = " << peer.time() << " s: "
           << peer.region().tiles.size() << " tiles of " << peer.plan().owners.size() << "\n";
     }
+    serveObservers();
     behindMost = std::max(behindMost, offset + wall - peer.time());
     const auto now = Clock::now();
     const auto& c = peer.exchange().counters();
@@ -329,6 +391,9 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
                   {"largest_replica_error_m", c.largestSentError},
                   // GL contexts this process made (a raster-lookup remesh makes one; frames will): none for a sphere scene observed by nobody
                   {"gl_contexts", glContextsCreated()}};
+#ifdef MEMBRANE_WITH_RENDER
+  if (frameSource) summary["frames"] = {{"rendered", frameSource->stats().frames}, {"renderers_made", frameSource->stats().renderersMade}};
+#endif
   if (peer.faults()) summary["faults_dropped"] = peer.faults()->counters().dropped;
   if (o.stateOut) {
     std::ofstream file(*o.stateOut);

@@ -1,48 +1,24 @@
 #include "membrane/control/control_channel.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <deque>
 #include <limits>
 #include <mutex>
 #include <stdexcept>
-#include <thread>
 #include <utility>
 
-#include <boost/asio/executor_work_guard.hpp>
-#include <boost/asio/io_context.hpp>
-#include <boost/asio/ip/tcp.hpp>
-#include <boost/asio/post.hpp>
-#include <boost/asio/steady_timer.hpp>
-#include <boost/beast/core.hpp>
-#include <boost/beast/http.hpp>
-#include <boost/beast/websocket.hpp>
-
 #include "membrane/protocol/json_fields.hpp"
+#include "reconnecting_socket.hpp"
 #include "url.hpp"
 
 namespace membrane::control {
 
-namespace asio = boost::asio;
-namespace beast = boost::beast;
-namespace bhttp = beast::http;
-namespace websocket = beast::websocket;
 namespace jf = protocol::json_fields;
 using nlohmann::json;
-using tcp = asio::ip::tcp;
-using error_code = boost::system::error_code;
 
 namespace {
 
-/// One line of at most `limit` characters of text from the network, for messages.
-std::string excerpt(std::string_view text, std::size_t limit = 120) {
-  std::string out(text.substr(0, limit));
-  for (char& ch : out) {
-    if (static_cast<unsigned char>(ch) < 0x20) ch = ' ';
-  }
-  if (text.size() > limit) out += "...";
-  return out;
-}
+using detail::excerpt;
 
 ControlEvent errorEvent(std::string message, json raw = nullptr) {
   ControlEvent event;
@@ -107,271 +83,54 @@ ControlEvent parseControlMessage(std::string_view text, PeerId self) {
   return event;
 }
 
-using WebSocket = websocket::stream<beast::tcp_stream>;
-
-/// One connection attempt and, once open, the connection: shared by every handler of its
-/// operations, so it outlives them whatever happens to the channel's current one.
-struct Connection {
-  explicit Connection(asio::io_context& io) : ws(io) {}
-  WebSocket ws;
-  beast::flat_buffer buffer;
-  websocket::response_type upgrade;
-  std::string inFlight;  // the message being written
-};
-
 }  // namespace
 
 struct ControlChannel::Impl {
-  // IMPORTANT: io first, so that everything holding its sockets is destroyed before it.
-  asio::io_context io;
-  asio::executor_work_guard<asio::io_context::executor_type> work{io.get_executor()};
-  tcp::resolver resolver{io};
-  asio::steady_timer timer{io};      // the resolver's deadline, then the wait before reconnecting
-  asio::steady_timer stopTimer{io};  // bounds the closing handshake at shutdown
-
-  CoordinatorAddress address;
-  std::string target;
-  std::string token;
-  PeerId peer = 0;
   ControlChannelOptions options;
-
-  // The io thread's own.
-  std::shared_ptr<Connection> current;
-  bool open = false;
-  bool writing = false;
-  bool stopping = false;
-  std::uint64_t generation = 0;  // bumped when a connection ends: its late handlers do nothing
-  std::deque<std::string> outbox;
-  std::chrono::milliseconds backoff{0};
-  std::string lastReported;  // the last failure told as an event since the last open, not repeated
-
-  // Shared with the caller's threads.
   mutable std::mutex mutex;
   std::deque<ControlEvent> events;
-  std::string lastError;
-  std::atomic<bool> connectedFlag{false};
-  std::atomic<std::uint64_t> connections{0};
-  std::thread thread;
+  // IMPORTANT: last, so that its thread (which calls push) stops before the queue goes.
+  std::unique_ptr<detail::ReconnectingSocket> socket;
 
   void push(ControlEvent event) {
     std::lock_guard lock(mutex);
     events.push_back(std::move(event));
     while (events.size() > std::max<std::size_t>(options.queueLimit, 1)) events.pop_front();
   }
-
-  void setLastError(std::string why) {
-    std::lock_guard lock(mutex);
-    lastError = std::move(why);
-  }
-
-  std::string coordinatorName() const { return "coordinator " + address.text(); }
-
-  // ---- connecting: resolve, connect, upgrade
-
-  void connect() {
-    if (stopping) return;
-    const std::uint64_t g = ++generation;
-    current = std::make_shared<Connection>(io);
-    timer.expires_after(options.timeout);
-    timer.async_wait([this, g](error_code ec) {
-      if (!ec && g == generation) resolver.cancel();
-    });
-    resolver.async_resolve(address.host, std::to_string(address.port),
-                           [this, g, c = current](error_code ec, tcp::resolver::results_type endpoints) {
-                             if (g != generation || stopping) return;
-                             timer.cancel();
-                             if (ec) return lost(g, "cannot resolve " + address.host + ": " + detail::lowerFirst(ec.message()));
-                             onResolved(g, c, endpoints);
-                           });
-  }
-
-  void onResolved(std::uint64_t g, const std::shared_ptr<Connection>& c, const tcp::resolver::results_type& endpoints) {
-    beast::get_lowest_layer(c->ws).expires_after(options.timeout);
-    beast::get_lowest_layer(c->ws).async_connect(endpoints, [this, g, c](error_code ec, const tcp::endpoint&) {
-      if (g != generation || stopping) return;
-      if (ec == beast::error::timeout) return lost(g, "no answer to connecting");
-      if (ec) return lost(g, detail::lowerFirst(ec.message()));
-      c->ws.set_option(websocket::stream_base::decorator([token = token](websocket::request_type& request) {
-        request.set(bhttp::field::authorization, "Bearer " + token);
-        request.set(bhttp::field::user_agent, "membrane-peer");
-      }));
-      beast::get_lowest_layer(c->ws).expires_after(options.timeout);
-      c->ws.async_handshake(c->upgrade, address.text(), target, [this, g, c](error_code ec2) {
-        if (g != generation || stopping) return;
-        if (ec2) return refused(g, c, ec2);
-        onOpen(g, c);
-      });
-    });
-  }
-
-  /// The upgrade failed: with an HTTP answer (the peer was dropped, its token is wrong, the
-  /// session deleted), an Error event with its status and the coordinator's message; else the
-  /// connection's fault.
-  void refused(std::uint64_t g, const std::shared_ptr<Connection>& c, error_code ec) {
-    if (ec == beast::error::timeout) return lost(g, "no answer to the WebSocket upgrade");
-    if (ec != websocket::error::upgrade_declined) return lost(g, "the WebSocket upgrade failed: " + detail::lowerFirst(ec.message()));
-    const unsigned status = c->upgrade.result_int();
-    std::string why = "HTTP " + std::to_string(status);
-    const json body = json::parse(c->upgrade.body(), nullptr, false);
-    if (body.is_object() && body.contains("error") && body["error"].is_object() && body["error"].contains("message") &&
-        body["error"]["message"].is_string()) {
-      why += ": " + excerpt(body["error"]["message"].get<std::string>(), 200);
-    }
-    const std::string message = coordinatorName() + " refused the control connection (" + why + ")";
-    if (message != lastReported) {
-      lastReported = message;
-      ControlEvent event = errorEvent(message, body.is_discarded() ? json(nullptr) : body);
-      event.status = status;
-      push(std::move(event));
-    }
-    lost(g, message);
-  }
-
-  void onOpen(std::uint64_t g, const std::shared_ptr<Connection>& c) {
-    auto& lowest = beast::get_lowest_layer(c->ws);
-    lowest.expires_never();
-    // Beast's own timeouts from here: the closing handshake within options.timeout, and pings
-    // when the coordinator is silent, so a vanished one (no FIN) is noticed.
-    websocket::stream_base::timeout timeouts{};
-    timeouts.handshake_timeout = options.timeout;
-    timeouts.idle_timeout = std::max<std::chrono::milliseconds>(options.timeout * 2, std::chrono::seconds(2));
-    timeouts.keep_alive_pings = true;
-    c->ws.set_option(timeouts);
-    c->ws.text(true);
-    open = true;
-    writing = false;
-    outbox.clear();
-    backoff = options.initialBackoff;
-    lastReported.clear();
-    connections.fetch_add(1);
-    connectedFlag.store(true);
-    read(g, c);
-  }
-
-  // ---- the open connection
-
-  void read(std::uint64_t g, const std::shared_ptr<Connection>& c) {
-    c->ws.async_read(c->buffer, [this, g, c](error_code ec, std::size_t) {
-      if (g != generation || stopping) return;
-      if (ec) {
-        std::string why = ec == websocket::error::closed ? "the coordinator closed the connection" : detail::lowerFirst(ec.message());
-        const auto& reason = c->ws.reason().reason;
-        if (ec == websocket::error::closed && !reason.empty()) why += " (" + excerpt(std::string_view(reason.data(), reason.size())) + ")";
-        return lost(g, why);
-      }
-      const std::string text = beast::buffers_to_string(c->buffer.data());
-      c->buffer.consume(c->buffer.size());
-      push(parseControlMessage(text, peer));
-      read(g, c);
-    });
-  }
-
-  void queue(std::string text) {
-    if (!open || stopping) return;  // nothing stale is sent after a reconnection
-    outbox.push_back(std::move(text));
-    while (outbox.size() > std::max<std::size_t>(options.sendLimit, 1)) outbox.pop_front();
-    if (!writing) write();
-  }
-
-  void write() {
-    if (outbox.empty() || !open) return;
-    writing = true;
-    const std::uint64_t g = generation;
-    const std::shared_ptr<Connection> c = current;
-    c->inFlight = std::move(outbox.front());
-    outbox.pop_front();
-    c->ws.async_write(asio::buffer(c->inFlight), [this, g, c](error_code ec, std::size_t) {
-      if (g != generation || stopping) return;
-      writing = false;
-      if (ec) return lost(g, "sending failed: " + detail::lowerFirst(ec.message()));
-      write();
-    });
-  }
-
-  /// The attempt or connection `g` ended: say so, drop what was queued, retry after the backoff.
-  void lost(std::uint64_t g, const std::string& why) {
-    if (g != generation || stopping) return;
-    ++generation;
-    const bool wasOpen = open;
-    open = false;
-    writing = false;
-    outbox.clear();
-    connectedFlag.store(false);
-    setLastError(why);
-    if (current) {
-      error_code ignored;
-      beast::get_lowest_layer(current->ws).socket().close(ignored);
-      current.reset();
-    }
-    if (wasOpen) {
-      ControlEvent event;
-      event.kind = ControlEvent::Kind::Disconnected;
-      event.message = coordinatorName() + ": " + why + "; reconnecting";
-      push(std::move(event));
-    }
-    if (backoff.count() <= 0) backoff = options.initialBackoff;
-    timer.expires_after(backoff);
-    backoff = std::min(backoff * 2, std::max(options.maxBackoff, options.initialBackoff));
-    timer.async_wait([this](error_code ec) {
-      if (!ec) connect();
-    });
-  }
-
-  // ---- shutdown
-
-  void beginStop() {
-    stopping = true;
-    timer.cancel();
-    resolver.cancel();
-    stopTimer.expires_after(options.timeout);
-    stopTimer.async_wait([this](error_code ec) {
-      if (!ec) finishStop();
-    });
-    const std::shared_ptr<Connection> c = current;
-    if (open && c) {
-      c->ws.async_close(websocket::close_code::normal, [this, c](error_code) { finishStop(); });
-    } else {
-      finishStop();
-    }
-  }
-
-  void finishStop() {
-    open = false;
-    connectedFlag.store(false);
-    if (current) {
-      error_code ignored;
-      beast::get_lowest_layer(current->ws).socket().close(ignored);
-    }
-    stopTimer.cancel();
-    work.reset();
-    io.stop();
-  }
 };
 
 ControlChannel::ControlChannel(std::string_view coordinatorUrl, std::string sessionId, PeerId peer, std::string peerToken,
                                ControlChannelOptions options)
     : impl_(std::make_shared<Impl>()) {
-  Impl& m = *impl_;
-  m.address = parseCoordinatorUrl(coordinatorUrl);
+  CoordinatorAddress address = parseCoordinatorUrl(coordinatorUrl);
   if (!detail::isToken(peerToken)) throw std::invalid_argument("the peer token must be 64 lowercase hex characters");
   if (peer == 0) throw std::invalid_argument("peer ids count from 1");
-  if (options.timeout.count() <= 0 || options.initialBackoff.count() <= 0) {
-    throw std::invalid_argument("the control channel's timeout and backoff must be positive");
-  }
-  m.target = "/api/v1/sessions/" + detail::pathSegment(sessionId) + "/peers/" + std::to_string(peer) + "/control";
-  m.token = std::move(peerToken);
-  m.peer = peer;
+  Impl& m = *impl_;
   m.options = options;
-  m.backoff = options.initialBackoff;
-  asio::post(m.io, [&m] { m.connect(); });
-  m.thread = std::thread([&m] { m.io.run(); });
+  detail::SocketHandlers handlers;
+  handlers.onMessage = [&m, peer](std::string text, bool) { m.push(parseControlMessage(text, peer)); };
+  handlers.onRefused = [&m](unsigned status, std::string message, json body) {
+    ControlEvent event = errorEvent(std::move(message), std::move(body));
+    event.status = status;
+    m.push(std::move(event));
+  };
+  handlers.onDisconnected = [&m](std::string message) {
+    ControlEvent event;
+    event.kind = ControlEvent::Kind::Disconnected;
+    event.message = std::move(message);
+    m.push(std::move(event));
+  };
+  detail::SocketOptions socketOptions;
+  socketOptions.timeout = options.timeout;
+  socketOptions.initialBackoff = options.initialBackoff;
+  socketOptions.maxBackoff = options.maxBackoff;
+  socketOptions.sendLimit = options.sendLimit;
+  m.socket = std::make_unique<detail::ReconnectingSocket>(
+      std::move(address), "/api/v1/sessions/" + detail::pathSegment(sessionId) + "/peers/" + std::to_string(peer) + "/control",
+      std::move(peerToken), "control connection", socketOptions, std::move(handlers));
 }
 
-ControlChannel::~ControlChannel() {
-  Impl& m = *impl_;
-  asio::post(m.io, [&m] { m.beginStop(); });
-  if (m.thread.joinable()) m.thread.join();
-}
+ControlChannel::~ControlChannel() { impl_->socket.reset(); }
 
 std::vector<ControlEvent> ControlChannel::poll() {
   std::lock_guard lock(impl_->mutex);
@@ -384,22 +143,13 @@ bool ControlChannel::sendHeartbeat(const json& stats) {
   if (!stats.is_null() && !stats.is_object()) throw std::invalid_argument("heartbeat stats must be an object of numbers, or null");
   json message = {{"type", "heartbeat"}};
   if (!stats.is_null()) message["stats"] = stats;
-  if (!impl_->connectedFlag.load()) return false;
-  Impl& m = *impl_;
-  asio::post(m.io, [&m, text = message.dump()]() mutable { m.queue(std::move(text)); });
-  return true;
+  return impl_->socket->send(message.dump(), false);
 }
 
-bool ControlChannel::connected() const { return impl_->connectedFlag.load(); }
+bool ControlChannel::connected() const { return impl_->socket->connected(); }
 
-std::uint64_t ControlChannel::reconnects() const {
-  const std::uint64_t n = impl_->connections.load();
-  return n == 0 ? 0 : n - 1;
-}
+std::uint64_t ControlChannel::reconnects() const { return impl_->socket->reconnects(); }
 
-std::string ControlChannel::lastError() const {
-  std::lock_guard lock(impl_->mutex);
-  return impl_->lastError;
-}
+std::string ControlChannel::lastError() const { return impl_->socket->lastError(); }
 
 }  // namespace membrane::control

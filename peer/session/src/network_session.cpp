@@ -506,7 +506,10 @@ void NetworkSession::receive() {
     arrivals = exchange_->receive(viewerReplica_.x, viewerReplica_.v, filter);
     for (const auto& a : arrivals) viewerReplica_.t = std::max(viewerReplica_.t, a.time);
   }
-  for (const auto& a : arrivals) latestPeerTime_ = std::max(latestPeerTime_.value_or(a.time), a.time);
+  for (const auto& a : arrivals) {
+    latestPeerTime_ = std::max(latestPeerTime_.value_or(a.time), a.time);
+    latestPeerStep_ = std::max(latestPeerStep_.value_or(a.step), a.step);
+  }
   if (simulator_) settleHandoffs();
   if (simulator_) adoptPokesInForce();
   if (simulator_ && scene_.network.coupling == protocol::Coupling::Lockstep) {

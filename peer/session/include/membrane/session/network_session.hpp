@@ -175,6 +175,8 @@ class NetworkSession {
   /// The latest simulated time another peer's packet carried (nullopt before any arrived): the
   /// session's clock, which a peer joining a running session starts from (startAt).
   std::optional<double> latestPeerTime() const { return latestPeerTime_; }
+  /// The largest step another peer's packet carried (a viewer's frames say it).
+  std::optional<std::uint64_t> latestPeerStep() const { return latestPeerStep_; }
   /// Sets this peer's simulated time (before it first advances): a loose peer joining a running
   /// session takes the others' clock, so scripted pokes and packet times agree. logic_error for
   /// lockstep once stepping began, whose step numbers must agree among the actors.
@@ -245,6 +247,7 @@ class NetworkSession {
   std::uint64_t step_ = 0;                         // lockstep: steps taken
   double nextReplication_ = 0;
   std::optional<double> latestPeerTime_;
+  std::optional<std::uint64_t> latestPeerStep_;
   std::uint64_t handoffStep_ = 0;                  // labels of hand-offs sent
   // lockstep: for each other actor, the owned tiles its ghost rings touch (sent raw every step,
   // and so left out of its replication)
