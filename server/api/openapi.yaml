@@ -6,11 +6,12 @@ openapi: 3.1.0
 info:
   title: membrane coordinator
   version: 1.0.0
-  summary: Sessions, peers, partitions, pokes and events of shared deformable surfaces.
+  summary: Sessions, peers, partitions, pokes, events and frames of shared deformable surfaces.
   description: |
     The control plane of membrane (DESIGN.md, "Parts"): it keeps sessions (a scene and its
     geometry), the peers that join them, the partition of the surface's tiles among the
-    actors, and a per-session event log. It never simulates.
+    actors, and a per-session event log. It never simulates, nor renders: it relays the
+    frames a rendering peer draws to the browsers that observe the session.
 
     **Encoding.** Every body is JSON (`application/json`, UTF-8; a request body with a content
     type that is not JSON is 415) except the geometry
@@ -43,6 +44,8 @@ info:
     **Limits.** JSON bodies at most 1 MiB (1048576 bytes), geometry at most 64 MiB, request
     headers at most 8 KiB, each over its limit 413 `payload_too_large`. At most 64 peers per
     session and 10000 sessions (409 `conflict` beyond). Heartbeat stats at most 32 entries.
+    A frame message at most 4 MiB (4194304 bytes), its metadata at most 4 KiB; other
+    WebSocket messages from clients are small (a larger one closes the connection).
 
     **Liveness.** A peer silent (no heartbeat, no control message) for longer than its
     session's `heartbeat_timeout_s` is dropped (event `peer_timed_out`); closing a peer's
@@ -66,6 +69,7 @@ tags:
   - name: peers
   - name: partition
   - name: events
+  - name: frames
 
 paths:
   /healthz:
@@ -91,7 +95,10 @@ paths:
         Gauges `membrane_sessions`, `membrane_peers`, `membrane_websocket_clients`; counters
         `membrane_http_requests_total{route,method,status}` (route is the path template, e.g.
         `/api/v1/sessions/{id}`), `membrane_events_total`, `membrane_events_dropped_total`,
-        `membrane_relayed_bytes_total`.
+        `membrane_relayed_bytes_total`; for frames, the counters `membrane_frames_relayed_total`
+        (frames written to observers) and `membrane_frames_dropped_total` (frames replaced by a
+        newer one before a slow observer took them) and the gauge `membrane_frame_views`
+        (distinct views observers watch).
       responses:
         '200':
           description: The metrics.
@@ -181,7 +188,7 @@ paths:
       summary: Delete a session, its peers, geometry and log (owner token).
       description: |
         Event WebSockets of the session receive `session_deleted` and are closed; peers'
-        control WebSockets are closed.
+        control WebSockets, the frame upload and the observers' frame WebSockets are closed.
       security:
         - bearer: []
       responses:
@@ -439,6 +446,124 @@ paths:
         '409': {$ref: '#/components/responses/Conflict'}
         '413': {$ref: '#/components/responses/PayloadTooLarge'}
         '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /api/v1/sessions/{id}/picks:
+    parameters:
+      - $ref: '#/components/parameters/SessionIdParam'
+    post:
+      tags: [frames]
+      operationId: pick
+      summary: Click on a frame (the owner's or any peer's token); the rendering peer turns it into a poke.
+      description: |
+        A pixel (`x`, `y`) of a picture drawn for `view` (a View, as the observer asked for it),
+        with the force to press there. The coordinator cannot find the face under the pixel (it
+        holds no surface); it forwards the pick, numbered, to the rendering peer's upload
+        WebSocket as a `pick` message, and the renderer ray-casts it and posts the poke
+        (POST /pokes). `x` must be a pixel column of the view (0 <= x < width) and `y` a row
+        (0 <= y < height); a fault is 400 `invalid_field` naming the field (`x`,
+        `view.camera.fov_deg`, ...). 409 when nobody renders the session.
+      security:
+        - bearer: []
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/PickRequest'}
+      responses:
+        '202':
+          description: Forwarded to the renderer.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/PickForwarded'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /api/v1/sessions/{id}/frames:
+    parameters:
+      - $ref: '#/components/parameters/SessionIdParam'
+    get:
+      tags: [frames]
+      operationId: observeFrames
+      summary: An observer's frame stream (a WebSocket, no token).
+      description: |
+        A WebSocket only (RFC 6455 upgrade); a request that is not an upgrade is 426
+        `upgrade_required`. The coordinator's first message is `hello`, with the rendering
+        peer (null while nobody renders); `renderer` follows whenever the rendering peer comes
+        or goes.
+
+        The observer sends ObserverMessage texts. `view` asks for a View (size, JPEG quality,
+        camera, tint) and is answered with `view` and the view's id; observers asking for equal
+        views (after defaults) share one id and one rendering. A view the coordinator refuses
+        is answered with `error` (its `field` the path of the field at fault, as
+        `message.view.camera.distance`; no `field` when the text is not JSON) and changes
+        nothing: the observer keeps the view it had. `pause` stops the frames (answered with
+        `paused`); a view nobody watches any more is forgotten.
+
+        Frames come as binary messages (FrameMessage: `MFR1`, the metadata's length, FrameMeta
+        JSON, a JPEG), the bytes the renderer uploaded, only those of the observer's view. An
+        observer that reads slowly gets the newest frame not yet written, never a queue of
+        them; text messages it reads too slowly are dropped oldest first and announced with
+        `dropped`. The stream is closed when the session is deleted.
+      x-websocket:
+        server-messages: {$ref: '#/components/schemas/FrameStreamMessage'}
+        server-binary-messages: {$ref: '#/components/schemas/FrameMessage'}
+        client-messages: {$ref: '#/components/schemas/ObserverMessage'}
+      responses:
+        '101': {description: Switching Protocols; FrameStreamMessage texts and FrameMessage binaries follow.}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '426': {$ref: '#/components/responses/UpgradeRequired'}
+        '500': {$ref: '#/components/responses/Internal'}
+
+  /api/v1/sessions/{id}/peers/{peer}/frames:
+    parameters:
+      - $ref: '#/components/parameters/SessionIdParam'
+      - $ref: '#/components/parameters/PeerIdParam'
+    get:
+      tags: [frames]
+      operationId: uploadFrames
+      summary: The rendering peer's frame upload WebSocket (that peer's token).
+      description: |
+        A WebSocket only (RFC 6455 upgrade); the token comes in the Authorization header or as
+        `?token=`, and must be this peer's (the owner's or another peer's is 403). One peer of a
+        session renders at a time: while another peer's upload connection is open, the upgrade
+        is 409 `conflict` (the same peer connecting again replaces its connection). A request
+        that is not an upgrade is 426 `upgrade_required`.
+
+        The coordinator sends FrameUploadMessage texts: `views`, every view observers watch
+        with its id, on connecting and whenever that set changes (possibly empty); `taken` when
+        an observer's connection has written a frame of a view (the frame number it was up to:
+        a renderer keeps only a few frames of a view in flight past the last one taken, so it
+        draws at the pace of the fastest observer); `pick` for each POST /picks; `error` for a
+        binary message that is not a valid frame (the connection stays open).
+
+        The renderer sends binary FrameMessages; each is relayed, as it is, to every observer
+        of the view its metadata names (a frame of a view nobody watches is dropped). Text
+        messages are ignored. When the connection closes, or the peer leaves or times out,
+        observers are told `renderer` null.
+      security:
+        - bearer: []
+        - tokenQuery: []
+      parameters:
+        - $ref: '#/components/parameters/TokenQueryParam'
+      x-websocket:
+        server-messages: {$ref: '#/components/schemas/FrameUploadMessage'}
+        client-binary-messages: {$ref: '#/components/schemas/FrameMessage'}
+      responses:
+        '101': {description: Switching Protocols; FrameUploadMessage texts follow.}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '413': {$ref: '#/components/responses/PayloadTooLarge'}
+        '426': {$ref: '#/components/responses/UpgradeRequired'}
         '500': {$ref: '#/components/responses/Internal'}
 
   /api/v1/sessions/{id}/events:
@@ -1013,6 +1138,206 @@ components:
           properties:
             type: {const: heartbeat}
             stats: {$ref: '#/components/schemas/Stats'}
+
+    # ---- frames (protocol/include/membrane/protocol/frame.hpp)
+    Camera:
+      description: |
+        An orbit around the surface's centre (its bounding box's centre), looking at it, y up:
+        azimuth about the vertical axis and elevation above the horizontal plane, in radians;
+        distance from the centre in the surface's bounding radii; fov_deg the vertical field
+        of view.
+      type: object
+      additionalProperties: false
+      properties:
+        azimuth: {type: number, default: 0.6}
+        elevation: {type: number, minimum: -1.55, maximum: 1.55, default: 0.3}
+        distance: {type: number, minimum: 1.05, maximum: 100, default: 3}
+        fov_deg: {type: number, minimum: 5, maximum: 120, default: 40}
+    View:
+      description: |
+        What an observer watches: the picture's size in pixels, its JPEG quality, the camera,
+        and whether each actor's tiles are tinted in its own colour. Every field is optional
+        (these defaults); views equal after defaults are one view.
+      type: object
+      additionalProperties: false
+      properties:
+        width: {type: integer, minimum: 16, maximum: 1920, default: 640}
+        height: {type: integer, minimum: 16, maximum: 1080, default: 480}
+        quality: {type: integer, minimum: 1, maximum: 100, default: 80}
+        tint: {type: boolean, default: false}
+        camera: {$ref: '#/components/schemas/Camera'}
+    FullView:
+      description: A View with every field given, as the coordinator sends views.
+      allOf:
+        - {$ref: '#/components/schemas/View'}
+      required: [width, height, quality, tint, camera]
+      properties:
+        camera: {required: [azimuth, elevation, distance, fov_deg]}
+    ViewId:
+      description: The coordinator's id of a view observers watch, from 1 per session.
+      type: integer
+      minimum: 1
+    FrameMeta:
+      description: |
+        What a frame says of itself: the JSON after a FrameMessage's length (at most 4096
+        bytes). `view` is the ViewId it was drawn for, `spec` the View drawn.
+      type: object
+      additionalProperties: false
+      required: [view, frame, step, time, partition_version, level_drawn, triangles, pokes, render_ms, spec]
+      properties:
+        view: {type: integer, minimum: 0}
+        frame: {description: The renderer's count of frames of this view, from 1., type: integer, minimum: 0}
+        step: {description: The rendering peer's simulated step., type: integer, minimum: 0}
+        time: {description: s, simulated, of the state drawn., type: number}
+        partition_version: {description: Of the plan whose owners tint the tiles., type: integer, minimum: 0}
+        level_drawn: {description: Grid level of the surface drawn., $ref: '#/components/schemas/Level'}
+        triangles: {type: integer, minimum: 0}
+        pokes: {description: Pokes the rendering peer had heard of when it drew this., type: integer, minimum: 0}
+        render_ms: {description: Drawing, reading back and JPEG encoding., type: number, minimum: 0}
+        spec: {$ref: '#/components/schemas/View'}
+    FrameMessage:
+      description: |
+        A frame: one binary WebSocket message, little-endian. Offset 0, 4 bytes: the magic
+        `MFR1` (the version in its last byte); offset 4, u32: n, the length of the metadata;
+        offset 8, n bytes: the metadata, UTF-8 JSON (FrameMeta); offset 8 + n to the end: the
+        JPEG (it starts FF D8). At most 4194304 bytes in all.
+      type: string
+      contentEncoding: binary
+      maxLength: 4194304
+    PickRequest:
+      type: object
+      additionalProperties: false
+      required: [view, x, y, force_n, duration_s]
+      properties:
+        view: {description: The view the picture was drawn for., $ref: '#/components/schemas/View'}
+        x: {description: 'Pixel column from the left, 0 <= x < view.width.', type: number, minimum: 0}
+        y: {description: 'Pixel row from the top, 0 <= y < view.height.', type: number, minimum: 0}
+        force_n: {description: N pressing into the surface; negative pulls outward., type: number}
+        radius_m: {type: number, minimum: 0, default: 0}
+        duration_s: {type: number, exclusiveMinimum: 0}
+    PickForwarded:
+      type: object
+      additionalProperties: false
+      required: [pick, renderer]
+      properties:
+        pick: {description: The pick's number, from 1 per session (the `pick` message's)., type: integer, minimum: 1}
+        renderer: {description: The rendering peer it was forwarded to., $ref: '#/components/schemas/PeerId'}
+    RendererPeer:
+      description: The rendering peer, null while nobody renders.
+      oneOf:
+        - {$ref: '#/components/schemas/PeerId'}
+        - {type: 'null'}
+    FrameStreamMessage:
+      description: A text message the coordinator sends on an observer's frame WebSocket.
+      oneOf:
+        - {$ref: '#/components/schemas/FramesHello'}
+        - {$ref: '#/components/schemas/FramesView'}
+        - {$ref: '#/components/schemas/FramesPaused'}
+        - {$ref: '#/components/schemas/FramesRenderer'}
+        - {$ref: '#/components/schemas/FramesError'}
+        - {$ref: '#/components/schemas/Dropped'}
+    FramesHello:
+      type: object
+      additionalProperties: false
+      required: [type, session, renderer]
+      properties:
+        type: {const: hello}
+        session: {$ref: '#/components/schemas/SessionId'}
+        renderer: {$ref: '#/components/schemas/RendererPeer'}
+    FramesView:
+      description: The answer to a `view` message; frames of view_id follow.
+      type: object
+      additionalProperties: false
+      required: [type, view_id, renderer]
+      properties:
+        type: {const: view}
+        view_id: {$ref: '#/components/schemas/ViewId'}
+        renderer: {$ref: '#/components/schemas/RendererPeer'}
+    FramesPaused:
+      description: The answer to a `pause` message; no frames follow until the next `view`.
+      type: object
+      additionalProperties: false
+      required: [type]
+      properties:
+        type: {const: paused}
+    FramesRenderer:
+      description: The rendering peer came (its id) or went (null).
+      type: object
+      additionalProperties: false
+      required: [type, peer]
+      properties:
+        type: {const: renderer}
+        peer: {$ref: '#/components/schemas/RendererPeer'}
+    FramesError:
+      description: The reply to a message that was refused; nothing changed and the connection stays open.
+      type: object
+      additionalProperties: false
+      required: [type, message]
+      properties:
+        type: {const: error}
+        field: {description: 'The field at fault, from `message` (`message.view.width`).', type: string, minLength: 1}
+        message: {type: string, minLength: 1}
+    ObserverMessage:
+      description: A text message an observer sends on its frame WebSocket.
+      oneOf:
+        - type: object
+          additionalProperties: false
+          required: [type, view]
+          properties:
+            type: {const: view}
+            view: {$ref: '#/components/schemas/View'}
+        - type: object
+          additionalProperties: false
+          required: [type]
+          properties:
+            type: {const: pause}
+    FrameUploadMessage:
+      description: A text message the coordinator sends on the rendering peer's upload WebSocket.
+      oneOf:
+        - {$ref: '#/components/schemas/RenderViews'}
+        - {$ref: '#/components/schemas/FrameTaken'}
+        - {$ref: '#/components/schemas/PickForward'}
+        - {$ref: '#/components/schemas/ControlError'}
+        - {$ref: '#/components/schemas/Dropped'}
+    RenderViews:
+      description: Every view observers watch now (possibly none), by increasing id.
+      type: object
+      additionalProperties: false
+      required: [type, views]
+      properties:
+        type: {const: views}
+        views:
+          type: array
+          items:
+            type: object
+            additionalProperties: false
+            required: [id, view]
+            properties:
+              id: {$ref: '#/components/schemas/ViewId'}
+              view: {$ref: '#/components/schemas/FullView'}
+    FrameTaken:
+      description: An observer's connection wrote frames of the view up to this one.
+      type: object
+      additionalProperties: false
+      required: [type, view, frame]
+      properties:
+        type: {const: taken}
+        view: {$ref: '#/components/schemas/ViewId'}
+        frame: {type: integer, minimum: 1}
+    PickForward:
+      description: A POST /picks for the renderer to ray-cast and poke (the request's fields, defaults filled in).
+      type: object
+      additionalProperties: false
+      required: [type, pick, view, x, y, force_n, radius_m, duration_s]
+      properties:
+        type: {const: pick}
+        pick: {type: integer, minimum: 1}
+        view: {$ref: '#/components/schemas/FullView'}
+        x: {type: number, minimum: 0}
+        y: {type: number, minimum: 0}
+        force_n: {type: number}
+        radius_m: {type: number, minimum: 0}
+        duration_s: {type: number, exclusiveMinimum: 0}
 
     # ---- the scene (a copy of scenes/scene.schema.json, its $defs as Level and Poke)
     Scene:

@@ -6,10 +6,12 @@ Usage: check_coordinator_api.py COORDINATOR SOURCE_DIR WORKDIR [PEER] [--keep-go
 Starts `COORDINATOR --listen 127.0.0.1:0 --data WORKDIR/data` and talks to it over loopback
 sockets only. Every response's status must be one the document lists for its route and method,
 and its body must validate against that status's schema (JSON Schema 2020-12, $refs resolved in
-the document); every WebSocket message must validate against EventStreamMessage or
-ControlMessage. Beyond the schema it checks what the contract promises: every error case, that
-the server has no route the document lacks, geometry round trips byte for byte, heartbeat
-timeouts, control and event WebSockets, and that a restart on the same --data loses nothing.
+the document); every WebSocket text message must validate against EventStreamMessage,
+ControlMessage, FrameStreamMessage or FrameUploadMessage. Beyond the schema it checks what the
+contract promises: every error case, that the server has no route the document lacks, geometry
+round trips byte for byte, heartbeat timeouts, control and event WebSockets, frames relayed
+from a renderer (the test plays it) to observers, picks, and that a restart on the same --data
+loses nothing.
 At the end every route, method and documented status must have been seen (500 aside).
 
 PEER (membrane-peer), when given, also writes the sphere's .mgrid that is uploaded. One line
@@ -18,6 +20,7 @@ section and list the failures at the end).
 """
 
 import asyncio
+import contextlib
 import copy
 import datetime
 import json
@@ -560,6 +563,26 @@ def mgrid_level(data):
 
 
 # ---------------------------------------------------------------------------------------------
+# Frames (protocol/frame.hpp): views and the binary frame message
+
+VIEW_DEFAULTS = {"width": 640, "height": 480, "quality": 80, "tint": False,
+                 "camera": {"azimuth": 0.6, "elevation": 0.3, "distance": 3, "fov_deg": 40}}
+# The smallest picture the coordinator takes: it reads no further than the JPEG's SOI marker.
+JPEG_STUB = b"\xff\xd8\xff\xe0" + b"\x00" * 12 + b"\xff\xd9"
+
+
+def full_view(view):
+    """A view with every default filled in: what the coordinator sends back."""
+    return {**VIEW_DEFAULTS, **view, "camera": {**VIEW_DEFAULTS["camera"], **view.get("camera", {})}}
+
+
+def frame_message(meta, jpeg=JPEG_STUB):
+    """'MFR1', u32 LE length of the metadata, the metadata (FrameMeta JSON), the JPEG."""
+    text = json.dumps(meta).encode() if isinstance(meta, dict) else meta
+    return b"MFR1" + struct.pack("<I", len(text)) + text + jpeg
+
+
+# ---------------------------------------------------------------------------------------------
 # The test
 
 
@@ -837,7 +860,8 @@ class ApiTest:
             labels = dict(re.findall(r'([a-z_][a-z0-9_]*)="((?:[^"\\]|\\.)*)"', m.group(2) or ""))
             samples.setdefault(m.group(1), []).append((labels, float(m.group(3))))
         for name in ("membrane_sessions", "membrane_peers", "membrane_websocket_clients", "membrane_http_requests_total",
-                     "membrane_events_total", "membrane_events_dropped_total", "membrane_relayed_bytes_total"):
+                     "membrane_events_total", "membrane_events_dropped_total", "membrane_relayed_bytes_total",
+                     "membrane_frames_relayed_total", "membrane_frames_dropped_total", "membrane_frame_views"):
             check(name in samples, f"/metrics has no {name}")
         check(samples["membrane_sessions"][0][1] == health["sessions"], f"membrane_sessions {samples['membrane_sessions']} "
               f"!= /healthz sessions {health['sessions']}")
@@ -1354,7 +1378,8 @@ class ApiTest:
 
     def section_peer_limit(self):
         c = self.c
-        s, owner = self.create(self.scene("crowd", physics=3))
+        # 64 joins in a row take seconds on a loaded machine: a 2 s heartbeat timeout would drop the first.
+        s, owner = self.create(self.scene("crowd", physics=3), heartbeat=3600)
         for i in range(MAX_PEERS):
             self.join(s["id"], owner, "viewer", f"127.0.0.1:{41000 + i}")
         c.call("POST", "/api/v1/sessions/{id}/peers", {"id": s["id"]}, body={"role": "viewer", "endpoint": "127.0.0.1:42000"},
@@ -1642,9 +1667,279 @@ class ApiTest:
         ok(f"a client that does not read: {sent} stats events ({flood_s:.1f} s), {received} received, {dropped} announced "
            f"as dropped by 'dropped' messages, none lost unannounced")
 
+    async def recv_frame(self, ws, schema, timeout=3.0):
+        """The next binary message; text messages before it must validate against schema and are returned too."""
+        texts = []
+        deadline = time.monotonic() + timeout
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                fail(f"no binary frame within {timeout} s; text messages meanwhile: {short(texts)}")
+            try:
+                message = await asyncio.wait_for(ws.recv(), left)
+            except asyncio.TimeoutError:
+                continue
+            if isinstance(message, bytes):
+                return message, texts
+            value = json.loads(message)
+            self.d.validate(value, self.d.ref(schema), f"WebSocket message ({schema})")
+            texts.append(value)
+
+    async def quiet(self, ws, seconds, what):
+        """Nothing arrives on ws for that long."""
+        try:
+            message = await asyncio.wait_for(ws.recv(), seconds)
+        except asyncio.TimeoutError:
+            return
+        fail(f"{what}: got {short(message)}")
+
+    async def ws_frames(self):
+        """Frames: the test plays the rendering peer on the upload route (a viewer's token) and three
+        observers; two watch one view, the third another."""
+        c = self.c
+        obs_t = "/api/v1/sessions/{id}/frames"
+        up_t = "/api/v1/sessions/{id}/peers/{peer}/frames"
+        picks_t = "/api/v1/sessions/{id}/picks"
+        s, owner = self.create(self.scene("observed"), heartbeat=60)
+        sid = s["id"]
+        nobody = "0123456789abcdef" if sid != "0123456789abcdef" else "fedcba9876543210"
+        v = self.join(sid, owner, "viewer")
+        w = self.join(sid, owner, "viewer")
+        vid, wid = v["peer"]["id"], w["peer"]["id"]
+        idv, idw = {"id": sid, "peer": vid}, {"id": sid, "peer": wid}
+
+        c.upgrade_request(obs_t, {"id": nobody}, expect=404, code="not_found")
+        c.call("GET", obs_t, {"id": sid}, expect=426, code="upgrade_required", what="GET frames without an upgrade")
+        c.call("GET", obs_t, {"id": nobody}, expect=404, code="not_found", what="GET frames of no session without an upgrade")
+        c.upgrade_request(up_t, idv, expect=401, code="unauthorized")
+        c.upgrade_request(up_t, idv, token=random_token(), expect=403, code="forbidden")
+        c.upgrade_request(up_t, idv, token=owner, expect=403, code="forbidden")
+        c.upgrade_request(up_t, idv, token=w["peer_token"], expect=403, code="forbidden")
+        c.upgrade_request(up_t, {"id": sid, "peer": 999}, token=v["peer_token"], expect=404, code="not_found")
+        c.upgrade_request(up_t, {"id": nobody, "peer": vid}, token=v["peer_token"], expect=404, code="not_found")
+        c.call("GET", up_t, idv, token=v["peer_token"], expect=426, code="upgrade_required", what="GET frame upload without an upgrade")
+        try:
+            async with websockets.connect(c.websocket_uri(up_t, idv, {"token": random_token()}), open_timeout=5):
+                fail("frame upload WebSocket opened with a wrong ?token=")
+        except websockets.InvalidStatusCode as e:
+            check(e.status_code == 403, f"frame upload with a wrong ?token=: status {e.status_code}")
+        ok("frames WebSockets refused: observers 404 no such session, 426 without an upgrade; upload 401 without a token, "
+           "403 wrong, the owner's or another peer's token (header or ?token=), 404 no such peer or session, 426")
+
+        view_a = {"width": 320, "height": 240, "camera": {"azimuth": 1.0}}
+        view_a_spelt = {"width": 320, "height": 240, "quality": 80, "tint": False, "camera": {"azimuth": 1.0, "elevation": 0.3}}
+        view_b = {"width": 160, "height": 120, "tint": True, "camera": {"distance": 5, "fov_deg": 30}}
+        pick = {"view": view_a, "x": 100, "y": 50.5, "force_n": 2, "duration_s": 0.25}
+        c.call("POST", picks_t, {"id": sid}, body=pick, expect=401, code="unauthorized")
+        c.call("POST", picks_t, {"id": sid}, body=pick, token=random_token(), expect=403, code="forbidden")
+        c.call("POST", picks_t, {"id": nobody}, body=pick, token=owner, expect=404, code="not_found")
+        c.call("POST", picks_t, {"id": sid}, body=pick, token=owner, expect=409, code="conflict", what="POST picks while nobody renders")
+        c.call("POST", picks_t, {"id": sid}, raw=b"{pick", content_type="application/json", token=owner, expect=400, code="invalid_json")
+        c.call("POST", picks_t, {"id": sid}, raw=json.dumps(pick).encode(), content_type="text/plain", token=owner, expect=415,
+               code="unsupported_media_type", what="POST picks (as text/plain)")
+        ok("POST picks: 401, 403, 404, 409 while nobody renders, bad JSON 400, text/plain 415")
+
+        async with contextlib.AsyncExitStack() as stack:
+            observers = []
+            for _ in range(3):
+                observers.append(await stack.enter_async_context(
+                    websockets.connect(c.websocket_uri(obs_t, {"id": sid}), open_timeout=5, close_timeout=2, max_size=None)))
+            c.upgraded(obs_t)
+            o1, o2, o3 = observers
+
+            async def ask(o, view):
+                message = {"type": "view", "view": view}
+                self.d.validate(message, self.d.ref("ObserverMessage"), "the test's view message")
+                await o.send(json.dumps(message))
+                return await self.recv(o, "FrameStreamMessage")
+
+            for o in observers:
+                hello = await self.recv(o, "FrameStreamMessage")
+                check(hello == {"type": "hello", "session": sid, "renderer": None}, f"frames hello {hello}")
+            r1 = await ask(o1, view_a)
+            check(r1["type"] == "view" and r1["renderer"] is None, f"answer to a view while nobody renders: {r1}")
+            ida = r1["view_id"]
+            ok("frames WebSocket: hello with renderer null; a view is answered with its id and renderer null")
+
+            up = await stack.enter_async_context(websockets.connect(
+                c.websocket_uri(up_t, idv), extra_headers=[("Authorization", f"Bearer {v['peer_token']}")], open_timeout=5,
+                close_timeout=2))
+            c.upgraded(up_t)
+            views = await self.recv(up, "FrameUploadMessage")
+            check(views == {"type": "views", "views": [{"id": ida, "view": full_view(view_a)}]}, f"renderer's first views {views}")
+            for o in observers:
+                m = await self.recv(o, "FrameStreamMessage")
+                check(m == {"type": "renderer", "peer": vid}, f"observers when the renderer connects: {m}")
+            c.upgrade_request(up_t, idw, token=w["peer_token"], expect=409, code="conflict")
+            ok(f"frame upload (Authorization header) opens: views with the one watched; every observer hears renderer {vid}; "
+               "another peer's upload meanwhile is 409")
+
+            r2 = await ask(o2, view_a_spelt)
+            check(r2 == {"type": "view", "view_id": ida, "renderer": vid}, f"the same view spelt out: {r2}, expected id {ida}")
+            r3 = await ask(o3, view_b)
+            idb = r3["view_id"]
+            check(r3["type"] == "view" and idb != ida and r3["renderer"] == vid, f"another view: {r3}")
+            views = await self.recv(up, "FrameUploadMessage")  # o2's view added none
+            check(views == {"type": "views", "views": [{"id": ida, "view": full_view(view_a)}, {"id": idb, "view": full_view(view_b)}]},
+                  f"renderer's views after a second view: {short(views)}")
+            ok(f"two observers of equal views (one with defaults spelt out) share view {ida}, a third view gets {idb}; the "
+               "renderer hears the two views with every field")
+
+            bad_views = [
+                ({"type": "view", "view": {**view_b, "camera": {"distance": 0.5}}}, "message.view.camera.distance"),
+                ({"type": "view", "view": {"width": 8}}, "message.view.width"),
+                ({"type": "view", "view": {"quality": 50.5}}, "message.view.quality"),
+                ({"type": "view", "view": {"colour": "red"}}, "message.view.colour"),
+                ({"type": "view"}, "message.view"),
+                ({"type": "dance"}, "message.type"),
+                ({"type": "pause", "view": view_b}, "message.view"),
+            ]
+            for bad, field in bad_views:
+                await o3.send(json.dumps(bad))
+                err = await self.recv(o3, "FrameStreamMessage")
+                check(err["type"] == "error" and err.get("field") == field, f"reply to {short(bad)}: {err}, expected field {field}")
+                check(self.d.schema_errors(bad, self.d.ref("ObserverMessage")), f"the document's ObserverMessage accepts {short(bad)}")
+            await o3.send("not json")
+            err = await self.recv(o3, "FrameStreamMessage")
+            check(err["type"] == "error" and "field" not in err, f"reply to a text that is not JSON: {err}")
+            check(await ask(o3, view_b) == {"type": "view", "view_id": idb, "renderer": vid}, "after refused views o3 lost its view")
+            ok(f"{len(bad_views)} bad observer messages get an error naming the field (not JSON: no field); the observer keeps "
+               "its view and the renderer hears no views message")
+
+            partition_version = self.partition(sid)["version"]
+
+            def meta(view, frame, spec):
+                return {"view": view, "frame": frame, "step": 100 + frame, "time": 0.01 * frame, "partition_version": partition_version,
+                        "level_drawn": 6, "triangles": 32768, "pokes": 0, "render_ms": 2.5, "spec": spec}
+
+            frame_a = frame_message(meta(ida, 1, view_a))
+            frame_b = frame_message(meta(idb, 1, full_view(view_b)))
+            for m in (meta(ida, 1, view_a), meta(idb, 1, full_view(view_b))):
+                self.d.validate(m, self.d.ref("FrameMeta"), "the test's frame metadata")
+            await up.send(frame_a)
+            for o in (o1, o2):
+                got, texts = await self.recv_frame(o, "FrameStreamMessage")
+                check(got == frame_a and not texts, f"observer of view {ida}: {len(got)} bytes (sent {len(frame_a)}), texts {texts}")
+            taken = await self.recv(up, "FrameUploadMessage")
+            check(taken == {"type": "taken", "view": ida, "frame": 1}, f"after both observers took frame 1: {taken}")
+            await asyncio.gather(self.quiet(o3, 0.3, f"the observer of view {idb} while a frame of {ida} was relayed"),
+                                 self.quiet(up, 0.3, "the renderer after one taken"))
+            await up.send(frame_b)
+            got, _ = await self.recv_frame(o3, "FrameStreamMessage")
+            check(got == frame_b, f"observer of view {idb}: {len(got)} bytes, sent {len(frame_b)}")
+            taken = await self.recv(up, "FrameUploadMessage")
+            check(taken == {"type": "taken", "view": idb, "frame": 1}, f"after frame 1 of view {idb}: {taken}")
+            await up.send(frame_message(meta(ida + idb + 100, 1, view_a)))  # a view nobody watches: dropped
+            await asyncio.gather(*(self.quiet(x, 0.3, "a frame of a view nobody watches") for x in (o1, o2, o3, up)))
+            ok(f"a frame of view {ida} reaches its two observers byte for byte ({len(frame_a)} bytes), not the third; the renderer "
+               f"hears it taken once; a frame of view {idb} reaches its observer only; one of no view is dropped quietly")
+
+            good_meta = meta(ida, 2, view_a)
+            bad_frames = [
+                ("random bytes", b"hello, frames"),
+                ("a length past the end", b"MFR1" + struct.pack("<I", 1000) + b"{}" + JPEG_STUB),
+                ("no JPEG after the metadata", frame_message(good_meta, b"GIF89a")),
+                ("metadata not JSON", frame_message(b"{view: 1}")),
+                ("metadata without spec", frame_message({k: x for k, x in good_meta.items() if k != "spec"})),
+                ("a negative frame number", frame_message({**good_meta, "frame": -1})),
+                ("a spec with an unknown field", frame_message({**good_meta, "spec": {"colour": 1}})),
+            ]
+            await up.send(json.dumps({"type": "hello"}))  # text from the renderer: ignored
+            for what, data in bad_frames:
+                await up.send(data)
+                err = await self.recv(up, "FrameUploadMessage")
+                check(err["type"] == "error" and err["message"].startswith("frame"), f"renderer's {what}: {err}")
+            await asyncio.gather(*(self.quiet(o, 0.2, "an observer after bad frames") for o in observers))
+            ok(f"{len(bad_frames)} bad binary messages from the renderer get an error each and reach no observer; its text is ignored")
+
+            await o3.send(json.dumps({"type": "pause"}))
+            check(await self.recv(o3, "FrameStreamMessage") == {"type": "paused"}, "the answer to pause")
+            views = await self.recv(up, "FrameUploadMessage")
+            check(views == {"type": "views", "views": [{"id": ida, "view": full_view(view_a)}]}, f"views after the pause: {short(views)}")
+            metrics = c.call("GET", "/metrics", expect=200).body.decode()
+            m = re.search(r"^membrane_frame_views (\S+)$", metrics, re.M)
+            check(m and float(m.group(1)) == 1, f"membrane_frame_views with one view watched: {m and m.group(0)}")
+            ok(f"pause: paused, and the renderer's views lose view {idb} (watched by no one); membrane_frame_views 1")
+
+            r = c.call("POST", picks_t, {"id": sid}, body=pick, token=w["peer_token"], expect=202, what="POST picks (a peer's token)").json
+            check(r["renderer"] == vid, f"pick forwarded to {r['renderer']}, the renderer is {vid}")
+            forwarded = await self.recv(up, "FrameUploadMessage")
+            want = {"type": "pick", "pick": r["pick"], "view": full_view(view_a), "x": 100, "y": 50.5, "force_n": 2, "radius_m": 0,
+                    "duration_s": 0.25}
+            check(forwarded == want, f"the forwarded pick {forwarded}, expected {want}")
+            cases = [
+                ("no view", {k: x for k, x in pick.items() if k != "view"}, "view"),
+                ("no x", {k: x for k, x in pick.items() if k != "x"}, "x"),
+                ("y negative", {**pick, "y": -1}, "y"),
+                ("x a string", {**pick, "x": "1"}, "x"),
+                ("fov_deg 200", {**pick, "view": {**view_a, "camera": {"fov_deg": 200}}}, "view.camera.fov_deg"),
+                ("elevation 2", {**pick, "view": {"camera": {"elevation": 2}}}, "view.camera.elevation"),
+                ("an unknown view field", {**pick, "view": {**view_a, "zoom": 2}}, "view.zoom"),
+                ("force a string", {**pick, "force_n": "2"}, "force_n"),
+                ("a negative radius", {**pick, "radius_m": -0.1}, "radius_m"),
+                ("zero duration", {**pick, "duration_s": 0}, "duration_s"),
+                ("an unknown field", {**pick, "button": 1}, "button"),
+            ]
+            for what, body, field in cases:
+                c.call("POST", picks_t, {"id": sid}, body=body, token=owner, expect=400, code="invalid_field", field=field,
+                       doc_rejects=True, what=f"POST picks ({what})")
+            for what, body, field in (("x = width", {**pick, "x": 320}, "x"), ("y = height", {**pick, "y": 240}, "y"),
+                                      ("y past the default height", {**pick, "view": {}, "y": 480}, "y")):
+                c.call("POST", picks_t, {"id": sid}, body=body, token=owner, expect=400, code="invalid_field", field=field,
+                       what=f"POST picks ({what})")
+            second = {**pick, "view": {}, "x": 639.5, "y": 0, "radius_m": 0.01}
+            r2 = c.call("POST", picks_t, {"id": sid}, body=second, token=owner, expect=202, what="POST picks (the owner's token)").json
+            check(r2 == {"pick": r["pick"] + 1, "renderer": vid}, f"second pick {r2} after {r}")
+            forwarded = await self.recv(up, "FrameUploadMessage")
+            check(forwarded == {**second, "type": "pick", "pick": r2["pick"], "view": VIEW_DEFAULTS, "force_n": 2, "duration_s": 0.25},
+                  f"the second forwarded pick {forwarded}")
+            ok(f"POST picks 202 (a peer's and the owner's token): forwarded to the renderer numbered {r['pick']}, {r2['pick']} with "
+               f"the full view; {len(cases) + 3} bad fields 400 naming them (x and y within the view's size), none forwarded")
+
+            await up.close()
+            for o in observers:
+                m = await self.recv(o, "FrameStreamMessage")
+                check(m == {"type": "renderer", "peer": None}, f"observers when the renderer disconnects: {m}")
+            c.call("POST", picks_t, {"id": sid}, body=pick, token=owner, expect=409, code="conflict",
+                   what="POST picks after the renderer disconnected")
+            ok("the renderer's disconnection: every observer hears renderer null; picks are 409 again")
+
+            up_w = await stack.enter_async_context(websockets.connect(c.websocket_uri(up_t, idw, {"token": w["peer_token"]}),
+                                                                      open_timeout=5, close_timeout=2))
+            views = await self.recv(up_w, "FrameUploadMessage")
+            check(views == {"type": "views", "views": [{"id": ida, "view": full_view(view_a)}]}, f"second renderer's views {short(views)}")
+            for o in observers:
+                m = await self.recv(o, "FrameStreamMessage")
+                check(m == {"type": "renderer", "peer": wid}, f"observers when peer {wid} renders: {m}")
+            c.call("DELETE", "/api/v1/sessions/{id}/peers/{peer}", idw, token=w["peer_token"], expect=204,
+                   what="DELETE the rendering peer")
+            for o in observers:
+                m = await self.recv(o, "FrameStreamMessage")
+                check(m == {"type": "renderer", "peer": None}, f"observers when the rendering peer left: {m}")
+            try:
+                extra = await asyncio.wait_for(up_w.recv(), 3)
+                fail(f"the upload of a peer that left is still open: {short(extra)}")
+            except websockets.ConnectionClosed:
+                pass
+            ok(f"another peer's upload (?token=) opens once the first closed: it hears the watched view, observers hear renderer "
+               f"{wid}; the peer's DELETE closes its upload and observers hear renderer null")
+
+            metrics = c.call("GET", "/metrics", expect=200).body.decode()
+            m = re.search(r"^membrane_frames_relayed_total (\S+)$", metrics, re.M)
+            check(m and float(m.group(1)) >= 3, f"membrane_frames_relayed_total after 3 frames written: {m and m.group(0)}")
+            self.delete_session(sid, owner)
+            for o in observers:
+                try:
+                    extra = await asyncio.wait_for(o.recv(), 3)
+                    fail(f"a frames WebSocket still open after its session was deleted: {short(extra)}")
+                except websockets.ConnectionClosed:
+                    pass
+        ok(f"/metrics: membrane_frames_relayed_total {float(m.group(1)):g}; DELETE session closes the observers' WebSockets")
+
     def section_websockets(self):
         asyncio.run(self.ws_events())
         asyncio.run(self.ws_control())
+        asyncio.run(self.ws_frames())
         asyncio.run(self.ws_timeout())
         asyncio.run(self.ws_dropped())
 

@@ -70,7 +70,7 @@ class RecordingSink : public EventSink {
     std::lock_guard lock(mutex_);
     messages_.push_back(json::parse(*message));
   }
-  void deliverFrame(std::shared_ptr<const std::string> frame) override {
+  void deliverFrame(std::shared_ptr<const std::string> frame, std::uint64_t) override {
     std::lock_guard lock(mutex_);
     frames_.push_back(std::move(frame));
   }

@@ -2,6 +2,7 @@
 // what runs it; the benchmarks themselves are the libraries of bench/.
 #include "membrane/bench_cli/bench_command.hpp"
 
+#include <algorithm>
 #include <memory>
 #include <ostream>
 #include <string>
@@ -13,6 +14,7 @@
 #include "membrane/bench/remesh_bench.hpp"
 #ifdef MEMBRANE_WITH_RENDER
 #include "membrane/bench/render_bench.hpp"
+#include "membrane/bench/render_system_bench.hpp"
 #endif
 #include "membrane/bench/stability_bench.hpp"
 #include "membrane/bench/subdivide_bench.hpp"
@@ -175,27 +177,52 @@ Subcommand addNetwork(CLI::App& app) {
 
 #ifdef MEMBRANE_WITH_RENDER
 Subcommand addRender(CLI::App& app) {
-  auto options = std::make_shared<bench::RenderBenchOptions>();
+  struct Parsed {
+    bench::RenderBenchOptions frames;
+    bench::RenderSystemBenchOptions system;
+    std::vector<std::string> cases{"frame", "observers", "poke_to_pixels"};
+  };
+  auto p = std::make_shared<Parsed>();
   auto* command = app.add_subcommand(
       "render", "Frames of a level-8 surface off-screen (OSMesa, one core) with JPEG: fps, the level drawn and its cost "
-                "in PSNR, bytes a frame, against the plain Gouraud drawing of the full level");
+                "in PSNR, bytes a frame, against the plain Gouraud drawing of the full level; then the whole path with "
+                "a coordinator and peers: fps per observer (1, 4, 16 cameras) and poke to pixels");
   addJsonFlag(command);
-  command->add_option("--frames", options->frames, "timed frames per line (median reported)")
+  command->add_option("--cases", p->cases, "which lines to measure (frame, observers, poke_to_pixels)")
+      ->delimiter(',')
+      ->check(CLI::IsMember({"frame", "observers", "poke_to_pixels"}))
+      ->capture_default_str();
+  command->add_option("--frames", p->frames.frames, "timed frames per frame line (median reported)")
       ->check(CLI::Range(5, 10000))
       ->capture_default_str();
-  command->add_option("--edge-pixels", options->edgePixels, "the renderer's level knob: on-screen edge length")
+  command->add_option("--edge-pixels", p->frames.edgePixels, "the renderer's level knob: on-screen edge length")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  command->add_option("--images", options->images, "write each line's last frame into this folder (JPEG)");
-  command->add_option("--quality", options->quality, "JPEG quality")->check(CLI::Range(1, 100))->capture_default_str();
-  command->add_flag_callback("--quick", [options] {
-    options->frames = 5;
-    options->level = 6;
-    options->sizes = {{320, 240}};
-    options->sweepLevels = {4, 5};
-  }, "a level-6 surface at 320x240, 5 frames: a smoke test for CI");
-  return {command, [options](std::ostream& out, std::ostream& err) {
-            bench::runRenderBench(*options, out, &err);
+  command->add_option("--images", p->frames.images, "write each frame line's last frame into this folder (JPEG)");
+  command->add_option("--quality", p->frames.quality, "JPEG quality")->check(CLI::Range(1, 100))->capture_default_str();
+  command->add_option("--scene", p->system.scene, "the observed scene of the whole-path lines")->check(CLI::ExistingFile)->capture_default_str();
+  command->add_option("--coordinator-binary", p->system.coordinator, "membrane-coordinator (default: beside this program in the build tree)");
+  command->add_option("--peer-binary", p->system.peer, "membrane-peer (default: beside this program in the build tree)");
+  command->add_flag_callback("--quick", [p] {
+    p->frames.frames = 5;
+    p->frames.level = 6;
+    p->frames.sizes = {{320, 240}};
+    p->frames.sweepLevels = {4, 5};
+    p->system.observers = {1, 2};
+    p->system.seconds = 1;
+    p->system.pokes = 5;
+    p->system.width = 320;
+    p->system.height = 240;
+  }, "a level-6 surface at 320x240, 5 frames; 1 and 2 observers for a second, 5 pokes: a smoke test for CI");
+  return {command, [p](std::ostream& out, std::ostream& err) {
+            const auto wants = [&](const char* c) { return std::find(p->cases.begin(), p->cases.end(), c) != p->cases.end(); };
+            if (wants("frame")) bench::runRenderBench(p->frames, out, &err);
+            if (wants("observers") || wants("poke_to_pixels")) {
+              bench::RenderSystemBenchOptions system = p->system;
+              if (!wants("observers")) system.observers.clear();
+              if (!wants("poke_to_pixels")) system.pokes = 0;
+              bench::runRenderSystemBench(system, out, &err);
+            }
             return kExitOk;
           }};
 }

@@ -118,6 +118,10 @@ struct ReconnectingSocket::Impl {
       if (g != generation || stopping) return;
       if (ec == beast::error::timeout) return lost(g, "no answer to connecting");
       if (ec) return lost(g, detail::lowerFirst(ec.message()));
+      // IMPORTANT: no Nagle. A frame's last segment would otherwise wait for the coordinator's
+      // delayed acknowledgement of the one before (40 ms on Linux): most of a poke's way to pixels.
+      error_code ignored;
+      beast::get_lowest_layer(c->ws).socket().set_option(tcp::no_delay(true), ignored);
       c->ws.set_option(websocket::stream_base::decorator([token = token](websocket::request_type& request) {
         request.set(bhttp::field::authorization, "Bearer " + token);
         request.set(bhttp::field::user_agent, "membrane-peer");

@@ -21,7 +21,7 @@ void FrameSource::setViews(std::vector<Watched> views) {
   std::map<std::uint64_t, ViewState> next;
   for (const Watched& w : views) {
     const auto old = views_.find(w.id);
-    next[w.id] = old != views_.end() && old->second.view == w.view ? old->second : ViewState{w.view, 0, {}};
+    next[w.id] = old != views_.end() && old->second.view == w.view ? old->second : ViewState{w.view, 0, {}, 0};
   }
   views_ = std::move(next);
   if (views_.empty()) {
@@ -78,7 +78,9 @@ std::vector<std::vector<std::byte>> FrameSource::render(const SurfaceSnapshot& s
   const auto interval = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1 / options_.maxFps));
   std::optional<geometry::GridField> surface;  // made once for every view due
   for (auto& [id, state] : views_) {
-    if (state.frames > 0 && now - state.last < interval) continue;
+    // A poke that starts acting is news: drawn at once, not at the next tick of the rate.
+    const bool news = snapshot.pokes != state.pokes;
+    if (state.frames > 0 && now - state.last < interval && !news) continue;
     const std::uint64_t waiting = state.frames - std::min(state.frames, taken(id));
     if (waiting >= options_.framesInFlight && now - state.last < options_.takenPatience) continue;
     if (!surface) surface = deformed(snapshot.x);
@@ -100,6 +102,7 @@ std::vector<std::vector<std::byte>> FrameSource::render(const SurfaceSnapshot& s
     meta.viewSpec = state.view;
     out.push_back(protocol::encodeFrame(meta, frame.jpeg));
     state.last = now;
+    state.pokes = snapshot.pokes;
     stats_.lastRenderMs = meta.renderMs;
     ++stats_.frames;
   }

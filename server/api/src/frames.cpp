@@ -193,12 +193,12 @@ std::optional<std::string> Coordinator::onFrame(const std::shared_ptr<EventSink>
   const auto view = views.find(decoded.meta->view);
   // A frame of a view nobody watches any more (it changed while the frame was drawn): dropped.
   if (view == views.end()) return std::nullopt;
-  view->second.lastFrame = std::max(view->second.lastFrame, decoded.meta->frame);
-  for (const auto& observer : view->second.observers) observer->deliverFrame(payload);
+  view->second.lastFrame = decoded.meta->frame;
+  for (const auto& observer : view->second.observers) observer->deliverFrame(payload, decoded.meta->frame);
   return std::nullopt;
 }
 
-void Coordinator::frameSent(const std::shared_ptr<EventSink>& sink) {
+void Coordinator::frameSent(const std::shared_ptr<EventSink>& sink, std::uint64_t number) {
   State& st = *state_;
   std::lock_guard lock(st.mutex);
   const auto found = st.sinks.find(sink.get());
@@ -209,8 +209,9 @@ void Coordinator::frameSent(const std::shared_ptr<EventSink>& sink) {
   const auto watching = relay.watching.find(sink.get());
   if (watching == relay.watching.end() || watching->second == 0) return;
   const auto view = relay.views.find(watching->second);
-  if (view == relay.views.end() || view->second.lastTaken >= view->second.lastFrame) return;
-  view->second.lastTaken = view->second.lastFrame;
+  // The frame written, not the newest relayed: one may wait in the sink's slot still.
+  if (view == relay.views.end() || number <= view->second.lastTaken || number > view->second.lastFrame) return;
+  view->second.lastTaken = number;
   detail::send(relay.upload, std::make_shared<const std::string>(
                                  json{{"type", "taken"}, {"view", view->first}, {"frame", view->second.lastTaken}}.dump()));
 }

@@ -38,7 +38,7 @@ Reply metrics(State& state, const Call& call) {
       << "membrane_sessions " << state.sessions.size() << "\n"
       << "# HELP membrane_peers Peers joined, over all sessions.\n# TYPE membrane_peers gauge\n"
       << "membrane_peers " << peerCount(state) << "\n"
-      << "# HELP membrane_websocket_clients Open WebSocket connections (event streams and peer control).\n"
+      << "# HELP membrane_websocket_clients Open WebSocket connections (event streams, peer control, frame observers and uploads).\n"
       << "# TYPE membrane_websocket_clients gauge\n"
       << "membrane_websocket_clients " << connections.webSocketClients.load() << "\n"
       << "# HELP membrane_http_requests_total HTTP requests by route, method and status.\n"

@@ -72,6 +72,8 @@ bool Coordinator::attach(const WebSocketRoute& route, const std::shared_ptr<Even
     if (previous) st.sinks.erase(previous.get());
     s.frames.upload = sink;
     s.frames.renderer = route.peerId;
+    // A renderer counts its frames from 1: what the last one drew says nothing of its frames.
+    for (auto& [id, view] : s.frames.views) view.lastFrame = view.lastTaken = 0;
     st.sinks[sink.get()] = {route.kind, s.record.id, route.peerId};
     st.announceViews(s);  // the views watched now, possibly none
     if (!previous) st.announceRenderer(s);

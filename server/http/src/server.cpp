@@ -70,11 +70,12 @@ class WebSocketSession : public api::EventSink, public std::enable_shared_from_t
     });
   }
 
-  void deliverFrame(std::shared_ptr<const std::string> frame) override {
-    asio::post(ws_.get_executor(), [self = shared_from_this(), frame = std::move(frame)]() mutable {
+  void deliverFrame(std::shared_ptr<const std::string> frame, std::uint64_t number) override {
+    asio::post(ws_.get_executor(), [self = shared_from_this(), frame = std::move(frame), number]() mutable {
       if (self->closing_ || self->finished_) return;
       if (self->frame_) self->coordinator_.connectionMetrics().framesDropped++;  // the newest wins
       self->frame_ = std::move(frame);
+      self->frameNumber_ = number;
       if (!self->writing_ && self->accepted_) self->doWrite();
     });
   }
@@ -144,6 +145,7 @@ class WebSocketSession : public api::EventSink, public std::enable_shared_from_t
       frame_.reset();
       writing_ = true;
       writingFrame_ = true;
+      writingNumber_ = frameNumber_;
       ws_.binary(true);
       ws_.async_write(asio::buffer(*current_), beast::bind_front_handler(&WebSocketSession::onWrite, shared_from_this()));
       return;
@@ -168,7 +170,7 @@ class WebSocketSession : public api::EventSink, public std::enable_shared_from_t
     if (writingFrame_) {
       writingFrame_ = false;
       coordinator_.connectionMetrics().framesRelayed++;
-      coordinator_.frameSent(shared_from_this());
+      coordinator_.frameSent(shared_from_this(), writingNumber_);
     }
     doWrite();
   }
@@ -197,7 +199,9 @@ class WebSocketSession : public api::EventSink, public std::enable_shared_from_t
   std::deque<std::shared_ptr<const std::string>> queue_;
   std::shared_ptr<const std::string> current_;
   std::shared_ptr<const std::string> frame_;  // the newest frame not yet written (observers)
+  std::uint64_t frameNumber_ = 0;    // the renderer's number of frame_
   bool writingFrame_ = false;
+  std::uint64_t writingNumber_ = 0;  // of the frame being written
   std::uint64_t droppedUnsent_ = 0;
   bool accepted_ = false;
   bool writing_ = false;

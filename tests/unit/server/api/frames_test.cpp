@@ -98,20 +98,36 @@ TEST(Frames, AFrameGoesAsOnePayloadToItsViewsObserversAndItsTakingIsAcknowledged
 
   // Taken once, by whichever observer wrote it first.
   EXPECT_TRUE(f.upload->ofType("taken").empty());
-  f.c.frameSent(two);
-  f.c.frameSent(one);
+  f.c.frameSent(two, 1);
+  f.c.frameSent(one, 1);
   ASSERT_EQ(f.upload->ofType("taken").size(), 1u);
   EXPECT_EQ(f.upload->ofType("taken")[0]["view"], view);
   EXPECT_EQ(f.upload->ofType("taken")[0]["frame"], 1);
 
+  // Frame 3 relayed while 2 waits in a slot: an observer writing 2 says 2 was taken, not 3.
+  f.c.onFrame(f.upload, frameBytes(view, 2));
+  f.c.onFrame(f.upload, frameBytes(view, 3));
+  f.c.frameSent(one, 2);
+  ASSERT_EQ(f.upload->ofType("taken").size(), 2u);
+  EXPECT_EQ(f.upload->ofType("taken")[1]["frame"], 2);
+  // A new renderer counts from 1 again and hears its frames taken.
+  auto again = std::make_shared<RecordingSink>();
+  ASSERT_TRUE(f.c.attach({WebSocketRoute::Kind::FrameUpload, f.s.id, f.viewer.id}, again));
+  f.c.onFrame(again, frameBytes(view, 1));
+  f.c.frameSent(one, 1);
+  ASSERT_EQ(again->ofType("taken").size(), 1u);
+  EXPECT_EQ(again->ofType("taken")[0]["frame"], 1);
+  f.upload = again;
+
   // Not a frame: an error for the renderer, nothing relayed. A view nobody watches: dropped.
   const json error = json::parse(*f.c.onFrame(f.upload, "JPEG?"));
   EXPECT_NE(error["message"].get<std::string>().find("not a frame"), std::string::npos);
+  const std::size_t relayed = one->frames().size();
   EXPECT_FALSE(f.c.onFrame(f.upload, frameBytes(999, 2)));
-  EXPECT_EQ(one->frames().size(), 1u);
+  EXPECT_EQ(one->frames().size(), relayed);
   // A frame observer's sink cannot upload.
   EXPECT_FALSE(f.c.onFrame(one, frameBytes(view, 3)));
-  EXPECT_EQ(two->frames().size(), 1u);
+  EXPECT_EQ(two->frames().size(), relayed);
 }
 
 TEST(Frames, OnePeerRendersAndItsDepartureIsAnnounced) {

@@ -3,8 +3,9 @@
 // for observers. It is told the views observers watch (an empty list: nobody watches, and the
 // renderer and its GL context go), and draws each from the peer's replica (rest + x along the
 // rest normal, the physics level) as often as observers take them: a view is drawn at most
-// maxFps times a second and only while fewer than framesInFlight of its frames wait to be taken
-// (or takenPatience passed without word, a lost message). It also turns a pick (a pixel of a
+// maxFps times a second (but at once when a poke starts acting: news) and only while fewer than
+// framesInFlight of its frames wait to be taken (or takenPatience passed without word, a lost
+// message). It also turns a pick (a pixel of a
 // view) into a Poke at the face under it.
 //
 // Built only with MEMBRANE_WITH_RENDER (it is peer/session's one use of peer/render).
@@ -95,6 +96,7 @@ class FrameSource {
     protocol::View view;
     std::uint64_t frames = 0;  // rendered
     Clock::time_point last{};
+    std::uint64_t pokes = 0;   // acting in its last frame
   };
   std::map<std::uint64_t, ViewState> views_;
   std::uint64_t ownersVersion_ = 0;

@@ -78,7 +78,8 @@ class EventSink {
   /// A frame (protocol/frame.hpp's binary message) for an observer: it replaces a frame still
   /// waiting to be written (the newest wins: a slow observer gets fewer frames, never a queue),
   /// and the sink calls Coordinator::frameSent once it is written. Same contract as deliver().
-  virtual void deliverFrame(std::shared_ptr<const std::string> frame) = 0;
+  /// `number`: the renderer's number of the frame (FrameMeta::frame), handed back to frameSent.
+  virtual void deliverFrame(std::shared_ptr<const std::string> frame, std::uint64_t number) = 0;
   /// Closes the connection after what is queued (session deleted, peer dropped, shutdown).
   virtual void close() = 0;
 };
@@ -147,8 +148,8 @@ class Coordinator {
   /// A binary message from the rendering peer's upload connection: a frame, relayed to every
   /// observer of its view. Returns an error text for the peer when the bytes are not a frame.
   std::optional<std::string> onFrame(const std::shared_ptr<EventSink>& sink, std::string bytes);
-  /// An observer's sink wrote a frame: the renderer may draw the next of that view.
-  void frameSent(const std::shared_ptr<EventSink>& sink);
+  /// An observer's sink wrote frame `number` of its view: the renderer may draw the next.
+  void frameSent(const std::shared_ptr<EventSink>& sink, std::uint64_t number);
 
   /// Drops every peer silent for longer than its session's heartbeat timeout; server/http calls
   /// it from a timer. Returns how many were dropped.
