@@ -98,6 +98,12 @@ if(MEMBRANE_WITH_BENCH)
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_network.py $<TARGET_FILE:membrane-bench>
             ${PROJECT_SOURCE_DIR}/scenes/poked-sphere.json)
   set_tests_properties(integration.bench_network_fields PROPERTIES LABELS integration TIMEOUT 120 RUN_SERIAL TRUE)
+  if(MEMBRANE_WITH_RENDER)
+    # The render bench's fields, frames to observers and poke to pixels through real processes.
+    add_test(NAME integration.bench_render_fields
+      COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_bench_render.py $<TARGET_FILE:membrane-bench> ${PROJECT_SOURCE_DIR})
+    set_tests_properties(integration.bench_render_fields PROPERTIES LABELS integration TIMEOUT 240)
+  endif()
 endif()
 
 # A one-peer run opens no network socket (strace sees its socket calls; a control proves it would

@@ -210,7 +210,7 @@ void runRenderBench(const RenderBenchOptions& options, std::ostream& jsonLines, 
     auto chosen = renderer(render::Shading::Phong, std::nullopt);
     const Measured screen = measure(*chosen, surface, view, options.frames);
     line(view, "phong", "screen", screen, render::psnr(screen.pixels, reference.pixels), baselineFps);
-    if (w == 640 && h == 480) {
+    if (w == options.sizes.front().first && h == options.sizes.front().second) {  // the knob's sweep, at the first size
       for (const int level : options.sweepLevels) {
         if (level == options.level || level > options.level) continue;
         auto fixed = renderer(render::Shading::Phong, level);

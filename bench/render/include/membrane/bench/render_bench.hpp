@@ -21,7 +21,8 @@
 //     baseline_fps (the Gouraud full-level line's at the same size), speedup_vs_baseline (fps /
 //     baseline_fps), image (the frame written with --images, else null), and targets where the issue sets them (640x480: fps >= 30,
 //     1280x720: fps >= 15, both with psnr_db >= 40; on the screen-chosen Phong lines).
-//   A sweep of the fixed levels 5..8 at 640x480 gives the knob's error against time.
+//   A sweep of the fixed levels below the surface's (5..7) at the first size (640x480) gives the
+//   knob's error against time.
 
 #include <filesystem>
 #include <iosfwd>
