@@ -1,6 +1,6 @@
 // The coordinator over real sockets on loopback, with a Beast client: HTTP keep-alive, both
-// WebSocket routes, a slow client's bounded queue, limits, timeouts, hostile bytes, and the
-// graceful stop.
+// WebSocket routes, frames to observers, a slow client's bounded queue, limits, timeouts,
+// hostile bytes, and the graceful stop.
 #include "membrane/http/server.hpp"
 
 #include <gtest/gtest.h>
@@ -17,6 +17,7 @@
 #include <boost/beast/websocket.hpp>
 
 #include "coordinator_test_support.hpp"
+#include "membrane/protocol/frame.hpp"
 
 namespace membrane::api::test {
 namespace {
@@ -102,7 +103,21 @@ class Socket {
       if (skipped) skipped->push_back(m);
     }
   }
-  void write(const std::string& text) { ws_.write(asio::buffer(text)); }
+  /// The next message, text or binary (binary: true).
+  std::pair<std::string, bool> readAny() {
+    beast::get_lowest_layer(ws_).expires_after(std::chrono::seconds(10));
+    beast::flat_buffer buffer;
+    ws_.read(buffer);
+    return {beast::buffers_to_string(buffer.data()), ws_.got_binary()};
+  }
+  void write(const std::string& text) {
+    ws_.text(true);
+    ws_.write(asio::buffer(text));
+  }
+  void writeBinary(const std::string& bytes) {
+    ws_.binary(true);
+    ws_.write(asio::buffer(bytes));
+  }
   void close() { ws_.close(websocket::close_code::normal); }
   websocket::stream<beast::tcp_stream>& ws() { return ws_; }
 
@@ -221,6 +236,81 @@ TEST(CoordinatorEndToEnd, ASlowClientLosesTheOldestEventsAndIsToldHowMany) {
   EXPECT_EQ(received + dropped, std::uint64_t(kEvents)) << "every event was either delivered or counted as dropped";
   const std::string metrics = client.send(verb::get, "/metrics").body();
   EXPECT_NE(metrics.find("membrane_events_dropped_total " + std::to_string(dropped)), std::string::npos) << metrics;
+}
+
+// Frames over real sockets: the renderer uploads many large frames while one observer reads
+// them all and another reads nothing; the slow one costs one frame slot, not a queue, and
+// gets the newest frame when it reads again; the renderer hears frames taken as the fast one writes.
+TEST(CoordinatorEndToEnd, FramesReachObserversAndTheNewestWinsForASlowOne) {
+  ScratchDir dir;
+  Running server(dir.path());
+  Client client(server.port());
+  const Session s = create(client, 60);
+  const json viewer = joinPeer(client, s, 41002, "viewer");
+  const std::string viewerId = std::to_string(viewer["peer"]["id"].get<int>());
+  Socket renderer(server.port(), "/api/v1/sessions/" + s.id + "/peers/" + viewerId + "/frames?token=" +
+                                     viewer["peer_token"].get<std::string>());
+  EXPECT_EQ(renderer.readType("views")["views"], json::array());
+  const std::string frames = "/api/v1/sessions/" + s.id + "/frames";
+  Socket fast(server.port(), frames), slow(server.port(), frames, 4096);
+  EXPECT_EQ(fast.readType("hello")["renderer"], viewer["peer"]["id"]);
+  slow.readType("hello");
+  const std::string view = R"({"type": "view", "view": {"width": 320, "height": 240}})";
+  fast.write(view);
+  slow.write(view);
+  const auto viewId = fast.readType("view")["view_id"].get<std::uint64_t>();
+  EXPECT_EQ(slow.readType("view")["view_id"], viewId);
+  EXPECT_EQ(renderer.readType("views")["views"].size(), 1u);
+
+  constexpr std::uint64_t kFrames = 200;
+  const auto frameOf = [&](std::uint64_t n) {
+    protocol::FrameMeta meta;
+    meta.view = viewId;
+    meta.frame = n;
+    std::vector<std::byte> jpeg(64 * 1024, std::byte{std::uint8_t(n)});
+    jpeg[0] = std::byte{0xff};
+    jpeg[1] = std::byte{0xd8};
+    const auto bytes = protocol::encodeFrame(meta, jpeg);
+    return std::string(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  };
+  std::thread upload([&] {
+    for (std::uint64_t n = 1; n <= kFrames; ++n) renderer.writeBinary(frameOf(n));
+  });
+  std::uint64_t last = 0, got = 0;
+  while (last < kFrames) {
+    const auto [bytes, binary] = fast.readAny();
+    if (!binary) continue;
+    const auto decoded = protocol::decodeFrame(std::span(reinterpret_cast<const std::byte*>(bytes.data()), bytes.size()));
+    ASSERT_TRUE(decoded.meta) << decoded.error;
+    EXPECT_GT(decoded.meta->frame, last) << "in order";
+    last = decoded.meta->frame;
+    ++got;
+  }
+  upload.join();
+  EXPECT_GT(got, 0u);
+  // The renderer heard frames taken, in order, up to the last.
+  std::uint64_t taken = 0;
+  while (taken < kFrames) {
+    const json m = renderer.readType("taken");
+    EXPECT_GT(m["frame"].get<std::uint64_t>(), taken);
+    taken = m["frame"];
+  }
+  // The slow observer now reads: a few frames at most (its socket's buffers and one slot), the
+  // newest last.
+  std::uint64_t slowLast = 0, slowGot = 0;
+  while (slowLast < kFrames) {
+    const auto [bytes, binary] = slow.readAny();
+    if (!binary) continue;
+    const auto decoded = protocol::decodeFrame(std::span(reinterpret_cast<const std::byte*>(bytes.data()), bytes.size()));
+    ASSERT_TRUE(decoded.meta);
+    slowLast = decoded.meta->frame;
+    ++slowGot;
+  }
+  EXPECT_LT(slowGot, kFrames / 2) << "the slow observer's frames were replaced, not queued";
+  // Every frame an observer did not get was replaced in its slot, and counted.
+  const std::string metrics = client.send(verb::get, "/metrics").body();
+  EXPECT_NE(metrics.find("membrane_frames_dropped_total " + std::to_string((kFrames - got) + (kFrames - slowGot))), std::string::npos)
+      << metrics;
 }
 
 TEST(CoordinatorEndToEnd, LimitsTimeoutsAndHostileBytes) {
