@@ -6,7 +6,8 @@ second actor and a viewer, real processes on 127.0.0.1, scenes/shared-sphere.jso
    running (through the coordinator, a peer's own echo skipped); the partition covers every tile
    with both actors while both run; each peer's summary shows steps, packets both ways, nothing
    dropped, real time kept; the tiles moved on re-planning (the host's owned tiles go 128 -> 64
-   when the second actor joins and back when it leaves); the viewer integrates nothing and its
+   when the second actor joins and back when it leaves); the membrane stays bounded (largest
+   |x| under 0.5 m); the viewer integrates nothing and its
    replica of the last actor's final state is within half a quantum at every node.
 2. Faults: 10% loss on both actors: both stay stable (exit 0, no guard), loss counted.
 3. A dead actor: SIGKILL is noticed within 1 s (the coordinator re-plans its tiles to the
@@ -195,11 +196,15 @@ def scenario_together(coord_bin, peer, source, scratch):
     moved = max(abs(x) for x in a["x"])
     if moved < 1e-4:
         fail("the surface did not move (largest |x| %.3g): the pokes did nothing" % moved)
+    # Bounded: the pokes dent the unit sphere by centimetres. Loose coupling without its
+    # interface damping (MembraneModel::setInterfaceDelay) grew to metres within 6 s, to 1e6 in 10.
+    if moved > 0.5:
+        fail("the membrane blew up: largest |x| %.3g m after two loose actors shared it" % moved)
     if worst > 0.5 * v["quantum"] * (1 + 1e-9):
         fail("the viewer's replica is %.3g m off the actor's state; half a quantum is %.3g m" % (worst, 0.5 * v["quantum"]))
     coord.stop()
-    print("together: host %d steps, actor %d steps, viewer replica within %.3g m (half quantum %.3g m); host tiles %r; "
-          "in %.2f / out %.2f Mbit/s at the host" % (host_s["steps"], actor_s["steps"], worst, 0.5 * v["quantum"], tiles,
+    print("together: host %d steps, actor %d steps, largest |x| %.3g m, viewer replica within %.3g m (half quantum %.3g m); host tiles %r; "
+          "in %.2f / out %.2f Mbit/s at the host" % (host_s["steps"], actor_s["steps"], moved, worst, 0.5 * v["quantum"], tiles,
                                                      8e-6 * host_s["bytes_in"] / host_s["wall_s"],
                                                      8e-6 * host_s["bytes_out"] / host_s["wall_s"]))
 

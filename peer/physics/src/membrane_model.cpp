@@ -35,6 +35,7 @@ MembraneModel::MembraneModel(const geometry::GridField& rest, const Material& ma
     damping_[i] = material.damping * area[i];
     foundation_[i] = material.foundation * area[i];
   }
+  materialDamping_ = damping_;
   scratch_.resize(area.size());
   domain_ = NodeDomain::all(area.size());
   rebuildOperators();
@@ -56,6 +57,33 @@ void MembraneModel::setDomain(NodeDomain domain) {
   });
   halo_ = NodeDomain::of(halo);
   domain_ = std::move(domain);
+  rebuildInterfaceDamping();
+}
+
+void MembraneModel::setInterfaceDelay(double tau) {
+  if (!(tau >= 0) || !std::isfinite(tau)) throw std::invalid_argument("setInterfaceDelay: tau must be finite and >= 0, got " + std::to_string(tau));
+  interfaceDelay_ = tau;
+  rebuildInterfaceDamping();
+}
+
+void MembraneModel::rebuildInterfaceDamping() {
+  damping_ = materialDamping_;
+  interfaceRate_.clear();
+  if (interfaceDelay_ == 0 || halo_.empty()) return;
+  const auto& rings = K_.rings();
+  const auto& weights = K_.offDiagonal();
+  domain_.forEachRange([&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      double coupling = 0;
+      for (int k = 0; k < rings[i].count; ++k) {
+        if (!domain_.contains(rings[i].ids[std::size_t(k)])) coupling += std::abs(weights[i][std::size_t(k)]);
+      }
+      if (coupling == 0) continue;
+      const double added = interfaceDelay_ * coupling;
+      damping_[i] += added;
+      interfaceRate_.emplace_back(std::uint32_t(i), added * inverseMass_[i]);
+    }
+  });
 }
 
 void MembraneModel::updateStiffness(const geometry::GridField& deformed) {
@@ -64,6 +92,7 @@ void MembraneModel::updateStiffness(const geometry::GridField& deformed) {
   }
   K_ = StiffnessStencil(deformed, material_.tension);  // throws before anything changes
   rebuildOperators();
+  rebuildInterfaceDamping();
 }
 
 void MembraneModel::rebuildOperators() {
@@ -132,17 +161,21 @@ void MembraneModel::acceleration(std::span<const double> x, std::span<const doub
       });
     });
     *energy = 0.5 * e;
+    for (const auto& [i, rate] : interfaceRate_) a[i] -= rate * v[i];
     return;
   }
   if (f.empty()) {
     domain_.forEachRange([&](std::size_t begin, std::size_t end) {
       K_.sweep(xp, begin, end, [&](std::size_t i, double Kx) { a[i] = -inverseMass_[i] * Kx - cb * v[i] - cf * x[i]; });
     });
+    for (const auto& [i, rate] : interfaceRate_) a[i] -= rate * v[i];
     return;
   }
   domain_.forEachRange([&](std::size_t begin, std::size_t end) {
     K_.sweep(xp, begin, end, [&](std::size_t i, double Kx) { a[i] = inverseMass_[i] * (f[i] - Kx) - cb * v[i] - cf * x[i]; });
   });
+  // Loose coupling's interface damping (setInterfaceDelay), beyond the material's.
+  for (const auto& [i, rate] : interfaceRate_) a[i] -= rate * v[i];
 }
 
 double MembraneModel::energy(std::span<const double> x, std::span<const double> v) const {

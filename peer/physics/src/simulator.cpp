@@ -100,6 +100,14 @@ void Simulator::setDomain(NodeDomain domain) {
   model_.setDomain(std::move(domain));
   outside_ = std::move(outside);
   ++outsideVersion_;  // nodes that were the domain's are outside now
+  // The interface moved with the domain, and its damping with it: the implicit methods' matrix.
+  if (model_.interfaceDelay() > 0) integrator_->prepare(model_);
+  integrator_->restart();
+}
+
+void Simulator::setInterfaceDelay(double tau) {
+  model_.setInterfaceDelay(tau);
+  integrator_->prepare(model_);
   integrator_->restart();
 }
 

@@ -74,6 +74,9 @@ NetworkSession::NetworkSession(const protocol::Scene& scene, const geometry::Gri
   const std::size_t n = rest.grid().distinctNodeCount();
   if (membership_.role == protocol::PeerRole::Actor) {
     simulator_ = std::make_unique<physics::Simulator>(rest, material(scene.material), simulationSettings(scene.integrator), scene.pokes);
+    // Loose ghosts are a replication interval old at worst: damp the interface for that delay
+    // (MembraneModel::setInterfaceDelay), or the delayed coupling feeds the high modes.
+    if (scene.network.coupling == protocol::Coupling::Loose) simulator_->setInterfaceDelay(kLooseInterfaceDelayIntervals / scene.network.replicationHz);
     if (options_.log) simulator_->log = options_.log;
     inboxX_.assign(n, 0.0);
     inboxV_.assign(n, 0.0);

@@ -2,4 +2,4 @@
 membrane_test(physics_operator_test SOURCES membrane_operator_test.cpp integrators_test.cpp LIBS membrane::physics LABELS unit)
 membrane_test(physics_solver_test SOURCES sparse_cholesky_test.cpp modes_test.cpp LIBS membrane::physics LABELS unit)
 membrane_test(physics_poke_test SOURCES poke_loads_test.cpp LIBS membrane::physics LABELS unit)
-membrane_test(physics_simulator_test SOURCES simulator_test.cpp LIBS membrane::physics LABELS unit)
+membrane_test(physics_simulator_test SOURCES simulator_test.cpp interface_damping_test.cpp LIBS membrane::physics LABELS unit)

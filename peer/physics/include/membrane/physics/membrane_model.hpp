@@ -10,6 +10,7 @@
 #include <Eigen/SparseCore>
 
 #include <span>
+#include <utility>
 #include <vector>
 
 #include "membrane/geometry/grid_field.hpp"
@@ -45,6 +46,19 @@ class MembraneModel {
   const NodeDomain& halo() const { return halo_; }
   /// invalid_argument for a node beyond size().
   void setDomain(NodeDomain domain);
+
+  /// Loose coupling's delay compensation: a peer integrating its domain against ghosts that are
+  /// tau seconds old on average feels, through each coupling weight w_ij to a ghost j, the force
+  /// w_ij x_j(t - tau) = w_ij x_j(t) - w_ij tau v_j(t) + O(tau^2): across the interface the two
+  /// peers' errors inject power 2 w tau (-v_i v_j), positive for the high modes whose neighbours
+  /// move against each other, and the membrane blows up within seconds at 30 Hz. Damping
+  /// tau * sum_j |w_ij| on each domain node i that reads a ghost (added to B) turns that power
+  /// into -w tau (v_i + v_j)^2 <= 0. tau = 0 (the default, and lockstep's) adds nothing.
+  /// invalid_argument for a negative or non-finite tau.
+  void setInterfaceDelay(double tau);
+  double interfaceDelay() const { return interfaceDelay_; }
+  /// The domain nodes that got interface damping, with the rate added (1/s).
+  const std::vector<std::pair<std::uint32_t, double>>& interfaceDamping() const { return interfaceRate_; }
 
   /// a = M^-1 (-B v - (K + F) x + f) over the domain; f may be empty (no forces). One sweep
   /// over the stencil. With energy non-null, also *energy: energy(x, v)'s terms summed over the
@@ -88,11 +102,15 @@ class MembraneModel {
 
  private:
   void rebuildOperators();
+  void rebuildInterfaceDamping();
 
   Material material_;
   StiffnessStencil K_;
   NodeDomain domain_, halo_;
   std::vector<double> mass_, inverseMass_, damping_, foundation_;
+  std::vector<double> materialDamping_;                        // B of the material alone
+  double interfaceDelay_ = 0;
+  std::vector<std::pair<std::uint32_t, double>> interfaceRate_;  // node, M^-1 of its added damping
   Eigen::SparseMatrix<double> KF_;
   Spectrum spectrum_;
   mutable std::vector<double> scratch_;

@@ -87,6 +87,8 @@ class Simulator {
   /// values they had (the replicas other peers send, written with updateReplica).
   /// invalid_argument for a node beyond size().
   void setDomain(NodeDomain domain);
+  /// Loose coupling's delay compensation on the domain's interface (MembraneModel::setInterfaceDelay).
+  void setInterfaceDelay(double tau);
   const NodeDomain& domain() const { return model_.domain(); }
   /// Writes other peers' values into the current state (their tiles: ghosts and replicas): x
   /// at nodesX takes x's entries there, v at nodesV v's (x and v: size() entries each, the rest

@@ -97,6 +97,12 @@ class LockstepStalled : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// Loose coupling's interface damping is for ghosts this many replication intervals old: the
+/// mean age of a state held for one interval (0.5 and 1 both kept two real actors bounded for
+/// 12 s where none grew to 1e6 m in 10 s; bench network's coupling lines measure what it costs
+/// in error, integration.peers that the membrane stays bounded).
+inline constexpr double kLooseInterfaceDelayIntervals = 0.5;
+
 class NetworkSession {
  public:
   struct Options {
