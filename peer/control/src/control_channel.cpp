@@ -102,9 +102,6 @@ struct ControlChannel::Impl {
 ControlChannel::ControlChannel(std::string_view coordinatorUrl, std::string sessionId, PeerId peer, std::string peerToken,
                                ControlChannelOptions options)
     : impl_(std::make_shared<Impl>()) {
-  CoordinatorAddress address = parseCoordinatorUrl(coordinatorUrl);
-  if (!detail::isToken(peerToken)) throw std::invalid_argument("the peer token must be 64 lowercase hex characters");
-  if (peer == 0) throw std::invalid_argument("peer ids count from 1");
   Impl& m = *impl_;
   m.options = options;
   detail::SocketHandlers handlers;
@@ -120,14 +117,8 @@ ControlChannel::ControlChannel(std::string_view coordinatorUrl, std::string sess
     event.message = std::move(message);
     m.push(std::move(event));
   };
-  detail::SocketOptions socketOptions;
-  socketOptions.timeout = options.timeout;
-  socketOptions.initialBackoff = options.initialBackoff;
-  socketOptions.maxBackoff = options.maxBackoff;
-  socketOptions.sendLimit = options.sendLimit;
-  m.socket = std::make_unique<detail::ReconnectingSocket>(
-      std::move(address), "/api/v1/sessions/" + detail::pathSegment(sessionId) + "/peers/" + std::to_string(peer) + "/control",
-      std::move(peerToken), "control connection", socketOptions, std::move(handlers));
+  m.socket = detail::peerSocket(coordinatorUrl, sessionId, peer, std::move(peerToken), "control", "control connection", options,
+                                std::move(handlers));
 }
 
 ControlChannel::~ControlChannel() { impl_->socket.reset(); }

@@ -89,9 +89,6 @@ struct FrameChannel::Impl {
 FrameChannel::FrameChannel(std::string_view coordinatorUrl, std::string sessionId, PeerId peer, std::string peerToken,
                            FrameChannelOptions options)
     : impl_(std::make_shared<Impl>()) {
-  CoordinatorAddress address = parseCoordinatorUrl(coordinatorUrl);
-  if (!detail::isToken(peerToken)) throw std::invalid_argument("the peer token must be 64 lowercase hex characters");
-  if (peer == 0) throw std::invalid_argument("peer ids count from 1");
   Impl& m = *impl_;
   detail::SocketHandlers handlers;
   handlers.onMessage = [&m](std::string text, bool binary) { m.onMessage(text, binary); };
@@ -101,14 +98,8 @@ FrameChannel::FrameChannel(std::string_view coordinatorUrl, std::string sessionI
     std::lock_guard lock(m.mutex);
     m.views = std::vector<WatchedView>{};  // until the coordinator says again
   };
-  detail::SocketOptions socketOptions;
-  socketOptions.timeout = options.timeout;
-  socketOptions.initialBackoff = options.initialBackoff;
-  socketOptions.maxBackoff = options.maxBackoff;
-  socketOptions.sendLimit = options.sendLimit;
-  m.socket = std::make_unique<detail::ReconnectingSocket>(
-      std::move(address), "/api/v1/sessions/" + detail::pathSegment(sessionId) + "/peers/" + std::to_string(peer) + "/frames",
-      std::move(peerToken), "frame connection", socketOptions, std::move(handlers));
+  m.socket = detail::peerSocket(coordinatorUrl, sessionId, peer, std::move(peerToken), "frames", "frame connection", options,
+                                std::move(handlers));
 }
 
 FrameChannel::~FrameChannel() { impl_->socket.reset(); }

@@ -316,4 +316,15 @@ std::string ReconnectingSocket::lastError() const {
   return impl_->lastError;
 }
 
+std::unique_ptr<ReconnectingSocket> peerSocket(std::string_view coordinatorUrl, std::string_view sessionId, PeerId peer,
+                                               std::string token, std::string_view route, std::string what,
+                                               const SocketOptions& options, SocketHandlers handlers) {
+  CoordinatorAddress address = parseCoordinatorUrl(coordinatorUrl);
+  if (!isToken(token)) throw std::invalid_argument("the peer token must be 64 lowercase hex characters");
+  if (peer == 0) throw std::invalid_argument("peer ids count from 1");
+  return std::make_unique<ReconnectingSocket>(
+      std::move(address), "/api/v1/sessions/" + pathSegment(sessionId) + "/peers/" + std::to_string(peer) + "/" + std::string(route),
+      std::move(token), std::move(what), options, std::move(handlers));
+}
+
 }  // namespace membrane::control::detail

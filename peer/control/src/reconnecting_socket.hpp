@@ -14,6 +14,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <string_view>
 
 #include <nlohmann/json.hpp>
 
@@ -57,7 +58,31 @@ class ReconnectingSocket {
   std::shared_ptr<Impl> impl_;
 };
 
+/// A peer's own WebSocket, /api/v1/sessions/{sessionId}/peers/{peer}/{route}, with its token:
+/// std::invalid_argument for a bad URL, token or peer id. options: any channel's options with
+/// timeout, initialBackoff, maxBackoff and sendLimit.
+template <class ChannelOptions>
+std::unique_ptr<ReconnectingSocket> peerSocket(std::string_view coordinatorUrl, std::string_view sessionId, PeerId peer,
+                                               std::string token, std::string_view route, std::string what,
+                                               const ChannelOptions& options, SocketHandlers handlers);
+
 /// One line of at most `limit` characters of text from the network, for messages.
 std::string excerpt(std::string_view text, std::size_t limit = 120);
+
+std::unique_ptr<ReconnectingSocket> peerSocket(std::string_view coordinatorUrl, std::string_view sessionId, PeerId peer,
+                                               std::string token, std::string_view route, std::string what,
+                                               const SocketOptions& options, SocketHandlers handlers);
+
+template <class ChannelOptions>
+std::unique_ptr<ReconnectingSocket> peerSocket(std::string_view coordinatorUrl, std::string_view sessionId, PeerId peer,
+                                               std::string token, std::string_view route, std::string what,
+                                               const ChannelOptions& options, SocketHandlers handlers) {
+  SocketOptions socket;
+  socket.timeout = options.timeout;
+  socket.initialBackoff = options.initialBackoff;
+  socket.maxBackoff = options.maxBackoff;
+  socket.sendLimit = options.sendLimit;
+  return peerSocket(coordinatorUrl, sessionId, peer, std::move(token), route, std::move(what), socket, std::move(handlers));
+}
 
 }  // namespace membrane::control::detail

@@ -32,4 +32,14 @@ void requireOwner(const Caller& caller, std::string_view what) {
   if (!caller.owner) fail(403, "forbidden", std::string(what) + " needs the session owner's token");
 }
 
+std::optional<std::string> socketToken(const Request& request, const RequestTarget& target) {
+  if (std::optional<std::string> token = bearer(request)) return token;
+  if (const auto t = target.query.find("token"); t != target.query.end()) return t->second;
+  return std::nullopt;
+}
+
+void requirePeersOwnToken(const SessionState& s, PeerId peer, const std::optional<std::string>& token, std::string_view what) {
+  if (authorize(s, token).peer != peer) fail(403, "forbidden", "a " + std::string(what) + " needs the peer's own token");
+}
+
 }  // namespace membrane::api::detail

@@ -7,6 +7,7 @@
 #include <string_view>
 
 #include "membrane/api/coordinator.hpp"
+#include "membrane/api/request_target.hpp"
 #include "state.hpp"
 
 namespace membrane::api::detail {
@@ -19,6 +20,12 @@ struct Caller {
 
 /// The token of "Authorization: Bearer ...", if any.
 std::optional<std::string> bearer(const Request& request);
+/// A WebSocket upgrade's token: Authorization: Bearer, or ?token= for a client that cannot set
+/// headers (a browser).
+std::optional<std::string> socketToken(const Request& request, const RequestTarget& target);
+/// 403 unless the token is the peer's own (a peer's control and frame upload connections);
+/// `what` names the connection in the message.
+void requirePeersOwnToken(const SessionState& s, PeerId peer, const std::optional<std::string>& token, std::string_view what);
 /// The caller behind a token: 401 without one, 403 with one that is neither the owner's nor a peer's.
 Caller authorize(const SessionState& s, const std::optional<std::string>& token);
 /// 403 unless the caller is the owner; `what` names the action in the message.

@@ -81,12 +81,7 @@ WebSocketRoute framesUpgrade(State& state, const Call& call) {
 WebSocketRoute frameUploadUpgrade(State& state, const Call& call) {
   SessionState& s = state.session(call.param("id"));
   const PeerState& p = state.peer(s, call.param("peer"));
-  std::optional<std::string> token = bearer(call.request);
-  if (!token) {
-    if (const auto t = call.target.query.find("token"); t != call.target.query.end()) token = t->second;
-  }
-  const Caller caller = authorize(s, token);
-  if (caller.peer != p.record.id) fail(403, "forbidden", "a frame upload connection needs the peer's own token");
+  requirePeersOwnToken(s, p.record.id, socketToken(call.request, call.target), "frame upload connection");
   if (s.frames.upload && s.frames.renderer != p.record.id) {
     fail(409, "conflict", "peer " + std::to_string(s.frames.renderer) + " already renders session " + s.record.id);
   }

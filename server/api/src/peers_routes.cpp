@@ -118,13 +118,7 @@ Reply controlWithoutUpgrade(State& state, const Call& call) {
 WebSocketRoute controlUpgrade(State& state, const Call& call) {
   SessionState& s = state.session(call.param("id"));
   const PeerState& p = state.peer(s, call.param("peer"));
-  std::optional<std::string> token = bearer(call.request);
-  if (!token) {
-    // A WebSocket client that cannot set headers sends the token as ?token=.
-    if (const auto t = call.target.query.find("token"); t != call.target.query.end()) token = t->second;
-  }
-  const Caller caller = authorize(s, token);
-  if (caller.peer != p.record.id) fail(403, "forbidden", "a control connection needs the peer's own token");
+  requirePeersOwnToken(s, p.record.id, socketToken(call.request, call.target), "control connection");
   return WebSocketRoute{WebSocketRoute::Kind::Control, s.record.id, p.record.id, 0, false};
 }
 
