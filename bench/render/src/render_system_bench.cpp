@@ -16,7 +16,7 @@
 #include <memory>
 #include <mutex>
 #include <ostream>
-#include <regex>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -174,11 +174,18 @@ std::map<std::string, double> scrapeMetrics(const std::string& host, std::uint16
   beast::flat_buffer buffer;
   beast::http::response<beast::http::string_body> response;
   beast::http::read(stream, buffer, response);
+  // Lines "membrane_frame... VALUE" of the text format (no std::regex: GCC 12's warns under -O2 sanitizers).
   std::map<std::string, double> out;
-  const std::regex line(R"(^(membrane_frame\w+) (\S+)$)", std::regex::multiline);
-  const std::string& body = response.body();
-  for (auto it = std::sregex_iterator(body.begin(), body.end(), line); it != std::sregex_iterator(); ++it) {
-    out[(*it)[1]] = std::stod((*it)[2]);
+  std::istringstream lines(response.body());
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("membrane_frame", 0) != 0) continue;
+    const auto space = line.find(' ');
+    if (space == std::string::npos) continue;
+    try {
+      out[line.substr(0, space)] = std::stod(line.substr(space + 1));
+    } catch (const std::exception&) {
+      // not a sample line
+    }
   }
   return out;
 }
@@ -199,14 +206,10 @@ void runRenderSystemBench(const RenderSystemBenchOptions& options, std::ostream&
 
   Child coordinator(coordinatorBinary, {"--listen", "127.0.0.1:0", "--data", (scratch / "data").string()}, scratch / "coordinator.log");
   const std::string listening = coordinator.line();
-  const std::smatch match = [&] {
-    std::smatch m;
-    if (!std::regex_search(listening, m, std::regex(R"(listening on 127\.0\.0\.1:(\d+))"))) {
-      throw std::runtime_error("render: the coordinator did not start: " + listening);
-    }
-    return m;
-  }();
-  const auto port = std::uint16_t(std::stoi(match[1]));
+  const std::string prefix = "listening on 127.0.0.1:";
+  const auto at = listening.find(prefix);
+  if (at == std::string::npos) throw std::runtime_error("render: the coordinator did not start: " + listening);
+  const auto port = std::uint16_t(std::stoi(listening.substr(at + prefix.size())));
   const std::string url = "http://127.0.0.1:" + std::to_string(port);
   Child host(peerBinary, {"host", options.scene.string(), "--coordinator", url}, scratch / "host.log");
   const json joined = json::parse(host.line(), nullptr, false);
