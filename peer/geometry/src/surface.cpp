@@ -124,4 +124,20 @@ double signedVolume(const GridField& positions) {
   return volume / 6.0;
 }
 
+GridField displacedAlongNormals(const GridField& rest, const GridField& normals, std::span<const double> x) {
+  const protocol::TetraGrid& grid = rest.grid();
+  if (rest.components() != 3 || normals.components() != 3 || normals.level() != rest.level() || x.size() != grid.distinctNodeCount()) {
+    throw std::invalid_argument("displacedAlongNormals: rest and normals need 3 components on one grid, x one value per distinct node");
+  }
+  GridField out = rest;
+  for (std::size_t index = 0; index < grid.gridNodeCount(); ++index) {
+    const auto node = grid.node(index);
+    const double d = x[grid.distinctId(node)];
+    double* p = out.at(node);
+    const double* n = normals.at(node);
+    for (int k = 0; k < 3; ++k) p[k] += d * n[k];
+  }
+  return out;
+}
+
 }  // namespace membrane::geometry

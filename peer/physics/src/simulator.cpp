@@ -155,18 +155,7 @@ void Simulator::updateReplica(std::span<const std::uint32_t> nodesX, std::span<c
   }
 }
 
-geometry::GridField Simulator::deformed() const {
-  geometry::GridField out = rest_;
-  const auto& grid = rest_.grid();
-  for (std::size_t index = 0; index < grid.gridNodeCount(); ++index) {
-    const auto node = grid.node(index);
-    const double x = state_.x[grid.distinctId(node)];
-    double* p = out.at(node);
-    const double* normal = normals_.at(node);
-    for (int k = 0; k < 3; ++k) p[k] += x * normal[k];
-  }
-  return out;
-}
+geometry::GridField Simulator::deformed() const { return geometry::displacedAlongNormals(rest_, normals_, state_.x); }
 
 void Simulator::replaceIntegrator(std::string_view name) {
   retiredRhs_ += integrator_->rhsEvaluations();

@@ -13,6 +13,12 @@ namespace membrane::session {
 FrameSource::FrameSource(const protocol::Scene& scene, const geometry::GridField& rest, FrameSourceOptions options)
     : scene_(scene), rest_(rest), normals_(geometry::vertexNormals(rest)), options_(options) {
   if (!(options_.maxFps > 0) || options_.framesInFlight < 1) throw std::invalid_argument("frames: maxFps > 0 and framesInFlight >= 1");
+  bounds_ = std::make_unique<render::Bounds>(render::boundsOf(rest_));
+  rendererOptions_ = std::make_unique<render::RendererOptions>();
+  rendererOptions_->maxLevel = std::max(scene_.levels.render, rest_.level());
+  rendererOptions_->corner = scene_.subdivision.corner;
+  // Picking needs no GL: this renderer only casts rays (it never draws, so makes no context).
+  caster_ = std::make_unique<render::SurfaceRenderer>(*bounds_, *rendererOptions_);
 }
 
 FrameSource::~FrameSource() = default;
@@ -27,26 +33,9 @@ void FrameSource::setViews(std::vector<Watched> views) {
   if (views_.empty()) {
     renderer_.reset();  // nobody watches: the GL context goes with it
   } else if (!renderer_) {
-    render::RendererOptions o;
-    o.maxLevel = std::max(scene_.levels.render, rest_.level());
-    o.corner = scene_.subdivision.corner;
-    renderer_ = std::make_unique<render::SurfaceRenderer>(render::boundsOf(rest_), o);
+    renderer_ = std::make_unique<render::SurfaceRenderer>(*bounds_, *rendererOptions_);
     ++stats_.renderersMade;
   }
-}
-
-geometry::GridField FrameSource::deformed(std::span<const double> x) const {
-  const protocol::TetraGrid& grid = rest_.grid();
-  if (x.size() != grid.distinctNodeCount()) throw std::invalid_argument("frames: x must hold one value per distinct node");
-  geometry::GridField out = rest_;
-  for (std::size_t index = 0; index < grid.gridNodeCount(); ++index) {
-    const auto node = grid.node(index);
-    const double d = x[grid.distinctId(node)];
-    double* p = out.at(node);
-    const double* n = normals_.at(node);
-    for (int k = 0; k < 3; ++k) p[k] += d * n[k];
-  }
-  return out;
 }
 
 const std::vector<std::uint16_t>& FrameSource::ownersOf(const protocol::PartitionPlan& plan) {
@@ -83,7 +72,7 @@ std::vector<std::vector<std::byte>> FrameSource::render(const SurfaceSnapshot& s
     if (state.frames > 0 && now - state.last < interval && !news) continue;
     const std::uint64_t waiting = state.frames - std::min(state.frames, taken(id));
     if (waiting >= options_.framesInFlight && now - state.last < options_.takenPatience) continue;
-    if (!surface) surface = deformed(snapshot.x);
+    if (!surface) surface = geometry::displacedAlongNormals(rest_, normals_, snapshot.x);
     std::optional<render::Tint> tint;
     if (state.view.tint && snapshot.plan && snapshot.plan->level == rest_.level()) {
       tint = render::Tint{rest_.level(), ownersOf(*snapshot.plan)};
@@ -111,12 +100,7 @@ std::vector<std::vector<std::byte>> FrameSource::render(const SurfaceSnapshot& s
 
 std::optional<protocol::Poke> FrameSource::pick(const SurfaceSnapshot& snapshot, const protocol::View& view, double x, double y,
                                                 double forceNewtons, double radius, double durationSeconds, double onset) {
-  // Picking needs no GL: a renderer made for it draws nothing (and so makes no context).
-  render::RendererOptions o;
-  o.maxLevel = std::max(scene_.levels.render, rest_.level());
-  o.corner = scene_.subdivision.corner;
-  const render::SurfaceRenderer caster(render::boundsOf(rest_), o);
-  const auto hit = caster.pick(deformed(snapshot.x), view, x, y);
+  const auto hit = caster_->pick(geometry::displacedAlongNormals(rest_, normals_, snapshot.x), view, x, y);
   if (!hit) return std::nullopt;
   // A poke pushes along the outward normal; a click presses in.
   protocol::Poke poke{hit->level, hit->face, hit->barycentric, -forceNewtons, radius, std::max(0.0, onset), durationSeconds};

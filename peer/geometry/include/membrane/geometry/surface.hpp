@@ -3,6 +3,7 @@
 // normals, and the measures the tests and benchmarks print about it.
 
 #include <array>
+#include <span>
 #include <vector>
 
 #include "membrane/geometry/grid_field.hpp"
@@ -32,6 +33,11 @@ struct CornerFigures {
   double shortestEdge = 0;        // shortest edge of the whole mesh
 };
 CornerFigures cornerFigures(const GridField& positions);
+
+/// rest + x along the normals: x holds one displacement per distinct node (a simulation's state),
+/// rest and normals are fields of one grid (3 components); duplicates stay in sync.
+/// invalid_argument when the sizes do not match.
+GridField displacedAlongNormals(const GridField& rest, const GridField& normals, std::span<const double> x);
 
 /// Signed volume enclosed by the surface (positive when the triangles face outward).
 double signedVolume(const GridField& positions);

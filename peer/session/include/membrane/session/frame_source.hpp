@@ -27,6 +27,8 @@
 
 namespace membrane::render {
 class SurfaceRenderer;
+struct Bounds;
+struct RendererOptions;
 }
 
 namespace membrane::session {
@@ -84,14 +86,16 @@ class FrameSource {
   const FrameSourceStats& stats() const { return stats_; }
 
  private:
-  geometry::GridField deformed(std::span<const double> x) const;
   const std::vector<std::uint16_t>& ownersOf(const protocol::PartitionPlan& plan);
 
   protocol::Scene scene_;
   geometry::GridField rest_;
   geometry::GridField normals_;
   FrameSourceOptions options_;
-  std::unique_ptr<render::SurfaceRenderer> renderer_;
+  std::unique_ptr<render::Bounds> bounds_;                    // the rest surface's, once
+  std::unique_ptr<render::RendererOptions> rendererOptions_;  // the scene's levels and corner rule
+  std::unique_ptr<render::SurfaceRenderer> caster_;           // picks: rays only, no context
+  std::unique_ptr<render::SurfaceRenderer> renderer_;         // frames: while views are watched
   struct ViewState {
     protocol::View view;
     std::uint64_t frames = 0;  // rendered
