@@ -2,11 +2,18 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# unit_tests builds every executable of the label unit and nothing else: the sanitizer builds
+# of .ci/test run only those, so they need not compile the benches, CLIs and integration tests.
+add_custom_target(unit_tests)
+
 # membrane_test(<name> SOURCES ... LIBS ... LABELS ...): one GoogleTest executable whose tests
 # ctest discovers one by one. Assets are passed by path through MEMBRANE_SOURCE_DIR.
 function(membrane_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
+  if("unit" IN_LIST ARG_LABELS)
+    add_dependencies(unit_tests ${name})
+  endif()
   target_link_libraries(${name} PRIVATE membrane::options GTest::gtest GTest::gtest_main ${ARG_LIBS})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)  # helpers tests share
   target_compile_definitions(${name} PRIVATE MEMBRANE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

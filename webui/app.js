@@ -348,6 +348,11 @@ function drawStats() {
   drawChart($("chart-realtime"), perPeer("realtime"), (v) => v.toFixed(2));
   drawChart($("chart-bandwidth"), perPeer("bandwidth", 1 / 1000), (v) => v.toFixed(0));
   drawChart($("chart-fps"), [{ label: "this page", colour: kPeerColours[0], values: current.fps.values() }], (v) => v.toFixed(1));
+  // Only the peers that estimate: a viewer integrates nothing, a fixed-step method estimates nothing.
+  const errors = perPeer("error").filter((line) => line.values.length);
+  // Small where the step is held by stability rather than accuracy: in powers of ten.
+  drawChart($("chart-error"), errors, (v) => (v === 0 ? "0" : v.toExponential(1)));
+  if (!errors.length) $("chart-error").nextElementSibling.textContent = "no estimate yet (fixed-step methods make none)";
 }
 
 // ---- the observer view: frames in, views and picks out

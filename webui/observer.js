@@ -209,11 +209,11 @@ export function sparklinePoints(values, width, height, range, capacity = values.
 /// Rates from peers' heartbeat stats, which carry running totals: each peer's step rate
 /// (steps/s), realtime factor (simulated s per wall s) and traffic (bytes/s in and out), over the
 /// wall time between two of its stats events (the coordinator's timestamps, not when this page
-/// happened to read them).
+/// happened to read them), and the integrator's mean error estimate over the steps in between.
 export class StatsTracker {
   constructor(capacity = 60) {
     this.capacity = capacity;
-    this.peers = new Map();  // peer id -> {last: {stats, t}, steps, realtime, bandwidth: Series}
+    this.peers = new Map();  // peer id -> {last: {stats, t}, steps, realtime, bandwidth, error: Series}
   }
 
   /// Records one stats event (tMs: its time in ms); returns the new rates or null for the first
@@ -221,7 +221,8 @@ export class StatsTracker {
   add(peerId, stats, tMs) {
     let peer = this.peers.get(peerId);
     if (!peer) {
-      peer = { last: null, steps: new Series(this.capacity), realtime: new Series(this.capacity), bandwidth: new Series(this.capacity) };
+      peer = { last: null, steps: new Series(this.capacity), realtime: new Series(this.capacity), bandwidth: new Series(this.capacity),
+        error: new Series(this.capacity) };
       this.peers.set(peerId, peer);
     }
     const last = peer.last;
@@ -237,10 +238,17 @@ export class StatsTracker {
     peer.steps.push(rates.steps);
     peer.realtime.push(rates.realtime);
     peer.bandwidth.push(rates.bandwidth);
+    // The integrator's error estimate: the mean error norm (over the tolerance) of the steps
+    // taken in between, from running totals; none from a peer with a fixed step or none taken.
+    const dError = stats.error_sum - last.stats.error_sum;
+    if (dSteps > 0 && dError >= 0) {
+      rates.error = dError / dSteps;
+      peer.error.push(rates.error);
+    }
     return rates;
   }
 
-  /// [peer id, Series] of one quantity ("steps", "realtime", "bandwidth"), by peer id.
+  /// [peer id, Series] of one quantity ("steps", "realtime", "bandwidth", "error"), by peer id.
   series(quantity) {
     return [...this.peers.entries()].sort((a, b) => a[0] - b[0]).map(([id, p]) => [id, p[quantity]]);
   }

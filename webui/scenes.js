@@ -15,7 +15,7 @@ export const observedSphere = {
     { "level": 6, "face": 2080, "barycentric": [0.25, 0.25, 0.5], "force_n": -1.5, "radius_m": 0.15, "onset_s": 0.5, "duration_s": 0.6 },
     { "level": 6, "face": 11000, "barycentric": [0.4, 0.3, 0.3], "force_n": -1.2, "radius_m": 0.12, "onset_s": 1.5, "duration_s": 0.6 }
   ],
-  "peers": { "expected": 3, "roles": ["actor", "actor", "viewer"] },
+  "peers": { "expected": 3, "roles": ["actor", "actor", "viewer"], "renderer": "viewer" },
   "network": { "coupling": "loose", "replication_hz": 30, "encoding": "quantised", "bits": 16 },
   "observe": true
 };

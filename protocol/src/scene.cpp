@@ -1,5 +1,6 @@
 #include "membrane/protocol/scene.hpp"
 
+#include <algorithm>
 #include <array>
 #include <fstream>
 #include <limits>
@@ -142,6 +143,15 @@ PeerSettings parsePeers(const json& value, const std::string& path) {
                                         std::to_string(peers.expected) + " expected peers (give one role per peer)");
     }
   }
+  const bool namesViewer = std::find(peers.roles.begin(), peers.roles.end(), PeerRole::Viewer) != peers.roles.end();
+  peers.renderer = namesViewer ? PeerRole::Viewer : PeerRole::Actor;
+  if (const json* v = object.optional("renderer")) {
+    const std::string path = object.pathOf("renderer");
+    peers.renderer = readEnum<PeerRole>(*v, path, "role", kRoleNames);
+    if (peers.renderer == PeerRole::Viewer && !peers.roles.empty() && !namesViewer) {
+      json_fields::fieldError(path, "a viewer renders, but peers.roles names no viewer");
+    }
+  }
   object.finish();
   return peers;
 }
@@ -276,7 +286,7 @@ nlohmann::json toJson(const Scene& scene) {
   json pokes = json::array();
   for (const Poke& poke : scene.pokes) pokes.push_back(toJson(poke));
   out["pokes"] = std::move(pokes);
-  json peers = {{"expected", scene.peers.expected}};
+  json peers = {{"expected", scene.peers.expected}, {"renderer", toString(scene.peers.renderer)}};
   if (!scene.peers.roles.empty()) {
     json roles = json::array();
     for (PeerRole role : scene.peers.roles) roles.push_back(toString(role));

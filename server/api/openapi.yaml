@@ -718,7 +718,12 @@ components:
       type: integer
       minimum: 1
     Stats:
-      description: A peer's figures by name (frame rate, step time, ...), at most 32.
+      description: |
+        A peer's figures by name, at most 32. `membrane-peer` sends running totals (the page's
+        charts difference them): `steps`, `simulated_s`, `bytes_in`, `bytes_out`, `dropped`;
+        `error_sum` (the sum over its accepted steps of the adaptive integrator's error norm,
+        the estimate over the tolerance: accepted when <= 1; absent for a fixed step or a
+        viewer); and now-values `owned_tiles`, `behind_s`.
       type: object
       maxProperties: 32
       additionalProperties: {type: number}
@@ -1497,6 +1502,11 @@ components:
                 enum:
                 - actor
                 - viewer
+            renderer:
+              description: 'the role that renders for observers when observe is true: the first peer of it to connect renders, the next when that one goes; default viewer when roles names one, else actor. C++ also checks that roles, when given, names a viewer for viewer'
+              enum:
+              - actor
+              - viewer
         network:
           description: the exchange between peers; C++ also checks that lockstep comes with rk4 or symplectic_euler
             and stiffness_update_steps 0

@@ -228,6 +228,21 @@ test("stats tracker: rates from running totals over the events' own times, per p
   assert.deepEqual(t.series("realtime").map(([id]) => id), [1]);
 });
 
+test("the integrator's error estimate is the mean error norm of the steps between two heartbeats", () => {
+  const t = new StatsTracker(10);
+  const stats = (steps, errorSum) => ({ steps, simulated_s: steps / 100, bytes_in: 0, bytes_out: 0, error_sum: errorSum });
+  t.add(1, stats(100, 40), 1000);
+  assert.equal(t.add(1, stats(300, 140), 2000).error, 0.5);  // 100 over 200 steps
+  assert.equal(t.add(1, stats(300, 140), 3000).error, undefined, "no step taken: no estimate");
+  // A fixed-step peer (no error_sum) charts no error but its other rates.
+  const fixed = { steps: 10, simulated_s: 0.1, bytes_in: 0, bytes_out: 0 };
+  t.add(2, fixed, 1000);
+  const r = t.add(2, { ...fixed, steps: 20, simulated_s: 0.2 }, 2000);
+  assert.equal(r.steps, 10);
+  assert.equal(r.error, undefined);
+  assert.deepEqual(t.series("error").map(([id, s]) => [id, s.values()]), [[1, [0.5]], [2, []]]);
+});
+
 test("a pick names the frame's own view, the pixel and the controls", () => {
   const spec = { ...defaultView(), tint: true };
   assert.deepEqual(pickRequest(spec, { x: 3, y: 4 }, { force_n: 1.5, radius_m: 0.12, duration_s: 0.4 }),

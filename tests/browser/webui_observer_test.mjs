@@ -1,7 +1,8 @@
 // The observer view in a real browser (Debian's Chromium through playwright-core), against real
-// processes: a coordinator, two actors and a viewer of scenes/observed-sphere.json. Frames
-// arrive and advance, shown 1:1 from Blob URLs that do not pile up; a click pokes the surface
-// at the clicked pixel with the controls' force (the picture changes there); the partition
+// processes: a coordinator, two actors and a viewer of scenes/observed-sphere.json (without its
+// scripted pokes). Frames arrive and advance, shown 1:1 from Blob URLs that do not pile up; a
+// click pokes the surface at the clicked pixel with the controls' force (the picture changes
+// there, more than on the surface far from it); the partition
 // overlay tints the two actors' tiles; a drag orbits and the wheel zooms; a hidden tab stops
 // frames and a visible one resumes them; the stats charts fill; the create form makes a session
 // and keeps its token; the page says when the coordinator is gone and recovers when it is back;
@@ -9,7 +10,7 @@
 //
 // Usage: node webui_observer_test.mjs COORDINATOR PEER SOURCE_DIR WORKDIR
 import { spawn } from "node:child_process";
-import { createWriteStream, mkdirSync, rmSync, writeFileSync } from "node:fs";
+import { createWriteStream, mkdirSync, readFileSync, rmSync, writeFileSync } from "node:fs";
 import path from "node:path";
 import { isDeepStrictEqual } from "node:util";
 
@@ -28,7 +29,11 @@ if (!coordinatorPath || !peerPath || !sourceDir || !workDir) {
 }
 rmSync(workDir, { recursive: true, force: true });
 mkdirSync(workDir, { recursive: true });
-const scenePath = path.join(sourceDir, "scenes", "observed-sphere.json");
+// The main job's scene without its scripted pokes: the click's poke is then the only force, so
+// the frames after it must change around the clicked pixel and stay still far from it.
+const mainScene = JSON.parse(readFileSync(path.join(sourceDir, "scenes", "observed-sphere.json"), "utf8"));
+const scenePath = path.join(workDir, "observed-sphere-quiet.json");
+writeFileSync(scenePath, JSON.stringify({ ...mainScene, name: "observed-sphere-quiet", pokes: [] }, null, 2));
 const kPeerSeconds = "100";  // longer than the test; every peer is killed at the end anyway
 
 function fail(message) {
@@ -178,6 +183,25 @@ const windowDifference = (page, a, b, x, y, half) => page.evaluate(({ a, b, x, y
   return sum / n;
 }, { a, b, x, y, half });
 
+/// Mean absolute difference (over RGB) of frames `a` and `b` over the pixels that show the
+/// surface in both (not dark: background and deep shadow are) and lie farther than `distance`
+/// from (x, y); with how many pixels that is.
+const surfaceDifference = (page, a, b, x, y, distance) => page.evaluate(({ a, b, x, y, distance }) => {
+  const A = window[a], B = window[b];
+  let sum = 0, n = 0;
+  for (let j = 0; j < A.height; j++) {
+    for (let i = 0; i < A.width; i++) {
+      if (Math.hypot(i - x, j - y) <= distance) continue;
+      const k = 4 * (j * A.width + i);
+      const lit = (F) => Math.max(F.rgba[k], F.rgba[k + 1], F.rgba[k + 2]) >= 70;
+      if (!lit(A) || !lit(B)) continue;
+      sum += Math.abs(A.rgba[k] - B.rgba[k]) + Math.abs(A.rgba[k + 1] - B.rgba[k + 1]) + Math.abs(A.rgba[k + 2] - B.rgba[k + 2]);
+      n++;
+    }
+  }
+  return { mean: n ? sum / (3 * n) : 0, pixels: n };
+}, { a, b, x, y, distance });
+
 /// Makes the page believe its tab is hidden (or visible again) and runs its own handler.
 const setHidden = (page, hidden) => page.evaluate((hidden) => {
   if (hidden) {
@@ -312,39 +336,39 @@ try {
   // A pick's positive force presses in; a poke's presses in when negative.
   if (poke.poke.force_n !== -1.2 || poke.poke.radius_m !== 0.1 || poke.poke.duration_s !== 0.3) fail(`the poke: ${JSON.stringify(poke)}`);
   await until("the poke in the page's event list", async () => (await page.locator("#events li").allTextContents()).some((t) => / poke$/.test(t)), 10000);
-  // Around the click against the background near the picture's edge (checked to be background).
-  // Not against a window on the surface: the dent of a membrane under a point load is wide, and
-  // the surface of this scene keeps moving everywhere (waves, and the instability the report
-  // with this test describes), so such a window changed as much as the click's in some runs;
-  // its number is printed, with the whole map, for whoever looks. The frames that follow are
-  // compared until one shows the dent, for up to 15 s: on a busy machine the actor that owns the
-  // poked tiles falls behind real time, and the viewer's clock (a frame's `time`) runs on while
-  // its replica of those tiles stands still.
-  const corner = { x: 40, y: 40 };
-  const cornerBrightness = await page.evaluate(({ x, y }) => {
-    const { rgba, width } = window.before;
-    let sum = 0;
-    for (let j = y - 30; j < y + 30; j++) {
-      for (let i = x - 30; i < x + 30; i++) sum += Math.max(rgba[4 * (j * width + i)], rgba[4 * (j * width + i) + 1], rgba[4 * (j * width + i) + 2]);
+  // Around the click against the surface far from it: the mean change in a window around the
+  // clicked pixel, and over the pixels that show the surface in both frames and lie more than
+  // the sphere's radius on screen from the click (the poke's wave, at sqrt(T / rho) = 1 m/s, has
+  // not reached them in the half second compared; nothing else moves the surface of this scene
+  // but the drift of the sphere as a whole that the poke's impulse starts). The frames that
+  // follow are compared until one shows the dent, for up to 15 s: on a busy machine the actor
+  // that owns the poked tiles falls behind real time, and the viewer's clock (a frame's `time`)
+  // runs on while its replica of those tiles stands still.
+  const disc = await page.evaluate(() => {
+    const { rgba, width, height } = window.before;
+    let n = 0, sx = 0, sy = 0;
+    for (let j = 0; j < height; j++) {
+      for (let i = 0; i < width; i++) {
+        const k = 4 * (j * width + i);
+        if (Math.max(rgba[k], rgba[k + 1], rgba[k + 2]) >= 70) { n++; sx += i; sy += j; }
+      }
     }
-    return sum / 3600;
-  }, corner);
-  if (!(cornerBrightness < 60)) fail(`the picture's corner is not background (brightness ${cornerBrightness.toFixed(1)})`);
-  let after = null, near = 0, background = 0;
-  const dented = () => near > 8 && near > 3 * background;
+    return { pixels: n, centre: [sx / n, sy / n], radius: Math.sqrt(n / Math.PI) };
+  });
+  if (!(disc.pixels > 0.1 * before.spec.width * before.spec.height)) fail(`the surface covers ${disc.pixels} pixels of the frame before the poke`);
+  let after = null, near = 0, far = { mean: 0, pixels: 0 };
+  const dented = () => near > 8 && near > 3 * far.mean && far.pixels > 2000;
   for (const end = Date.now() + 15000; !dented() && Date.now() < end; await new Promise((r) => setTimeout(r, 100))) {
     const m = await shownMeta(page);
     if (m.time < heard.time + 0.3 || (after && m.frame === after.frame)) continue;
     after = await keepFrame(page, "after");
     near = await windowDifference(page, "before", "after", clicked.x, clicked.y, 40);
-    background = await windowDifference(page, "before", "after", corner.x, corner.y, 30);
+    far = await surfaceDifference(page, "before", "after", clicked.x, clicked.y, disc.radius);
   }
   if (!after) fail(`no frame came 0.3 s after the poke (t ${heard.time})`);
   await page.screenshot({ path: path.join(workDir, "poked.png") });
   await saveFrame(page, "before");
   await saveFrame(page, "after");
-  const mirrored = { x: clicked.x, y: before.spec.height - clicked.y };
-  const surface = await windowDifference(page, "before", "after", mirrored.x, mirrored.y, 40);
   const map = [];
   for (let y = 40; y < before.spec.height; y += 80) {
     const row = [];
@@ -352,8 +376,8 @@ try {
     map.push(row.join(" "));
   }
   const span = `frame ${before.frame} -> ${after.frame} (t ${before.time.toFixed(2)} -> ${heard.time.toFixed(2)} (the first with the poke) -> ${after.time.toFixed(2)} s)`;
-  const changes = `${near.toFixed(2)} around the click, ${background.toFixed(2)} over the background ` +
-    `(${surface.toFixed(2)} on the surface around the click's mirror image (${mirrored.x}, ${mirrored.y}))`;
+  const changes = `${near.toFixed(2)} around the click, ${far.mean.toFixed(2)} over the surface farther than ` +
+    `${disc.radius.toFixed(0)} px from it (${far.pixels} pixels)`;
   if (!dented()) fail(`${span} changed by ${changes}; by 80 px window:\n${map.join("\n")}`);
   console.log(`ok: the click at (${clicked.x}, ${clicked.y}) poked: "${pickStatus}", poke event ${poke.seq} at face ${poke.poke.face} ` +
     `(force ${poke.poke.force_n} N, radius ${poke.poke.radius_m} m, ${poke.poke.duration_s} s); ${span} changed by ${changes}; ` +
@@ -408,7 +432,7 @@ try {
   await until("frames after the tab is visible again", async () => (await received(page)) >= hiddenCount + 5, 10000);
   console.log(`ok: hidden, the page paused (${hiddenCount} frames, none in 1.5 s); visible, frames resumed (${await received(page)})`);
 
-  // 7. Stats charts: each actor's step rate, once two heartbeats gave a rate.
+  // 7. Stats charts: each actor's step rate and error estimate, once two heartbeats gave a rate.
   const legendOf = async (chart) => (await page.locator(`#${chart} + .legend span`).allTextContents()).join(", ");
   const legend = await until("step rates of two actors", async () => {
     const text = await legendOf("chart-steps");
@@ -418,7 +442,14 @@ try {
   const traffic = await legendOf("chart-bandwidth");
   const fps = await legendOf("chart-fps");
   if (!/\d/.test(realtime) || !/\d/.test(traffic) || !/this page: \d/.test(fps)) fail(`charts: ${realtime} / ${traffic} / ${fps}`);
-  console.log(`ok: stats charts: steps/s ${legend}; realtime factor ${realtime}; kB/s ${traffic}; frames/s ${fps}`);
+  // The actors' RKF45 error estimate: a mean error norm of accepted steps, so in (0, 1].
+  let errorLegend = "";
+  const error = await until("the actors' error estimates", async () => {
+    const text = errorLegend = await legendOf("chart-error");
+    const values = [...text.matchAll(/peer \d+ \(actor\): ([\d.e+-]+)/g)].map((m) => Number(m[1]));
+    return values.length >= 2 && values.every((v) => v > 0 && v <= 1) && text;
+  }, 10000).catch((e) => fail(`${e.message}: the chart's legend reads "${errorLegend}"`));
+  console.log(`ok: stats charts: steps/s ${legend}; realtime factor ${realtime}; kB/s ${traffic}; frames/s ${fps}; error estimate ${error}`);
 
   // 8. The create form: a session of the bundled scene, its token kept, the peers' commands shown.
   await page.locator("#create-session summary").click();
@@ -426,10 +457,11 @@ try {
   await page.locator("#created").waitFor({ state: "visible", timeout: 5000 });
   const createdId = await page.locator("#created-id").textContent();
   // The coordinator stores a scene with its defaults filled in: the form's must read as the one
-  // the host made from scenes/observed-sphere.json.
+  // the host made from scenes/observed-sphere.json (its name and scripted pokes put back).
   const created = await call(base, "GET", `/api/v1/sessions/${createdId}`);
   const hosted = await call(base, "GET", `/api/v1/sessions/${id}`);
-  if (created.status !== 200 || !isDeepStrictEqual(created.json.scene, hosted.json.scene)) {
+  const bundled = { ...hosted.json.scene, name: mainScene.name, pokes: mainScene.pokes };
+  if (created.status !== 200 || !isDeepStrictEqual(created.json.scene, bundled)) {
     fail(`the created session ${createdId} reads ${created.status} ${JSON.stringify(created.json)}`);
   }
   const kept = await page.evaluate((key) => localStorage.getItem(key), `membrane.owner_token.${createdId}`);

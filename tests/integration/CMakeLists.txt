@@ -121,4 +121,12 @@ if(TARGET membrane-coordinator)
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_peers.py $<TARGET_FILE:membrane-coordinator>
             $<TARGET_FILE:membrane-peer> ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/peers)
   set_tests_properties(integration.peers PROPERTIES LABELS integration TIMEOUT 300 RUN_SERIAL TRUE)
+  if(MEMBRANE_WITH_RENDER)
+    # The peer the scene names renders: an actor of an observed scene without viewers, and the
+    # other actor when it leaves (check_scene_renderer.py's docstring).
+    add_test(NAME integration.scene_renderer
+      COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_scene_renderer.py $<TARGET_FILE:membrane-coordinator>
+              $<TARGET_FILE:membrane-peer> ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/scene_renderer)
+    set_tests_properties(integration.scene_renderer PROPERTIES LABELS integration TIMEOUT 120)
+  endif()
 endif()

@@ -1700,13 +1700,23 @@ class ApiTest:
         obs_t = "/api/v1/sessions/{id}/frames"
         up_t = "/api/v1/sessions/{id}/peers/{peer}/frames"
         picks_t = "/api/v1/sessions/{id}/picks"
-        s, owner = self.create(self.scene("observed"), heartbeat=60)
+        s, owner = self.create(self.scene("observed", observe=True, peers={"expected": 3, "roles": ["actor", "viewer", "viewer"]}),
+                               heartbeat=60)
         sid = s["id"]
+        check(s["scene"]["peers"]["renderer"] == "viewer", f"an observed scene with viewers: renderer {s['scene']['peers']}")
         nobody = "0123456789abcdef" if sid != "0123456789abcdef" else "fedcba9876543210"
         v = self.join(sid, owner, "viewer")
         w = self.join(sid, owner, "viewer")
+        a = self.join(sid, owner, "actor")
         vid, wid = v["peer"]["id"], w["peer"]["id"]
         idv, idw = {"id": sid, "peer": vid}, {"id": sid, "peer": wid}
+        # The scene names the renderer's role: an actor's upload is refused, and any upload of a
+        # session nobody observes.
+        c.upgrade_request(up_t, {"id": sid, "peer": a["peer"]["id"]}, token=a["peer_token"], expect=409, code="conflict")
+        quiet, quiet_owner = self.create(self.scene("unobserved"), heartbeat=60)
+        q = self.join(quiet["id"], quiet_owner, "viewer")
+        c.upgrade_request(up_t, {"id": quiet["id"], "peer": q["peer"]["id"]}, token=q["peer_token"], expect=409, code="conflict")
+        self.c.call("DELETE", "/api/v1/sessions/{id}", {"id": quiet["id"]}, token=quiet_owner, expect=204)
 
         c.upgrade_request(obs_t, {"id": nobody}, expect=404, code="not_found")
         c.call("GET", obs_t, {"id": sid}, expect=426, code="upgrade_required", what="GET frames without an upgrade")
@@ -1724,7 +1734,8 @@ class ApiTest:
         except websockets.InvalidStatusCode as e:
             check(e.status_code == 403, f"frame upload with a wrong ?token=: status {e.status_code}")
         ok("frames WebSockets refused: observers 404 no such session, 426 without an upgrade; upload 401 without a token, "
-           "403 wrong, the owner's or another peer's token (header or ?token=), 404 no such peer or session, 426")
+           "403 wrong, the owner's or another peer's token (header or ?token=), 404 no such peer or session, 426; "
+           "409 for an actor when the scene has a viewer render, and for a scene nobody observes")
 
         view_a = {"width": 320, "height": 240, "camera": {"azimuth": 1.0}}
         view_a_spelt = {"width": 320, "height": 240, "quality": 80, "tint": False, "camera": {"azimuth": 1.0, "elevation": 0.3}}

@@ -130,8 +130,8 @@ struct Session {
   std::string id, owner;
 };
 
-Session create(Client& client, double heartbeat = 2) {
-  const Response r = client.send(verb::post, "/api/v1/sessions", sessionBody(heartbeat));
+Session create(Client& client, double heartbeat = 2, bool observe = false) {
+  const Response r = client.send(verb::post, "/api/v1/sessions", sessionBody(heartbeat, 6, observe));
   EXPECT_EQ(r.result_int(), 201) << r.body();
   return {bodyOf(r)["session"]["id"], bodyOf(r)["owner_token"]};
 }
@@ -245,7 +245,7 @@ TEST(CoordinatorEndToEnd, FramesReachObserversAndTheNewestWinsForASlowOne) {
   ScratchDir dir;
   Running server(dir.path());
   Client client(server.port());
-  const Session s = create(client, 60);
+  const Session s = create(client, 60, /*observe=*/true);
   const json viewer = joinPeer(client, s, 41002, "viewer");
   const std::string viewerId = std::to_string(viewer["peer"]["id"].get<int>());
   Socket renderer(server.port(), "/api/v1/sessions/" + s.id + "/peers/" + viewerId + "/frames?token=" +

@@ -56,10 +56,13 @@ inline Request makeRequest(bhttp::verb method, const std::string& target, const 
 inline json bodyOf(const Response& response) { return json::parse(response.body()); }
 
 /// The scene of scenes/sphere.json (level 6), with `heartbeat` as the session's timeout.
-inline std::string sessionBody(double heartbeat = 2, int level = 6) {
+/// observe: a viewer renders for observers (the frame upload is refused otherwise).
+inline std::string sessionBody(double heartbeat = 2, int level = 6, bool observe = false) {
   json scene = {{"name", "test sphere"},
                 {"geometry", {{"source", "sphere"}, {"level", level}}},
-                {"levels", {{"physics", level}, {"network", level}, {"render", level}}}};
+                {"levels", {{"physics", level}, {"network", level}, {"render", level}}},
+                {"observe", observe}};
+  if (observe) scene["peers"] = {{"renderer", "viewer"}};
   return json{{"scene", scene}, {"heartbeat_timeout_s", heartbeat}}.dump();
 }
 

@@ -156,11 +156,13 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
   for (const auto& poke : applied) pokeOnsets.push_back(poke.onsetSeconds);
   const auto pokesBy = [&](double t) { return std::uint64_t(std::count_if(pokeOnsets.begin(), pokeOnsets.end(), [t](double s) { return s <= t; })); };
 #ifdef MEMBRANE_WITH_RENDER
-  // A viewer of a scene that is observed renders for the observers: the frame connection says
-  // which views they watch (the renderer and its GL context exist only while someone does).
+  // A peer of the role an observed scene names (peers.renderer) offers to render for the
+  // observers; the coordinator lets the first render, the next when it goes. The frame
+  // connection says which views they watch (the renderer and its GL context exist only while
+  // someone does).
   std::unique_ptr<control::FrameChannel> frames;
   std::unique_ptr<session::FrameSource> frameSource;
-  if (o.role == protocol::PeerRole::Viewer && joined.scene.observe) {
+  if (joined.scene.observe && o.role == joined.scene.peers.renderer) {
     frames = std::make_unique<control::FrameChannel>(o.coordinator, joined.sessionId, membership.self, joined.kit.peerToken);
     frameSource = std::make_unique<session::FrameSource>(joined.scene, joined.rest);
   }
@@ -323,13 +325,20 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
     const auto& c = peer.exchange().counters();
     if (std::chrono::duration<double>(now - lastHeartbeat).count() >= heartbeatEvery) {
       lastHeartbeat = now;
-      control.sendHeartbeat(json{{"steps", peer.stats().steps},
-                                 {"owned_tiles", peer.region().tiles.size()},
-                                 {"simulated_s", peer.time()},
-                                 {"behind_s", std::max(0.0, offset + wallSecondsSince(start) - peer.time())},
-                                 {"bytes_in", c.bytesReceived},
-                                 {"bytes_out", c.bytesSent},
-                                 {"dropped", c.droppedTotal()}});
+      json stats{{"steps", peer.stats().steps},
+                 {"owned_tiles", peer.region().tiles.size()},
+                 {"simulated_s", peer.time()},
+                 {"behind_s", std::max(0.0, offset + wallSecondsSince(start) - peer.time())},
+                 {"bytes_in", c.bytesReceived},
+                 {"bytes_out", c.bytesSent},
+                 {"dropped", c.droppedTotal()}};
+      // The integrator's error estimate as running totals over the same steps: the page charts
+      // their differences' ratio (the mean error norm of the steps in between). None from a
+      // peer that integrates nothing or with a fixed step.
+      if (const auto* simulator = peer.simulator(); simulator && simulator->adaptive()) {
+        stats["error_sum"] = simulator->stats().errorNormSum;
+      }
+      control.sendHeartbeat(stats);
     }
     if (std::chrono::duration<double>(now - lastStatus).count() >= (terminal ? 0.5 : 5.0)) {
       const double span = wallSecondsSince(start) - lastStatusAt;
@@ -395,6 +404,11 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
   if (frameSource) summary["frames"] = {{"rendered", frameSource->stats().frames}, {"renderers_made", frameSource->stats().renderersMade}};
 #endif
   if (peer.faults()) summary["faults_dropped"] = peer.faults()->counters().dropped;
+  if (const auto* simulator = peer.simulator(); simulator && simulator->adaptive() && simulator->stats().acceptedSteps > 0) {
+    // the integrator's error estimate over the tolerance (accepted when <= 1), over every step
+    const auto& s = simulator->stats();
+    summary["error_norm"] = {{"mean", s.errorNormSum / double(s.acceptedSteps)}, {"max", s.largestErrorNorm}};
+  }
   if (o.stateOut) {
     std::ofstream file(*o.stateOut);
     file << json{{"peer", membership.self},

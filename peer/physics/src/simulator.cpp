@@ -77,6 +77,7 @@ Simulator::Simulator(const geometry::GridField& rest, const Material& material, 
 Simulator::~Simulator() = default;
 
 std::string_view Simulator::method() const { return integrator_->name(); }
+bool Simulator::adaptive() const { return integrator_->adaptive(); }
 
 void Simulator::setState(State state) {
   if (state.x.size() != size() || state.v.size() != size()) {
@@ -336,6 +337,8 @@ RunReport Simulator::advanceTo(double t, std::size_t stepBudget) {
     ++stats_.acceptedSteps;
     stats_.smallestStep = std::min(stats_.smallestStep, h);
     stats_.largestStep = std::max(stats_.largestStep, h);
+    stats_.errorNormSum += result.error;
+    stats_.largestErrorNorm = std::max(stats_.largestErrorNorm, result.error);
     if (integrator_->adaptive()) {
       // A step shortened to meet a window's end keeps the proposed size's ladder.
       dt_ = shortened ? std::min(dt_ * result.nextDt / h, settings_.tolerances.maxStep) : result.nextDt;

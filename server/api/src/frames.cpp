@@ -36,6 +36,8 @@ namespace {
 
 json rendererJson(const SessionState& s) { return s.frames.upload ? json(s.frames.renderer) : json(nullptr); }
 
+std::string article(protocol::PeerRole role) { return role == protocol::PeerRole::Actor ? "an actor" : "a viewer"; }
+
 }  // namespace
 
 void State::announceViews(SessionState& s) {
@@ -82,6 +84,11 @@ WebSocketRoute frameUploadUpgrade(State& state, const Call& call) {
   SessionState& s = state.session(call.param("id"));
   const PeerState& p = state.peer(s, call.param("peer"));
   requirePeersOwnToken(s, p.record.id, socketToken(call.request, call.target), "frame upload connection");
+  if (!s.scene.observe) fail(409, "conflict", "session " + s.record.id + "'s scene is not observed (scene.observe is false): nobody renders");
+  if (p.role != s.scene.peers.renderer) {
+    fail(409, "conflict", "peer " + std::to_string(p.record.id) + " is " + article(p.role) + ", and session " + s.record.id +
+                              "'s scene has " + article(s.scene.peers.renderer) + " render (scene.peers.renderer)");
+  }
   if (s.frames.upload && s.frames.renderer != p.record.id) {
     fail(409, "conflict", "peer " + std::to_string(s.frames.renderer) + " already renders session " + s.record.id);
   }

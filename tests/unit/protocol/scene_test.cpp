@@ -73,6 +73,8 @@ TEST(Scene, ThePokedSphereHasTwoActorsPokesAndAnObserver) {
   EXPECT_GE(scene.pokes.size(), 2u);
   for (const Poke& poke : scene.pokes) EXPECT_EQ(validate(poke), std::nullopt);
   EXPECT_TRUE(scene.observe);
+  EXPECT_EQ(scene.peers.renderer, PeerRole::Actor) << "no viewer among the roles: an actor renders";
+  EXPECT_EQ(loadScene(kSourceDir / "scenes" / "observed-sphere.json").peers.renderer, PeerRole::Viewer);
 }
 
 TEST(Scene, EveryBundledSceneParsesAndRoundTrips) {
@@ -116,6 +118,7 @@ TEST(Scene, DefaultsAreFilledIn) {
   EXPECT_EQ(scene.peers.expected, 1);
   EXPECT_TRUE(scene.peers.roles.empty());
   EXPECT_EQ(scene.peers.roleOf(0), PeerRole::Actor);
+  EXPECT_EQ(scene.peers.renderer, PeerRole::Actor);
   EXPECT_FALSE(scene.observe);
   EXPECT_EQ(scene.network, NetworkSettings{});
   EXPECT_EQ(scene.network.coupling, Coupling::Loose);
@@ -138,7 +141,7 @@ TEST(Scene, EveryOptionRoundTrips) {
                    "min_step": 1e-8, "max_step": 0.05, "dt": 0.002, "stiff": "off", "stiffness_update_steps": 10},
     "pokes": [{"level": 7, "face": 65535, "barycentric": [0, 0, 1], "force_n": -1,
                "radius_m": 0, "onset_s": 2, "duration_s": 3}],
-    "peers": {"expected": 3, "roles": ["actor", "viewer", "actor"]},
+    "peers": {"expected": 3, "roles": ["actor", "viewer", "actor"], "renderer": "actor"},
     "network": {"coupling": "loose", "replication_hz": 12.5, "encoding": "raw", "bits": 9, "delta": false,
                 "compress": false, "sleep_threshold": 1e-5},
     "observe": true})");
@@ -151,6 +154,7 @@ TEST(Scene, EveryOptionRoundTrips) {
   EXPECT_EQ(scene.integrator.relative(), 1e-5);
   EXPECT_EQ(scene.integrator.stiffnessUpdateSteps, 10);
   EXPECT_EQ(scene.peers.roleOf(1), PeerRole::Viewer);
+  EXPECT_EQ(scene.peers.renderer, PeerRole::Actor);
   EXPECT_EQ(scene.levels.render, 11);
   EXPECT_EQ(scene.network.replicationHz, 12.5);
   EXPECT_EQ(scene.network.encoding, TileEncoding::Raw);
@@ -219,6 +223,12 @@ TEST(Scene, CrossFieldRulesTheSchemaCannotExpressAreChecked) {
   j = minimalScene();
   j["peers"] = {{"expected", 3}, {"roles", {"actor", "viewer"}}};
   EXPECT_TRUE(startsWith(sceneError(j), "scene.peers.roles: ")) << sceneError(j);
+
+  j = minimalScene();
+  j["peers"] = {{"expected", 2}, {"roles", {"actor", "actor"}}, {"renderer", "viewer"}};
+  EXPECT_EQ(sceneError(j), "scene.peers.renderer: a viewer renders, but peers.roles names no viewer");
+  j["peers"]["renderer"] = "observer";
+  EXPECT_TRUE(startsWith(sceneError(j), "scene.peers.renderer: ")) << sceneError(j);
 
   j = minimalScene();
   j["geometry"]["sphere_base_level"] = j["geometry"]["level"].get<int>() + 1;

@@ -10,12 +10,13 @@
 //   material: tension 1 N/m, density 1 kg/m^2, damping 0.1, foundation 0 (N/m^3);
 //   integrator: method "rkf45", tolerance 1e-6 (abs_tolerance, rel_tolerance: the same),
 //     min_step 1e-9 s, max_step 0.1 s, no dt, stiff "auto", stiffness_update_steps 0;
-//   pokes: none; peers: expected 1, every peer an actor; observe: false;
+//   pokes: none; peers: expected 1, every peer an actor, renderer "viewer" when roles names
+//     one, else "actor"; observe: false;
 //   network: coupling "loose", replication_hz 30, encoding "quantised", bits 16, delta true,
 //     compress true, sleep_threshold 0 (tiles never sleep).
 // Beyond the schema, C++ also checks what JSON Schema cannot: each poke's face exists on its
 // level and its barycentric weights sum to 1, peers.roles, when given, has one role per
-// expected peer, integrator.min_step <= integrator.max_step, and network.coupling "lockstep"
+// expected peer and a peer of peers.renderer's role, integrator.min_step <= integrator.max_step, and network.coupling "lockstep"
 // only with a fixed-step explicit method (rk4, symplectic_euler) and stiffness_update_steps 0.
 
 #include <filesystem>
@@ -125,6 +126,10 @@ struct IntegratorSettings {
 struct PeerSettings {
   int expected = 1;              // >= 1
   std::vector<PeerRole> roles;   // empty: every peer an actor; else one role per expected peer
+  // Who renders for observers when the scene is observed: the first peer of this role to open
+  // the frame upload (the coordinator refuses the others' until it goes).
+  // Default: a viewer when roles names one, else an actor (parseScene decides).
+  PeerRole renderer = PeerRole::Actor;
   PeerRole roleOf(int peer) const { return roles.empty() ? PeerRole::Actor : roles.at(std::size_t(peer)); }
   friend bool operator==(const PeerSettings&, const PeerSettings&) = default;
 };

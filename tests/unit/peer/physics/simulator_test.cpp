@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numeric>
 #include <string>
 
@@ -57,6 +58,32 @@ TEST_P(EveryMethod, PokeImpartsItsImpulse) {
   EXPECT_DOUBLE_EQ(sim.state().t, 0.5);
   EXPECT_NEAR(momentum(sim), 0.5, settings.method == "implicit_bdf2" ? 1e-5 : 1e-9) << sim.method();
   EXPECT_GT(r.steps, 10u);
+}
+
+// The error estimate the peers report (their heartbeats' error_sum): RKF45's accepted steps
+// each have a norm <= 1, and the controller aims its steps at a good fraction of the tolerance,
+// so the mean sits well above 0; a fixed-step method estimates nothing and reports 0.
+TEST(Simulator, KeepsTheAdaptiveMethodsErrorEstimate) {
+  const protocol::Poke p = poke(1.0, 0.3, 0.0, 0.2);
+  for (const char* method : {"rkf45", "rk4"}) {
+    SimulationSettings settings;
+    settings.method = method;
+    settings.tolerances.absolute = settings.tolerances.relative = 1e-6;
+    if (settings.method == "rk4") settings.dt = 2e-3;
+    Simulator sim(geometry::spherePositions(4), {1.0, 1.0, 0.1, 0.0}, settings, std::span(&p, 1));
+    ASSERT_EQ(sim.advanceTo(0.5).outcome, RunOutcome::Completed) << method;
+    const SimulationStats& s = sim.stats();
+    if (settings.method == "rk4") {
+      EXPECT_EQ(s.errorNormSum, 0.0);
+      EXPECT_EQ(s.largestErrorNorm, 0.0);
+      continue;
+    }
+    const double mean = s.errorNormSum / double(s.acceptedSteps);
+    EXPECT_LE(s.largestErrorNorm, 1.0);
+    EXPECT_LE(mean, s.largestErrorNorm);
+    EXPECT_GT(mean, 0.05) << "the controller takes steps far shorter than the tolerance allows";
+    std::printf("  rkf45: %zu steps, mean error norm %.3f, largest %.3f\n", s.acceptedSteps, mean, s.largestErrorNorm);
+  }
 }
 
 // Damped, unforced: the energy never rises, step after step (implicit methods, RKF45).

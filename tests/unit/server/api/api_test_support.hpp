@@ -42,8 +42,8 @@ struct Created {
   std::string owner;
 };
 
-inline Created createSession(Coordinator& c, double heartbeat = 2, int level = 6) {
-  const Response r = handle(c, makeRequest(verb::post, "/api/v1/sessions", sessionBody(heartbeat, level)));
+inline Created createSession(Coordinator& c, double heartbeat = 2, int level = 6, bool observe = false) {
+  const Response r = handle(c, makeRequest(verb::post, "/api/v1/sessions", sessionBody(heartbeat, level, observe)));
   EXPECT_EQ(r.result_int(), 201) << r.body();
   const json body = bodyOf(r);
   EXPECT_EQ(r[bhttp::field::location], "/api/v1/sessions/" + body["session"]["id"].get<std::string>());

@@ -35,7 +35,7 @@ json lastViews(const RecordingSink& upload) {
 struct FramesFixture {
   ScratchDir dir;
   Coordinator c{{dir.path(), std::nullopt}};
-  Created s = createSession(c);
+  Created s = createSession(c, 2, 6, /*observe=*/true);
   Joined viewer = join(c, s, "viewer", 40002);
   std::shared_ptr<RecordingSink> upload = std::make_shared<RecordingSink>();
 };
@@ -155,6 +155,38 @@ TEST(Frames, OnePeerRendersAndItsDepartureIsAnnounced) {
   EXPECT_EQ(observer->ofType("renderer").back()["peer"], nullptr);
   // Now the other viewer may render.
   EXPECT_TRUE(std::holds_alternative<WebSocketRoute>(f.c.authorizeWebSocket(makeRequest(verb::get, otherTarget, {}, other.token))));
+}
+
+// The scene names who renders: a peer of another role, or any peer of a scene nobody observes,
+// is refused with what the scene says; a scene may have an actor render.
+TEST(Frames, OnlyAPeerOfTheRoleTheSceneNamesRenders) {
+  FramesFixture f;
+  const Joined actor = join(f.c, f.s, "actor", 40003);
+  const auto upgrade = [&](const Created& s, const Joined& p) {
+    return f.c.authorizeWebSocket(makeRequest(verb::get, "/api/v1/sessions/" + s.id + "/peers/" + std::to_string(p.id) + "/frames", {}, p.token));
+  };
+  const auto refusal = [](const std::variant<WebSocketRoute, Response>& answer) {
+    if (!std::holds_alternative<Response>(answer)) return std::string("accepted");
+    const Response& r = std::get<Response>(answer);
+    return std::to_string(r.result_int()) + " " + errorOf(r)["message"].get<std::string>();
+  };
+  EXPECT_EQ(refusal(upgrade(f.s, actor)),
+            "409 peer " + std::to_string(actor.id) + " is an actor, and session " + f.s.id + "'s scene has a viewer render (scene.peers.renderer)");
+  EXPECT_EQ(refusal(upgrade(f.s, f.viewer)), "accepted");
+
+  const Created unobserved = createSession(f.c);
+  const Joined viewer = join(f.c, unobserved, "viewer", 40004);
+  EXPECT_EQ(refusal(upgrade(unobserved, viewer)),
+            "409 session " + unobserved.id + "'s scene is not observed (scene.observe is false): nobody renders");
+
+  json body = json::parse(sessionBody(2, 6, true));
+  body["scene"]["peers"] = {{"expected", 2}, {"roles", {"actor", "actor"}}};  // no viewer: an actor renders by default
+  const Response created = handle(f.c, makeRequest(verb::post, "/api/v1/sessions", body.dump()));
+  ASSERT_EQ(created.result_int(), 201) << created.body();
+  const Created actors{bodyOf(created)["session"]["id"], bodyOf(created)["owner_token"]};
+  EXPECT_EQ(bodyOf(created)["session"]["scene"]["peers"]["renderer"], "actor");
+  const Joined first = join(f.c, actors, "actor", 40005);
+  EXPECT_EQ(refusal(upgrade(actors, first)), "accepted");
 }
 
 TEST(Frames, APickGoesToTheRendererAndBadOnesNameTheirField) {

@@ -65,6 +65,11 @@ struct RunReport {
 struct SimulationStats {
   std::size_t acceptedSteps = 0, rejectedSteps = 0, rhsEvaluations = 0, factorizations = 0, stiffnessAssemblies = 1;
   double smallestStep = std::numeric_limits<double>::infinity(), largestStep = 0;
+  // The adaptive methods' error estimate over the accepted steps: the sum of each step's error
+  // norm (the estimate over the tolerance, RMS over the domain: accepted when <= 1) and its
+  // largest. 0 while a fixed-step method runs. The difference of two sums over the difference of
+  // their steps is the mean estimate in between (the observer page's chart).
+  double errorNormSum = 0, largestErrorNorm = 0;
   std::optional<double> switchedAt;  // simulated time of the switch to the implicit method
 };
 
@@ -109,6 +114,7 @@ class Simulator {
   const MembraneModel& model() const { return model_; }
   const SimulationStats& stats() const { return stats_; }
   std::string_view method() const;  // the integrator running now (after a switch: the implicit one)
+  bool adaptive() const;            // whether it estimates its error (stats().errorNormSum grows)
   /// The step the next advance starts with: a fixed-step method's dt (the scene's, or 0.8 of the
   /// stability limit), an adaptive one's proposal.
   double nextStep() const { return dt_; }
