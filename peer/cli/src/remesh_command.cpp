@@ -113,6 +113,7 @@ int runRemesh(const RemeshCommandOptions& o, std::ostream& out, std::ostream& er
     report["input_vertices"] = imported.mesh.vertices.size();
     report["input_faces"] = imported.mesh.triangles.size();
     report["merged_vertices"] = imported.report.mergedVertices;
+    report["coincident_vertices"] = imported.report.coincidentVertices;  // distinct, at one position: legal, kept apart
     report["degenerate_removed"] = imported.report.degenerateRemoved;
     report["reoriented"] = imported.report.reoriented;
     report["level"] = o.level;

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <bit>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -153,6 +154,11 @@ class Welder {
     verticesRead = verticesRead_;
     return std::move(mesh_);
   }
+  /// Per triangle of the welded mesh, the vertex each corner was in the file as the reader gave
+  /// it (a number over all the meshes placed; kNoVertex where the index was out of range). A
+  /// reader of an indexed format (OFF, PLY, glTF, ...) gives each file vertex once; one that
+  /// expands faces (OBJ, STL) gives each corner its own.
+  std::vector<Triangle> takeSources() { return std::move(sources_); }
 
  private:
   static std::size_t expectedVertices(const aiScene& scene) {
@@ -184,10 +190,16 @@ class Welder {
     for (unsigned f = 0; f < in.mNumFaces; ++f) {
       const aiFace& face = in.mFaces[f];
       if (face.mNumIndices != 3) continue;  // points and lines: not part of a surface
-      Triangle t{};
-      for (unsigned k = 0; k < 3; ++k) t[k] = face.mIndices[k] < in.mNumVertices ? local_[face.mIndices[k]] : kNoVertex;
+      Triangle t{}, source{};
+      for (unsigned k = 0; k < 3; ++k) {
+        const bool inRange = face.mIndices[k] < in.mNumVertices;
+        t[k] = inRange ? local_[face.mIndices[k]] : kNoVertex;
+        source[k] = inRange ? Index(sourceBase_ + face.mIndices[k]) : kNoVertex;
+      }
       mesh_.triangles.push_back(t);
+      sources_.push_back(source);
     }
+    sourceBase_ += in.mNumVertices;
   }
 
   const aiScene& scene_;
@@ -198,7 +210,87 @@ class Welder {
   std::vector<std::uint32_t> stamp_;  // per weld id: the last pass that counted it
   std::uint32_t pass_ = 0;
   std::size_t verticesRead_ = 0;
+  std::vector<Triangle> sources_;
+  std::size_t sourceBase_ = 0;  // the first source number of the mesh being added
 };
+
+// The weld by position, undone where the file keeps vertices apart: each triangle corner of
+// `welded` is a vertex of its own, and corners are joined again where they are one vertex by
+// the file's connectivity: where the reader gave them one vertex (`sources`), and across each
+// edge of the welded mesh that has exactly two triangles turning opposite ways (the corners at
+// either end, as the fans of a manifold are joined). Corners that are one position but meet
+// across no such edge and no shared vertex stay apart: touching parts, pinched scans, the
+// coincident distinct vertices of a closed surface. Positions come from `welded`.
+SurfaceMesh keepConnectivity(const SurfaceMesh& welded, const std::vector<Triangle>& sources) {
+  const std::size_t faceCount = welded.triangles.size();
+  DisjointSets corners(3 * faceCount);
+  std::vector<std::uint32_t> firstCornerOf;  // per source vertex, one corner that uses it
+  for (std::uint32_t c = 0; c < 3 * faceCount; ++c) {
+    const Index source = sources[c / 3][c % 3];
+    if (source == kNoVertex) continue;
+    if (source >= firstCornerOf.size()) firstCornerOf.resize(std::size_t(source) + 1, std::numeric_limits<std::uint32_t>::max());
+    if (firstCornerOf[source] == std::numeric_limits<std::uint32_t>::max()) {
+      firstCornerOf[source] = c;
+    } else {
+      corners.join(firstCornerOf[source], c);
+    }
+  }
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> halfEdges;  // (undirected edge key, corner it starts at)
+  halfEdges.reserve(3 * faceCount);
+  for (std::size_t f = 0; f < faceCount; ++f) {
+    const Triangle& t = welded.triangles[f];
+    for (std::size_t k = 0; k < 3; ++k) {
+      const Index from = t[k], to = t[(k + 1) % 3];
+      halfEdges.emplace_back((std::uint64_t(std::min(from, to)) << 32) | std::max(from, to), std::uint32_t(3 * f + k));
+    }
+  }
+  std::sort(halfEdges.begin(), halfEdges.end());
+  const auto startsAt = [&](std::uint32_t c) { return welded.triangles[c / 3][c % 3]; };
+  const auto nextCorner = [](std::uint32_t c) { return c - c % 3 + (c % 3 + 1) % 3; };
+  for (std::size_t i = 0; i < halfEdges.size();) {
+    std::size_t j = i + 1;
+    while (j < halfEdges.size() && halfEdges[j].first == halfEdges[i].first) ++j;
+    if (j - i == 2) {
+      const std::uint32_t a = halfEdges[i].second, b = halfEdges[i + 1].second;
+      if (startsAt(a) != startsAt(b)) {  // a runs u -> v, b runs v -> u
+        corners.join(a, nextCorner(b));
+        corners.join(nextCorner(a), b);
+      }
+    }
+    i = j;
+  }
+  SurfaceMesh kept;
+  std::vector<Index> vertexOf(3 * faceCount, kNoVertex);  // per root corner
+  kept.triangles.resize(faceCount);
+  for (std::uint32_t c = 0; c < 3 * faceCount; ++c) {
+    const Index w = startsAt(c);
+    Index& v = vertexOf[corners.find(c)];
+    if (w >= welded.vertices.size()) {
+      kept.triangles[c / 3][c % 3] = kNoVertex;  // the validation names it
+      continue;
+    }
+    if (v == kNoVertex) {
+      v = Index(kept.vertices.size());
+      kept.vertices.push_back(welded.vertices[w]);
+    }
+    kept.triangles[c / 3][c % 3] = v;
+  }
+  return kept;
+}
+
+// Whether a fault of the weld by position may be the weld's own doing: vertices the file keeps
+// apart made one.
+bool weldMayHaveJoined(const std::string& fault) {
+  return fault.ends_with("non-manifold edge") || fault.ends_with("non-manifold edges") || fault.ends_with("non-manifold vertex") ||
+         fault.ends_with("non-manifold vertices");
+}
+
+// STL stores each face's corners and nothing of which are one vertex: only the weld can say.
+bool carriesConnectivity(const std::filesystem::path& path) {
+  std::string extension = path.extension().string();
+  std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return extension != ".stl";
+}
 
 }  // namespace
 
@@ -220,16 +312,36 @@ ImportedMesh importMesh(const std::filesystem::path& path) {
   const aiScene* scene = importer.ApplyPostProcessing(aiProcess_Triangulate);
   if (scene == nullptr) throw fault(std::string("cannot read: ") + importer.GetErrorString());
 
-  // By position alone: many files give each face its own normals or uvs, and STL stores
-  // every face's corners.
-  result.mesh = Welder(*scene, name).weld(result.report.verticesRead);
-  result.report.mergedVertices = result.report.verticesRead - result.mesh.vertices.size();
+  // By position: many files give each face its own normals or uvs, or each part its own copy
+  // of the vertices on a seam, and STL stores every face's corners. Where that makes the
+  // surface non-manifold, the file may have kept two vertices apart that share a position: a
+  // format with connectivity then keeps them apart (they are counted in the report).
+  Welder welder(*scene, name);
+  result.mesh = welder.weld(result.report.verticesRead);
+  const std::vector<Triangle> sources = welder.takeSources();
   if (result.mesh.triangles.empty()) throw fault("no triangles");
+  SurfaceMesh welded = result.mesh;
+  result.report.mergedVertices = result.report.verticesRead - welded.vertices.size();
   result.report.degenerateRemoved = removeDegenerateTriangles(result.mesh);
   if (result.mesh.triangles.empty()) {
     throw fault("zero-area surface: all " + std::to_string(result.report.degenerateRemoved) + " triangles are degenerate");
   }
-  if (const auto problem = closedGenusZeroFault(result.mesh)) throw fault(*problem);
+  if (const auto problem = closedGenusZeroFault(result.mesh)) {
+    if (!weldMayHaveJoined(*problem) || !carriesConnectivity(path)) throw fault(*problem);
+    SurfaceMesh kept = keepConnectivity(welded, sources);
+    const std::size_t keptVertices = kept.vertices.size();
+    const std::size_t degenerate = removeDegenerateTriangles(kept);
+    if (closedGenusZeroFault(kept)) throw fault(*problem);  // the weld's fault says more than the split's
+    std::vector<char> used(welded.vertices.size(), 0);  // a reader's points and lines have weld ids too
+    for (const Triangle& t : welded.triangles)
+      for (const Index v : t)
+        if (v < used.size()) used[v] = 1;
+    result.report.coincidentVertices = keptVertices - std::size_t(std::count(used.begin(), used.end(), 1));
+    result.report.verticesRead += result.report.coincidentVertices;  // read as one position, kept as the file's vertices
+    result.report.mergedVertices = result.report.verticesRead - keptVertices;
+    result.report.degenerateRemoved = degenerate;
+    result.mesh = std::move(kept);
+  }
   // Consistently oriented and closed, so the enclosed volume's sign says which way all the
   // faces point: turn an inside-out file outward, as every later stage expects.
   double volume = 0;

@@ -21,12 +21,15 @@
 #include <map>
 #include <memory>
 #include <numbers>
+#include <numeric>
 #include <random>
 #include <set>
 #include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "membrane/remesh/shapes.hpp"
 
@@ -125,8 +128,38 @@ void writeObj(const SurfaceMesh& m, const fs::path& path, const std::string& ext
   out << extra;
 }
 void writeText(const fs::path& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
-
 std::array<float, 3> asFloat(const Vec3& p) { return {float(p[0]), float(p[1]), float(p[2])}; }
+// glTF 2 by hand (positions and indices in a .bin beside it): assimp's glTF exporter joins
+// identical vertices before it writes, whatever the scene says.
+void writeGltf(const SurfaceMesh& m, const fs::path& path) {
+  fs::path bin = path;
+  bin.replace_extension(".bin");
+  std::ofstream out(bin, std::ios::binary);
+  std::array<float, 3> low{std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
+  std::array<float, 3> high{-low[0], -low[1], -low[2]};
+  for (const Vec3& p : m.vertices) {
+    const std::array<float, 3> f = asFloat(p);
+    for (std::size_t k = 0; k < 3; ++k) {
+      low[k] = std::min(low[k], f[k]);
+      high[k] = std::max(high[k], f[k]);
+    }
+    out.write(reinterpret_cast<const char*>(f.data()), sizeof f);
+  }
+  for (const Triangle& t : m.triangles) out.write(reinterpret_cast<const char*>(t.data()), sizeof t);
+  const std::size_t positions = 12 * m.vertices.size(), indices = 12 * m.triangles.size();
+  const nlohmann::json gltf = {
+      {"asset", {{"version", "2.0"}}},
+      {"scene", 0},
+      {"scenes", {{{"nodes", {0}}}}},
+      {"nodes", {{{"mesh", 0}}}},
+      {"meshes", {{{"primitives", {{{"attributes", {{"POSITION", 0}}}, {"indices", 1}, {"mode", 4}}}}}}},
+      {"buffers", {{{"uri", bin.filename().string()}, {"byteLength", positions + indices}}}},
+      {"bufferViews", {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", positions}, {"target", 34962}},
+                       {{"buffer", 0}, {"byteOffset", positions}, {"byteLength", indices}, {"target", 34963}}}},
+      {"accessors", {{{"bufferView", 0}, {"componentType", 5126}, {"count", m.vertices.size()}, {"type", "VEC3"}, {"min", low}, {"max", high}},
+                     {{"bufferView", 1}, {"componentType", 5125}, {"count", 3 * m.triangles.size()}, {"type", "SCALAR"}}}}};
+  std::ofstream(path) << gltf.dump();
+}
 
 // The imported mesh is the original one: the same number of vertices and triangles, every
 // vertex at its original position to float precision, the same triangles turning the same way.
@@ -265,6 +298,72 @@ INSTANTIATE_TEST_SUITE_P(Formats, RoundTrip,
                          [](const ::testing::TestParamInfo<Format>& info) { return std::string(info.param.exporterId); });
 
 // --- What the reader does to a good file ----------------------------------------------------
+
+// A closed genus-0 surface whose connectivity is fine but two (or four) of whose distinct
+// vertices share positions: the vertex farthest along -x moved onto the one farthest along +x
+// (a pinch once welded by position), and with `edge` a neighbour of each too, so that two
+// edges coincide (four triangles on one edge once welded, as in CGAL's diplodocus.off).
+SurfaceMesh touching(bool edge) {
+  SurfaceMesh m = ellipsoid(2, 1, 1, 3);
+  const auto byX = [&](std::uint32_t a, std::uint32_t b) { return m.vertices[a][0] < m.vertices[b][0]; };
+  std::vector<std::uint32_t> ids(m.vertices.size());
+  std::iota(ids.begin(), ids.end(), 0u);
+  const std::uint32_t low = *std::min_element(ids.begin(), ids.end(), byX), high = *std::max_element(ids.begin(), ids.end(), byX);
+  const auto neighbour = [&](std::uint32_t v) {
+    for (const Triangle& t : m.triangles)
+      for (std::size_t k = 0; k < 3; ++k)
+        if (t[k] == v) return t[(k + 1) % 3];
+    return v;
+  };
+  const std::uint32_t lowNext = neighbour(low), highNext = neighbour(high);
+  m.vertices[low] = m.vertices[high];
+  if (edge) m.vertices[lowNext] = m.vertices[highNext];
+  return m;
+}
+
+TEST_F(ImportTest, CoincidentDistinctVerticesAreKeptInEveryFormatWithConnectivity) {
+  for (const bool edge : {false, true}) {
+    const SurfaceMesh shape = touching(edge);
+    const std::size_t coincident = edge ? 2 : 1;
+    for (const Format& format : {Format{"objnomtl", "obj"}, Format{"plyb", "ply"}, Format{"ply", "ply"}, Format{"off", "off"},
+                                 Format{"gltf", "gltf"}, Format{"3ds", "3ds"}, Format{"collada", "dae"},
+                                 Format{"x", "x"}, Format{"fbxa", "fbx"}, Format{"3mf", "3mf"}, Format{"assbin", "assbin"},
+                                 Format{"x3d", "x3d"}}) {
+      SCOPED_TRACE(testing::Message() << format.exporterId << (edge ? ", an edge" : ", a vertex"));
+      const fs::path path = file(std::string(edge ? "edge." : "vertex.") + format.extension);
+      if (std::string(format.exporterId) == "off") {
+        writeOff(shape, path);
+      } else if (std::string(format.exporterId) == "gltf") {
+        writeGltf(shape, path);
+      } else {
+        ASSERT_TRUE(exported({shape}, format.exporterId, path));
+      }
+      ImportedMesh got;
+      try {
+        got = importMesh(path);
+      } catch (const MeshError& e) {
+        ADD_FAILURE() << e.what();
+        continue;
+      }
+      EXPECT_EQ(got.mesh.vertices.size(), shape.vertices.size());
+      EXPECT_EQ(got.mesh.triangles.size(), shape.triangles.size());
+      EXPECT_EQ(closedGenusZeroFault(got.mesh), std::nullopt);
+      EXPECT_EQ(got.report.coincidentVertices, coincident);
+      EXPECT_EQ(got.report.verticesRead, shape.vertices.size());
+      EXPECT_EQ(got.report.mergedVertices, 0u);
+      EXPECT_EQ(got.report.degenerateRemoved, 0u);
+      std::set<std::array<float, 3>> positions;
+      for (const Vec3& p : got.mesh.vertices) positions.insert(asFloat(p));
+      EXPECT_EQ(positions.size(), shape.vertices.size() - coincident);
+    }
+    // STL has no connectivity: the same triangles weld, and the weld is not a closed manifold.
+    for (const char* id : {"stlb", "stl"}) {
+      const fs::path path = file(std::string(edge ? "edge-" : "vertex-") + id + ".stl");
+      ASSERT_TRUE(exported({shape}, id, path));
+      EXPECT_TRUE(failsWith(path, edge ? "1 non-manifold edge" : "1 non-manifold vertex")) << id;
+    }
+  }
+}
 
 TEST_F(ImportTest, StlCornersAreWeldedIntoOneSurface) {
   const SurfaceMesh sphere = ellipsoid(1, 1, 1, 3);

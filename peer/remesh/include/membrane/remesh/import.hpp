@@ -24,6 +24,10 @@ struct ImportReport {
   std::size_t verticesRead = 0;         // as the file has them (before merging)
   std::size_t facesRead = 0;            // as the file has them (before triangulation)
   std::size_t mergedVertices = 0;       // duplicates joined (STL stores each face's corners)
+  // Distinct vertices kept apart at a position another vertex has too: the file's connectivity
+  // says they are not one (touching parts, pinched scans). Only formats with connectivity (not
+  // STL) keep them, and only where joining them would make the surface non-manifold.
+  std::size_t coincidentVertices = 0;
   std::size_t degenerateRemoved = 0;    // zero-area triangles dropped
   bool reoriented = false;              // the file's faces pointed inward and were turned outward
 };
@@ -34,8 +38,9 @@ struct ImportedMesh {
 };
 
 /// Reads the file with assimp (OBJ, PLY, STL, OFF, glTF 2, 3DS, Collada, ...), triangulates
-/// polygons, merges duplicated vertices, removes zero-area triangles, validates, and turns an
-/// inside-out mesh outward.
+/// polygons, merges duplicated vertices (by position; where that makes the surface
+/// non-manifold, a format with connectivity keeps the vertices it has apart), removes
+/// zero-area triangles, validates, and turns an inside-out mesh outward.
 /// MeshError "<path>: <fault>" when the file cannot be read or the mesh is not a closed
 /// genus-0 surface.
 ImportedMesh importMesh(const std::filesystem::path& path);
