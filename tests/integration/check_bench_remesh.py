@@ -9,7 +9,8 @@ import math
 import subprocess
 import sys
 
-INPUTS = {"paper_size", "large", "ellipsoid_10_1_1", "blob", "uneven_blob", "bent_tube"}
+INPUTS = {"paper_size", "large", "ellipsoid_10_1_1", "blob", "uneven_blob", "bent_tube", "dumbbell", "cgal_hand", "cgal_spool"}
+HAUSDORFF_TARGET = {"ellipsoid_10_1_1", "blob", "dumbbell", "cgal_hand", "cgal_spool"}
 QUICK_LEVELS = [3, 4, 5]
 QUICK_FIDELITY_LEVEL = 5
 FIDELITIES = [0.0, 0.25, 0.5, 0.75, 1.0]
@@ -17,7 +18,8 @@ PATHS = {"projection", "relaxation", "tutte"}
 
 CASE = ["shape", "input_vertices", "input_faces", "level", "grid_nodes", "runs", "seconds", "min_seconds",
         "stage_seconds", "path", "folded_triangles", "hausdorff", "rms_distance", "distance_samples",
-        "area_uniformity", "sphere_area_uniformity", "targets"]
+        "area_uniformity", "sphere_area_uniformity", "l2_stretch_efficiency", "max_stretch", "map_degree",
+        "shortest_edge", "stable_step_s", "targets"]
 LOOKUP = ["level", "grid_nodes", "exact_seconds", "exact_hausdorff", "raster_available", "raster_seconds",
           "raster_first_seconds", "max_difference", "raster_hausdorff", "raster_rms_distance"]
 LEVEL = ["level", "grid_nodes", "runs", "seconds", "hausdorff", "rms_distance", "area_uniformity",
@@ -73,12 +75,21 @@ def check_case(d):
     if not (d["input_vertices"] >= 4 and d["input_faces"] == 2 * d["input_vertices"] - 4):
         fail("a closed genus-0 input has F = 2V - 4: %r" % d)
     check_error(d)
+    # With the domain scaled to the surface's area, L2 stretch >= 1 (so the efficiency is at
+    # most 1) and the largest stretch is at least 1; a one-to-one map covers the sphere once.
+    if not (0 < d["l2_stretch_efficiency"] <= 1 + 1e-9 and d["max_stretch"] >= 1 - 1e-9):
+        fail("stretch out of its range: %r" % d)
+    if abs(d["map_degree"] - 1) > 1e-6:
+        fail("map degree %r, not 1: %r" % (d["map_degree"], d))
+    if not (positive(d["shortest_edge"]) and positive(d["stable_step_s"])):
+        fail("shortest_edge and stable_step_s must be positive: %r" % d)
     targets = d["targets"]
     if targets.get("folded_zero") is not (d["folded_triangles"] == 0):
         fail("targets.folded_zero does not match folded_triangles: %r" % d)
     expected = {"folded_zero"}
-    expected |= {"paper_size": {"seconds_lt_0.5"}, "large": {"seconds_lt_5"},
-                 "ellipsoid_10_1_1": {"hausdorff_le_0.01"}, "blob": {"hausdorff_le_0.01"}}.get(d["input"], set())
+    expected |= {"paper_size": {"seconds_lt_0.5"}, "large": {"seconds_lt_5"}}.get(d["input"], set())
+    if d["input"] in HAUSDORFF_TARGET:
+        expected.add("hausdorff_le_0.01")
     if set(targets) != expected:
         fail("targets of %s: %r, expected the keys %r" % (d["input"], targets, sorted(expected)))
     for key in expected - {"folded_zero"}:

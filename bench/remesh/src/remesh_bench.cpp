@@ -18,7 +18,9 @@
 
 #include "membrane/geometry/surface.hpp"
 #include "membrane/remesh/remesh.hpp"
+#include "membrane/remesh/import.hpp"
 #include "membrane/remesh/shapes.hpp"
+#include "membrane/physics/integrators.hpp"
 #include "membrane/remesh/sphere_lookup.hpp"
 #include "membrane/remesh/sphere_map.hpp"
 #include "membrane/remesh/surface_distance.hpp"
@@ -74,7 +76,7 @@ struct Input {
   bool smooth = false;  // the Hausdorff target applies
 };
 
-std::vector<Input> makeInputs(RemeshBenchSize size) {
+std::vector<Input> makeInputs(RemeshBenchSize size, const std::filesystem::path& realMeshes, std::ostream* progress) {
   const bool full = size == RemeshBenchSize::Full;
   std::vector<Input> inputs;
   const auto add = [&](std::string name, std::string shape, geometry::SurfaceMesh mesh, int level, Target target,
@@ -97,6 +99,23 @@ std::vector<Input> makeInputs(RemeshBenchSize size) {
     add("uneven_blob", "uneven(starBlob(0.5, 2), 0.3)", remesh::uneven(remesh::starBlob(0.5, 2), 0.3), 5,
         Target::None, false);
     add("bent_tube", "bentTube(24, 16)", remesh::bentTube(24, 16), 5, Target::None, false);
+  }
+  if (full) {
+    add("dumbbell", "dumbbell(6, 0.15, 600, 48)", remesh::dumbbell(6, 0.15, 600, 48), 7, Target::None, true);
+  } else {
+    add("dumbbell", "dumbbell(6, 0.15, 80, 12)", remesh::dumbbell(6, 0.15, 80, 12), 5, Target::None, true);
+  }
+  // Real meshes, as a user would give them: through the importer.
+  const std::vector<std::string> names = full ? std::vector<std::string>{"hand", "handle", "bear_bis", "retinal", "fandisk_large", "spool", "diplodocus"}
+                                              : std::vector<std::string>{"hand", "spool"};
+  if (realMeshes.empty()) {
+    if (progress) *progress << "remesh bench: no real meshes (built without libcgal-demo: bash .ci/deps installs it)\n";
+    return inputs;
+  }
+  for (const std::string& name : names) {
+    const std::filesystem::path file = realMeshes / (name + ".off");
+    remesh::ImportedMesh imported = remesh::importMesh(file);  // MeshError naming the file
+    add("cgal_" + name, "libcgal-demo data/meshes/" + name + ".off", std::move(imported.mesh), full ? 7 : 5, Target::None, true);
   }
   return inputs;
 }
@@ -285,6 +304,12 @@ const remesh::RemeshResult& runCase(const RemeshBenchOptions& options, InputRuns
   line["distance_samples"] = q.distance.samples;
   line["area_uniformity"] = q.areaUniformity;
   line["sphere_area_uniformity"] = result.domain.areaUniformity;
+  const remesh::MapStretch stretch = remesh::measureStretch(input.mesh, result.sphereMap.points);
+  line["l2_stretch_efficiency"] = stretch.l2Efficiency;
+  line["max_stretch"] = stretch.maxStretch;
+  line["map_degree"] = stretch.degree;
+  line["shortest_edge"] = remesh::shortestEdge(result.positions);
+  line["stable_step_s"] = physics::unitWaveStableStep(result.positions);
   line["targets"] = targets;
   jsonLines << line.dump() << '\n' << std::flush;
 
@@ -295,7 +320,8 @@ const remesh::RemeshResult& runCase(const RemeshBenchOptions& options, InputRuns
               << fixed(timed.stages.meshToSphere, 3) << ", domain " << fixed(timed.stages.domainToSphere, 3)
               << ", lookup " << fixed(timed.stages.lookup, 3) << "), path " << remesh::toString(result.sphereMap.path)
               << ", hausdorff " << general(q.distance.relativeHausdorff()) << ", rms "
-              << general(q.distance.relativeRms()) << ", folded " << q.folded() << "\n";
+              << general(q.distance.relativeRms()) << ", folded " << q.folded() << ", L2 stretch efficiency "
+              << general(stretch.l2Efficiency) << ", largest stretch " << general(stretch.maxStretch) << "\n";
   }
   return result;
 }
@@ -430,6 +456,14 @@ void runFidelity(const RemeshBenchOptions& options, InputRuns& runs, std::ostrea
 
 }  // namespace
 
+std::filesystem::path RemeshBenchOptions::defaultRealMeshes() {
+#ifdef MEMBRANE_CGAL_MESHES
+  return MEMBRANE_CGAL_MESHES;
+#else
+  return {};
+#endif
+}
+
 RemeshBenchOptions remeshBenchOptions(RemeshBenchSize size) {
   RemeshBenchOptions options;
   options.size = size;
@@ -445,7 +479,7 @@ void runRemeshBench(const RemeshBenchOptions& options, std::ostream& jsonLines, 
   validate(options);
   const auto start = Clock::now();
   if (progress) *progress << "remesh bench: making the inputs\n";
-  const std::vector<Input> inputs = makeInputs(options.size);
+  const std::vector<Input> inputs = makeInputs(options.size, options.realMeshes, progress);
   for (const Input& input : inputs) {
     InputRuns runs(input, options);
     const remesh::RemeshResult& result = runCase(options, runs, jsonLines, progress);

@@ -11,6 +11,7 @@
 
 #include "membrane/cli/commands.hpp"
 #include "membrane/geometry/mesh_export.hpp"
+#include "membrane/physics/integrators.hpp"
 #include "membrane/protocol/mgrid.hpp"
 #include "membrane/remesh/import.hpp"
 #include "membrane/remesh/remesh.hpp"
@@ -128,6 +129,14 @@ int runRemesh(const RemeshCommandOptions& o, std::ostream& out, std::ostream& er
     report["rms_distance"] = distance.relativeRms();
     report["distance_samples"] = distance.samples;
     report["area_uniformity"] = remesh::areaUniformity(result.positions);
+    // The map from the sphere onto the input (its vertices' points): how far from an isometry,
+    // and whether it covers the sphere once; then what the grid's smallest triangles cost.
+    const remesh::MapStretch stretch = remesh::measureStretch(imported.mesh, result.sphereMap.points);
+    report["l2_stretch_efficiency"] = stretch.l2Efficiency;
+    report["max_stretch"] = stretch.maxStretch;
+    report["map_degree"] = stretch.degree;
+    report["shortest_edge"] = remesh::shortestEdge(result.positions);
+    report["stable_step_s"] = physics::unitWaveStableStep(result.positions);  // rkf45, unit wave speed
     report["sphere_area_uniformity"] = result.domain.areaUniformity;
     report["seconds"] = secondsSince(total);
     report["stage_seconds"] = {{"import", importSeconds},

@@ -461,4 +461,9 @@ std::unique_ptr<Integrator> makeIntegrator(std::string_view name, const Toleranc
   throw std::invalid_argument("unknown integrator \"" + std::string(name) + "\" (known: " + known + ")");
 }
 
+double unitWaveStableStep(const geometry::GridField& rest, std::string_view method) {
+  const MembraneModel model(rest, Material{1.0, 1.0, 0.0, 0.0});
+  return makeIntegrator(method)->stableStep(model.spectrum());
+}
+
 }  // namespace membrane::physics

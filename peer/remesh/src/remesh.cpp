@@ -1,6 +1,8 @@
 #include "membrane/remesh/remesh.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <limits>
 #include <optional>
 #include <cmath>
 #include <stdexcept>
@@ -83,6 +85,20 @@ double areaUniformity(const GridField& positions) {
   const double n = double(grid.triangleCount());
   const double mean = sum / n;
   return std::sqrt(std::max(0.0, sum2 / n - mean * mean)) / mean;
+}
+
+double shortestEdge(const GridField& positions) {
+  const auto& grid = positions.grid();
+  double shortest = std::numeric_limits<double>::infinity();
+  for (protocol::FaceId f = 0; f < grid.triangleCount(); ++f) {
+    const auto t = grid.triangle(f);
+    for (std::size_t k = 0; k < 3; ++k) {
+      const double* a = positions.at(t[k]);
+      const double* b = positions.at(t[(k + 1) % 3]);
+      shortest = std::min(shortest, norm(Vec3{b[0] - a[0], b[1] - a[1], b[2] - a[2]}));
+    }
+  }
+  return shortest;
 }
 
 }  // namespace membrane::remesh

@@ -235,6 +235,67 @@ SurfaceMesh bentTube(int segments, int sides) {
   return mesh;
 }
 
+SurfaceMesh dumbbell(double barLength, double barRadius, int rings, int sides) {
+  if (!(barLength > 0 && barLength <= 1000) || !(barRadius > 0 && barRadius < 1)) {
+    throw std::invalid_argument("dumbbell: the bar's length must be in (0, 1000] and its radius in (0, 1), got " +
+                                std::to_string(barLength) + " and " + std::to_string(barRadius));
+  }
+  if (rings < 4 || sides < 3 || rings > 100000 || sides > 100000) {
+    throw std::invalid_argument("dumbbell: rings must be 4..100000 and sides 3..100000, got " + std::to_string(rings) + " and " +
+                                std::to_string(sides));
+  }
+  constexpr double kBall = 1.0;
+  const double centre = barLength / 2 + kBall;  // the balls' centres at z = +-centre
+  const double top = centre + kBall;
+  const auto radius = [&](double z) {
+    const double d = std::abs(z) - centre;
+    const double ball = std::sqrt(std::max(0.0, kBall * kBall - d * d));
+    const double bar = std::abs(z) <= centre ? barRadius : 0.0;
+    return std::pow(std::pow(ball, 8) + std::pow(bar, 8), 1.0 / 8);
+  };
+  // The profile (z, r(z)) densely, then `rings` steps of equal arc length along it.
+  constexpr int kDense = 200000;
+  std::vector<double> zs(kDense + 1), length(kDense + 1, 0.0);
+  for (int i = 0; i <= kDense; ++i) {
+    // Denser near the poles, where r changes fastest: z = -top cos(pi u) would be; plain here,
+    // the arc length takes care of it.
+    zs[std::size_t(i)] = -top + 2 * top * i / kDense;
+    if (i > 0) {
+      const double dz = zs[std::size_t(i)] - zs[std::size_t(i - 1)];
+      const double dr = radius(zs[std::size_t(i)]) - radius(zs[std::size_t(i - 1)]);
+      length[std::size_t(i)] = length[std::size_t(i - 1)] + std::hypot(dz, dr);
+    }
+  }
+  SurfaceMesh mesh;
+  mesh.vertices.push_back({0, 0, -top});
+  std::size_t at = 0;
+  for (int ring = 1; ring < rings; ++ring) {
+    const double want = length.back() * ring / rings;
+    while (length[at + 1] < want) ++at;
+    const double t = (want - length[at]) / (length[at + 1] - length[at]);
+    const double z = zs[at] + t * (zs[at + 1] - zs[at]);
+    const double r = radius(z);
+    for (int k = 0; k < sides; ++k) {
+      const double phi = 2 * std::numbers::pi * k / sides;
+      mesh.vertices.push_back({r * std::cos(phi), r * std::sin(phi), z});
+    }
+  }
+  mesh.vertices.push_back({0, 0, top});
+  const Index ringCount = Index(rings - 1), endPole = Index(mesh.vertices.size() - 1);
+  const auto vertex = [&](Index ring, int k) { return Index(1 + ring * Index(sides) + Index(k % sides)); };
+  for (int k = 0; k < sides; ++k) mesh.triangles.push_back({0, vertex(0, k + 1), vertex(0, k)});
+  for (Index ring = 0; ring + 1 < ringCount; ++ring) {
+    for (int k = 0; k < sides; ++k) {
+      const Index a = vertex(ring, k), b = vertex(ring, k + 1), c = vertex(ring + 1, k + 1), d = vertex(ring + 1, k);
+      mesh.triangles.push_back({a, b, c});
+      mesh.triangles.push_back({a, c, d});
+    }
+  }
+  for (int k = 0; k < sides; ++k) mesh.triangles.push_back({vertex(ringCount - 1, k), vertex(ringCount - 1, k + 1), endPole});
+  if (enclosedVolume(mesh) < 0) flipAll(mesh);
+  return mesh;
+}
+
 SurfaceMesh uneven(const SurfaceMesh& input, double amount, std::uint32_t seed) {
   if (!(amount >= 0 && amount < 1)) throw std::invalid_argument("uneven: amount must be in [0, 1), got " + std::to_string(amount));
   if (const auto fault = closedGenusZeroFault(input)) {

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <numeric>
 #include <cstdint>
@@ -328,6 +329,41 @@ std::string_view toString(SphereMapPath path) {
     case SphereMapPath::Tutte: return "tutte";
   }
   return "projection";
+}
+
+MapStretch measureStretch(const SurfaceMesh& mesh, const std::vector<Vec3>& parameter) {
+  double surfaceArea = 0, parameterArea = 0, weightedL2 = 0, largest = 0, solid = 0;
+  for (const Triangle& t : mesh.triangles) {
+    const Vec3 &p0 = parameter[t[0]], &p1 = parameter[t[1]], &p2 = parameter[t[2]];
+    const Vec3 &q0 = mesh.vertices[t[0]], &q1 = mesh.vertices[t[1]], &q2 = mesh.vertices[t[2]];
+    solid += sphericalArea(unit(p0), unit(p1), unit(p2));
+    const double area = 0.5 * norm(cross(q1 - q0, q2 - q0));
+    surfaceArea += area;
+    // The parameter triangle in a frame of its own plane: (0, 0), (x1, 0), (x2, y2).
+    const Vec3 e = p1 - p0, f = p2 - p0;
+    const double x1 = norm(e), twiceArea = norm(cross(e, f));
+    if (!(x1 > 0) || !(twiceArea > 0)) {
+      largest = std::numeric_limits<double>::infinity();
+      continue;
+    }
+    const double x2 = dot(f, e) / x1, y2 = twiceArea / x1;
+    parameterArea += 0.5 * twiceArea;
+    // The Jacobian's columns: d/ds and d/dt of the surface point.
+    const Vec3 ds = (1.0 / x1) * (q1 - q0);
+    const Vec3 dt = (1.0 / y2) * ((q2 - q0) - x2 * ds);
+    const double a = dot(ds, ds), b = dot(ds, dt), c = dot(dt, dt);
+    weightedL2 += 0.5 * (a + c) * area;
+    largest = std::max(largest, std::sqrt(0.5 * (a + c + std::sqrt((a - c) * (a - c) + 4 * b * b))));
+  }
+  MapStretch out;
+  out.degree = solid / (4.0 * std::numbers::pi);
+  if (!(surfaceArea > 0) || !(parameterArea > 0)) return out;
+  // Scaling the domain by k divides the Jacobian by k: k^2 = surface area / parameter area.
+  const double k2 = surfaceArea / parameterArea;
+  const double l2 = weightedL2 / surfaceArea / k2;
+  out.l2Efficiency = 1.0 / l2;
+  out.maxStretch = largest / std::sqrt(k2);
+  return out;
 }
 
 std::size_t countFolded(const std::vector<Triangle>& triangles, const std::vector<Vec3>& onSphere) {

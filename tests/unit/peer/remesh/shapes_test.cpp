@@ -170,6 +170,27 @@ TEST(Shapes, BentTubeIsAClosedGenusZeroSurface) {
   }
 }
 
+// Two unit balls and a bar of radius 0.15 and length 6 between them: the volume of the balls
+// and the bar (the 8-norm join adds little), and the bar's thickness at the middle.
+TEST(Shapes, DumbbellIsAClosedGenusZeroSurfaceWithAThinBar) {
+  for (const auto& [rings, sides] : std::vector<std::pair<int, int>>{{4, 3}, {80, 12}, {600, 48}}) {
+    SCOPED_TRACE(testing::Message() << rings << " x " << sides);
+    const SurfaceMesh m = dumbbell(6, 0.15, rings, sides);
+    expectClosedOutwardGenusZero(m);
+    for (const auto& t : m.triangles) ASSERT_GT(areaOf(m, t), 0);
+    if (rings >= 600) {
+      const double exact = 2 * 4.0 / 3.0 * std::numbers::pi + std::numbers::pi * 0.15 * 0.15 * 6;
+      EXPECT_NEAR(volumeOf(m), exact, 0.02 * exact);
+      double thinnest = 1;
+      for (const Vec3& p : m.vertices)
+        if (std::abs(p[2]) < 1) thinnest = std::min(thinnest, std::hypot(p[0], p[1]));
+      EXPECT_NEAR(thinnest, 0.15, 1e-12);  // the vertices lie on the profile's circles
+    }
+  }
+  EXPECT_THROW(dumbbell(6, 1.5, 80, 12), std::invalid_argument);
+  EXPECT_THROW(dumbbell(6, 0.15, 3, 12), std::invalid_argument);
+}
+
 TEST(Shapes, BentTubeIsNotStarShapedAboutItsCentroid) {
   const SurfaceMesh m = bentTube(48, 16);
   const Vec3 c = areaCentroid(m);

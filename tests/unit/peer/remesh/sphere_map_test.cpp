@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <string>
 
 #include "membrane/remesh/import.hpp"
 #include "membrane/remesh/shapes.hpp"
@@ -102,6 +104,55 @@ TEST(SphereMap, UnevenTriangulations) {
     const SphereMap map = mapToSphere(mesh);
     expectOneToOne(mesh, map);
   }
+}
+
+}  // namespace
+}  // namespace membrane::remesh
+
+namespace membrane::remesh {
+namespace {
+
+// One triangle stretched by 2 along x: singular values 2 and 1, areas 1 (surface) and 1/2
+// (domain). Scaled to equal areas (k = sqrt 2): L2^2 = (2 + 1/2) / 2 = 1.25, efficiency 0.8,
+// largest stretch 2 / sqrt 2.
+TEST(MapStretch, OneTriangleStretchedAlongOneAxis) {
+  SurfaceMesh mesh;
+  mesh.vertices = {{0, 0, 0}, {2, 0, 0}, {0, 1, 0}};
+  mesh.triangles = {{0, 1, 2}};
+  const MapStretch s = measureStretch(mesh, {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}});
+  EXPECT_NEAR(s.l2Efficiency, 0.8, 1e-12);
+  EXPECT_NEAR(s.maxStretch, std::sqrt(2.0), 1e-12);
+  // The same in another frame: a turned and moved copy of the domain changes nothing.
+  const MapStretch turned = measureStretch(mesh, {{5, 5, 5}, {5, 5, 6}, {5, 4, 5}});
+  EXPECT_NEAR(turned.l2Efficiency, 0.8, 1e-12);
+  EXPECT_NEAR(turned.maxStretch, std::sqrt(2.0), 1e-12);
+}
+
+// A sphere mapped onto itself (its vertices as the parameter points) is an isometry of every
+// flat triangle, at any size of the sphere; its degree is 1, mirrored -1.
+TEST(MapStretch, ASphereOntoItselfIsAnIsometryOfDegreeOne) {
+  SurfaceMesh sphere = ellipsoid(1, 1, 1, 3);
+  const std::vector<Vec3> onSphere = sphere.vertices;
+  for (Vec3& p : sphere.vertices) p = 3.0 * p;
+  const MapStretch s = measureStretch(sphere, onSphere);
+  EXPECT_NEAR(s.l2Efficiency, 1.0, 1e-12);
+  EXPECT_NEAR(s.maxStretch, 1.0, 1e-12);
+  EXPECT_NEAR(s.degree, 1.0, 1e-12);
+  std::vector<Vec3> mirrored = onSphere;
+  for (Vec3& p : mirrored) p[0] = -p[0];
+  EXPECT_NEAR(measureStretch(sphere, mirrored).degree, -1.0, 1e-12);
+}
+
+// A long ellipsoid projected onto the sphere: its ends are squeezed into small caps.
+TEST(MapStretch, ALongEllipsoidsProjectionStretches) {
+  const SurfaceMesh e = ellipsoid(10, 1, 1, 4);
+  const SphereMap map = mapToSphere(e);
+  const MapStretch s = measureStretch(e, map.points);
+  EXPECT_NEAR(s.degree, 1.0, 1e-9);
+  EXPECT_LT(s.l2Efficiency, 0.9);
+  EXPECT_GT(s.maxStretch, 2.0);
+  std::printf("  ellipsoid(10, 1, 1) by %s: L2 efficiency %.3f, largest stretch %.2f\n", std::string(toString(map.path)).c_str(),
+              s.l2Efficiency, s.maxStretch);
 }
 
 }  // namespace

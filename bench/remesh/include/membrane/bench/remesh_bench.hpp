@@ -18,7 +18,10 @@
 //   stage_seconds {mesh_to_sphere, domain_to_sphere, lookup} (medians of
 //   RemeshResult::seconds), path, sphere_map_sweeps, folded_triangles, hausdorff,
 //   rms_distance, distance_samples, area_uniformity (remesh::areaUniformity of the result),
-//   sphere_area_uniformity (RemeshResult::domain.areaUniformity), and targets:
+//   sphere_area_uniformity (RemeshResult::domain.areaUniformity), l2_stretch_efficiency,
+//   max_stretch and map_degree (remesh::measureStretch of the map from the sphere onto the
+//   input), shortest_edge (of the grid, in the input's units) and stable_step_s (rkf45's on a
+//   membrane of unit wave speed over the grid: physics::unitWaveStableStep), and targets:
 //   {"folded_zero"} on every input, {"seconds_lt_0.5"} on paper_size, {"seconds_lt_5"} on
 //   large, {"hausdorff_le_0.01"} on the smooth shapes; each computed from the measurement, and
 //   null where the measured case is not the target's (quick inputs, or a smooth shape's case
@@ -46,8 +49,13 @@
 //   blob              starBlob(0.5, 5), deep concavities, level 7, smooth
 //   uneven_blob       uneven(starBlob(0.5, 5), 0.3): triangle sizes over orders of magnitude, level 7
 //   bent_tube         bentTube(48, 30): a "C", not star-shaped (Tutte fallback), level 7
+//   dumbbell          dumbbell(6, 0.15, 600, 48): two balls and a long thin bar, a limb, level 7
+//   cgal_<name>       CGAL's closed genus-0 demo meshes (issue 13): hand, handle, bear_bis,
+//                     retinal, fandisk_large, spool, diplodocus, level 7 (--quick: hand and
+//                     spool at level 5); the Hausdorff target is every one's
 
 #include <cstddef>
+#include <filesystem>
 #include <iosfwd>
 #include <vector>
 
@@ -62,6 +70,11 @@ struct RemeshBenchOptions {
   int fidelityLevel = 7;
   int repetitions = 3;                             // timed runs of each case, >= 3
   std::size_t distanceSamples = 100000;            // random samples per surface, >= 100
+  // Where CGAL's demo meshes are (Debian libcgal-demo's data/meshes, extracted by the build):
+  // the real inputs. Empty: none (the bench says so).
+  std::filesystem::path realMeshes = defaultRealMeshes();
+  /// The folder the build extracted them to; empty when it was built without libcgal-demo.
+  static std::filesystem::path defaultRealMeshes();
 };
 
 /// The defaults of one size: Quick has small inputs, levels 3 to 5, the fidelity sweep at

@@ -110,4 +110,9 @@ std::unique_ptr<Integrator> makeIntegrator(std::string_view name, const Toleranc
 /// The names makeIntegrator knows, in the order reports list them.
 std::span<const std::string_view> integratorNames();
 
+/// The largest stable step of `method` on an undamped membrane of unit wave speed (tension
+/// 1 N/m, density 1 kg/m^2) over `rest`: what a grid's smallest triangles cost an explicit
+/// method (the step scales with the wave speed: divide by sqrt(tension / density)).
+double unitWaveStableStep(const geometry::GridField& rest, std::string_view method = "rkf45");
+
 }  // namespace membrane::physics

@@ -51,4 +51,8 @@ RemeshResult remesh(const geometry::SurfaceMesh& input, const RemeshOptions& opt
 /// Standard deviation over mean of the grid triangles' 3D areas.
 double areaUniformity(const geometry::GridField& positions);
 
+/// The length of the grid's shortest edge in 3D: squeezed regions make tiny triangles, and an
+/// explicit integrator's stable step shrinks with it.
+double shortestEdge(const geometry::GridField& positions);
+
 }  // namespace membrane::remesh

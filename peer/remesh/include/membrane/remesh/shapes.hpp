@@ -18,6 +18,11 @@ geometry::SurfaceMesh starBlob(double depth, int level, std::uint32_t seed = 1);
 /// A shape that is not star-shaped about any point: a tube bent into a "C" (three quarters
 /// of a torus) with round caps. `segments` around the bend, `sides` around the tube.
 geometry::SurfaceMesh bentTube(int segments, int sides);
+/// A limb the sphere map squeezes: two unit balls joined by a bar of radius `barRadius` and
+/// length `barLength` between them, a surface of revolution about z (the bar's joins smoothed
+/// by an 8-norm of the two profiles). `rings` latitude steps, spaced evenly along the profile's
+/// arc length, `sides` around.
+geometry::SurfaceMesh dumbbell(double barLength, double barRadius, int rings, int sides);
 /// Moves each vertex by up to `amount` of its shortest edge along its surface at random and
 /// splits a random share of triangles, so triangle sizes vary by orders of magnitude.
 geometry::SurfaceMesh uneven(const geometry::SurfaceMesh& mesh, double amount, std::uint32_t seed = 1);

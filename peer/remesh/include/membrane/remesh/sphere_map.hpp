@@ -38,6 +38,20 @@ struct SphereMap {
 /// fallback leaves a folded triangle (a bug, reported rather than hidden).
 SphereMap mapToSphere(const geometry::SurfaceMesh& mesh, const SphereMapOptions& options = {});
 
+/// How far a map from a parameter domain onto a surface is from an isometry (Sander, Snyder,
+/// Gortler, Hoppe, "Texture mapping progressive meshes", 2001): per triangle, the singular
+/// values G >= g of the Jacobian of the affine map from its parameter triangle (the flat one
+/// through its parameter points) to its surface triangle, with the domain scaled to the
+/// surface's total area. A limb squeezed into a small patch of the sphere stretches by the
+/// ratio of its lengths on the surface and on the sphere.
+struct MapStretch {
+  double l2Efficiency = 0;  // 1 / L2^2, L2^2 the surface-area-weighted mean of (G^2 + g^2) / 2; 1 for an isometry
+  double maxStretch = 0;    // the largest G; +infinity where a parameter triangle has no area
+  double degree = 0;        // the signed spherical area of the parameter triangles over 4 pi: 1 for a one-to-one map onto the sphere
+};
+/// parameter: one point per vertex of mesh (on the unit sphere for the degree to mean anything).
+MapStretch measureStretch(const geometry::SurfaceMesh& mesh, const std::vector<geometry::Vec3>& parameter);
+
 /// Spherical triangles whose orientation det(a, b, c) is not positive.
 std::size_t countFolded(const std::vector<protocol::Triangle>& triangles, const std::vector<geometry::Vec3>& onSphere);
 
