@@ -33,6 +33,25 @@ constexpr Index kNoVertex = std::numeric_limits<Index>::max();  // an index no m
 // "1 boundary edge", "37 boundary edges".
 std::string counted(std::size_t n, const char* one, const char* many) { return std::to_string(n) + " " + (n == 1 ? one : many); }
 
+// Each triangle corner's edge (from corner k to k + 1 of triangle f, numbered 3 f + k) under
+// its undirected key (smaller << 32 | larger), sorted by key: the corners of one edge adjacent.
+std::vector<std::pair<std::uint64_t, std::uint32_t>> sortedHalfEdges(const std::vector<Triangle>& triangles) {
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> halfEdges;
+  halfEdges.reserve(3 * triangles.size());
+  for (std::size_t f = 0; f < triangles.size(); ++f) {
+    const Triangle& t = triangles[f];
+    for (std::size_t k = 0; k < 3; ++k) {
+      const Index from = t[k], to = t[(k + 1) % 3];
+      halfEdges.emplace_back((std::uint64_t(std::min(from, to)) << 32) | std::max(from, to), std::uint32_t(3 * f + k));
+    }
+  }
+  std::sort(halfEdges.begin(), halfEdges.end());
+  return halfEdges;
+}
+
+// The corner after `corner` in its triangle.
+std::uint32_t nextCorner(std::uint32_t corner) { return corner - corner % 3 + (corner % 3 + 1) % 3; }
+
 // Union-find with path halving; the sets are small integers.
 class DisjointSets {
  public:
@@ -235,18 +254,8 @@ SurfaceMesh keepConnectivity(const SurfaceMesh& welded, const std::vector<Triang
       corners.join(firstCornerOf[source], c);
     }
   }
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> halfEdges;  // (undirected edge key, corner it starts at)
-  halfEdges.reserve(3 * faceCount);
-  for (std::size_t f = 0; f < faceCount; ++f) {
-    const Triangle& t = welded.triangles[f];
-    for (std::size_t k = 0; k < 3; ++k) {
-      const Index from = t[k], to = t[(k + 1) % 3];
-      halfEdges.emplace_back((std::uint64_t(std::min(from, to)) << 32) | std::max(from, to), std::uint32_t(3 * f + k));
-    }
-  }
-  std::sort(halfEdges.begin(), halfEdges.end());
+  const auto halfEdges = sortedHalfEdges(welded.triangles);
   const auto startsAt = [&](std::uint32_t c) { return welded.triangles[c / 3][c % 3]; };
-  const auto nextCorner = [](std::uint32_t c) { return c - c % 3 + (c % 3 + 1) % 3; };
   for (std::size_t i = 0; i < halfEdges.size();) {
     std::size_t j = i + 1;
     while (j < halfEdges.size() && halfEdges[j].first == halfEdges[i].first) ++j;
@@ -423,20 +432,8 @@ std::optional<std::string> closedGenusZeroFault(const SurfaceMesh& mesh) {
   }
   if (!(area > 0)) return std::string("zero-area surface");
 
-  // Undirected edges as sorted keys (smaller << 32 | larger), each with the corner it starts
-  // at (3 f + k: the edge runs from triangle f's corner k to corner k + 1).
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> halfEdges;
-  halfEdges.reserve(3 * faceCount);
-  for (std::size_t f = 0; f < faceCount; ++f) {
-    const Triangle& t = mesh.triangles[f];
-    for (std::size_t k = 0; k < 3; ++k) {
-      const Index from = t[k], to = t[(k + 1) % 3];
-      halfEdges.emplace_back((std::uint64_t(std::min(from, to)) << 32) | std::max(from, to), std::uint32_t(3 * f + k));
-    }
-  }
-  std::sort(halfEdges.begin(), halfEdges.end());
+  const auto halfEdges = sortedHalfEdges(mesh.triangles);
   const auto startsAt = [&](std::uint32_t corner) { return mesh.triangles[corner / 3][corner % 3]; };
-  const auto nextCorner = [](std::uint32_t corner) { return corner - corner % 3 + (corner % 3 + 1) % 3; };
 
   std::size_t edges = 0, boundary = 0, nonManifold = 0, inconsistent = 0;
   DisjointSets fans(3 * faceCount);  // corners joined across the edges they share: one set per fan

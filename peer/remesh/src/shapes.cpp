@@ -139,6 +139,25 @@ double bumpField(const std::vector<Bump>& bumps, const Vec3& u) {
   return sum;
 }
 
+// The triangles of a tube closed at both ends whose vertices are laid out as a pole, rings of
+// `sides` vertices each, and the other pole: a fan at each pole, two triangles per quad between
+// rings, all turned outward at once (the bands are consistent by construction).
+void stitchRings(SurfaceMesh& mesh, int sides) {
+  const Index rings = Index((mesh.vertices.size() - 2) / std::size_t(sides));
+  const Index endPole = Index(mesh.vertices.size() - 1);
+  const auto at = [&](Index ring, int k) { return Index(1 + ring * Index(sides) + Index(k % sides)); };
+  for (int k = 0; k < sides; ++k) mesh.triangles.push_back({0, at(0, k + 1), at(0, k)});
+  for (Index ring = 0; ring + 1 < rings; ++ring) {
+    for (int k = 0; k < sides; ++k) {
+      const Index a = at(ring, k), b = at(ring, k + 1), c = at(ring + 1, k + 1), d = at(ring + 1, k);
+      mesh.triangles.push_back({a, b, c});
+      mesh.triangles.push_back({a, c, d});
+    }
+  }
+  for (int k = 0; k < sides; ++k) mesh.triangles.push_back({at(rings - 1, k), at(rings - 1, k + 1), endPole});
+  if (enclosedVolume(mesh) < 0) flipAll(mesh);
+}
+
 }  // namespace
 
 SurfaceMesh ellipsoid(double a, double b, double c, int level) {
@@ -217,21 +236,7 @@ SurfaceMesh bentTube(int segments, int sides) {
   for (int i = 0; i <= segments; ++i) addRing(kStart + kSpan * i / segments, 0, startOut);
   for (int j = 1; j <= capRings - 1; ++j) addRing(kEnd, j * step, endOut);
   mesh.vertices.push_back(centre(kEnd) + kTube * endOut);  // end pole
-  const Index rings = Index((mesh.vertices.size() - 2) / std::size_t(sides));
-  const Index endPole = Index(mesh.vertices.size() - 1);
-  const auto at = [&](Index ring, int k) { return Index(1 + ring * Index(sides) + Index(k % sides)); };
-
-  for (int k = 0; k < sides; ++k) mesh.triangles.push_back({0, at(0, k + 1), at(0, k)});
-  for (Index ring = 0; ring + 1 < rings; ++ring) {
-    for (int k = 0; k < sides; ++k) {
-      const Index a = at(ring, k), b = at(ring, k + 1), c = at(ring + 1, k + 1), d = at(ring + 1, k);
-      mesh.triangles.push_back({a, b, c});
-      mesh.triangles.push_back({a, c, d});
-    }
-  }
-  for (int k = 0; k < sides; ++k) mesh.triangles.push_back({at(rings - 1, k), at(rings - 1, k + 1), endPole});
-  // The bands are oriented consistently by construction; turn them all outward at once.
-  if (enclosedVolume(mesh) < 0) flipAll(mesh);
+  stitchRings(mesh, sides);
   return mesh;
 }
 
@@ -281,18 +286,7 @@ SurfaceMesh dumbbell(double barLength, double barRadius, int rings, int sides) {
     }
   }
   mesh.vertices.push_back({0, 0, top});
-  const Index ringCount = Index(rings - 1), endPole = Index(mesh.vertices.size() - 1);
-  const auto vertex = [&](Index ring, int k) { return Index(1 + ring * Index(sides) + Index(k % sides)); };
-  for (int k = 0; k < sides; ++k) mesh.triangles.push_back({0, vertex(0, k + 1), vertex(0, k)});
-  for (Index ring = 0; ring + 1 < ringCount; ++ring) {
-    for (int k = 0; k < sides; ++k) {
-      const Index a = vertex(ring, k), b = vertex(ring, k + 1), c = vertex(ring + 1, k + 1), d = vertex(ring + 1, k);
-      mesh.triangles.push_back({a, b, c});
-      mesh.triangles.push_back({a, c, d});
-    }
-  }
-  for (int k = 0; k < sides; ++k) mesh.triangles.push_back({vertex(ringCount - 1, k), vertex(ringCount - 1, k + 1), endPole});
-  if (enclosedVolume(mesh) < 0) flipAll(mesh);
+  stitchRings(mesh, sides);
   return mesh;
 }
 
