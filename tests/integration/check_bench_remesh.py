@@ -9,8 +9,9 @@ import math
 import subprocess
 import sys
 
-INPUTS = {"paper_size", "large", "ellipsoid_10_1_1", "blob", "uneven_blob", "bent_tube", "dumbbell", "cgal_hand", "cgal_spool"}
-HAUSDORFF_TARGET = {"ellipsoid_10_1_1", "blob", "dumbbell", "cgal_hand", "cgal_spool"}
+INPUTS = {"paper_size", "large", "ellipsoid_10_1_1", "blob", "uneven_blob", "bent_tube", "dumbbell", "star", "hand",
+          "cgal_hand", "cgal_spool"}
+HAUSDORFF_TARGET = {"ellipsoid_10_1_1", "blob", "dumbbell", "star", "hand", "cgal_hand", "cgal_spool"}
 QUICK_LEVELS = [3, 4, 5]
 QUICK_FIDELITY_LEVEL = 5
 FIDELITIES = [0.0, 0.25, 0.5, 0.75, 1.0]

@@ -102,8 +102,12 @@ std::vector<Input> makeInputs(RemeshBenchSize size, const std::filesystem::path&
   }
   if (full) {
     add("dumbbell", "dumbbell(6, 0.15, 600, 48)", remesh::dumbbell(6, 0.15, 600, 48), 7, Target::None, true);
+    add("star", "armedStar(8, 96)", remesh::armedStar(8, 96), 7, Target::None, true);
+    add("hand", "hand(64)", remesh::hand(64), 7, Target::None, true);
   } else {
     add("dumbbell", "dumbbell(6, 0.15, 80, 12)", remesh::dumbbell(6, 0.15, 80, 12), 5, Target::None, true);
+    add("star", "armedStar(8, 48)", remesh::armedStar(8, 48), 5, Target::None, true);
+    add("hand", "hand(32)", remesh::hand(32), 5, Target::None, true);
   }
   // Real meshes, as a user would give them: through the importer.
   const std::vector<std::string> names = full ? std::vector<std::string>{"hand", "handle", "bear_bis", "retinal", "fandisk_large", "spool", "diplodocus"}

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <numbers>
 #include <random>
@@ -287,6 +288,143 @@ SurfaceMesh dumbbell(double barLength, double barRadius, int rings, int sides) {
   }
   mesh.vertices.push_back({0, 0, top});
   stitchRings(mesh, sides);
+  return mesh;
+}
+
+SurfaceMesh implicitSurface(const std::function<double(const Vec3&)>& f, const Vec3& low, const Vec3& high, int cells) {
+  if (cells < 4 || cells > 1024) throw std::invalid_argument("implicitSurface: cells must be 4..1024, got " + std::to_string(cells));
+  if (!(high[0] > low[0] && high[1] > low[1] && high[2] > low[2])) throw std::invalid_argument("implicitSurface: the box is empty");
+  const std::size_t n = std::size_t(cells) + 1;  // grid points per axis
+  const Vec3 step{(high[0] - low[0]) / cells, (high[1] - low[1]) / cells, (high[2] - low[2]) / cells};
+  const double nudge = 1e-3 * std::min({step[0], step[1], step[2]});
+  const auto point = [&](std::size_t i, std::size_t j, std::size_t k) {
+    return Vec3{low[0] + double(i) * step[0], low[1] + double(j) * step[1], low[2] + double(k) * step[2]};
+  };
+  const auto id = [&](std::size_t i, std::size_t j, std::size_t k) { return (k * n + j) * n + i; };
+  std::vector<double> value(n * n * n);
+  for (std::size_t k = 0; k < n; ++k)
+    for (std::size_t j = 0; j < n; ++j)
+      for (std::size_t i = 0; i < n; ++i) {
+        double v = f(point(i, j, k));
+        if (!std::isfinite(v)) throw std::invalid_argument("implicitSurface: f is not finite at a grid point");
+        if (std::abs(v) < nudge) v = v < 0 ? -nudge : nudge;
+        const bool boundary = i == 0 || j == 0 || k == 0 || i + 1 == n || j + 1 == n || k + 1 == n;
+        if (boundary && v < 0) throw std::invalid_argument("implicitSurface: the surface reaches the box's boundary");
+        value[id(i, j, k)] = v;
+      }
+  SurfaceMesh mesh;
+  std::unordered_map<std::uint64_t, Index> onEdge;  // grid edge (smaller, larger point) -> vertex
+  const auto crossing = [&](std::size_t a, std::size_t b, const Vec3& pa, const Vec3& pb) {
+    const std::uint64_t key = (std::uint64_t(std::min(a, b)) << 32) | std::uint64_t(std::max(a, b));
+    const auto [it, added] = onEdge.try_emplace(key, Index(mesh.vertices.size()));
+    if (added) {
+      const double t = value[a] / (value[a] - value[b]);
+      mesh.vertices.push_back(pa + t * (pb - pa));
+    }
+    return it->second;
+  };
+  // The cube's corners by their offsets, and the six tetrahedra of paths from corner 0 to 6.
+  constexpr std::array<std::array<int, 3>, 8> kCorner = {{{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}}};
+  constexpr std::array<std::array<int, 4>, 6> kTets = {{{0, 1, 2, 6}, {0, 2, 3, 6}, {0, 3, 7, 6}, {0, 7, 4, 6}, {0, 4, 5, 6}, {0, 5, 1, 6}}};
+  const auto emit = [&](Index a, Index b, Index c, const Vec3& inside, const Vec3& outside) {
+    const Vec3 normal = cross(mesh.vertices[b] - mesh.vertices[a], mesh.vertices[c] - mesh.vertices[a]);
+    if (dot(normal, outside - inside) < 0) std::swap(b, c);
+    mesh.triangles.push_back({a, b, c});
+  };
+  for (std::size_t k = 0; k + 1 < n; ++k)
+    for (std::size_t j = 0; j + 1 < n; ++j)
+      for (std::size_t i = 0; i + 1 < n; ++i) {
+        std::array<std::size_t, 8> ids;
+        std::array<Vec3, 8> ps;
+        for (std::size_t c = 0; c < 8; ++c) {
+          const std::size_t ci = i + std::size_t(kCorner[c][0]), cj = j + std::size_t(kCorner[c][1]), ck = k + std::size_t(kCorner[c][2]);
+          ids[c] = id(ci, cj, ck);
+          ps[c] = point(ci, cj, ck);
+        }
+        for (const auto& tet : kTets) {
+          std::array<int, 4> in{}, out{};
+          int ins = 0, outs = 0;
+          for (const int c : tet) (value[ids[std::size_t(c)]] < 0 ? in[std::size_t(ins++)] : out[std::size_t(outs++)]) = c;
+          if (ins == 0 || outs == 0) continue;
+          const auto cut = [&](int a, int b) { return crossing(ids[std::size_t(a)], ids[std::size_t(b)], ps[std::size_t(a)], ps[std::size_t(b)]); };
+          const Vec3 inside = ps[std::size_t(in[0])], outside = ps[std::size_t(out[0])];
+          if (ins == 1 || outs == 1) {
+            // One corner apart from the other three: the triangle across its three edges.
+            const bool lone = ins == 1;
+            const int apex = lone ? in[0] : out[0];
+            const auto& others = lone ? out : in;
+            emit(cut(apex, others[0]), cut(apex, others[1]), cut(apex, others[2]), inside, outside);
+          } else {
+            // Two and two: the quad across the four edges between them, as two triangles.
+            const Index a = cut(in[0], out[0]), b = cut(in[0], out[1]), c = cut(in[1], out[1]), d = cut(in[1], out[0]);
+            emit(a, b, c, inside, outside);
+            emit(a, c, d, inside, outside);
+          }
+        }
+      }
+  return mesh;
+}
+
+namespace {
+
+// The signed distance to a capsule (segment a-b, radius r), and a smooth minimum of distances.
+double capsule(const Vec3& p, const Vec3& a, const Vec3& b, double r) {
+  const Vec3 ab = b - a;
+  const double t = std::clamp(dot(p - a, ab) / dot(ab, ab), 0.0, 1.0);
+  return norm(p - (a + t * ab)) - r;
+}
+double smoothMin(const std::vector<double>& d, double k) {
+  const double least = *std::min_element(d.begin(), d.end());
+  double sum = 0;
+  for (const double x : d) sum += std::exp(-(x - least) / k);
+  return least - k * std::log(sum);
+}
+
+}  // namespace
+
+SurfaceMesh armedStar(int arms, int cells) {
+  if (arms < 1 || arms > 12) throw std::invalid_argument("armedStar: arms must be 1..12, got " + std::to_string(arms));
+  std::vector<Vec3> directions;
+  if (arms == 8) {
+    for (const double x : {-1.0, 1.0})
+      for (const double y : {-1.0, 1.0})
+        for (const double z : {-1.0, 1.0}) directions.push_back(unit(Vec3{x, y, z}));
+  } else {  // a Fibonacci spiral
+    for (int i = 0; i < arms; ++i) {
+      const double z = 1 - (2 * i + 1.0) / arms, r = std::sqrt(1 - z * z), phi = i * std::numbers::pi * (3 - std::sqrt(5.0));
+      directions.push_back({r * std::cos(phi), r * std::sin(phi), z});
+    }
+  }
+  const auto f = [&](const Vec3& p) {
+    std::vector<double> d{norm(p) - 0.5};
+    for (const Vec3& u : directions) d.push_back(capsule(p, Vec3{0, 0, 0}, 2.0 * u, 0.12));
+    return smoothMin(d, 0.05);
+  };
+  SurfaceMesh mesh = implicitSurface(f, Vec3{-2.4, -2.4, -2.4}, Vec3{2.4, 2.4, 2.4}, cells);
+  if (const auto fault = closedGenusZeroFault(mesh)) throw std::runtime_error("armedStar: " + *fault + " (more cells?)");
+  return mesh;
+}
+
+SurfaceMesh hand(int cells) {
+  struct Finger {
+    Vec3 base, tip;
+    double radius;
+  };
+  const std::vector<Finger> fingers = {
+      {{-0.6, 0.8, 0}, {-0.75, 2.0, 0}, 0.1},   // little
+      {{-0.2, 0.9, 0}, {-0.25, 2.35, 0}, 0.11},  // ring
+      {{0.2, 0.9, 0}, {0.25, 2.45, 0}, 0.12},    // middle
+      {{0.6, 0.8, 0}, {0.75, 2.25, 0}, 0.11},    // index
+      {{0.8, -0.2, 0}, {1.7, 0.6, 0}, 0.12},     // thumb
+  };
+  const auto f = [&](const Vec3& p) {
+    const Vec3 q{p[0] / 0.9, p[1] / 1.0, p[2] / 0.3};
+    std::vector<double> d{(norm(q) - 1) * 0.3};  // the palm: a distance-like value, exact on its flat sides
+    for (const Finger& g : fingers) d.push_back(capsule(p, g.base, g.tip, g.radius));
+    return smoothMin(d, 0.04);
+  };
+  SurfaceMesh mesh = implicitSurface(f, Vec3{-1.3, -1.4, -0.6}, Vec3{2.1, 2.8, 0.6}, cells);
+  if (const auto fault = closedGenusZeroFault(mesh)) throw std::runtime_error("hand: " + *fault + " (more cells?)");
   return mesh;
 }
 

@@ -191,6 +191,38 @@ TEST(Shapes, DumbbellIsAClosedGenusZeroSurfaceWithAThinBar) {
   EXPECT_THROW(dumbbell(6, 0.15, 3, 12), std::invalid_argument);
 }
 
+// Marching tetrahedra on a ball: closed and outward, its vertices on the sphere to the
+// interpolation's accuracy, its volume within a percent; a surface that leaves the box is refused.
+TEST(Shapes, ImplicitSurfaceOfABall) {
+  const auto ball = [](const Vec3& p) { return std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]) - 1; };
+  const SurfaceMesh m = implicitSurface(ball, {-1.3, -1.2, -1.25}, {1.2, 1.3, 1.25}, 48);
+  expectClosedOutwardGenusZero(m);
+  for (const auto& t : m.triangles) ASSERT_GT(areaOf(m, t), 0);
+  for (const Vec3& p : m.vertices) ASSERT_NEAR(std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]), 1.0, 2e-3);
+  EXPECT_NEAR(volumeOf(m), 4.0 / 3.0 * std::numbers::pi, 0.01 * 4.0 / 3.0 * std::numbers::pi);
+  EXPECT_THROW(implicitSurface(ball, {-0.5, -2, -2}, {2, 2, 2}, 16), std::invalid_argument);
+  EXPECT_THROW(implicitSurface(ball, {-2, -2, -2}, {2, 2, 2}, 3), std::invalid_argument);
+}
+
+// The limbs: closed genus-0 surfaces reaching as far as their arms and fingers do.
+TEST(Shapes, ArmedStarAndHandAreClosedGenusZeroSurfacesWithLimbs) {
+  const SurfaceMesh star = armedStar(8, 48);
+  expectClosedOutwardGenusZero(star);
+  double reach = 0;
+  for (const Vec3& p : star.vertices) reach = std::max(reach, std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]));
+  EXPECT_NEAR(reach, 2.12, 0.1);  // an arm's tip: 2 from the centre plus its radius, to a cell
+  const SurfaceMesh h = hand(48);
+  expectClosedOutwardGenusZero(h);
+  double top = -1e9, right = -1e9;
+  for (const Vec3& p : h.vertices) {
+    top = std::max(top, p[1]);
+    right = std::max(right, p[0]);
+  }
+  EXPECT_NEAR(top, 2.57, 0.1);    // the middle finger's tip
+  EXPECT_NEAR(right, 1.82, 0.1);  // the thumb's
+  EXPECT_THROW(armedStar(0, 48), std::invalid_argument);
+}
+
 TEST(Shapes, BentTubeIsNotStarShapedAboutItsCentroid) {
   const SurfaceMesh m = bentTube(48, 16);
   const Vec3 c = areaCentroid(m);

@@ -50,6 +50,8 @@
 //   uneven_blob       uneven(starBlob(0.5, 5), 0.3): triangle sizes over orders of magnitude, level 7
 //   bent_tube         bentTube(48, 30): a "C", not star-shaped (Tutte fallback), level 7
 //   dumbbell          dumbbell(6, 0.15, 600, 48): two balls and a long thin bar, a limb, level 7
+//   star              armedStar(8, 96): a ball with eight thin arms (marching tetrahedra), level 7
+//   hand              hand(64): a palm with four fingers and a thumb (marching tetrahedra), level 7
 //   cgal_<name>       CGAL's closed genus-0 demo meshes (issue 13): hand, handle, bear_bis,
 //                     retinal, fandisk_large, spool, diplodocus, level 7 (--quick: hand and
 //                     spool at level 5); the Hausdorff target is every one's
