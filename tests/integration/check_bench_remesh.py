@@ -60,6 +60,8 @@ def check_error(d):
 
 
 def check_case(d):
+    if "failed" in d:
+        fail("the pipeline failed on a --quick input: %r" % d)
     check_fields(d, CASE)
     level = d["level"]
     if d["grid_nodes"] != grid_nodes(level):

@@ -10,7 +10,8 @@ import sys
 import tempfile
 
 REPORT_FIELDS = ["input_vertices", "input_faces", "level", "grid_nodes", "seconds", "stage_seconds", "folded_triangles",
-                 "hausdorff", "rms_distance", "area_uniformity", "path"]
+                 "hausdorff", "rms_distance", "area_uniformity", "path", 
+                 "coincident_vertices", "l2_stretch_efficiency", "max_stretch", "map_degree", "shortest_edge", "stable_step_s"]
 
 
 def fail(message):
@@ -56,6 +57,38 @@ def main():
         if os.path.getsize(out) != expected_size:
             fail(".mgrid has %d bytes, expected %d" % (os.path.getsize(out), expected_size))
         print("ok: %s" % r.stdout.splitlines()[0])
+
+        # The limbs: each shape re-meshes one to one; its stretch says how squeezed the limbs are.
+        # Not yet the dumbbell: its long thin bar is squeezed below double precision by the Tutte
+        # fallback (issue 13, section 2); until then it must fail cleanly, with nothing written.
+        dumbbell = os.path.join(tmp, "dumbbell.ply")
+        r = run([peer, "shape", "dumbbell", "-o", dumbbell])
+        if r.returncode != 0:
+            fail("shape dumbbell: %s" % r.stderr)
+        r = run([peer, "remesh", dumbbell, "-o", os.path.join(tmp, "dumbbell.mgrid"), "--level", "4", "--samples", "2000"])
+        if r.returncode != 1 or "still folded after the Tutte fallback" not in r.stderr or os.path.exists(os.path.join(tmp, "dumbbell.mgrid")):
+            fail("the dumbbell: exit %d, %r (a map at last? then this check moves to the loop below)" % (r.returncode, r.stderr))
+        print("ok: the dumbbell is refused cleanly for now: %s" % r.stderr.strip())
+        for name in ["star", "hand"]:
+            mesh, rep_path = os.path.join(tmp, name + ".ply"), os.path.join(tmp, name + ".json")
+            r = run([peer, "shape", name, "-o", mesh])
+            if r.returncode != 0:
+                fail("shape %s: %s" % (name, r.stderr))
+            r = run([peer, "remesh", mesh, "-o", os.path.join(tmp, name + ".mgrid"), "--level", "4", "--report", rep_path,
+                     "--samples", "2000"])
+            if r.returncode != 0:
+                fail("remesh %s: %s" % (name, r.stderr))
+            with open(rep_path) as f:
+                rep = json.load(f)
+            if abs(rep["map_degree"] - 1) > 1e-6 or rep["folded_triangles"] != 0:
+                fail("%s: map degree %r, %r folded" % (name, rep["map_degree"], rep["folded_triangles"]))
+            if not (0 < rep["l2_stretch_efficiency"] <= 1 and rep["max_stretch"] >= 1 and rep["stable_step_s"] > 0):
+                fail("%s: stretch %r / %r, stable step %r" % (name, rep["l2_stretch_efficiency"], rep["max_stretch"], rep["stable_step_s"]))
+            print("ok: shape %s: %d faces, level 4 hausdorff %.3g, L2 stretch efficiency %.3g, largest stretch %.3g"
+                  % (name, rep["input_faces"], rep["hausdorff"], rep["l2_stretch_efficiency"], rep["max_stretch"]))
+        r = run([peer, "shape", "cube", "-o", os.path.join(tmp, "cube.ply")])
+        if r.returncode != 2:
+            fail("an unknown shape exits %d: %r" % (r.returncode, r.stderr))
 
         bad = {
             "open.obj": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 2 3 4\n", "open surface: 3 boundary edges"),

@@ -485,11 +485,24 @@ void runRemeshBench(const RemeshBenchOptions& options, std::ostream& jsonLines, 
   if (progress) *progress << "remesh bench: making the inputs\n";
   const std::vector<Input> inputs = makeInputs(options.size, options.realMeshes, progress);
   for (const Input& input : inputs) {
-    InputRuns runs(input, options);
-    const remesh::RemeshResult& result = runCase(options, runs, jsonLines, progress);
-    runLookup(options, input, result, jsonLines, progress);
-    runLevels(options, runs, jsonLines, progress);
-    runFidelity(options, runs, jsonLines, progress);
+    // An input the pipeline cannot map (a limb too thin for the Tutte fallback's precision) is
+    // a measurement too: one case line saying why, then the next input.
+    try {
+      InputRuns runs(input, options);
+      const remesh::RemeshResult& result = runCase(options, runs, jsonLines, progress);
+      runLookup(options, input, result, jsonLines, progress);
+      runLevels(options, runs, jsonLines, progress);
+      runFidelity(options, runs, jsonLines, progress);
+    } catch (const std::runtime_error& e) {
+      Json line = header("case", input);
+      line["shape"] = input.shape;
+      line["input_vertices"] = input.mesh.vertices.size();
+      line["input_faces"] = input.mesh.triangles.size();
+      line["level"] = input.level;
+      line["failed"] = e.what();
+      jsonLines << line.dump() << '\n' << std::flush;
+      if (progress) *progress << e.what() << "\n";
+    }
   }
   if (progress) *progress << "remesh bench: done in " << fixed(secondsSince(start), 1) << " s\n";
 }

@@ -44,11 +44,15 @@ Subcommand addSphere(CLI::App& app) {
 Subcommand addShape(CLI::App& app) {
   auto options = std::make_shared<ShapeOptions>();
   auto* command = app.add_subcommand("shape", "Write a procedural closed genus-0 shape, an input to try remesh on");
-  command->add_option("name", options->name, "ellipsoid, blob (star-shaped, deep dents), tube (a bent C, not star-shaped), uneven-blob")
+  command->add_option("name", options->name,
+                      "ellipsoid, blob (star-shaped, deep dents), tube (a bent C, not star-shaped), uneven-blob; limbs: dumbbell "
+                      "(two balls, a long thin bar), star (eight thin arms), hand (a palm, four fingers and a thumb)")
       ->required()
-      ->check(CLI::IsMember({"ellipsoid", "blob", "tube", "uneven-blob"}));
+      ->check(CLI::IsMember({"ellipsoid", "blob", "tube", "uneven-blob", "dumbbell", "star", "hand"}));
   command->add_option("-o,--output", options->output, "mesh file (.ply, .obj, .glb)")->required();
-  command->add_option("--detail", options->detail, "subdivisions of the icosahedron (tube: 16 x detail segments)")
+  command->add_option("--detail", options->detail,
+                      "subdivisions of the icosahedron (tube: 16 x detail segments; dumbbell: 100 x detail rings; star, hand: "
+                      "16 x detail cells per axis, at least 48 and 32)")
       ->check(CLI::Range(0, 8))
       ->capture_default_str();
   command->add_option("--axes", options->axes, "ellipsoid semi-axes a b c")->delimiter(',')->expected(3)->check(CLI::PositiveNumber);

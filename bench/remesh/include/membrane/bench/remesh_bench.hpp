@@ -85,7 +85,9 @@ RemeshBenchOptions remeshBenchOptions(RemeshBenchSize size);
 
 /// Writes the JSON lines to jsonLines; human-readable progress to progress when non-null.
 /// invalid_argument naming the option for a bad level or fidelity, no levels or fidelities,
-/// repetitions < 3 or distanceSamples < 100; runtime_error if the pipeline fails on an input.
+/// repetitions < 3 or distanceSamples < 100. An input the pipeline fails on gets one case
+/// line with shape, input_vertices, input_faces, level and `failed` (the error), and no other
+/// lines; the bench goes on with the next.
 void runRemeshBench(const RemeshBenchOptions& options, std::ostream& jsonLines, std::ostream* progress);
 
 }  // namespace membrane::bench
