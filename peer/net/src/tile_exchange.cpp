@@ -434,7 +434,8 @@ TileExchange::Taken TileExchange::consider(const protocol::PacketHeader& h, prot
                                            std::map<PeerId, std::vector<protocol::AckEntry>>& acks, bool aside) {
   if (payload.tile.depth != tileDepth_) return considerCoarse(h, payload, x, v, filter, arrivals, acks);  // checked on arrival
   const std::vector<protocol::DistinctId>& nodes = owned_.at(payload.tile.code());
-  const TileArrival arrival{h.sender, payload.tile, payload.field, h.step, h.time, handoffPlan};
+  const bool raw = payload.encoding == protocol::Encoding::raw;
+  const TileArrival arrival{h.sender, payload.tile, payload.field, h.step, h.time, handoffPlan, raw};
   const protocol::AckEntry ackEntry{payload.tile, payload.field, h.step,
                                     handoffPlan ? protocol::AckKind::handoff : protocol::AckKind::tileState};
   const Verdict verdict = filter ? filter(arrival, payload.encoding) : Verdict::Apply;
@@ -470,16 +471,21 @@ TileExchange::Taken TileExchange::consider(const protocol::PacketHeader& h, prot
   }
   Held& held = held_[key(payload.tile, payload.field)];
   const bool haveAny = !held.last.empty();
-  if (haveAny && h.step <= held.arrival.step && h.sender == held.arrival.sender) {
+  const bool sameSender = haveAny && h.sender == held.arrival.sender;
+  // One step sent twice, as a quantised replica and as an exact lockstep ghost (a sender
+  // replicates and sends ghosts at the same step): the exact values are the state, whichever
+  // came first, and the delta base is the newest content, as the sender's is.
+  const bool otherEncoding = sameSender && h.step == held.arrival.step && raw != held.arrival.exact;
+  if (sameSender && h.step <= held.arrival.step && !otherEncoding) {
     ++counters_.stale;
     // Raw: so a Reliable sender stops sending it. Quantised: not held, so it must not become a
     // delta base (one sender never sends a replicated state twice).
-    if (payload.encoding == protocol::Encoding::raw) acks[h.sender].push_back(ackEntry);
+    if (raw) acks[h.sender].push_back(ackEntry);
     return Taken::yes;
   }
   std::vector<double> values;
   if (!reconstruct(held, h, payload, values)) return Taken::yes;
-  apply(arrival, values, x, v, arrivals);
+  if (!otherEncoding || raw) apply(arrival, values, x, v, arrivals);  // a quantised copy never replaces the exact state
   remember(held.history, h.step, std::move(values));
   acks[h.sender].push_back(ackEntry);
   return Taken::yes;
@@ -517,7 +523,7 @@ void TileExchange::apply(const TileArrival& arrival, std::span<const double> val
     held.history.clear();
     held.previous.clear();
     held.before.reset();
-  } else if (!held.last.empty()) {
+  } else if (!held.last.empty() && arrival.step != held.arrival.step) {  // the same step exactly: it replaces `last` only
     held.before = std::pair{held.arrival.step, held.arrival.time};
     held.previous.swap(held.last);
   }

@@ -694,7 +694,9 @@ void NetworkSession::lockstepStep() {
   // replica at the switch.
   const auto missing = [&](const protocol::TileId& tile, Field field) {
     const auto held = exchange_->latest(tile, field);
-    if (held && held->step == step_) return false;
+    // The exact state of this step: a quantised replica of it (its sender replicated at this
+    // very step) would make the step differ from one peer's.
+    if (held && held->step == step_ && held->exact) return false;
     const protocol::PeerId owner = membership_.plan.owners[tile.code() - firstCode_];
     if (upcoming_.empty() || !leaving(owner)) return true;
     return knows(owner) && std::chrono::steady_clock::now() - start <= options_.handoffPatience;  // gone from the list: at once

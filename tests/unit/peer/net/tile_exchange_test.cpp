@@ -97,6 +97,56 @@ TEST(TileExchange, RawStatesArriveBitForBit) {
   EXPECT_EQ(p.b->counters().droppedTotal(), 0u);
 }
 
+// A step sent twice, as a quantised replica and as an exact (Reliable, raw) state: a lockstep
+// peer replicates and sends ghosts at the same step. The exact values are the state whichever
+// came first, and latest() says so; a quantised copy never replaces them.
+TEST(TileExchange, AnExactStateOfAStepReplacesItsQuantisedCopyNeverTheReverse) {
+  Pair p(protocol::TileEncoding::Quantised);
+  const auto tiles = p.tree.tilesAtDepth(p.depth);
+  std::vector<double> rx(p.n(), 0.0), none;
+  const auto all = [&](std::uint64_t step, bool exact) {
+    return [&, step, exact] {
+      for (const auto& tile : tiles) {
+        const auto held = p.b->latest(tile, protocol::Field::x);
+        if (!held || held->step != step || held->exact != exact) return false;
+      }
+      return true;
+    };
+  };
+  const auto bitForBit = [&](const std::vector<double>& x) {
+    for (std::size_t i = 0; i < p.n(); ++i)
+      if (std::memcmp(&rx[i], &x[i], sizeof(double)) != 0) return false;
+    return true;
+  };
+  // Quantised first, then exact.
+  const std::vector<double> x7 = field(p.n(), 0.2, 0);
+  p.a->send(tiles, x7, none, 7, 0.2, TileExchange::Mode::Replicate);
+  p.settle(rx, none, all(7, false));
+  ASSERT_TRUE(all(7, false)());
+  EXPECT_FALSE(bitForBit(x7)) << "a quantised replica is not bit for bit (else this test proves nothing)";
+  p.a->send(tiles, x7, none, 7, 0.2, TileExchange::Mode::Reliable);
+  p.settle(rx, none, all(7, true));
+  ASSERT_TRUE(all(7, true)()) << "the exact state of step 7 was taken for stale";
+  EXPECT_TRUE(bitForBit(x7));
+  // Exact first, then quantised: the exact values stay.
+  const std::vector<double> x8 = field(p.n(), 0.25, 0);
+  p.a->send(tiles, x8, none, 8, 0.25, TileExchange::Mode::Reliable);
+  p.settle(rx, none, all(8, true));
+  ASSERT_TRUE(bitForBit(x8));
+  const auto applied = p.b->counters().tilesApplied;
+  p.a->send(tiles, x8, none, 8, 0.25, TileExchange::Mode::Replicate);
+  p.settle(rx, none, [&] { return false; }, std::chrono::milliseconds(100));
+  EXPECT_TRUE(all(8, true)());
+  EXPECT_TRUE(bitForBit(x8));
+  EXPECT_EQ(p.b->counters().tilesApplied, applied);
+  // And replication goes on from there: a later quantised state lands within half a quantum.
+  const std::vector<double> x9 = field(p.n(), 0.3, 0);
+  p.a->send(tiles, x9, none, 9, 0.3, TileExchange::Mode::Replicate);
+  p.settle(rx, none, all(9, false));
+  ASSERT_TRUE(all(9, false)());
+  for (std::size_t i = 0; i < p.n(); ++i) ASSERT_LE(std::abs(rx[i] - x9[i]), 0.5 * p.a->quantum() * (1 + 1e-9)) << i;
+}
+
 // Replication of a moving field over `steps` sends; returns the largest error seen after each
 // settled step, in quanta.
 double replicate(Pair& p, int steps, int lossySteps = 0) {

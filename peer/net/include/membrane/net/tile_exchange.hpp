@@ -95,6 +95,9 @@ struct TileArrival {
   std::uint64_t step = 0;
   double time = 0;
   std::optional<std::uint64_t> handoff;  // a hand-off's plan version (its exact state for the new owner)
+  // Raw: the sender's values to the bit (a lockstep ghost, a hand-off), not a quantised replica.
+  // Of one step, an exact state takes the place of a quantised one, never the other way.
+  bool exact = false;
 };
 
 class TileExchange {
