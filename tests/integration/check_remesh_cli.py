@@ -90,6 +90,23 @@ def main():
         if r.returncode != 2:
             fail("an unknown shape exits %d: %r" % (r.returncode, r.stderr))
 
+        # The ellipsoid's semi-axes, as --help writes them (a b c) and with commas; a wrong
+        # count or a non-positive axis is refused, naming the value.
+        for form in (["2", "1", "0.5"], ["2,1,0.5"]):
+            egg = os.path.join(tmp, "egg.ply")
+            r = run([peer, "shape", "ellipsoid", "--axes"] + form + ["--detail", "2", "-o", egg])
+            if r.returncode != 0:
+                fail("shape ellipsoid --axes %s: %r" % (" ".join(form), r.stderr))
+            with open(egg, "rb") as f:
+                header = f.read(400).decode("ascii", "replace")
+            if "element vertex 162" not in header:
+                fail("shape ellipsoid --axes %s wrote %r" % (" ".join(form), header[:200]))
+        for form, message in ((["2", "1"], "3 required"), (["2", "1", "-1"], "got '-1'"), (["2", "1", "x"], "got 'x'")):
+            r = run([peer, "shape", "ellipsoid", "--axes"] + form + ["-o", os.path.join(tmp, "bad.ply")])
+            if r.returncode != 2 or message not in r.stderr:
+                fail("shape ellipsoid --axes %s: exit %d, %r" % (" ".join(form), r.returncode, r.stderr))
+        print("ok: shape ellipsoid --axes a b c and a,b,c; a wrong count or axis is refused")
+
         bad = {
             "open.obj": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 2 3 4\n", "open surface: 3 boundary edges"),
             "nan.obj": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 0 1\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n", "non-finite coordinates"),

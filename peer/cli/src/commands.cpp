@@ -3,6 +3,8 @@
 // membrane-bench's (bench/cli), not this program's.
 #include "membrane/cli/commands.hpp"
 
+#include <charconv>
+#include <cmath>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -55,7 +57,17 @@ Subcommand addShape(CLI::App& app) {
                       "16 x detail cells per axis, at least 48 and 32)")
       ->check(CLI::Range(0, 8))
       ->capture_default_str();
-  command->add_option("--axes", options->axes, "ellipsoid semi-axes a b c")->delimiter(',')->expected(3)->check(CLI::PositiveNumber);
+  const CLI::Validator positive(
+      [](std::string& value) -> std::string {
+        double x = 0;
+        const auto [end, error] = std::from_chars(value.data(), value.data() + value.size(), x);
+        if (error != std::errc{} || end != value.data() + value.size() || !(x > 0) || !std::isfinite(x)) {
+          return "each semi-axis must be a positive number, got '" + value + "'";
+        }
+        return {};
+      },
+      "POSITIVE");
+  command->add_option("--axes", options->axes, "ellipsoid semi-axes a b c (or a,b,c)")->delimiter(',')->type_size(1)->expected(3)->check(positive);
   command->add_option("--depth", options->depth, "blob: depth of the bumps and dents")->check(CLI::Range(0.0, 0.9))->capture_default_str();
   command->add_option("--seed", options->seed, "blob, uneven-blob: random seed")->capture_default_str();
   return {command, [options](std::ostream& out, std::ostream& err) { return runShape(*options, out, err); }};
