@@ -12,6 +12,9 @@ import sys
 INPUTS = {"paper_size", "large", "ellipsoid_10_1_1", "blob", "uneven_blob", "bent_tube", "dumbbell", "star", "hand",
           "cgal_hand", "cgal_spool"}
 HAUSDORFF_TARGET = {"ellipsoid_10_1_1", "blob", "dumbbell", "star", "hand", "cgal_hand", "cgal_spool"}
+# Issue 13's inputs (limbs, real meshes): a map of degree 1, and 10 s for a 50K-face input.
+HARD = {"dumbbell", "star", "hand", "cgal_hand", "cgal_spool"}
+BIG_INPUT_FACES = 40000
 QUICK_LEVELS = [3, 4, 5]
 QUICK_FIDELITY_LEVEL = 5
 FIDELITIES = [0.0, 0.25, 0.5, 0.75, 1.0]
@@ -93,9 +96,15 @@ def check_case(d):
     expected |= {"paper_size": {"seconds_lt_0.5"}, "large": {"seconds_lt_5"}}.get(d["input"], set())
     if d["input"] in HAUSDORFF_TARGET:
         expected.add("hausdorff_le_0.01")
+    if d["input"] in HARD:
+        expected.add("degree_one")
+        if targets.get("degree_one") is not (abs(d["map_degree"] - 1) <= 1e-6):
+            fail("targets.degree_one does not match map_degree: %r" % d)
+        if d["input_faces"] >= BIG_INPUT_FACES:
+            expected.add("seconds_le_10")
     if set(targets) != expected:
         fail("targets of %s: %r, expected the keys %r" % (d["input"], targets, sorted(expected)))
-    for key in expected - {"folded_zero"}:
+    for key in expected - {"folded_zero", "degree_one"}:
         if targets[key] is not None:
             fail("--quick inputs are not the target's: %s should be null in %r" % (key, d))
 
@@ -155,6 +164,8 @@ def main():
             check_error(d)
             if d["grid_nodes"] != grid_nodes(d["level"]) or not (d["runs"] >= 1 and positive(d["seconds"])):
                 fail("level line %r" % d)
+            if "targets" in d:  # only issue 13's inputs at level 8 have one
+                fail("a level line below 8 with targets: %r" % d)
         hausdorff = [d["hausdorff"] for d in levels]
         if any(b >= a for a, b in zip(hausdorff, hausdorff[1:])):
             fail("%s: hausdorff does not fall as the level rises: %r" % (name, hausdorff))

@@ -64,6 +64,12 @@ constexpr double kPaperSizeSeconds = 0.5;
 constexpr double kLargeSeconds = 5.0;
 constexpr double kSmoothHausdorff = 0.01;
 constexpr int kSmoothHausdorffLevel = 7;
+// The targets of issue 13 (limbs, real meshes): finer at level 8, and a 50K-face input within
+// 10 s at level 7.
+constexpr double kFineHausdorff = 0.005;
+constexpr int kFineHausdorffLevel = 8;
+constexpr double kBigInputSeconds = 10.0;
+constexpr std::size_t kBigInputFaces = 40000;
 
 enum class Target { None, PaperSize, Large };
 
@@ -74,6 +80,7 @@ struct Input {
   int level = 0;      // the case level
   Target target = Target::None;
   bool smooth = false;  // the Hausdorff target applies
+  bool hard = false;    // a real mesh or a shape with limbs: issue 13's targets apply too
 };
 
 std::vector<Input> makeInputs(RemeshBenchSize size, const std::filesystem::path& realMeshes, std::ostream* progress) {
@@ -81,7 +88,10 @@ std::vector<Input> makeInputs(RemeshBenchSize size, const std::filesystem::path&
   std::vector<Input> inputs;
   const auto add = [&](std::string name, std::string shape, geometry::SurfaceMesh mesh, int level, Target target,
                        bool smooth) {
-    inputs.push_back({std::move(name), std::move(shape), std::move(mesh), level, target, smooth});
+    inputs.push_back({std::move(name), std::move(shape), std::move(mesh), level, target, smooth, false});
+  };
+  const auto addHard = [&](std::string name, std::string shape, geometry::SurfaceMesh mesh, int level) {
+    inputs.push_back({std::move(name), std::move(shape), std::move(mesh), level, Target::None, true, true});
   };
   if (full) {
     add("paper_size", "bentTube(36, 30)", remesh::bentTube(36, 30), 6, Target::PaperSize, false);
@@ -101,13 +111,13 @@ std::vector<Input> makeInputs(RemeshBenchSize size, const std::filesystem::path&
     add("bent_tube", "bentTube(24, 16)", remesh::bentTube(24, 16), 5, Target::None, false);
   }
   if (full) {
-    add("dumbbell", "dumbbell(6, 0.15, 600, 48)", remesh::dumbbell(6, 0.15, 600, 48), 7, Target::None, true);
-    add("star", "armedStar(8, 96)", remesh::armedStar(8, 96), 7, Target::None, true);
-    add("hand", "hand(64)", remesh::hand(64), 7, Target::None, true);
+    addHard("dumbbell", "dumbbell(6, 0.15, 600, 48)", remesh::dumbbell(6, 0.15, 600, 48), 7);
+    addHard("star", "armedStar(8, 96)", remesh::armedStar(8, 96), 7);
+    addHard("hand", "hand(64)", remesh::hand(64), 7);
   } else {
-    add("dumbbell", "dumbbell(6, 0.15, 80, 12)", remesh::dumbbell(6, 0.15, 80, 12), 5, Target::None, true);
-    add("star", "armedStar(8, 48)", remesh::armedStar(8, 48), 5, Target::None, true);
-    add("hand", "hand(32)", remesh::hand(32), 5, Target::None, true);
+    addHard("dumbbell", "dumbbell(6, 0.15, 80, 12)", remesh::dumbbell(6, 0.15, 80, 12), 5);
+    addHard("star", "armedStar(8, 48)", remesh::armedStar(8, 48), 5);
+    addHard("hand", "hand(32)", remesh::hand(32), 5);
   }
   // Real meshes, as a user would give them: through the importer.
   const std::vector<std::string> names = full ? std::vector<std::string>{"hand", "handle", "bear_bis", "retinal", "fandisk_large", "spool", "diplodocus"}
@@ -119,7 +129,7 @@ std::vector<Input> makeInputs(RemeshBenchSize size, const std::filesystem::path&
   for (const std::string& name : names) {
     const std::filesystem::path file = realMeshes / (name + ".off");
     remesh::ImportedMesh imported = remesh::importMesh(file);  // MeshError naming the file
-    add("cgal_" + name, "libcgal-demo data/meshes/" + name + ".off", std::move(imported.mesh), full ? 7 : 5, Target::None, true);
+    addHard("cgal_" + name, "libcgal-demo data/meshes/" + name + ".off", std::move(imported.mesh), full ? 7 : 5);
   }
   return inputs;
 }
@@ -287,6 +297,13 @@ const remesh::RemeshResult& runCase(const RemeshBenchOptions& options, InputRuns
                                        ? Json(q.distance.relativeHausdorff() <= kSmoothHausdorff)
                                        : Json();
   }
+  const remesh::MapStretch stretch = remesh::measureStretch(input.mesh, result.sphereMap.points);
+  if (input.hard) {
+    targets["degree_one"] = std::abs(stretch.degree - 1) <= 1e-6;
+    if (input.mesh.triangles.size() >= kBigInputFaces) {
+      targets["seconds_le_10"] = full && input.level == kSmoothHausdorffLevel ? Json(seconds <= kBigInputSeconds) : Json();
+    }
+  }
 
   Json line = header("case", input);
   line["shape"] = input.shape;
@@ -308,7 +325,6 @@ const remesh::RemeshResult& runCase(const RemeshBenchOptions& options, InputRuns
   line["distance_samples"] = q.distance.samples;
   line["area_uniformity"] = q.areaUniformity;
   line["sphere_area_uniformity"] = result.domain.areaUniformity;
-  const remesh::MapStretch stretch = remesh::measureStretch(input.mesh, result.sphereMap.points);
   line["l2_stretch_efficiency"] = stretch.l2Efficiency;
   line["max_stretch"] = stretch.maxStretch;
   line["map_degree"] = stretch.degree;
@@ -418,6 +434,11 @@ void runLevels(const RemeshBenchOptions& options, InputRuns& runs, std::ostream&
     line["area_uniformity"] = q.areaUniformity;
     putFolded(line, q, timed.result);
     line["path"] = std::string(remesh::toString(timed.result.sphereMap.path));
+    if (input.hard && level == kFineHausdorffLevel) {
+      line["targets"] = {{"hausdorff_le_0.005", options.size == RemeshBenchSize::Full
+                                                    ? Json(q.distance.relativeHausdorff() <= kFineHausdorff)
+                                                    : Json()}};
+    }
     jsonLines << line.dump() << '\n' << std::flush;
 
     if (progress) {

@@ -25,7 +25,9 @@
 //   {"folded_zero"} on every input, {"seconds_lt_0.5"} on paper_size, {"seconds_lt_5"} on
 //   large, {"hausdorff_le_0.01"} on the smooth shapes; each computed from the measurement, and
 //   null where the measured case is not the target's (quick inputs, or a smooth shape's case
-//   not at level 7).
+//   not at level 7). Issue 13's inputs (the limb shapes and the real meshes) add
+//   {"degree_one"} (the map covers the sphere once) and, at 40,000 faces or more,
+//   {"seconds_le_10"} (null unless full size at level 7).
 // kind "lookup", one per input at its case level, on the sphere map and grid of that case:
 //   raster_available, raster_width / raster_height, exact_seconds and raster_seconds (median
 //   of the lookup function alone over `runs` calls; the raster's first call, which creates its
@@ -33,7 +35,8 @@
 //   |exact - raster| position over the grid nodes, relative to the diagonal), exact_hausdorff,
 //   raster_hausdorff, raster_rms_distance. The raster fields are null without rendering.
 // kind "level", per input and level of `levels`: level, grid_nodes, runs, seconds, hausdorff,
-//   rms_distance, area_uniformity, folded_triangles, path.
+//   rms_distance, area_uniformity, folded_triangles, path; at level 8 issue 13's inputs add
+//   targets {"hausdorff_le_0.005"} (null at --quick size).
 // kind "fidelity", per input and value of `fidelities` (DomainEmbeddingOptions::fidelity) at
 //   fidelityLevel: fidelity, level, runs, seconds, hausdorff, rms_distance, area_uniformity,
 //   sphere_area_uniformity, folded_triangles.
