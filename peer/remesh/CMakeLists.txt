@@ -10,6 +10,7 @@ membrane_library(remesh
     src/shapes.cpp
     src/surface_distance.cpp
     src/sphere_map.cpp
+    src/stretch_map.cpp
     src/domain_embedding.cpp
     src/sphere_lookup.cpp
     src/remesh.cpp

@@ -18,7 +18,7 @@ BIG_INPUT_FACES = 40000
 QUICK_LEVELS = [3, 4, 5]
 QUICK_FIDELITY_LEVEL = 5
 FIDELITIES = [0.0, 0.25, 0.5, 0.75, 1.0]
-PATHS = {"projection", "relaxation", "tutte"}
+PATHS = {"projection", "relaxation", "tutte", "stretch"}
 
 CASE = ["shape", "input_vertices", "input_faces", "level", "grid_nodes", "runs", "seconds", "min_seconds",
         "stage_seconds", "path", "folded_triangles", "hausdorff", "rms_distance", "distance_samples",

@@ -58,20 +58,12 @@ def main():
             fail(".mgrid has %d bytes, expected %d" % (os.path.getsize(out), expected_size))
         print("ok: %s" % r.stdout.splitlines()[0])
 
-        # The limbs: each shape re-meshes one to one; its stretch says how squeezed the limbs are.
-        # Not yet the dumbbell: its long thin bar is squeezed below double precision by the Tutte
-        # fallback (issue 13, section 2); until then it must fail cleanly, with nothing written.
-        dumbbell = os.path.join(tmp, "dumbbell.ply")
-        r = run([peer, "shape", "dumbbell", "-o", dumbbell])
-        if r.returncode != 0:
-            fail("shape dumbbell: %s" % r.stderr)
-        r = run([peer, "remesh", dumbbell, "-o", os.path.join(tmp, "dumbbell.mgrid"), "--level", "4", "--samples", "2000"])
-        if r.returncode != 1 or "still folded after the Tutte fallback" not in r.stderr or os.path.exists(os.path.join(tmp, "dumbbell.mgrid")):
-            fail("the dumbbell: exit %d, %r (a map at last? then this check moves to the loop below)" % (r.returncode, r.stderr))
-        print("ok: the dumbbell is refused cleanly for now: %s" % r.stderr.strip())
-        for name in ["star", "hand"]:
+        # The limbs: each shape re-meshes one to one through the stretch-minimizing map (the
+        # fast paths squeeze them: the star's efficiency was 1.7e-11 by the relaxation, and the
+        # Tutte fallback folded the dumbbell's bar in double precision).
+        for name in ["dumbbell", "star", "hand"]:
             mesh, rep_path = os.path.join(tmp, name + ".ply"), os.path.join(tmp, name + ".json")
-            r = run([peer, "shape", name, "-o", mesh])
+            r = run([peer, "shape", name, "--detail", "2", "-o", mesh])
             if r.returncode != 0:
                 fail("shape %s: %s" % (name, r.stderr))
             r = run([peer, "remesh", mesh, "-o", os.path.join(tmp, name + ".mgrid"), "--level", "4", "--report", rep_path,
@@ -84,6 +76,8 @@ def main():
                 fail("%s: map degree %r, %r folded" % (name, rep["map_degree"], rep["folded_triangles"]))
             if not (0 < rep["l2_stretch_efficiency"] <= 1 and rep["max_stretch"] >= 1 and rep["stable_step_s"] > 0):
                 fail("%s: stretch %r / %r, stable step %r" % (name, rep["l2_stretch_efficiency"], rep["max_stretch"], rep["stable_step_s"]))
+            if rep["path"] != "stretch" or rep["l2_stretch_efficiency"] < 0.02:
+                fail("%s: path %r with efficiency %r, expected the stretch map at 0.02 or more" % (name, rep["path"], rep["l2_stretch_efficiency"]))
             print("ok: shape %s: %d faces, level 4 hausdorff %.3g, L2 stretch efficiency %.3g, largest stretch %.3g"
                   % (name, rep["input_faces"], rep["hausdorff"], rep["l2_stretch_efficiency"], rep["max_stretch"]))
         r = run([peer, "shape", "cube", "-o", os.path.join(tmp, "cube.ply")])

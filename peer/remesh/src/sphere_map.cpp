@@ -4,6 +4,7 @@
 #include <Eigen/SparseCore>
 
 #include <algorithm>
+#include <optional>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -327,6 +328,7 @@ std::string_view toString(SphereMapPath path) {
     case SphereMapPath::Projection: return "projection";
     case SphereMapPath::Relaxation: return "relaxation";
     case SphereMapPath::Tutte: return "tutte";
+    case SphereMapPath::Stretch: return "stretch";
   }
   return "projection";
 }
@@ -372,7 +374,10 @@ std::size_t countFolded(const std::vector<Triangle>& triangles, const std::vecto
   return folded;
 }
 
-SphereMap mapToSphere(const SurfaceMesh& mesh, const SphereMapOptions& options) {
+namespace {
+
+// The paper's projection and relaxation, else the Tutte fallback.
+SphereMap fastMap(const SurfaceMesh& mesh, const SphereMapOptions& options) {
   SphereMap result;
   const Adjacency adj(mesh.vertices.size(), mesh.triangles);
   const Vec3 centre = areaCentroid(mesh);
@@ -410,6 +415,35 @@ SphereMap mapToSphere(const SurfaceMesh& mesh, const SphereMapOptions& options) 
   }
   result.points = std::move(p);
   return result;
+}
+
+}  // namespace
+
+SphereMap mapToSphere(const SurfaceMesh& mesh, const SphereMapOptions& options) {
+  // The fast paths first: where the map they give stretches no face by more than
+  // stretchAbove (a limb squeezed into a small cap stretches by hundreds or more), it stands.
+  // Otherwise, or where even the Tutte fallback cannot keep a long limb apart in double
+  // precision, the stretch-minimizing map is made and the one with the better L2 stretch kept.
+  std::optional<SphereMap> fast;
+  std::string fastError;
+  double fastEfficiency = 0;
+  try {
+    fast = fastMap(mesh, options);
+    const MapStretch stretch = measureStretch(mesh, fast->points);
+    fastEfficiency = stretch.l2Efficiency;
+    if (!(stretch.maxStretch > options.stretchAbove)) return *fast;
+  } catch (const std::runtime_error& e) {
+    fastError = e.what();
+  }
+  auto stretched = stretchMinimizingMap(mesh, options.stretch);
+  if (stretched && (!fast || measureStretch(mesh, *stretched).l2Efficiency > fastEfficiency)) {
+    SphereMap result;
+    result.points = std::move(*stretched);
+    result.path = SphereMapPath::Stretch;
+    return result;
+  }
+  if (!fast) throw std::runtime_error(fastError + ", and the stretch-minimizing map failed too");
+  return *fast;
 }
 
 }  // namespace membrane::remesh

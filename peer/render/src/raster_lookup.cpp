@@ -11,12 +11,14 @@
 #include <stdexcept>
 #include <string>
 
+#include "membrane/geometry/vec3.hpp"
 #include "membrane/render/offscreen_context.hpp"
 
 namespace membrane::render {
 namespace {
 
 using geometry::Vec3;
+using namespace geometry;  // Vec3 arithmetic
 constexpr double kPi = std::numbers::pi;
 constexpr int kCharts = 2;
 
@@ -51,12 +53,6 @@ Vec3 unitDirection(const Vec3& p, const char* what, std::size_t index) {
   return {p[0] / length, p[1] / length, p[2] / length};
 }
 
-Vec3 cross(const Vec3& p, const Vec3& q) {
-  return {p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]};
-}
-
-double dot(const Vec3& p, const Vec3& q) { return p[0] * q[0] + p[1] * q[1] + p[2] * q[2]; }
-
 // The sine of the angular distance of the pole +z from the great circle through p and q,
 // positive when +z is on the left of p -> q.
 double poleSide(const Vec3& p, const Vec3& q) {
@@ -90,6 +86,7 @@ struct ChartTriangles {
   std::vector<float> rgba;  // position - centre, alpha 1 (coverage)
   std::size_t poleFans = 0;
   std::size_t leftOut = 0;
+  std::size_t tessellated = 0;  // triangles cut in four (each cut counted once)
 
   // One triangle whose phi are already in one sheet (within half a turn of each other); drawn
   // again a turn over where it reaches past the seam.
@@ -141,13 +138,114 @@ void addPoleFan(ChartTriangles& out, int pole, const std::array<Vec3, 3>& corner
   }
 }
 
+// One spherical triangle (corners on the unit sphere, in the chart's frame) as chart triangles:
+// a fan around the chart's pole if it holds one, else the three chart points.
+void addSpherical(ChartTriangles& out, const std::array<Vec3, 3>& corner, const std::array<Vec3, 3>& colour) {
+  if (const int pole = containedPole(corner[0], corner[1], corner[2]); pole != 0) {
+    addPoleFan(out, pole, corner, colour);
+    ++out.poleFans;
+    return;
+  }
+  // IMPORTANT: all three vertices in one sheet of the chart, relative to the first.
+  std::array<ChartPoint, 3> p{chartPoint(corner[0]), chartPoint(corner[1]), chartPoint(corner[2])};
+  p[1].phi = unwrap(p[1].phi, p[0].phi);
+  p[2].phi = unwrap(p[2].phi, p[0].phi);
+  const auto [low, high] = std::minmax({p[0].phi, p[1].phi, p[2].phi});
+  // A triangle clear of the poles spans less than half a turn; anything else is degenerate
+  // (its nodes read the other chart).
+  if (high - low >= kPi) {
+    ++out.leftOut;
+    return;
+  }
+  out.add(p, colour);
+}
+
+// The chart is linear over a triangle only while the triangle is small: a map that spreads a
+// face over a long arc of the sphere (a stretch-minimizing map lays some faces as slivers half
+// a turn long) would be drawn over its neighbours. So every edge longer than kLongestChartEdge
+// is cut at its midpoint on the sphere, and a triangle is cut along with its edges: in two,
+// three or four as one, two or three of them are cut, and its pieces again. Whether an edge
+// is cut, and where, depends on the edge alone, so the two triangles on it cut it alike and
+// the chart has no cracks. Each new corner takes its value where the ray through it meets the
+// input's flat triangle, which is how the exact lookup interpolates.
+constexpr double kLongestChartEdge = 0.1;  // radians: the chart's error is O(h^2) in it
+constexpr int kMaxTessellation = 12;       // levels of cuts (an edge of pi in 2^12 pieces)
+
+// The input triangle a piece is cut from.
+struct Parent {
+  std::array<Vec3, 3> corner;
+  std::array<Vec3, 3> colour;
+  Vec3 at(const Vec3& d) const {
+    const std::array<double, 3> w{det(d, corner[1], corner[2]), det(corner[0], d, corner[2]), det(corner[0], corner[1], d)};
+    const double sum = w[0] + w[1] + w[2];
+    return (w[0] / sum) * colour[0] + (w[1] / sum) * colour[1] + (w[2] / sum) * colour[2];
+  }
+};
+
+bool cutEdge(const Vec3& a, const Vec3& b) {
+  static const double chord = 2 * std::sin(0.5 * kLongestChartEdge);
+  return norm(b - a) > chord && norm(a + b) > 0;  // antipodal corners: no face of a one-to-one map
+}
+
+void addTessellated(ChartTriangles& out, const Parent& parent, const std::array<Vec3, 3>& c,
+                    const std::array<Vec3, 3>& colour, int depth) {
+  std::array<bool, 3> cut{};
+  int cuts = 0;
+  if (depth < kMaxTessellation) {
+    for (std::size_t k = 0; k < 3; ++k) cuts += (cut[k] = cutEdge(c[k], c[(k + 1) % 3])) ? 1 : 0;
+  }
+  if (cuts == 0) {
+    addSpherical(out, c, colour);
+    return;
+  }
+  ++out.tessellated;
+  std::array<Vec3, 3> m, mc;  // the midpoint of edge k (from corner k to k + 1) and its value
+  for (std::size_t k = 0; k < 3; ++k) {
+    if (!cut[k]) continue;
+    m[k] = unit(c[k] + c[(k + 1) % 3]);
+    mc[k] = parent.at(m[k]);
+  }
+  const auto piece = [&](const Vec3& a, const Vec3& b, const Vec3& d, const Vec3& ca, const Vec3& cb, const Vec3& cd) {
+    addTessellated(out, parent, {a, b, d}, {ca, cb, cd}, depth + 1);
+  };
+  if (cuts == 3) {
+    piece(c[0], m[0], m[2], colour[0], mc[0], mc[2]);
+    piece(m[0], c[1], m[1], mc[0], colour[1], mc[1]);
+    piece(m[2], m[1], c[2], mc[2], mc[1], colour[2]);
+    piece(m[0], m[1], m[2], mc[0], mc[1], mc[2]);
+    return;
+  }
+  // One or two edges cut: turn the corners so that edge 0 is cut (and, for two, edge 1 too,
+  // or edge 2: the one before).
+  std::size_t r = 0;
+  if (cuts == 1) {
+    while (!cut[r]) ++r;
+  } else {
+    while (!(cut[r] && cut[(r + 1) % 3])) ++r;
+  }
+  const std::size_t i0 = r, i1 = (r + 1) % 3, i2 = (r + 2) % 3;
+  if (cuts == 1) {  // corner 2 to the middle of edge 0
+    piece(c[i0], m[i0], c[i2], colour[i0], mc[i0], colour[i2]);
+    piece(m[i0], c[i1], c[i2], mc[i0], colour[i1], colour[i2]);
+    return;
+  }
+  // edges 0 and 1 cut: the corner between them gets a triangle of its own, and the rest (a
+  // quadrilateral) is split along its shorter diagonal
+  piece(m[i0], c[i1], m[i1], mc[i0], colour[i1], mc[i1]);
+  if (norm(m[i1] - c[i0]) <= norm(m[i0] - c[i2])) {
+    piece(c[i0], m[i0], m[i1], colour[i0], mc[i0], mc[i1]);
+    piece(c[i0], m[i1], c[i2], colour[i0], mc[i1], colour[i2]);
+  } else {
+    piece(c[i0], m[i0], c[i2], colour[i0], mc[i0], colour[i2]);
+    piece(m[i0], m[i1], c[i2], mc[i0], mc[i1], colour[i2]);
+  }
+}
+
 ChartTriangles chartTriangles(int chart, const geometry::SurfaceMesh& input, const std::vector<Vec3>& unitOnSphere,
                               const Vec3& centre) {
   std::vector<Vec3> rotated(unitOnSphere.size());
-  std::vector<ChartPoint> points(unitOnSphere.size());
   for (std::size_t v = 0; v < unitOnSphere.size(); ++v) {
     rotated[v] = rotatedInto(chart, unitOnSphere[v]);
-    points[v] = chartPoint(rotated[v]);
   }
   std::vector<Vec3> colours(input.vertices.size());
   for (std::size_t v = 0; v < input.vertices.size(); ++v) {
@@ -159,24 +257,8 @@ ChartTriangles chartTriangles(int chart, const geometry::SurfaceMesh& input, con
   out.xy.reserve(input.triangles.size() * 6 + 64);
   out.rgba.reserve(input.triangles.size() * 12 + 128);
   for (const auto& t : input.triangles) {
-    const std::array<Vec3, 3> colour{colours[t[0]], colours[t[1]], colours[t[2]]};
-    if (const int pole = containedPole(rotated[t[0]], rotated[t[1]], rotated[t[2]]); pole != 0) {
-      addPoleFan(out, pole, {rotated[t[0]], rotated[t[1]], rotated[t[2]]}, colour);
-      ++out.poleFans;
-      continue;
-    }
-    // IMPORTANT: all three vertices in one sheet of the chart, relative to the first.
-    std::array<ChartPoint, 3> p{points[t[0]], points[t[1]], points[t[2]]};
-    p[1].phi = unwrap(p[1].phi, p[0].phi);
-    p[2].phi = unwrap(p[2].phi, p[0].phi);
-    const auto [low, high] = std::minmax({p[0].phi, p[1].phi, p[2].phi});
-    // A triangle clear of the poles spans less than half a turn; anything else is degenerate
-    // (its nodes read the other chart).
-    if (high - low >= kPi) {
-      ++out.leftOut;
-      continue;
-    }
-    out.add(p, colour);
+    const Parent parent{{rotated[t[0]], rotated[t[1]], rotated[t[2]]}, {colours[t[0]], colours[t[1]], colours[t[2]]}};
+    addTessellated(out, parent, parent.corner, parent.colour, 0);
   }
   return out;
 }
@@ -317,6 +399,7 @@ geometry::GridField RasterLookup::operator()(const geometry::SurfaceMesh& input,
     ++stats_.passes;
     stats_.poleFans += triangles.poleFans;
     stats_.leftOut += triangles.leftOut;
+    stats_.tessellated += triangles.tessellated;
     context.clear({0, 0, 0, 0});
     context.drawTriangles(window, triangles.xy, triangles.rgba);
     context.finish();

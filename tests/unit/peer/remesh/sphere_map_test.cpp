@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <string>
 
 #include "membrane/remesh/import.hpp"
@@ -78,9 +79,11 @@ TEST(SphereMap, ShapesThatAreNotStarShapedStillMapOneToOne) {
 }
 
 TEST(SphereMap, TutteFallbackAloneIsOneToOne) {
-  // No relaxation allowed: the fallback must do it on its own, for every shape.
+  // No relaxation allowed: the fallback must do it on its own, for every shape (and no
+  // stretch-minimizing map after it, which would take the squeezed ones).
   SphereMapOptions options;
   options.maxRelaxationSweeps = 0;
+  options.stretchAbove = std::numeric_limits<double>::infinity();
   for (const SurfaceMesh& mesh : {bentTube(40, 12), uneven(starBlob(0.5, 3, 3), 0.3, 5), uneven(ellipsoid(4, 1, 0.5, 3), 0.3, 9)}) {
     const SphereMap map = mapToSphere(mesh, options);
     if (map.path == SphereMapPath::Projection) continue;
@@ -93,9 +96,61 @@ TEST(SphereMap, UnevenTriangulationOfANonStarShape) {
   // Slivers next to the cut make the stereographic lift fold; the fallback must still end
   // one to one (other cap sizes and cut vertices, local repair).
   const SurfaceMesh mesh = uneven(bentTube(48, 30), 0.3, 1);
-  const SphereMap map = mapToSphere(mesh);
+  SphereMapOptions options;
+  options.stretchAbove = std::numeric_limits<double>::infinity();  // the fallback alone
+  const SphereMap map = mapToSphere(mesh, options);
   EXPECT_EQ(map.path, SphereMapPath::Tutte);
   expectOneToOne(mesh, map);
+}
+
+// The stretch-minimizing map on a sphere, whose best map is known: central projection, an
+// isometry of every face (efficiency 1). Coarse to fine from a tetrahedron, it must get there.
+TEST(StretchMap, FindsTheIsometryOfASphere) {
+  SurfaceMesh sphere = ellipsoid(1, 1, 1, 3);
+  for (Vec3& p : sphere.vertices) p = 2.5 * p;  // the map does not care about the size
+  const auto points = stretchMinimizingMap(sphere);
+  ASSERT_TRUE(points.has_value());
+  SphereMap map;
+  map.points = *points;
+  expectOneToOne(sphere, map);
+  const MapStretch s = measureStretch(sphere, *points);
+  EXPECT_GE(s.l2Efficiency, 0.99);
+  EXPECT_LE(s.maxStretch, 1.1);
+  EXPECT_NEAR(s.degree, 1.0, 1e-9);
+  RecordProperty("sphere_efficiency", std::to_string(s.l2Efficiency));
+}
+
+// Limbs: the fast paths squeeze each into a cap (the largest stretch in the hundreds or far
+// more), so the stretch map is made and kept: one to one, with a better L2 stretch and a far
+// smaller largest stretch. The dumbbell's bar the Tutte fallback cannot even keep apart in
+// double precision: there the stretch map is all there is, even when asked for the fast paths.
+TEST(StretchMap, TakesOverWhereTheFastPathsSqueezeALimb) {
+  SphereMapOptions fastOnly;
+  fastOnly.stretchAbove = std::numeric_limits<double>::infinity();
+  for (const SurfaceMesh& mesh : {armedStar(8, 48), hand(32), dumbbell(6, 0.15, 200, 16)}) {
+    const SphereMap map = mapToSphere(mesh);
+    EXPECT_EQ(map.path, SphereMapPath::Stretch);
+    expectOneToOne(mesh, map);
+    const MapStretch stretch = measureStretch(mesh, map.points);
+    const SphereMap fast = mapToSphere(mesh, fastOnly);
+    const MapStretch before = measureStretch(mesh, fast.points);
+    EXPECT_GT(stretch.l2Efficiency, 0.05);
+    if (fast.path != SphereMapPath::Stretch) {
+      EXPECT_GT(before.maxStretch, 100.0);
+      EXPECT_GT(stretch.l2Efficiency, before.l2Efficiency);
+      EXPECT_LT(stretch.maxStretch, 0.5 * before.maxStretch);
+    }
+    std::printf("%zu faces: stretch map efficiency %.3g, largest stretch %.3g; fast path %s: %.3g, %.3g\n", mesh.triangles.size(),
+                stretch.l2Efficiency, stretch.maxStretch, std::string(toString(fast.path)).c_str(), before.l2Efficiency, before.maxStretch);
+  }
+}
+
+// A map the fast paths make well is left alone (no stretch map: the issue-3 shapes and their
+// time targets keep their paths).
+TEST(StretchMap, IsNotTriedWhereTheFastMapStretchesLittle) {
+  for (const SurfaceMesh& mesh : {ellipsoid(10, 1, 1, 3), bentTube(48, 30), starBlob(0.5, 3)}) {
+    EXPECT_NE(mapToSphere(mesh).path, SphereMapPath::Stretch);
+  }
 }
 
 TEST(SphereMap, UnevenTriangulations) {

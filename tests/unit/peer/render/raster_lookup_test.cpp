@@ -248,17 +248,21 @@ TEST(RasterLookup, AnOctahedronOnThePolesOrJustBesideThem) {
     const GridField raster = lookup(in.mesh, in.onSphere, grid);
     const GridField exact = remesh::lookupExact(in.mesh, in.onSphere, grid);
     const RasterLookupStats& stats = lookup.stats();
-    // On the poles every triangle is a fan in both charts; beside them, some nodes fall back.
-    EXPECT_EQ(stats.poleFans, tilt == 0 ? 16u : 12u);
-    EXPECT_EQ(stats.fallbacks > 0, tilt == 1e-7);
+    // Triangles of 90 degrees are cut into pieces of at most 0.05 rad (five levels of four),
+    // each piece that holds a pole drawn as a fan; every node is covered in its chart.
+    EXPECT_GT(stats.tessellated, 0u);
+    EXPECT_GE(stats.poleFans, 4u);
+    EXPECT_EQ(stats.fallbacks, 0u);
     EXPECT_EQ(stats.partiallyCovered, 0u);
     EXPECT_EQ(raster.maxDuplicateMismatch(), 0.0);
-    // Triangles of 90 degrees: the chart's linear interpolation is far from the plane's, but
-    // within the bound (h = sqrt(2)); no node is garbage.
+    // The pieces interpolate as the exact lookup does, so the raster is within the bound of
+    // pieces of twice their size (h = 0.1: next to the poles the chart bends fastest), not of
+    // the octahedron's (h = sqrt(2), which is what bounded it before the cuts). Measured:
+    // 0.0078 at tilts 0 and 1e-7, 0.0065 at 1e-3, against 0.0102.
     const double difference = maxDifference(raster, exact);
-    EXPECT_LE(difference, errorBound(std::sqrt(2.0), kPi / 512));
+    EXPECT_LE(difference, errorBound(0.1, kPi / 512));
     RecordProperty("octahedron_tilt_" + number(tilt) + "_raster_minus_exact", number(difference));
-    RecordProperty("octahedron_tilt_" + number(tilt) + "_fallbacks", std::to_string(stats.fallbacks));
+    RecordProperty("octahedron_tilt_" + number(tilt) + "_tessellated", std::to_string(stats.tessellated));
   }
 }
 

@@ -10,8 +10,15 @@
 // positive weights: no foldover, by Tutte/Floater), lift it with inverse stereographic
 // projection, and re-solve with weights divided by each vertex's area stretch (Yoshizawa,
 // Belyaev, Seidel 2004) so that long parts are not squeezed into tiny caps.
+//
+// Those are close to conformal or barycentric maps: a limb still gets a tiny cap of the
+// sphere, and a long thin one may be squeezed below double precision. Where the map they give
+// stretches a face by more than `stretchAbove`, or where they fail, the coarse-to-fine
+// stretch-minimizing map (stretch_map.cpp, after Praun and Hoppe 2003) is made and the
+// better of the two kept; SphereMap::path says which ran.
 
 #include <cstddef>
+#include <optional>
 #include <string_view>
 #include <vector>
 
@@ -19,12 +26,29 @@
 
 namespace membrane::remesh {
 
-enum class SphereMapPath { Projection, Relaxation, Tutte };
-std::string_view toString(SphereMapPath path);  // "projection", "relaxation", "tutte"
+enum class SphereMapPath { Projection, Relaxation, Tutte, Stretch };
+std::string_view toString(SphereMapPath path);  // "projection", "relaxation", "tutte", "stretch"
+
+/// The coarse-to-fine stretch-minimizing map.
+struct StretchMapOptions {
+  double growth = 1.2;        // every vertex optimized again each time the count grows by this
+  int stageSweeps = 2;        // sweeps over every vertex then
+  int finalSweeps = 6;        // at the full mesh
+  int insertIterations = 10;  // descent steps of a vertex just put back (and again after its ring's)
+  // Weight of the inverse stretch (1/G^2 + 1/g^2, against faces far bigger on the sphere than
+  // on the surface), which Praun and Hoppe add. Off: on the real meshes and limbs at level 7,
+  // 0.1 and 1 each made the Hausdorff distance worse on most (handle excepted).
+  double inverseStretch = 0;
+};
 
 struct SphereMapOptions {
   int maxRelaxationSweeps = 500;  // for the paper's relaxation before falling back
   int reweightings = 20;          // stretch-reducing re-solves of the fallback's Tutte map
+  // When the map the paths above give stretches a face by more than this (a limb squeezed
+  // into a small cap: hundreds to millions), the stretch-minimizing map is made too and the
+  // one with the better L2 stretch kept. Infinity: never.
+  double stretchAbove = 100;
+  StretchMapOptions stretch;
 };
 
 struct SphereMap {
@@ -34,8 +58,9 @@ struct SphereMap {
   std::size_t foldedTriangles = 0;    // always 0 on return; kept for the report
 };
 
-/// mesh must be closed genus 0 (closedGenusZeroFault == nullopt). runtime_error if even the
-/// fallback leaves a folded triangle (a bug, reported rather than hidden).
+/// mesh must be closed genus 0 (closedGenusZeroFault == nullopt). runtime_error if the Tutte
+/// fallback leaves a folded triangle and the stretch-minimizing map fails too (reported rather
+/// than hidden).
 SphereMap mapToSphere(const geometry::SurfaceMesh& mesh, const SphereMapOptions& options = {});
 
 /// How far a map from a parameter domain onto a surface is from an isometry (Sander, Snyder,
@@ -51,6 +76,11 @@ struct MapStretch {
 };
 /// parameter: one point per vertex of mesh (on the unit sphere for the degree to mean anything).
 MapStretch measureStretch(const geometry::SurfaceMesh& mesh, const std::vector<geometry::Vec3>& parameter);
+
+/// The coarse-to-fine stretch-minimizing map: one point per vertex of mesh (closed genus 0),
+/// every triangle positive and degree 1; nullopt when the mesh could not be simplified to a
+/// tetrahedron or a vertex found no place (the caller falls back).
+std::optional<std::vector<geometry::Vec3>> stretchMinimizingMap(const geometry::SurfaceMesh& mesh, const StretchMapOptions& options = {});
 
 /// Spherical triangles whose orientation det(a, b, c) is not positive.
 std::size_t countFolded(const std::vector<protocol::Triangle>& triangles, const std::vector<geometry::Vec3>& onSphere);

@@ -20,6 +20,12 @@
 //   chart is covered up to its poles (coarse inputs, whose triangles reach past 45 degrees,
 //   need that). An edge passing within 1e-6 rad of a pole bounds no quad; a node whose pixels
 //   are not all covered in its chart then reads the other one (RasterLookupStats::fallbacks).
+// - long triangles: the chart is linear only over small ones, so every edge over 0.1 rad (a
+//   stretch-minimizing map lays some faces as long slivers) is cut at its midpoint on the
+//   sphere, and its triangles with it (in two, three or four), again until none is; the cut
+//   depends on the edge alone, so neighbours agree and the chart has no cracks. Each new
+//   corner takes the value where the ray through it meets the input's flat triangle (the
+//   exact lookup's interpolation).
 // Error: the interpolation is linear in the chart, not barycentric in the triangle's plane,
 // which differs by O(h^2) for triangles of size h away from the poles; sampling adds
 // O(h * pixel) where the bilinear stencil straddles an edge (bilinear reproduces linear inside
@@ -52,6 +58,7 @@ struct RasterLookupStats {
   std::size_t partiallyCovered = 0;  // nodes fully covered in neither: read from the covered pixels only
   std::size_t poleFans = 0;          // triangles drawn as fans around a chart's pole (both charts)
   std::size_t leftOut = 0;           // triangles left out of a chart (a degenerate phi span)
+  std::size_t tessellated = 0;       // triangles (and pieces) cut because an edge is over 0.1 rad (both charts)
 };
 
 /// input: the mesh with its 3D positions; onSphere: its vertices on the sphere (directions;
