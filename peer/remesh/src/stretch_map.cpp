@@ -570,15 +570,18 @@ std::optional<std::vector<Vec3>> stretchMinimizingMap(const SurfaceMesh& mesh, c
     // place of `to`, `from` tries the centre of its kernel and points between the centre and
     // the kernel's corners. The pair with the least energy of their faces wins, if every
     // vertex near it still winds once.
-    toCandidates.assign(1, p[c.to]);
+    around.clear();
     for (const Index f : pm.facesOf(c.to)) {
       const Triangle& t = pm.face(f);
       if (hasFrom(t)) continue;
-      for (const Index w : t) {
-        if (w == c.to) continue;
-        for (const double share : {0.1, 0.25, 0.45}) toCandidates.push_back(unit(p[c.to] + share * (p[w] - p[c.to])));
-      }
+      for (const Index w : t)
+        if (w != c.to) around.push_back(w);
     }
+    std::sort(around.begin(), around.end());
+    around.erase(std::unique(around.begin(), around.end()), around.end());
+    toCandidates.assign(1, p[c.to]);
+    for (const Index w : around)
+      for (const double share : {0.1, 0.25, 0.45}) toCandidates.push_back(unit(p[c.to] + share * (p[w] - p[c.to])));
     const auto pairEnergy = [&] {
       double e = optimizer.energyAt(c.from, p[c.from]);
       for (const Index f : pm.facesOf(c.to))
