@@ -35,7 +35,9 @@ RemeshResult remesh(const SurfaceMesh& input, const RemeshOptions& options) {
   RemeshResult result{GridField(options.level, 3), GridField(options.level, 3), {}, {}, {}};
   progress("mesh to sphere", 0.0);
   auto start = Clock::now();
-  result.sphereMap = mapToSphere(input, options.sphere);
+  SphereMapOptions sphere = options.sphere;
+  if (options.progress && !sphere.progress) sphere.progress = [&](double fraction) { progress("mesh to sphere", 0.3 * fraction); };
+  result.sphereMap = mapToSphere(input, sphere);
   result.seconds.meshToSphere = secondsSince(start);
 
   progress("domain to sphere", 0.3);

@@ -424,6 +424,7 @@ SphereMap mapToSphere(const SurfaceMesh& mesh, const SphereMapOptions& options) 
   // stretchAbove (a limb squeezed into a small cap stretches by hundreds or more), it stands.
   // Otherwise, or where even the Tutte fallback cannot keep a long limb apart in double
   // precision, the stretch-minimizing map is made and the one with the better L2 stretch kept.
+  if (options.progress) options.progress(0.0);
   std::optional<SphereMap> fast;
   std::string fastError;
   double fastEfficiency = 0;
@@ -435,7 +436,9 @@ SphereMap mapToSphere(const SurfaceMesh& mesh, const SphereMapOptions& options) 
   } catch (const std::runtime_error& e) {
     fastError = e.what();
   }
-  auto stretched = stretchMinimizingMap(mesh, options.stretch);
+  StretchMapOptions stretchOptions = options.stretch;
+  if (options.progress && !stretchOptions.progress) stretchOptions.progress = options.progress;
+  auto stretched = stretchMinimizingMap(mesh, stretchOptions);
   if (stretched && (!fast || measureStretch(mesh, *stretched).l2Efficiency > fastEfficiency)) {
     SphereMap result;
     result.points = std::move(*stretched);

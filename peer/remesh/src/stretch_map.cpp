@@ -658,6 +658,7 @@ std::optional<std::vector<Vec3>> stretchMinimizingMap(const SurfaceMesh& mesh, c
       const int sweeps = pm.toUndo() == 0 ? options.finalSweeps : options.stageSweeps;
       for (int s = 0; s < sweeps; ++s)
         for (const Index v : all) optimizer.improve(v, 4);
+      if (options.progress) options.progress(double(pm.activeCount()) / double(n));
     }
   }
   if (countFolded(mesh.triangles, p) != 0) return std::nullopt;

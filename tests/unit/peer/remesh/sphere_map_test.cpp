@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -108,7 +109,15 @@ TEST(SphereMap, UnevenTriangulationOfANonStarShape) {
 TEST(StretchMap, FindsTheIsometryOfASphere) {
   SurfaceMesh sphere = ellipsoid(1, 1, 1, 3);
   for (Vec3& p : sphere.vertices) p = 2.5 * p;  // the map does not care about the size
-  const auto points = stretchMinimizingMap(sphere);
+  StretchMapOptions options;
+  std::vector<double> reported;
+  options.progress = [&](double fraction) { reported.push_back(fraction); };
+  const auto points = stretchMinimizingMap(sphere, options);
+  // Progress after each sweep over every vertex: rising, and done at the end.
+  ASSERT_GE(reported.size(), 10u);
+  EXPECT_TRUE(std::is_sorted(reported.begin(), reported.end()));
+  EXPECT_GT(reported.front(), 0.0);
+  EXPECT_EQ(reported.back(), 1.0);
   ASSERT_TRUE(points.has_value());
   SphereMap map;
   map.points = *points;

@@ -18,6 +18,7 @@
 // better of the two kept; SphereMap::path says which ran.
 
 #include <cstddef>
+#include <functional>
 #include <optional>
 #include <string_view>
 #include <vector>
@@ -39,6 +40,9 @@ struct StretchMapOptions {
   // on the surface), which Praun and Hoppe add. Off: on the real meshes and limbs at level 7,
   // 0.1 and 1 each made the Hausdorff distance worse on most (handle excepted).
   double inverseStretch = 0;
+  /// Called after each sweep over every vertex with the share of the input's vertices put back
+  /// so far (0 .. 1); the refinement is nearly all of the map's time.
+  std::function<void(double fraction)> progress;
 };
 
 struct SphereMapOptions {
@@ -49,6 +53,9 @@ struct SphereMapOptions {
   // one with the better L2 stretch kept. Infinity: never.
   double stretchAbove = 100;
   StretchMapOptions stretch;
+  /// Called with the share of the work done (0 .. 1): 0 at the start, then the stretch map's
+  /// progress where it runs.
+  std::function<void(double fraction)> progress;
 };
 
 struct SphereMap {
