@@ -4,11 +4,11 @@
 #include <Eigen/SparseCore>
 
 #include <algorithm>
-#include <optional>
 #include <cmath>
 #include <limits>
 #include <numbers>
 #include <numeric>
+#include <optional>
 #include <cstdint>
 #include <stdexcept>
 #include <string>

@@ -22,6 +22,12 @@
 // coarse levels drift from it (efficiency 0.00 at the end; 1.00 at spherical areas); a split
 // that keeps `to` where it was leaves `from` a kernel a hair wide; and a ring can be positive
 // face by face yet wind twice (a cover of degree 2, seen on CGAL's handle).
+//
+// Known weakness: the result depends on the collapse order down to rounding. Summing the
+// quadrics in another order (Eigen's Matrix4d) left the level-7 Hausdorff distance of
+// CGAL's hand and retinal as they were, but took handle's from 0.019 to 0.033, and a
+// 6,368-face dumbbell's map from efficiency 0.096 to 1.4e-7: the local moves end in
+// whichever minimum the coarse levels lead to.
 
 #include <algorithm>
 #include <array>
@@ -52,6 +58,12 @@ struct Collapse {
   std::uint32_t firstRewritten = 0, rewrittenCount = 0;  // into Progressive::rewritten
   std::uint32_t firstSaved = 0, savedCount = 0;          // into Progressive::saved
 };
+
+// The face's corners turned so that v comes first (v must be one of them).
+Triangle startingAt(Triangle t, Index v) {
+  while (t[0] != v) t = {t[1], t[2], t[0]};
+  return t;
+}
 
 // The mesh as collapses and their undoing leave it: each face's corners now, which faces each
 // vertex is in now, and the record of the collapses.
@@ -121,7 +133,8 @@ class Progressive {
     // (unless flips are allowed, the last resort: the coarse mesh only guides the map, its
     // topology is what must hold).
     const Vec3& target = mesh_.vertices[to];
-    for (const Index f : allowFlips_ ? std::vector<Index>{} : of_[from]) {
+    for (const Index f : of_[from]) {
+      if (allowFlips_) break;
       if (f == onEdge[0] || f == onEdge[1]) continue;
       const Triangle& t = faces_[f];
       Vec3 p[3], q[3];
@@ -224,9 +237,12 @@ class Progressive {
 };
 
 // Quadric error (Garland, Heckbert 1997) of a vertex: the area-weighted sum of the squared
-// distances to the planes of the input faces it stands for.
+// distances to the planes of the input faces it stands for, x^T Q x with x = (p, 1), Q kept as
+// its upper triangle. (Eigen's Matrix4d sums in another order: the last bits of near-equal
+// costs then break ties differently, and this map depends on its collapse order: see the top
+// of this file.)
 struct Quadric {
-  std::array<double, 10> q{};  // symmetric 4x4, upper triangle
+  std::array<double, 10> q{};
   void addPlane(const Vec3& n, double d, double w) {
     const double v[4] = {n[0], n[1], n[2], d};
     int k = 0;
@@ -384,8 +400,7 @@ class Optimizer {
     const Vec3& x = p_[v];
     double sum = 0;
     for (const Index f : pm_.facesOf(v)) {
-      Triangle t = pm_.face(f);
-      while (t[0] != v) t = {t[1], t[2], t[0]};
+      const Triangle t = startingAt(pm_.face(f), v);
       const Vec3 a = p_[t[1]] - dot(p_[t[1]], x) * x, b = p_[t[2]] - dot(p_[t[2]], x) * x;
       sum += std::atan2(dot(x, cross(a, b)), dot(a, b));
     }
@@ -546,16 +561,14 @@ std::optional<std::vector<Vec3>> stretchMinimizingMap(const SurfaceMesh& mesh, c
   }
 
   Optimizer optimizer(mesh, pm, p, options.inverseStretch);
-  std::vector<Index> ring, around;
+  std::vector<Index> ring, around, kept;  // kept: the neighbours of `to` on the faces it keeps
   std::vector<std::pair<Vec3, Vec3>> edges;
   std::vector<Vec3> samples, toCandidates;
   // The outer edge (x, y) of each face (v, x, y) of v's: the kernel's half-planes.
-  const auto ringEdges = [&](Index v, bool skipFrom, Index from) {
+  const auto ringEdges = [&](Index v) {
     edges.clear();
     for (const Index f : pm.facesOf(v)) {
-      Triangle t = pm.face(f);
-      if (skipFrom && (t[0] == from || t[1] == from || t[2] == from)) continue;
-      while (t[0] != v) t = {t[1], t[2], t[0]};
+      const Triangle t = startingAt(pm.face(f), v);
       edges.push_back({p[t[1]], p[t[2]]});
     }
     return edges;
@@ -570,17 +583,17 @@ std::optional<std::vector<Vec3>> stretchMinimizingMap(const SurfaceMesh& mesh, c
     // place of `to`, `from` tries the centre of its kernel and points between the centre and
     // the kernel's corners. The pair with the least energy of their faces wins, if every
     // vertex near it still winds once.
-    around.clear();
+    kept.clear();
     for (const Index f : pm.facesOf(c.to)) {
       const Triangle& t = pm.face(f);
       if (hasFrom(t)) continue;
       for (const Index w : t)
-        if (w != c.to) around.push_back(w);
+        if (w != c.to) kept.push_back(w);
     }
-    std::sort(around.begin(), around.end());
-    around.erase(std::unique(around.begin(), around.end()), around.end());
+    std::sort(kept.begin(), kept.end());
+    kept.erase(std::unique(kept.begin(), kept.end()), kept.end());
     toCandidates.assign(1, p[c.to]);
-    for (const Index w : around)
+    for (const Index w : kept)
       for (const double share : {0.1, 0.25, 0.45}) toCandidates.push_back(unit(p[c.to] + share * (p[w] - p[c.to])));
     const auto pairEnergy = [&] {
       double e = optimizer.energyAt(c.from, p[c.from]);
@@ -602,7 +615,7 @@ std::optional<std::vector<Vec3>> stretchMinimizingMap(const SurfaceMesh& mesh, c
     Vec3 bestTo = toWas, bestFrom = toWas;
     for (const Vec3& candidate : toCandidates) {
       p[c.to] = candidate;
-      const auto centre = kernelCentre(ringEdges(c.from, false, c.from), &samples);
+      const auto centre = kernelCentre(ringEdges(c.from), &samples);
       if (!centre) continue;
       samples.push_back(*centre);
       for (const Vec3& y : samples) {
@@ -625,8 +638,7 @@ std::optional<std::vector<Vec3>> stretchMinimizingMap(const SurfaceMesh& mesh, c
       Vec3 d{0, 0, 0};
       double reach = 0;
       for (const Index f : c.removed) {
-        Triangle t = pm.face(f);
-        while (t[0] != c.from) t = {t[1], t[2], t[0]};
+        const Triangle t = startingAt(pm.face(f), c.from);
         const Vec3 normal = cross(p[t[1]], p[t[2]]);
         if (norm(normal) > 0) d = d + unit(normal);
         reach = std::max({reach, norm(p[t[1]] - p[c.to]), norm(p[t[2]] - p[c.to])});

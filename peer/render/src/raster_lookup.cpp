@@ -86,7 +86,7 @@ struct ChartTriangles {
   std::vector<float> rgba;  // position - centre, alpha 1 (coverage)
   std::size_t poleFans = 0;
   std::size_t leftOut = 0;
-  std::size_t tessellated = 0;  // triangles cut in four (each cut counted once)
+  std::size_t tessellated = 0;  // triangles (and pieces) cut because an edge is too long
 
   // One triangle whose phi are already in one sheet (within half a turn of each other); drawn
   // again a turn over where it reaches past the seam.
