@@ -333,38 +333,89 @@ std::string_view toString(SphereMapPath path) {
   return "projection";
 }
 
-MapStretch measureStretch(const SurfaceMesh& mesh, const std::vector<Vec3>& parameter) {
-  double surfaceArea = 0, parameterArea = 0, weightedL2 = 0, largest = 0, solid = 0;
-  for (const Triangle& t : mesh.triangles) {
-    const Vec3 &p0 = parameter[t[0]], &p1 = parameter[t[1]], &p2 = parameter[t[2]];
+namespace detail {
+
+namespace {
+
+// The arc between two unit vectors from their chord c: 2 asin(c / 2), by its Taylor series
+// where c < 0.3 (to 1e-16; nearly every face of a fine level is that small, and libm's asin
+// and atan2 were half the stretch map's time).
+double arcOfChord(double c) {
+  const double x = 0.5 * c;
+  if (!(x < 0.15)) return 2 * std::asin(std::min(x, 1.0));
+  const double y = x * x;
+  // asin x = x (1 + y/6 + 3y^2/40 + 5y^3/112 + 35y^4/1152 + 63y^5/2816 + 231y^6/13312 + 143y^7/10240)
+  const double series =
+      1 + y * (1.0 / 6 + y * (3.0 / 40 + y * (5.0 / 112 + y * (35.0 / 1152 + y * (63.0 / 2816 + y * (231.0 / 13312 + y * (143.0 / 10240)))))));
+  return 2 * x * series;
+}
+
+// The area of a spherical triangle, 2 atan(det / (1 + a.b + b.c + c.a)) (Van Oosterom and
+// Strackee), by atan's series where that ratio is under 0.1 (to 1e-16).
+double areaOfSphericalTriangle(const Vec3& a, const Vec3& b, const Vec3& c) {
+  const double num = det(a, b, c), den = 1 + dot(a, b) + dot(b, c) + dot(c, a);
+  if (!(den > 0) || !(std::abs(num) < 0.1 * den)) return 2 * std::atan2(num, den);
+  const double t = num / den, u = t * t;
+  return 2 * t * (1 - u * (1.0 / 3 - u * (1.0 / 5 - u * (1.0 / 7 - u * (1.0 / 9 - u * (1.0 / 11 - u * (1.0 / 13 - u * (1.0 / 15))))))));
+}
+
+}  // namespace
+
+std::optional<FlatTriangle> layFlat(const Vec3& a, const Vec3& b, const Vec3& c) {
+  FlatTriangle flat;
+  flat.area = areaOfSphericalTriangle(a, b, c);
+  if (!(flat.area > 0)) return std::nullopt;
+  const double ab = arcOfChord(norm(b - a)), bc = arcOfChord(norm(c - b)), ca = arcOfChord(norm(a - c));
+  if (!(ab > 0)) return std::nullopt;
+  flat.x1 = ab;
+  flat.x2 = (ab * ab + ca * ca - bc * bc) / (2 * ab);
+  const double height2 = ca * ca - flat.x2 * flat.x2;
+  if (!(height2 > 0)) return std::nullopt;
+  flat.y2 = std::sqrt(height2);
+  return flat;
+}
+
+}  // namespace detail
+
+MapStretch measureStretch(const SurfaceMesh& mesh, const std::vector<Vec3>& parameter, double shareAbove) {
+  double surfaceArea = 0, parameterArea = 0, weightedL2 = 0, solid = 0;
+  std::vector<double> largestOf(mesh.triangles.size()), areaOf(mesh.triangles.size());  // G before scaling, surface area
+  for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
+    const Triangle& t = mesh.triangles[i];
+    const Vec3 p0 = unit(parameter[t[0]]), p1 = unit(parameter[t[1]]), p2 = unit(parameter[t[2]]);
     const Vec3 &q0 = mesh.vertices[t[0]], &q1 = mesh.vertices[t[1]], &q2 = mesh.vertices[t[2]];
-    solid += sphericalArea(unit(p0), unit(p1), unit(p2));
+    solid += sphericalArea(p0, p1, p2);
     const double area = 0.5 * norm(cross(q1 - q0, q2 - q0));
     surfaceArea += area;
-    // The parameter triangle in a frame of its own plane: (0, 0), (x1, 0), (x2, y2).
-    const Vec3 e = p1 - p0, f = p2 - p0;
-    const double x1 = norm(e), twiceArea = norm(cross(e, f));
-    if (!(x1 > 0) || !(twiceArea > 0)) {
-      largest = std::numeric_limits<double>::infinity();
+    areaOf[i] = area;
+    const auto flat = detail::layFlat(p0, p1, p2);
+    if (!flat) {
+      largestOf[i] = std::numeric_limits<double>::infinity();
       continue;
     }
-    const double x2 = dot(f, e) / x1, y2 = twiceArea / x1;
-    parameterArea += 0.5 * twiceArea;
-    // The Jacobian's columns: d/ds and d/dt of the surface point.
-    const Vec3 ds = (1.0 / x1) * (q1 - q0);
-    const Vec3 dt = (1.0 / y2) * ((q2 - q0) - x2 * ds);
+    parameterArea += flat->area;
+    // The Jacobian's columns, d/ds and d/dt of the surface point, with the flat triangle
+    // scaled to the spherical area: lengths by sqrt(area / flat area).
+    const double toSpherical = std::sqrt(flat->area / (0.5 * flat->x1 * flat->y2));
+    const Vec3 ds = (1.0 / (toSpherical * flat->x1)) * (q1 - q0);
+    const Vec3 dt = (1.0 / (toSpherical * flat->y2)) * ((q2 - q0) - (toSpherical * flat->x2) * ds);
     const double a = dot(ds, ds), b = dot(ds, dt), c = dot(dt, dt);
     weightedL2 += 0.5 * (a + c) * area;
-    largest = std::max(largest, std::sqrt(0.5 * (a + c + std::sqrt((a - c) * (a - c) + 4 * b * b))));
+    largestOf[i] = std::sqrt(0.5 * (a + c + std::sqrt((a - c) * (a - c) + 4 * b * b)));
   }
   MapStretch out;
   out.degree = solid / (4.0 * std::numbers::pi);
   if (!(surfaceArea > 0) || !(parameterArea > 0)) return out;
   // Scaling the domain by k divides the Jacobian by k: k^2 = surface area / parameter area.
-  const double k2 = surfaceArea / parameterArea;
-  const double l2 = weightedL2 / surfaceArea / k2;
-  out.l2Efficiency = 1.0 / l2;
-  out.maxStretch = largest / std::sqrt(k2);
+  const double k = std::sqrt(surfaceArea / parameterArea);
+  out.l2Efficiency = 1.0 / (weightedL2 / surfaceArea / (k * k));
+  double stretched = 0;
+  for (std::size_t i = 0; i < largestOf.size(); ++i) {
+    const double g = largestOf[i] / k;
+    out.maxStretch = std::max(out.maxStretch, g);
+    if (g > shareAbove) stretched += areaOf[i];
+  }
+  out.stretchedShare = stretched / surfaceArea;
   return out;
 }
 
@@ -420,8 +471,9 @@ SphereMap fastMap(const SurfaceMesh& mesh, const SphereMapOptions& options) {
 }  // namespace
 
 SphereMap mapToSphere(const SurfaceMesh& mesh, const SphereMapOptions& options) {
-  // The fast paths first: where the map they give stretches no face by more than
-  // stretchAbove (a limb squeezed into a small cap stretches by hundreds or more), it stands.
+  // The fast paths first: where the map they give stretches little of the surface by more
+  // than stretchAbove (a limb squeezed into a small cap stretches by hundreds or more), it
+  // stands.
   // Otherwise, or where even the Tutte fallback cannot keep a long limb apart in double
   // precision, the stretch-minimizing map is made and the one with the better L2 stretch kept.
   if (options.progress) options.progress(0.0);
@@ -430,9 +482,9 @@ SphereMap mapToSphere(const SurfaceMesh& mesh, const SphereMapOptions& options) 
   double fastEfficiency = 0;
   try {
     fast = fastMap(mesh, options);
-    const MapStretch stretch = measureStretch(mesh, fast->points);
+    const MapStretch stretch = measureStretch(mesh, fast->points, options.stretchAbove);
     fastEfficiency = stretch.l2Efficiency;
-    if (!(stretch.maxStretch > options.stretchAbove)) return *fast;
+    if (!(stretch.stretchedShare > options.stretchedShare)) return *fast;
   } catch (const std::runtime_error& e) {
     fastError = e.what();
   }

@@ -17,17 +17,22 @@
 // represents (see faceEnergy and Optimizer). It is +infinity where a face folds: a barrier
 // that keeps every move inside the one-to-one maps.
 //
-// Three things the paper leaves open decide whether this works at all, each found on a
+// Four things the paper leaves open decide whether this works at all. Three were found on a
 // 642-vertex sphere, whose best map (central projection) is known: chord triangles let the
 // coarse levels drift from it (efficiency 0.00 at the end; 1.00 at spherical areas); a split
 // that keeps `to` where it was leaves `from` a kernel a hair wide; and a ring can be positive
-// face by face yet wind twice (a cover of degree 2, seen on CGAL's handle).
+// face by face yet wind twice (a cover of degree 2, seen on CGAL's handle). The fourth: the
+// flat triangle through a face's corners is the wrong shape for a face that is a band along a
+// great circle (fat where the band is thin), so the energy did not see the bands the map laid
+// across big faces, and grid edges crossing them spanned half the object. The parameter
+// triangle is now the one with the arcs for sides (detail::layFlat); that took the level-7
+// Hausdorff distance of CGAL's handle from 0.019 to 0.005 and of the star from 0.024 to 0.007.
 //
-// Known weakness: the result depends on the collapse order down to rounding. Summing the
-// quadrics in another order (Eigen's Matrix4d) left the level-7 Hausdorff distance of
-// CGAL's hand and retinal as they were, but took handle's from 0.019 to 0.033, and a
-// 6,368-face dumbbell's map from efficiency 0.096 to 1.4e-7: the local moves end in
-// whichever minimum the coarse levels lead to.
+// Known weakness, measured with the chord triangles: the result depends on the collapse order
+// down to rounding. Summing the quadrics in another order (Eigen's Matrix4d) left the level-7
+// Hausdorff distance of CGAL's hand and retinal as they were, but took handle's from 0.019 to
+// 0.033, and a 6,368-face dumbbell's map from efficiency 0.096 to 1.4e-7: the local moves end
+// in whichever minimum the coarse levels lead to.
 
 #include <algorithm>
 #include <array>
@@ -335,28 +340,23 @@ struct FaceWeights {
 
 // The L2 stretch energy of one face: surface area times (G^2 + g^2) / 2 of the affine map from
 // its parameter triangle to its surface triangle, +infinity when the parameter triangle is not
-// positive. The parameter triangle is the flat one through its three points on the sphere,
-// scaled to the spherical triangle's area: the parameter triangles then cover exactly 4 pi
-// whatever the map, and no map lowers its energy by making every chord longer (with plain
-// chords the coarse levels drift from the isometric map of a sphere, and their kernels with
-// them).
+// positive. The parameter triangle is the spherical one laid flat (detail::layFlat: a band
+// along a great circle stays a sliver; the flat triangle through its corners would be fat)
+// and scaled to its spherical area: the parameter triangles then cover exactly 4 pi whatever
+// the map, and no map lowers its energy by making every chord longer (with plain chords the
+// coarse levels drift from the isometric map of a sphere, and their kernels with them).
 double faceEnergy(const Vec3& p0, const Vec3& p1, const Vec3& p2, const Vec3& q0, const Vec3& q1, const Vec3& q2,
                   const FaceWeights& w) {
-  if (!(det(p0, p1, p2) > 0)) return std::numeric_limits<double>::infinity();
-  const Vec3 e = p1 - p0, f = p2 - p0;
-  const double x1 = norm(e), twiceArea = norm(cross(e, f));
-  if (!(x1 > 0) || !(twiceArea > 0)) return std::numeric_limits<double>::infinity();
-  const double x2 = dot(f, e) / x1, y2 = twiceArea / x1;
-  const Vec3 ds = (1.0 / x1) * (q1 - q0);
-  const Vec3 dt = (1.0 / y2) * ((q2 - q0) - x2 * ds);
+  const auto flat = detail::layFlat(p0, p1, p2);
+  if (!flat) return std::numeric_limits<double>::infinity();
+  const Vec3 ds = (1.0 / flat->x1) * (q1 - q0);
+  const Vec3 dt = (1.0 / flat->y2) * ((q2 - q0) - flat->x2 * ds);
   const double area = 0.5 * norm(cross(q1 - q0, q2 - q0));
-  const double spherical = sphericalArea(p0, p1, p2);
-  if (!(spherical > 0)) return std::numeric_limits<double>::infinity();
   // |J|^2 = G^2 + g^2 with the parameter triangle at its spherical area and the surface
   // triangle at the area it stands for; |J^-1|^2 = |J|^2 / det(J)^2.
   const double scale = w.represented / std::max(area, 1e-3 * w.represented);
-  const double stretch2 = (dot(ds, ds) + dot(dt, dt)) * (0.5 * twiceArea / spherical) * scale;
-  const double ratio = spherical / w.represented;
+  const double stretch2 = (dot(ds, ds) + dot(dt, dt)) * (0.5 * flat->x1 * flat->y2 / flat->area) * scale;
+  const double ratio = flat->area / w.represented;
   const double inverse2 = stretch2 * ratio * ratio;
   return 0.5 * w.represented * (w.toSurface * stretch2 + w.inverse / w.toSurface * inverse2);
 }

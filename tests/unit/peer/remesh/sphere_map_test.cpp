@@ -146,6 +146,7 @@ TEST(StretchMap, TakesOverWhereTheFastPathsSqueezeALimb) {
     EXPECT_GT(stretch.l2Efficiency, 0.05);
     if (fast.path != SphereMapPath::Stretch) {
       EXPECT_GT(before.maxStretch, 100.0);
+      EXPECT_GT(before.stretchedShare, SphereMapOptions{}.stretchedShare);
       EXPECT_GT(stretch.l2Efficiency, before.l2Efficiency);
       EXPECT_LT(stretch.maxStretch, 0.5 * before.maxStretch);
     }
@@ -155,9 +156,10 @@ TEST(StretchMap, TakesOverWhereTheFastPathsSqueezeALimb) {
 }
 
 // A map the fast paths make well is left alone (no stretch map: the issue-3 shapes and their
-// time targets keep their paths).
+// time targets keep their paths), and so is one that shears only the slivers of an uneven
+// triangulation (largest stretch 553 there, on 2.6e-9 of the area).
 TEST(StretchMap, IsNotTriedWhereTheFastMapStretchesLittle) {
-  for (const SurfaceMesh& mesh : {ellipsoid(10, 1, 1, 3), bentTube(48, 30), starBlob(0.5, 3)}) {
+  for (const SurfaceMesh& mesh : {ellipsoid(10, 1, 1, 3), bentTube(48, 30), starBlob(0.5, 3), uneven(starBlob(0.3, 4, 3), 0.3, 3)}) {
     EXPECT_NE(mapToSphere(mesh).path, SphereMapPath::Stretch);
   }
 }
@@ -178,30 +180,93 @@ namespace {
 
 // One triangle stretched by 2 along x: singular values 2 and 1, areas 1 (surface) and 1/2
 // (domain). Scaled to equal areas (k = sqrt 2): L2^2 = (2 + 1/2) / 2 = 1.25, efficiency 0.8,
-// largest stretch 2 / sqrt 2.
+// largest stretch 2 / sqrt 2. The domain is a tiny triangle of the sphere near its pole (side
+// 1e-4), which lies flat to 1e-8.
 TEST(MapStretch, OneTriangleStretchedAlongOneAxis) {
   SurfaceMesh mesh;
   mesh.vertices = {{0, 0, 0}, {2, 0, 0}, {0, 1, 0}};
   mesh.triangles = {{0, 1, 2}};
-  const MapStretch s = measureStretch(mesh, {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}});
-  EXPECT_NEAR(s.l2Efficiency, 0.8, 1e-12);
-  EXPECT_NEAR(s.maxStretch, std::sqrt(2.0), 1e-12);
-  // The same in another frame: a turned and moved copy of the domain changes nothing.
-  const MapStretch turned = measureStretch(mesh, {{5, 5, 5}, {5, 5, 6}, {5, 4, 5}});
-  EXPECT_NEAR(turned.l2Efficiency, 0.8, 1e-12);
-  EXPECT_NEAR(turned.maxStretch, std::sqrt(2.0), 1e-12);
+  const double h = 1e-4;
+  const MapStretch s = measureStretch(mesh, {{0, 0, 1}, {h, 0, 1}, {0, h, 1}});
+  EXPECT_NEAR(s.l2Efficiency, 0.8, 1e-7);
+  EXPECT_NEAR(s.maxStretch, std::sqrt(2.0), 1e-7);
+  // The same turned elsewhere on the sphere (x -> y -> z -> x) changes nothing.
+  const MapStretch turned = measureStretch(mesh, {{1, 0, 0}, {1, h, 0}, {1, 0, h}});
+  EXPECT_NEAR(turned.l2Efficiency, s.l2Efficiency, 1e-12);
+  EXPECT_NEAR(turned.maxStretch, s.maxStretch, 1e-12);
 }
 
-// A sphere mapped onto itself (its vertices as the parameter points) is an isometry of every
-// flat triangle, at any size of the sphere; its degree is 1, mirrored -1.
+// A triangle of the sphere laid flat: its sides are its arcs and its area the spherical one
+// (both to rounding, on either side of the sizes where series take over from libm), and small
+// ones are their chord triangles to second order in their size.
+TEST(LayFlat, SidesAreArcsAndSmallTrianglesTheirChordTriangles) {
+  const auto arc = [](const Vec3& u, const Vec3& v) { return std::atan2(norm(cross(u, v)), dot(u, v)); };
+  for (const double h : {1.0, 0.4, 0.3, 0.25, 0.1, 0.01, 0.001}) {
+    const Vec3 a = unit(Vec3{0, 0, 1}), b = unit(Vec3{h, 0, 1}), c = unit(Vec3{0.3 * h, h, 1});
+    const auto flat = detail::layFlat(a, b, c);
+    ASSERT_TRUE(flat) << h;
+    EXPECT_NEAR(flat->x1 / arc(a, b), 1.0, 1e-14) << h;
+    EXPECT_NEAR(std::hypot(flat->x2, flat->y2) / arc(a, c), 1.0, 1e-14) << h;
+    EXPECT_NEAR(std::hypot(flat->x1 - flat->x2, flat->y2) / arc(b, c), 1.0, 1e-14) << h;
+    EXPECT_NEAR(flat->area / sphericalArea(a, b, c), 1.0, 1e-14) << h;
+    EXPECT_GT(flat->y2, 0.0);
+    if (h > 0.1) continue;
+    const double chordBase = norm(b - a), chordArea = 0.5 * norm(cross(b - a, c - a));
+    EXPECT_NEAR(flat->x1 / chordBase, 1.0, h * h) << h;
+    EXPECT_NEAR(0.5 * flat->x1 * flat->y2 / chordArea, 1.0, h * h) << h;
+    EXPECT_NEAR(flat->area / chordArea, 1.0, h * h) << h;
+  }
+  // Clockwise seen from outside: none.
+  EXPECT_FALSE(detail::layFlat({0, 0, 1}, {0, 1, 0}, {1, 0, 0}));
+  EXPECT_TRUE(detail::layFlat({0, 0, 1}, {1, 0, 0}, {0, 1, 0}));
+}
+
+// Three points near one great circle, 115 degrees from end to end, one of them 0.234 rad from
+// an end (a face of CGAL's handle under the map of the last session): the spherical triangle
+// is a thin band. The flat triangle through the points is fat, 400 times its spherical area
+// here, because the band's chord plane passes near the centre; laid flat it stays a band.
+TEST(LayFlat, ABandAlongAGreatCircleStaysASliver) {
+  const double lift = 1e-3;
+  const auto onCircle = [&](double longitude, double up) { return unit(Vec3{std::cos(longitude), std::sin(longitude), up}); };
+  const Vec3 a = onCircle(0, 0), b = onCircle(0.234, -lift), c = onCircle(2.008, 0);
+  const auto flat = detail::layFlat(a, b, c);
+  ASSERT_TRUE(flat);
+  const double chordArea = 0.5 * norm(cross(b - a, c - a));
+  EXPECT_GT(chordArea / flat->area, 100.0);
+  EXPECT_LT(flat->y2 / flat->x1, 0.1);
+  EXPECT_GT(chordArea / (0.5 * flat->x1 * flat->y2), 50.0);
+  std::printf("  band: chord area / spherical %.0f, laid flat: height / base %.2e, flat area / spherical %.3f\n", chordArea / flat->area,
+              flat->y2 / flat->x1, 0.5 * flat->x1 * flat->y2 / flat->area);
+}
+
+// A sphere mapped onto itself (its vertices as the parameter points) at any size: an isometry
+// but for the flat faces' own curvature error, which falls with the faces' size h; degree 1,
+// mirrored -1.
 TEST(MapStretch, ASphereOntoItselfIsAnIsometryOfDegreeOne) {
+  double lastGap = 0, lastOver = 0;
+  for (const int level : {2, 3, 4}) {
+    SurfaceMesh sphere = ellipsoid(1, 1, 1, level);
+    const std::vector<Vec3> onSphere = sphere.vertices;
+    for (Vec3& p : sphere.vertices) p = 3.0 * p;
+    const MapStretch s = measureStretch(sphere, onSphere);
+    // The largest stretch is 1 + O(h^2), the efficiency 1 - O(h^4) (quadratic in the
+    // stretch's deviation); h halves from one level to the next.
+    const double gap = 1 - s.l2Efficiency, over = s.maxStretch - 1;
+    EXPECT_GT(gap, 0.0);
+    EXPECT_LT(gap, 1e-5);
+    EXPECT_GT(over, 0.0);
+    EXPECT_LT(over, 0.002);
+    if (lastGap > 0) {
+      EXPECT_NEAR(lastGap / gap, 16.0, 3.0) << "level " << level;
+      EXPECT_NEAR(lastOver / over, 4.0, 0.5) << "level " << level;
+    }
+    lastGap = gap;
+    lastOver = over;
+    EXPECT_EQ(s.stretchedShare, 0.0);
+    EXPECT_NEAR(s.degree, 1.0, 1e-12);
+  }
   SurfaceMesh sphere = ellipsoid(1, 1, 1, 3);
   const std::vector<Vec3> onSphere = sphere.vertices;
-  for (Vec3& p : sphere.vertices) p = 3.0 * p;
-  const MapStretch s = measureStretch(sphere, onSphere);
-  EXPECT_NEAR(s.l2Efficiency, 1.0, 1e-12);
-  EXPECT_NEAR(s.maxStretch, 1.0, 1e-12);
-  EXPECT_NEAR(s.degree, 1.0, 1e-12);
   std::vector<Vec3> mirrored = onSphere;
   for (Vec3& p : mirrored) p[0] = -p[0];
   EXPECT_NEAR(measureStretch(sphere, mirrored).degree, -1.0, 1e-12);
