@@ -219,15 +219,22 @@ class TutteMap {
 // it folded, for a few rounds. Returns the folds left.
 std::size_t repairFolds(std::vector<Vec3>& p, const Adjacency& adj, const std::vector<Triangle>& tris, int rounds) {
   std::size_t folded = countFolded(tris, p);
+  std::vector<char> suspect(p.size());
+  std::vector<std::uint32_t> suspects;
   for (int round = 0; round < rounds && folded > 0; ++round) {
-    std::vector<std::uint32_t> suspects;
-    for (const auto& t : tris)
-      if (!positive(p, t)) suspects.insert(suspects.end(), t.begin(), t.end());
-    // Their neighbours too: a fold is sometimes undone by moving the vertex next to it.
-    const std::size_t direct = suspects.size();
-    for (std::size_t k = 0; k < direct; ++k) suspects.insert(suspects.end(), adj.neighbours[suspects[k]].begin(), adj.neighbours[suspects[k]].end());
-    std::sort(suspects.begin(), suspects.end());
-    suspects.erase(std::unique(suspects.begin(), suspects.end()), suspects.end());
+    // The corners of folded triangles and their neighbours (a fold is sometimes undone by
+    // moving the vertex next to it), each once, in index order.
+    std::fill(suspect.begin(), suspect.end(), 0);
+    for (const auto& t : tris) {
+      if (positive(p, t)) continue;
+      for (const std::uint32_t i : t) {
+        suspect[i] = 1;
+        for (const std::uint32_t j : adj.neighbours[i]) suspect[j] = 1;
+      }
+    }
+    suspects.clear();
+    for (std::uint32_t i = 0; i < p.size(); ++i)
+      if (suspect[i]) suspects.push_back(i);
     for (const std::uint32_t i : suspects) {
       auto foldedAround = [&] {
         int count = 0;
@@ -246,7 +253,9 @@ std::size_t repairFolds(std::vector<Vec3>& p, const Adjacency& adj, const std::v
         p[i] = start;
       }
     }
+    const std::size_t before = folded;
     folded = countFolded(tris, p);
+    if (folded >= before) break;  // no progress: on a bar squeezed below double precision, 20 rounds of it took seconds
   }
   return folded;
 }
@@ -295,7 +304,11 @@ std::vector<Vec3> tutteMap(const SurfaceMesh& mesh, const Adjacency& adj, int re
       }
       if (bestFolded == 0 || candidate.capShare() >= 0.5) break;
     }
-    if (bestFolded == 0) break;
+    // A lift that leaves more than 1% of the triangles folded has a part squeezed below
+    // double precision, and no other cut has mended one: the 57,504-face dumbbell's four cuts
+    // left 3,232 to 3,453 folded each, after 31 factorizations (2.4 s); the stretch map then
+    // takes over.
+    if (bestFolded == 0 || bestFolded > mesh.triangles.size() / 100) break;
   }
   TutteMap map(mesh, adj, bestPole, bestScale);
   double bestStretch = map.stretch(best, stretch);
@@ -361,11 +374,15 @@ double areaOfSphericalTriangle(const Vec3& a, const Vec3& b, const Vec3& c) {
 
 }  // namespace
 
-std::optional<FlatTriangle> layFlat(const Vec3& a, const Vec3& b, const Vec3& c) {
+double arcBetween(const Vec3& a, const Vec3& b) { return arcOfChord(norm(b - a)); }
+
+std::optional<FlatTriangle> layFlat(const Vec3& a, const Vec3& b, const Vec3& c) { return layFlat(a, b, c, arcBetween(b, c)); }
+
+std::optional<FlatTriangle> layFlat(const Vec3& a, const Vec3& b, const Vec3& c, double bc) {
   FlatTriangle flat;
   flat.area = areaOfSphericalTriangle(a, b, c);
   if (!(flat.area > 0)) return std::nullopt;
-  const double ab = arcOfChord(norm(b - a)), bc = arcOfChord(norm(c - b)), ca = arcOfChord(norm(a - c));
+  const double ab = arcOfChord(norm(b - a)), ca = arcOfChord(norm(a - c));
   if (!(ab > 0)) return std::nullopt;
   flat.x1 = ab;
   flat.x2 = (ab * ab + ca * ca - bc * bc) / (2 * ab);

@@ -345,20 +345,23 @@ struct FaceWeights {
 // and scaled to its spherical area: the parameter triangles then cover exactly 4 pi whatever
 // the map, and no map lowers its energy by making every chord longer (with plain chords the
 // coarse levels drift from the isometric map of a sphere, and their kernels with them).
+double stretchEnergy(const detail::FlatTriangle& flat, const Vec3& q01, const Vec3& q02, double area, const FaceWeights& w) {
+  const Vec3 ds = (1.0 / flat.x1) * q01;
+  const Vec3 dt = (1.0 / flat.y2) * (q02 - flat.x2 * ds);
+  // |J|^2 = G^2 + g^2 with the parameter triangle at its spherical area and the surface
+  // triangle at the area it stands for; |J^-1|^2 = |J|^2 / det(J)^2.
+  const double scale = w.represented / std::max(area, 1e-3 * w.represented);
+  const double stretch2 = (dot(ds, ds) + dot(dt, dt)) * (0.5 * flat.x1 * flat.y2 / flat.area) * scale;
+  const double ratio = flat.area / w.represented;
+  const double inverse2 = stretch2 * ratio * ratio;
+  return 0.5 * w.represented * (w.toSurface * stretch2 + w.inverse / w.toSurface * inverse2);
+}
+
 double faceEnergy(const Vec3& p0, const Vec3& p1, const Vec3& p2, const Vec3& q0, const Vec3& q1, const Vec3& q2,
                   const FaceWeights& w) {
   const auto flat = detail::layFlat(p0, p1, p2);
   if (!flat) return std::numeric_limits<double>::infinity();
-  const Vec3 ds = (1.0 / flat->x1) * (q1 - q0);
-  const Vec3 dt = (1.0 / flat->y2) * ((q2 - q0) - flat->x2 * ds);
-  const double area = 0.5 * norm(cross(q1 - q0, q2 - q0));
-  // |J|^2 = G^2 + g^2 with the parameter triangle at its spherical area and the surface
-  // triangle at the area it stands for; |J^-1|^2 = |J|^2 / det(J)^2.
-  const double scale = w.represented / std::max(area, 1e-3 * w.represented);
-  const double stretch2 = (dot(ds, ds) + dot(dt, dt)) * (0.5 * flat->x1 * flat->y2 / flat->area) * scale;
-  const double ratio = flat->area / w.represented;
-  const double inverse2 = stretch2 * ratio * ratio;
-  return 0.5 * w.represented * (w.toSurface * stretch2 + w.inverse / w.toSurface * inverse2);
+  return stretchEnergy(*flat, q1 - q0, q2 - q0, 0.5 * norm(cross(q1 - q0, q2 - q0)), w);
 }
 
 // The energy of a face at a coarse level stands for the input's area the face represents
@@ -381,17 +384,13 @@ class Optimizer {
 
   /// The energy of v's faces with v at x.
   double energyAt(Index v, const Vec3& x) const {
-    double sum = 0;
-    for (const Index f : pm_.facesOf(v)) {
-      const Triangle& t = pm_.face(f);
-      const Vec3& a = t[0] == v ? x : p_[t[0]];
-      const Vec3& b = t[1] == v ? x : p_[t[1]];
-      const Vec3& c = t[2] == v ? x : p_[t[2]];
-      sum += faceEnergy(a, b, c, mesh_.vertices[t[0]], mesh_.vertices[t[1]], mesh_.vertices[t[2]], weights(f));
-      if (!std::isfinite(sum)) return sum;
-    }
-    return sum;
+    ringOf(v, ring_);
+    return ringEnergy(ring_, x);
   }
+
+  /// The same for many places of v while its ring stays: hold the ring, then ask.
+  void holdRing(Index v) { ringOf(v, held_); }
+  double heldEnergyAt(const Vec3& x) const { return ringEnergy(held_, x); }
 
   /// Whether v's faces go once around it: their angles at v add up to 2 pi. Every face can be
   /// positive and the ring still wind twice (a vertex inside a pentagram), which covers the
@@ -415,6 +414,44 @@ class Optimizer {
 
  private:
   FaceWeights weights(Index f) const { return {pm_.represented(f), toSurface_, inverse_}; }
+
+  // One of v's faces as v sees it, turned to start at v (orientation kept), with what stays
+  // when v moves worked out once: the arc between its other two corners and the surface's
+  // edges from v. The energy (|J|^2, the areas) does not depend on which corner comes first.
+  struct RingFace {
+    Index a = 0, b = 0;
+    double arcAB = 0;
+    Vec3 qa{}, qb{};  // surface: a - v, b - v
+    double area = 0;  // surface
+    FaceWeights w;
+  };
+
+  void ringOf(Index v, std::vector<RingFace>& ring) const {
+    ring.clear();
+    const Vec3& q = mesh_.vertices[v];
+    for (const Index f : pm_.facesOf(v)) {
+      const Triangle t = startingAt(pm_.face(f), v);
+      RingFace r;
+      r.a = t[1];
+      r.b = t[2];
+      r.arcAB = detail::arcBetween(p_[r.a], p_[r.b]);
+      r.qa = mesh_.vertices[r.a] - q;
+      r.qb = mesh_.vertices[r.b] - q;
+      r.area = 0.5 * norm(cross(r.qa, r.qb));
+      r.w = weights(f);
+      ring.push_back(r);
+    }
+  }
+
+  double ringEnergy(const std::vector<RingFace>& ring, const Vec3& x) const {
+    double sum = 0;
+    for (const RingFace& r : ring) {
+      const auto flat = detail::layFlat(x, p_[r.a], p_[r.b], r.arcAB);
+      if (!flat) return std::numeric_limits<double>::infinity();
+      sum += stretchEnergy(*flat, r.qa, r.qb, r.area, r.w);
+    }
+    return sum;
+  }
 
   /// One descent step of v in its tangent plane: gradient and Hessian by central differences
   /// on the scale of v's smallest face, Newton's direction where the Hessian is positive
@@ -440,9 +477,11 @@ class Optimizer {
     const Vec3 helper = std::abs(x[0]) < 0.9 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
     const Vec3 e1 = unit(cross(x, helper)), e2 = cross(x, e1);
     const double h = 1e-3 * near;
-    const double e0 = energyAt(v, x);
+    ringOf(v, ring_);
+    const auto energy = [&](const Vec3& y) { return ringEnergy(ring_, y); };
+    const double e0 = energy(x);
     if (!std::isfinite(e0)) return false;
-    const auto at = [&](double u, double w) { return energyAt(v, unit(x + u * e1 + w * e2)); };
+    const auto at = [&](double u, double w) { return energy(unit(x + u * e1 + w * e2)); };
     const double ep0 = at(h, 0), em0 = at(-h, 0), e0p = at(0, h), e0m = at(0, -h), epp = at(h, h), emm = at(-h, -h);
     const double g1 = (ep0 - em0) / (2 * h), g2 = (e0p - e0m) / (2 * h);
     if (!std::isfinite(g1) || !std::isfinite(g2) || !std::isfinite(epp) || !std::isfinite(emm)) return false;
@@ -464,7 +503,7 @@ class Optimizer {
     const Vec3 direction = d1 * e1 + d2 * e2;
     double best = e0, bestStep = 0;
     for (double step = length; step > 1e-4 * near; step *= 0.5) {
-      const double e = energyAt(v, unit(x + step * direction));
+      const double e = energy(unit(x + step * direction));
       if (e < best) {
         best = e;
         bestStep = step;
@@ -474,7 +513,7 @@ class Optimizer {
     }
     if (bestStep == length) {
       for (double step = 2 * length; step < reach; step *= 2) {
-        const double e = energyAt(v, unit(x + step * direction));
+        const double e = energy(unit(x + step * direction));
         if (!(e < best)) break;
         best = e;
         bestStep = step;
@@ -488,6 +527,8 @@ class Optimizer {
   const SurfaceMesh& mesh_;
   const Progressive& pm_;
   std::vector<Vec3>& p_;
+  mutable std::vector<RingFace> ring_;  // energyAt's and step's scratch
+  std::vector<RingFace> held_;          // holdRing's
   double inverse_ = 0;
   double toSurface_ = 1;  // 4 pi over the input's area: the sphere scaled to the surface's area
 };
@@ -595,12 +636,6 @@ std::optional<std::vector<Vec3>> stretchMinimizingMap(const SurfaceMesh& mesh, c
     toCandidates.assign(1, p[c.to]);
     for (const Index w : kept)
       for (const double share : {0.1, 0.25, 0.45}) toCandidates.push_back(unit(p[c.to] + share * (p[w] - p[c.to])));
-    const auto pairEnergy = [&] {
-      double e = optimizer.energyAt(c.from, p[c.from]);
-      for (const Index f : pm.facesOf(c.to))
-        if (!hasFrom(pm.face(f))) e += optimizer.faceEnergyOf(f);
-      return e;
-    };
     const auto windsOnceAround = [&] {
       for (const Index v : {c.from, c.to}) {
         if (!optimizer.windsOnce(v)) return false;
@@ -618,9 +653,14 @@ std::optional<std::vector<Vec3>> stretchMinimizingMap(const SurfaceMesh& mesh, c
       const auto centre = kernelCentre(ringEdges(c.from), &samples);
       if (!centre) continue;
       samples.push_back(*centre);
+      // The faces of `to` without `from` do not move with `from`.
+      double toFaces = 0;
+      for (const Index f : pm.facesOf(c.to))
+        if (!hasFrom(pm.face(f))) toFaces += optimizer.faceEnergyOf(f);
+      optimizer.holdRing(c.from);
       for (const Vec3& y : samples) {
         p[c.from] = y;
-        const double e = pairEnergy();
+        const double e = optimizer.heldEnergyAt(y) + toFaces;
         if (e < best && windsOnceAround()) {
           best = e;
           bestTo = candidate;

@@ -119,6 +119,12 @@ struct FlatTriangle {
 /// Corners: unit vectors. nullopt where the spherical triangle is not positive (or not finite)
 /// or is degenerate.
 std::optional<FlatTriangle> layFlat(const geometry::Vec3& p0, const geometry::Vec3& p1, const geometry::Vec3& p2);
+/// The same with the arc from p1 to p2 given (arcBetween(p1, p2)): a vertex moving against a
+/// fixed ring keeps it.
+std::optional<FlatTriangle> layFlat(const geometry::Vec3& p0, const geometry::Vec3& p1, const geometry::Vec3& p2, double arc12);
+
+/// The great-circle distance between unit vectors, to rounding.
+double arcBetween(const geometry::Vec3& a, const geometry::Vec3& b);
 
 }  // namespace detail
 
