@@ -15,8 +15,10 @@
 #include <numeric>
 #include <system_error>
 #include <utility>
+#include <variant>
 #include <vector>
 
+#include "membrane/remesh/contained.hpp"
 #include "membrane/geometry/vec3.hpp"
 
 namespace membrane::remesh {
@@ -301,33 +303,121 @@ bool carriesConnectivity(const std::filesystem::path& path) {
   return extension != ".stl";
 }
 
-}  // namespace
+// What the reader's process hands back: the mesh welded by position, each welded triangle's
+// corners as the file numbered them, and the counts read.
+struct ReadMesh {
+  SurfaceMesh welded;
+  std::vector<Triangle> sources;
+  std::size_t verticesRead = 0, facesRead = 0;
+};
 
-ImportedMesh importMesh(const std::filesystem::path& path) {
-  const std::string name = path.string();
-  const auto fault = [&](const std::string& what) { return MeshError(name + ": " + what); };
-  std::error_code ec;
-  const auto status = std::filesystem::status(path, ec);
-  if (!std::filesystem::exists(status)) throw fault("no such file");
-  if (!std::filesystem::is_regular_file(status)) throw fault("cannot read: not a regular file");
+// One line: assimp's messages sometimes end in (or hold) a newline.
+std::string oneLine(std::string text) {
+  std::replace(text.begin(), text.end(), '\n', ' ');
+  while (!text.empty() && text.back() == ' ') text.pop_back();
+  return text;
+}
 
+ReadMesh readAndWeld(const std::string& name) {
   Assimp::Importer importer;
   // Read the file as it is, to count its faces before triangulation, then triangulate in
   // place. Nothing that drops faces (FindDegenerates, FindInvalidData): removal is ours,
   // counted and reported. Joining and the nodes' transforms are the Welder's.
-  if (importer.ReadFile(name, 0) == nullptr) throw fault(std::string("cannot read: ") + importer.GetErrorString());
-  ImportedMesh result;
-  for (unsigned m = 0; m < importer.GetScene()->mNumMeshes; ++m) result.report.facesRead += importer.GetScene()->mMeshes[m]->mNumFaces;
+  if (importer.ReadFile(name, 0) == nullptr) throw MeshError(name + ": cannot read: " + oneLine(importer.GetErrorString()));
+  ReadMesh read;
+  for (unsigned m = 0; m < importer.GetScene()->mNumMeshes; ++m) read.facesRead += importer.GetScene()->mMeshes[m]->mNumFaces;
   const aiScene* scene = importer.ApplyPostProcessing(aiProcess_Triangulate);
-  if (scene == nullptr) throw fault(std::string("cannot read: ") + importer.GetErrorString());
-
+  if (scene == nullptr) throw MeshError(name + ": cannot read: " + oneLine(importer.GetErrorString()));
   // By position: many files give each face its own normals or uvs, or each part its own copy
   // of the vertices on a seam, and STL stores every face's corners. Where that makes the
   // surface non-manifold, the file may have kept two vertices apart that share a position: a
   // format with connectivity then keeps them apart (they are counted in the report).
   Welder welder(*scene, name);
-  result.mesh = welder.weld(result.report.verticesRead);
-  const std::vector<Triangle> sources = welder.takeSources();
+  read.welded = welder.weld(read.verticesRead);
+  read.sources = welder.takeSources();
+  return read;
+}
+
+// ReadMesh as bytes and back, between the reader's process and ours (one program, one
+// machine: native byte order). Counts first, then the arrays.
+template <class T>
+void append(std::vector<char>& out, const T* data, std::size_t count) {
+  const std::size_t at = out.size(), size = count * sizeof(T);
+  out.resize(at + size);
+  if (size > 0) std::memcpy(out.data() + at, data, size);
+}
+
+std::vector<char> encode(const ReadMesh& read) {
+  const std::uint64_t counts[4] = {read.verticesRead, read.facesRead, read.welded.vertices.size(), read.welded.triangles.size()};
+  std::vector<char> out;
+  append(out, counts, 4);
+  append(out, read.welded.vertices.data(), read.welded.vertices.size());
+  append(out, read.welded.triangles.data(), read.welded.triangles.size());
+  append(out, read.sources.data(), read.sources.size());
+  return out;
+}
+
+std::optional<ReadMesh> decode(const std::vector<char>& bytes) {
+  std::uint64_t counts[4];
+  if (bytes.size() < sizeof counts) return std::nullopt;
+  std::memcpy(counts, bytes.data(), sizeof counts);
+  const std::uint64_t vertices = counts[2], triangles = counts[3];
+  if (vertices > bytes.size() / sizeof(Vec3) || triangles > bytes.size() / (2 * sizeof(Triangle))) return std::nullopt;
+  if (bytes.size() != sizeof counts + vertices * sizeof(Vec3) + 2 * triangles * sizeof(Triangle)) return std::nullopt;
+  ReadMesh read;
+  read.verticesRead = counts[0];
+  read.facesRead = counts[1];
+  read.welded.vertices.resize(vertices);
+  read.welded.triangles.resize(triangles);
+  read.sources.resize(triangles);
+  const char* p = bytes.data() + sizeof counts;
+  const auto take = [&](void* to, std::size_t size) {
+    if (size > 0) std::memcpy(to, p, size);  // an empty vector's data() may be null
+    p += size;
+  };
+  take(read.welded.vertices.data(), vertices * sizeof(Vec3));
+  take(read.welded.triangles.data(), triangles * sizeof(Triangle));
+  take(read.sources.data(), triangles * sizeof(Triangle));
+  return read;
+}
+
+// The reader in a process of its own, where a crash, a hang or a runaway allocation in
+// assimp ends in a MeshError instead of taking the program down.
+ReadMesh readContained(const std::string& name, const ImportLimits& limits) {
+  ChildLimits child;
+  child.seconds = limits.seconds;
+#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+  child.memoryBytes = limits.memoryBytes;  // ASan and TSan reserve terabytes of shadow memory up front
+#endif
+  auto answer = runContained([&] { return encode(readAndWeld(name)); }, child);
+  if (auto* failure = std::get_if<ChildFailure>(&answer)) throw MeshError(name + ": cannot read: " + failure->reason);
+  if (auto* message = std::get_if<std::string>(&answer)) {
+    // A MeshError names the file already; anything else is the reader's own failure.
+    if (message->starts_with(name + ": ")) throw MeshError(oneLine(*message));
+    throw MeshError(name + ": cannot read: " + oneLine(*message));
+  }
+  auto read = decode(std::get<std::vector<char>>(answer));
+  if (!read) throw MeshError(name + ": cannot read: the reader's answer does not add up");
+  return std::move(*read);
+}
+
+}  // namespace
+
+ImportedMesh importMesh(const std::filesystem::path& path, const ImportLimits& limits) {
+  const std::string name = path.string();
+  const auto fault = [&](const std::string& what) { return MeshError(name + ": " + what); };
+  if (!(limits.seconds > 0)) throw std::invalid_argument("import limits: seconds must be positive");
+  std::error_code ec;
+  const auto status = std::filesystem::status(path, ec);
+  if (!std::filesystem::exists(status)) throw fault("no such file");
+  if (!std::filesystem::is_regular_file(status)) throw fault("cannot read: not a regular file");
+
+  ReadMesh read = limits.contained ? readContained(name, limits) : readAndWeld(name);
+  ImportedMesh result;
+  result.report.verticesRead = read.verticesRead;
+  result.report.facesRead = read.facesRead;
+  result.mesh = std::move(read.welded);
+  const std::vector<Triangle> sources = std::move(read.sources);
   if (result.mesh.triangles.empty()) throw fault("no triangles");
   SurfaceMesh welded = result.mesh;
   result.report.mergedVertices = result.report.verticesRead - welded.vertices.size();

@@ -52,6 +52,18 @@ TEST(PeerCommand, SpherePrintsOneRowPerLevelAndWritesTheMesh) {
   EXPECT_NE(failing.err.find("/nonexistent-dir/x.ply"), std::string::npos) << failing.err;
 }
 
+// A file on which assimp aborts (tests/data/hostile_meshes/README.md): remesh says so on one
+// line and exits 2, writing nothing, and the process running the command (this test's) is
+// still here to check.
+TEST(PeerCommand, RemeshOfAFileTheReaderCrashesOnExitsTwo) {
+  const std::filesystem::path glb = std::filesystem::path(MEMBRANE_SOURCE_DIR) / "tests/data/hostile_meshes/corrupted-gltf1.glb";
+  const auto target = std::filesystem::temp_directory_path() / ("membrane-cli-crash-" + std::to_string(::getpid()) + ".mgrid");
+  const CommandRun r = run({"remesh", glb.string(), "-o", target.string(), "--level", "4", "--no-progress"});
+  EXPECT_EQ(r.status, kExitUsage);
+  EXPECT_EQ(r.err, glb.string() + ": cannot read: the reader crashed (signal 6, Aborted)\n");
+  EXPECT_FALSE(std::filesystem::exists(target));
+}
+
 TEST(PeerCommand, SphereWritesAGridFileThatReadsBack) {
   const auto path = std::filesystem::temp_directory_path() / ("membrane-cli-test-" + std::to_string(::getpid()) + ".mgrid");
   const CommandRun r = run({"sphere", "--level", "2", "--to", "4", "-o", path.string()});

@@ -9,6 +9,12 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <csignal>
+#include <cstdlib>
+#include <functional>
+#include <iterator>
+#include <variant>
+
 #include <algorithm>
 #include <array>
 #include <cctype>
@@ -31,6 +37,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "membrane/remesh/contained.hpp"
 #include "membrane/remesh/shapes.hpp"
 
 namespace membrane::remesh {
@@ -720,6 +727,188 @@ TEST_F(ImportTest, GarbageCannotBeRead) {
   EXPECT_TRUE(failsWith(obj, "no triangles"));
 }
 
+// --- Hostile files: the reader runs in a process of its own ---------------------------------
+
+// Whatever a file does to the reader, importMesh ends in one MeshError line naming the file,
+// and this process goes on (a test that got here after each file says so).
+::testing::AssertionResult failsCleanly(const fs::path& path, std::string* message = nullptr) {
+  try {
+    const ImportedMesh m = importMesh(path);
+    return ::testing::AssertionFailure() << "imported " << m.mesh.triangles.size() << " triangles without an error";
+  } catch (const MeshError& e) {
+    const std::string what = e.what();
+    if (message != nullptr) *message = what;
+    if (!what.starts_with(path.string() + ": ")) return ::testing::AssertionFailure() << "does not name the file: " << what;
+    if (what.find('\n') != std::string::npos) return ::testing::AssertionFailure() << "not one line: " << what;
+    if (what.size() <= path.string().size() + 2) return ::testing::AssertionFailure() << "no reason given";
+    return ::testing::AssertionSuccess();
+  }
+}
+
+std::string readBytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// Files on which Debian's assimp 5.2 ends the process (tests/data/hostile_meshes/README.md):
+// a corrupted glTF 1 binary fails an ai_assert (abort), a binary PLY cut short after its
+// header is read past its end (segmentation fault). In a process of their own, each is an
+// error naming what happened, and the next file reads as ever.
+TEST_F(ImportTest, AReaderThatCrashesIsAnErrorAndTheProgramGoesOn) {
+  const fs::path glb = fs::path(MEMBRANE_SOURCE_DIR) / "tests/data/hostile_meshes/corrupted-gltf1.glb";
+  std::string message;
+  ASSERT_TRUE(failsCleanly(glb, &message));
+  EXPECT_EQ(message, glb.string() + ": cannot read: the reader crashed (signal 6, Aborted)");
+  std::printf("  %s\n", message.c_str());
+
+  const fs::path ply = file("cut-short.ply");
+  writeText(ply, "ply\nformat binary_little_endian 1.0\nelement vertex 642\nproperty float x\nproperty float y\nproperty float z\n"
+                 "element face 1280\nproperty list uchar int vertex_index\nend_header\n" + std::string(20, '\x01'));
+  ASSERT_TRUE(failsCleanly(ply, &message));
+#if defined(__SANITIZE_ADDRESS__)  // ASan reports the fault itself and exits with status 1
+  EXPECT_EQ(message, ply.string() + ": cannot read: the reader failed (exit status 1)");
+#else
+  EXPECT_EQ(message, ply.string() + ": cannot read: the reader crashed (signal 11, Segmentation fault)");
+#endif
+  std::printf("  %s\n", message.c_str());
+
+  const fs::path good = file("good.ply");
+  ASSERT_TRUE(exported({ellipsoid(2, 1, 1, 2)}, "plyb", good));
+  EXPECT_EQ(importMesh(good).mesh.triangles.size(), ellipsoid(2, 1, 1, 2).triangles.size());
+  // Read in this process, the same file ends it: `contained` is what saves the program.
+  EXPECT_DEATH(importMesh(glb, ImportLimits{.contained = false}), "ai_assert");
+}
+
+// Truncated and corrupted files of the binary formats, and files under the wrong extension:
+// each one error line (assimp's reason, or what the validation found in what it gave).
+TEST_F(ImportTest, TruncatedCorruptedAndMisnamedFilesFailCleanly) {
+  const SurfaceMesh shape = starBlob(0.4, 3);
+  std::mt19937 random(11);
+  std::size_t tried = 0;
+  for (const Format& format : {Format{"glb2", "glb"}, Format{"glb", "glb"}, Format{"fbx", "fbx"}, Format{"fbxa", "fbx"},
+                               Format{"plyb", "ply"}, Format{"ply", "ply"}, Format{"stlb", "stl"}, Format{"collada", "dae"}}) {
+    const fs::path whole = file(std::string("whole-") + format.exporterId + "." + format.extension);
+    ASSERT_TRUE(exported({shape}, format.exporterId, whole));
+    const std::string bytes = readBytes(whole);
+    for (const double keep : {0.0, 0.02, 0.5, 0.97}) {
+      const fs::path cut = file(std::string("cut-") + format.exporterId + "-" + std::to_string(int(keep * 100)) + "." + format.extension);
+      writeText(cut, bytes.substr(0, std::size_t(keep * double(bytes.size()))));
+      SCOPED_TRACE(cut.filename().string());
+      EXPECT_TRUE(failsCleanly(cut));
+      ++tried;
+    }
+    for (int round = 0; round < 4; ++round) {
+      std::string corrupted = bytes;
+      // A run of random bytes somewhere past the first 16 (the magic stays, so the reader
+      // meant for the format gets the file).
+      const std::size_t at = 16 + random() % (corrupted.size() - 48), length = 1 + random() % 32;
+      for (std::size_t k = 0; k < length; ++k) corrupted[at + k] = char(random() & 0xff);
+      const fs::path bad = file(std::string("bad-") + format.exporterId + "-" + std::to_string(round) + "." + format.extension);
+      writeText(bad, corrupted);
+      ++tried;
+      // A corruption can land in padding or a name: the file may still read as a good mesh.
+      try {
+        importMesh(bad);
+      } catch (const MeshError& e) {
+        const std::string what = e.what();
+        EXPECT_TRUE(what.starts_with(bad.string() + ": ") && what.find('\n') == std::string::npos) << what;
+      }
+    }
+  }
+  // The wrong extension: PLY bytes as .stl, OBJ text as .glb, binary STL as .obj.
+  const fs::path ply = file("shape.ply"), obj = file("shape.obj"), stl = file("shape.stl");
+  ASSERT_TRUE(exported({shape}, "plyb", ply));
+  ASSERT_TRUE(exported({shape}, "objnomtl", obj));
+  ASSERT_TRUE(exported({shape}, "stlb", stl));
+  for (const auto& [from, to] : std::vector<std::pair<fs::path, std::string>>{{ply, "ply-as.stl"}, {obj, "obj-as.glb"}, {stl, "stl-as.obj"}}) {
+    const fs::path misnamed = file(to);
+    fs::copy_file(from, misnamed);
+    SCOPED_TRACE(to);
+    // assimp may look past the extension and read it after all; then it is the same surface.
+    try {
+      const ImportedMesh got = importMesh(misnamed);
+      EXPECT_EQ(got.mesh.triangles.size(), shape.triangles.size());
+    } catch (const MeshError& e) {
+      EXPECT_TRUE(std::string(e.what()).starts_with(misnamed.string() + ": ")) << e.what();
+    }
+    ++tried;
+  }
+  RecordProperty("bad_files_tried", std::to_string(tried));
+  std::printf("  %zu truncated, corrupted or misnamed files: each one error line, or a good mesh\n", tried);
+}
+
+// A million faces (binary STL written here: 80 header bytes, the count, 50 bytes a face) read
+// in the reader's process and come back whole.
+TEST_F(ImportTest, AMillionFacesComeBackFromTheReadersProcess) {
+  const SurfaceMesh big = ellipsoid(3, 2, 1, 8);
+  ASSERT_GE(big.triangles.size(), 1000000u);
+  const fs::path path = file("million.stl");
+  {
+    std::ofstream out(path, std::ios::binary);
+    const std::string header(80, ' ');
+    out.write(header.data(), 80);
+    const std::uint32_t count = std::uint32_t(big.triangles.size());
+    out.write(reinterpret_cast<const char*>(&count), 4);
+    for (const Triangle& t : big.triangles) {
+      std::array<float, 12> face{};
+      for (int k = 0; k < 3; ++k) {
+        const auto p = asFloat(big.vertices[t[k]]);
+        std::copy(p.begin(), p.end(), face.begin() + 3 + 3 * k);
+      }
+      out.write(reinterpret_cast<const char*>(face.data()), sizeof face);
+      const std::uint16_t attributes = 0;
+      out.write(reinterpret_cast<const char*>(&attributes), 2);
+    }
+  }
+  const auto start = std::chrono::steady_clock::now();
+  const ImportedMesh got = importMesh(path);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_EQ(got.mesh.triangles.size(), big.triangles.size());
+  EXPECT_EQ(got.mesh.vertices.size(), big.vertices.size());
+  EXPECT_EQ(got.report.facesRead, big.triangles.size());
+  RecordProperty("import_seconds", std::to_string(seconds));
+  std::printf("  %zu faces of binary STL: read, welded and validated in %.2f s\n", got.mesh.triangles.size(), seconds);
+}
+
+// The limits themselves, on work that misbehaves on purpose.
+TEST(Contained, AnAbortACrashAHangAndARunawayAllocationEachGiveAReason) {
+  ChildLimits limits;
+  limits.seconds = 1;
+  const auto failure = [&](const std::function<std::vector<char>()>& work) {
+    auto answer = runContained(work, limits);
+    return std::holds_alternative<ChildFailure>(answer) ? std::get<ChildFailure>(answer).reason : std::string("(no failure)");
+  };
+  EXPECT_TRUE(failure([]() -> std::vector<char> { std::abort(); }).starts_with("the reader crashed (signal 6, Aborted)"));
+#if !defined(__SANITIZE_ADDRESS__)  // ASan turns a SIGSEGV into its report and exit status 1
+  EXPECT_TRUE(failure([]() -> std::vector<char> {
+                std::raise(SIGSEGV);
+                return {};
+              }).starts_with("the reader crashed (signal 11"));
+#endif
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_EQ(failure([]() -> std::vector<char> { for (;;) ::pause(); }), "the reader ran past its limit of 1 s and was stopped");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 5.0);
+  // What work returns or throws comes back as it was.
+  auto answer = runContained([] { return std::vector<char>{'o', 'k'}; }, limits);
+  ASSERT_TRUE(std::holds_alternative<std::vector<char>>(answer));
+  EXPECT_EQ(std::get<std::vector<char>>(answer), (std::vector<char>{'o', 'k'}));
+  answer = runContained([]() -> std::vector<char> { throw std::runtime_error("no such thing"); }, limits);
+  ASSERT_TRUE(std::holds_alternative<std::string>(answer));
+  EXPECT_EQ(std::get<std::string>(answer), "no such thing");
+  // 64 MiB of address space, and a vector of 1 GiB asked for.
+#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+  limits.memoryBytes = std::size_t(64) << 20;
+  answer = runContained([]() -> std::vector<char> { return std::vector<char>(std::size_t(1) << 30, 'x'); }, limits);
+  ASSERT_TRUE(std::holds_alternative<std::string>(answer));
+  EXPECT_EQ(std::get<std::string>(answer), "needs more than the reader's 64 MiB of memory");
+#endif
+  // A big answer (more than a pipe holds) comes back whole.
+  limits.memoryBytes = 0;
+  answer = runContained([] { return std::vector<char>(std::size_t(50) << 20, 'y'); }, limits);
+  ASSERT_TRUE(std::holds_alternative<std::vector<char>>(answer));
+  EXPECT_EQ(std::get<std::vector<char>>(answer).size(), std::size_t(50) << 20);
+}
+
 // --- The checks themselves --------------------------------------------------------------------
 
 TEST(Validation, FaultsOfMeshesNoFileGives) {
@@ -793,10 +982,13 @@ TEST_F(ImportTest, TwoHundredThousandFacesImportAndValidateQuickly) {
     EXPECT_EQ(got.mesh.triangles.size(), big.triangles.size());
     EXPECT_EQ(got.mesh.vertices.size(), big.vertices.size());
   }
-  rusage usage{};
-  ::getrusage(RUSAGE_SELF, &usage);
-  RecordProperty("peak_resident_mib", std::to_string(usage.ru_maxrss / 1024));
-  EXPECT_LT(usage.ru_maxrss / 1024, 2048) << "the issue allows 2 GB for a 200K-face input";
+  // This process and the readers' (the largest of them): each holds the mesh once.
+  rusage self{}, readers{};
+  ::getrusage(RUSAGE_SELF, &self);
+  ::getrusage(RUSAGE_CHILDREN, &readers);
+  const long peak = std::max(self.ru_maxrss, readers.ru_maxrss) / 1024;
+  RecordProperty("peak_resident_mib", std::to_string(peak));
+  EXPECT_LT(peak, 2048) << "the issue allows 2 GB for a 200K-face input";
 }
 
 }  // namespace

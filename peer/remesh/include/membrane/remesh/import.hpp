@@ -37,13 +37,24 @@ struct ImportedMesh {
   ImportReport report;
 };
 
+/// How far the reader of a file may go. assimp runs in a process of its own (fork), so that a
+/// crash (Debian's assimp 5.2 aborts on some files), a hang or a runaway allocation ends in a
+/// MeshError ("<path>: cannot read: the reader crashed (signal 6, Aborted)") and not in the
+/// program's end.
+struct ImportLimits {
+  double seconds = 300;                          // wall clock, then the reader is killed
+  std::size_t memoryBytes = std::size_t(8) << 30;  // the reader's address space (not under ASan or TSan)
+  bool contained = true;                         // false: read in this process (no limits)
+};
+
 /// Reads the file with assimp (OBJ, PLY, STL, OFF, glTF 2, 3DS, Collada, ...), triangulates
 /// polygons, merges duplicated vertices (by position; where that makes the surface
 /// non-manifold, a format with connectivity keeps the vertices it has apart), removes
 /// zero-area triangles, validates, and turns an inside-out mesh outward.
 /// MeshError "<path>: <fault>" when the file cannot be read or the mesh is not a closed
-/// genus-0 surface.
-ImportedMesh importMesh(const std::filesystem::path& path);
+/// genus-0 surface, or when the reader crashed or went past `limits`. IMPORTANT: with
+/// limits.contained (the default) this forks: call it before starting threads of your own.
+ImportedMesh importMesh(const std::filesystem::path& path, const ImportLimits& limits = {});
 
 /// Removes zero-area triangles (and vertices no triangle uses any more); returns how many
 /// triangles went.
