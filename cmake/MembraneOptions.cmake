@@ -7,6 +7,7 @@ option(MEMBRANE_WITH_RENDER "Build off-screen rendering (OSMesa): the raster loo
 option(MEMBRANE_WARNINGS_AS_ERRORS "Treat compiler warnings as errors (CI presets)" OFF)
 option(MEMBRANE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(MEMBRANE_SANITIZE_THREADS "Build with ThreadSanitizer (not with MEMBRANE_SANITIZE)" OFF)
+option(MEMBRANE_FUZZ "Build the libFuzzer targets of tests/fuzz (Clang), everything under ASan and UBSan" OFF)
 if(MEMBRANE_SANITIZE AND MEMBRANE_SANITIZE_THREADS)
   message(FATAL_ERROR "MEMBRANE_SANITIZE and MEMBRANE_SANITIZE_THREADS exclude each other: pick one")
 endif()
@@ -37,7 +38,16 @@ if(MEMBRANE_SANITIZE_THREADS)
   target_compile_options(membrane_options INTERFACE -fsanitize=thread -fno-omit-frame-pointer -Wno-tsan)
   target_link_options(membrane_options INTERFACE -fsanitize=thread)
 endif()
-if(MEMBRANE_SANITIZE OR MEMBRANE_SANITIZE_THREADS)
+if(MEMBRANE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "MEMBRANE_FUZZ needs Clang (libFuzzer): configure with the fuzz preset")
+  endif()
+  # Coverage for libFuzzer in every library; the fuzz targets link its main (tests/fuzz).
+  target_compile_options(membrane_options INTERFACE
+    -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  target_link_options(membrane_options INTERFACE -fsanitize=address,undefined)
+endif()
+if(MEMBRANE_SANITIZE OR MEMBRANE_SANITIZE_THREADS OR MEMBRANE_FUZZ)
   # Line tables only (after RelWithDebInfo's -g, so this one stands): a sanitizer's report still
   # names file and line, and the CI build that carries it compiles a fifth faster (54 s to 42 s
   # for network_session_test.cpp under ASan).

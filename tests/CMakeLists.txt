@@ -1,4 +1,5 @@
-# Labels (DESIGN.md): unit, integration, browser, container, stability.
+# Labels (DESIGN.md): unit, integration, browser, container, stability; fuzz (tests/fuzz, the
+# fuzz preset only).
 find_package(GTest REQUIRED)
 include(GoogleTest)
 

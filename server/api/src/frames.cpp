@@ -44,11 +44,11 @@ void State::announceViews(SessionState& s) {
   if (!s.frames.upload) return;
   json views = json::array();
   for (const auto& [id, v] : s.frames.views) views.push_back({{"id", id}, {"view", protocol::toJson(v.view)}});
-  send(s.frames.upload, std::make_shared<const std::string>(json{{"type", "views"}, {"views", views}}.dump()));
+  send(s.frames.upload, std::make_shared<const std::string>(jsonText(json{{"type", "views"}, {"views", views}})));
 }
 
 void State::announceRenderer(SessionState& s) {
-  const auto message = std::make_shared<const std::string>(json{{"type", "renderer"}, {"peer", rendererJson(s)}}.dump());
+  const auto message = std::make_shared<const std::string>(jsonText(json{{"type", "renderer"}, {"peer", rendererJson(s)}}));
   for (const auto& observer : s.frames.observers) send(observer, message);
 }
 
@@ -126,7 +126,7 @@ Reply pick(State& state, const Call& call) {
   if (!s.frames.upload) fail(409, "conflict", "nobody renders session " + s.record.id + ": a pick needs the rendering peer");
   const std::uint64_t id = s.frames.nextPick++;
   forward["pick"] = id;
-  send(s.frames.upload, std::make_shared<const std::string>(forward.dump()));
+  send(s.frames.upload, std::make_shared<const std::string>(jsonText(forward)));
   return jsonResponse(call.request, 202, {{"pick", id}, {"renderer", s.frames.renderer}});
 }
 
@@ -147,7 +147,7 @@ std::optional<std::string> Coordinator::onObserverMessage(const std::shared_ptr<
     if (type == 1) {
       object.finish();
       st.unwatch(s, sink.get());
-      return json{{"type", "paused"}}.dump();
+      return jsonText(json{{"type", "paused"}});
     }
     const protocol::View view = protocol::viewFromJson(object.required("view"), object.pathOf("view"));
     object.finish();
@@ -155,7 +155,7 @@ std::optional<std::string> Coordinator::onObserverMessage(const std::shared_ptr<
     if (watching != 0) {
       const auto current = s.frames.views.find(watching);
       if (current != s.frames.views.end() && current->second.view == view) {
-        return json{{"type", "view"}, {"view_id", watching}, {"renderer", detail::rendererJson(s)}}.dump();
+        return jsonText(json{{"type", "view"}, {"view_id", watching}, {"renderer", detail::rendererJson(s)}});
       }
       st.unwatch(s, sink.get());
     }
@@ -169,13 +169,13 @@ std::optional<std::string> Coordinator::onObserverMessage(const std::shared_ptr<
       same->second.observers.push_back(sink);
       s.frames.watching[sink.get()] = same->first;
     }
-    return json{{"type", "view"}, {"view_id", same->first}, {"renderer", detail::rendererJson(s)}}.dump();
+    return jsonText(json{{"type", "view"}, {"view_id", same->first}, {"renderer", detail::rendererJson(s)}});
   } catch (const json::parse_error& error) {
-    return json{{"type", "error"}, {"message", std::string("not JSON: ") + error.what()}}.dump();
+    return jsonText(json{{"type", "error"}, {"message", std::string("not JSON: ") + error.what()}});
   } catch (const jf::FieldError& fault) {
-    return json{{"type", "error"}, {"field", fault.path()}, {"message", fault.what()}}.dump();
+    return jsonText(json{{"type", "error"}, {"field", fault.path()}, {"message", fault.what()}});
   } catch (const std::exception& error) {
-    return json{{"type", "error"}, {"message", std::string("the coordinator failed: ") + error.what()}}.dump();
+    return jsonText(json{{"type", "error"}, {"message", std::string("the coordinator failed: ") + error.what()}});
   }
 }
 
@@ -184,7 +184,7 @@ std::optional<std::string> Coordinator::onFrame(const std::shared_ptr<EventSink>
   // Decoded outside the lock: the metadata is all the coordinator reads of a frame.
   const protocol::DecodedFrame decoded =
       protocol::decodeFrame(std::span(reinterpret_cast<const std::byte*>(bytes.data()), bytes.size()));
-  if (!decoded.meta) return json{{"type", "error"}, {"message", decoded.error}}.dump();
+  if (!decoded.meta) return jsonText(json{{"type", "error"}, {"message", decoded.error}});
   const auto payload = std::make_shared<const std::string>(std::move(bytes));
   std::lock_guard lock(st.mutex);
   const auto found = st.sinks.find(sink.get());
@@ -215,7 +215,7 @@ void Coordinator::frameSent(const std::shared_ptr<EventSink>& sink, std::uint64_
   if (view == relay.views.end() || number <= view->second.lastTaken || number > view->second.lastFrame) return;
   view->second.lastTaken = number;
   detail::send(relay.upload, std::make_shared<const std::string>(
-                                 json{{"type", "taken"}, {"view", view->first}, {"frame", view->second.lastTaken}}.dump()));
+                                 jsonText(json{{"type", "taken"}, {"view", view->first}, {"frame", view->second.lastTaken}})));
 }
 
 }  // namespace membrane::api

@@ -39,7 +39,7 @@ Reply requestPartition(State& state, const Call& call) {
     fail(409, "conflict", "peer " + std::to_string(peerId) + " is a viewer: viewers own no tiles", "peer_id");
   }
   p.interest = interest;
-  p.record.pointOfInterestJson = interestJson(interest).dump();
+  p.record.pointOfInterestJson = jsonText(interestJson(interest));
   if (caller.peer == peerId) {
     p.lastSeen = Clock::now();
     p.record.lastSeenAtMs = nowMs();

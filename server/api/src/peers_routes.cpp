@@ -54,7 +54,7 @@ Reply joinPeer(State& state, const Call& call) {
   p.record.id = id;
   p.record.role = std::string(protocol::toString(p.role));
   p.record.tokenHash = tokenHash(token);
-  if (p.interest) p.record.pointOfInterestJson = interestJson(p.interest).dump();
+  if (p.interest) p.record.pointOfInterestJson = jsonText(interestJson(p.interest));
   p.record.joinedAtMs = p.record.lastSeenAtMs = nowMs();
   p.lastSeen = Clock::now();
   json others = json::array();

@@ -33,7 +33,7 @@ Reply poke(State& state, const Call& call) {
   const json pokeJson = protocol::toJson(poke);
   // Every actor: the poke's radius may reach tiles of several, and each applies the force on
   // the nodes it integrates.
-  const auto message = std::make_shared<const std::string>(json{{"type", "poke"}, {"poke", pokeJson}}.dump());
+  const auto message = std::make_shared<const std::string>(jsonText(json{{"type", "poke"}, {"poke", pokeJson}}));
   json deliveredTo = json::array();
   for (const PeerId actor : s.plan.actors) {
     const auto peer = s.peers.find(actor);

@@ -45,7 +45,7 @@ Reply createSession(State& state, const Call& call) {
     s.record.id = randomHex8();
   } while (state.sessions.count(s.record.id) != 0);
   s.record.name = scene.name;
-  s.record.sceneJson = s.sceneJson.dump();
+  s.record.sceneJson = jsonText(s.sceneJson);
   s.record.ownerTokenHash = tokenHash(ownerToken);
   s.record.sessionKey = randomHex32();
   s.record.heartbeatTimeoutSeconds = timeout;

@@ -5,6 +5,7 @@
 #include "api_error.hpp"
 #include "request_fields.hpp"
 #include "views.hpp"
+#include "responses.hpp"
 
 namespace membrane::api::detail {
 
@@ -62,10 +63,10 @@ void State::replan(SessionState& s) {
   protocol::PartitionPlan plan = plannerFor(level).plan(actors, interests);
   plan.version = ++s.record.partitionVersion;
   s.plan = std::move(plan);
-  store.putPartition(s.record.id, s.plan.version, protocol::toJson(s.plan).dump());
+  store.putPartition(s.record.id, s.plan.version, jsonText(protocol::toJson(s.plan)));
   store.putSession(s.record);
   publish(s, "partition_changed", {{"partition", planSummary(s.plan)}});
-  auto message = std::make_shared<const std::string>(json{{"type", "partition"}, {"partition", protocol::toJson(s.plan)}}.dump());
+  auto message = std::make_shared<const std::string>(jsonText(json{{"type", "partition"}, {"partition", protocol::toJson(s.plan)}}));
   for (const auto& [id, p] : s.peers) send(p.control, message);
 }
 
@@ -100,7 +101,7 @@ void State::heard(SessionState& s, PeerState& p, const json* stats) {
   p.record.lastSeenAtMs = nowMs();
   if (stats) {
     p.stats = *stats;
-    p.record.statsJson = stats->dump();
+    p.record.statsJson = jsonText(*stats);
   }
   p.unsaved = true;  // written by saveHeard(): last_seen_at and stats survive a restart too
   if (stats) publish(s, "stats", {{"peer_id", p.record.id}, {"stats", *stats}}, false);

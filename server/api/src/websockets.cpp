@@ -9,6 +9,7 @@
 #include "request_fields.hpp"
 #include "routes.hpp"
 #include "state.hpp"
+#include "responses.hpp"
 
 namespace membrane::api {
 
@@ -47,7 +48,7 @@ bool Coordinator::attach(const WebSocketRoute& route, const std::shared_ptr<Even
     st.sinks[sink.get()] = {route.kind, s.record.id, 0};
     s.observers.push_back(sink);
     sink->deliver(std::make_shared<const std::string>(
-        json{{"type", "hello"}, {"session", s.record.id}, {"last_seq", s.lastSeq}}.dump()));
+        jsonText(json{{"type", "hello"}, {"session", s.record.id}, {"last_seq", s.lastSeq}})));
     if (route.replay) {
       for (const store::EventRecord& e : st.store.events(s.record.id, route.replayAfter, 1000)) {
         sink->deliver(std::make_shared<const std::string>(e.json));
@@ -60,8 +61,7 @@ bool Coordinator::attach(const WebSocketRoute& route, const std::shared_ptr<Even
     s.frames.observers.push_back(sink);
     s.frames.watching[sink.get()] = 0;
     sink->deliver(std::make_shared<const std::string>(
-        json{{"type", "hello"}, {"session", s.record.id}, {"renderer", s.frames.upload ? json(s.frames.renderer) : json(nullptr)}}
-            .dump()));
+        jsonText(json{{"type", "hello"}, {"session", s.record.id}, {"renderer", s.frames.upload ? json(s.frames.renderer) : json(nullptr)}})));
     return true;
   }
   const auto peer = s.peers.find(route.peerId);
@@ -90,7 +90,7 @@ bool Coordinator::attach(const WebSocketRoute& route, const std::shared_ptr<Even
   p.unsaved = true;
   st.sinks[sink.get()] = {route.kind, s.record.id, p.record.id};
   sink->deliver(std::make_shared<const std::string>(
-      json{{"type", "hello"}, {"peer_id", p.record.id}, {"partition", protocol::toJson(s.plan)}}.dump()));
+      jsonText(json{{"type", "hello"}, {"peer_id", p.record.id}, {"partition", protocol::toJson(s.plan)}})));
   if (previous) previous->close();
   return true;
 }
@@ -154,11 +154,11 @@ std::optional<std::string> Coordinator::onControlMessage(const std::shared_ptr<E
     st.heard(s->second, p->second, stats ? &*stats : nullptr);
     return std::nullopt;
   } catch (const json::parse_error& error) {
-    return json{{"type", "error"}, {"message", std::string("not JSON: ") + error.what()}}.dump();
+    return jsonText(json{{"type", "error"}, {"message", std::string("not JSON: ") + error.what()}});
   } catch (const jf::FieldError& fault) {
-    return json{{"type", "error"}, {"message", fault.what()}}.dump();
+    return jsonText(json{{"type", "error"}, {"message", fault.what()}});
   } catch (const std::exception& error) {
-    return json{{"type", "error"}, {"message", std::string("the coordinator failed: ") + error.what()}}.dump();
+    return jsonText(json{{"type", "error"}, {"message", std::string("the coordinator failed: ") + error.what()}});
   }
 }
 

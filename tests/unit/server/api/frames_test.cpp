@@ -40,6 +40,28 @@ struct FramesFixture {
   std::shared_ptr<RecordingSink> upload = std::make_shared<RecordingSink>();
 };
 
+// Invalid UTF-8 in a message (here in the type: {"type": "pa\xf3e"}) is echoed in the error
+// as U+FFFD. Found by fuzz_coordinator: nlohmann's dump() threw on the echo, from inside the
+// error path, and ended the process.
+TEST(Frames, AMessageOfInvalidUtf8GetsAnErrorAndTheCoordinatorGoesOn) {
+  FramesFixture f;
+  auto observer = std::make_shared<RecordingSink>();
+  ASSERT_TRUE(f.c.attach({WebSocketRoute::Kind::Frames, f.s.id}, observer));
+  ASSERT_TRUE(f.c.attach({WebSocketRoute::Kind::Control, f.s.id, f.viewer.id}, f.upload));
+  for (const std::string& text : {std::string("{\"type\": \"pa\xf3""e\"}"), std::string("\xff\xfe{"), std::string("{\"type\": \"view\", \"view\": \"\xc3\"}")}) {
+    std::optional<std::string> reply;
+    ASSERT_NO_THROW(reply = f.c.onObserverMessage(observer, text));
+    ASSERT_TRUE(reply);
+    const json answer = json::parse(*reply);  // valid UTF-8 again
+    EXPECT_EQ(answer["type"], "error") << *reply;
+    ASSERT_NO_THROW(reply = f.c.onControlMessage(f.upload, text));
+    ASSERT_TRUE(reply);
+    EXPECT_EQ(json::parse(*reply)["type"], "error") << *reply;
+  }
+  const json fine = json::parse(*f.c.onObserverMessage(observer, viewMessage(320, 0.5).dump()));
+  EXPECT_EQ(fine["type"], "view");
+}
+
 TEST(Frames, ObserversOfEqualViewsShareOneAndTheRendererHearsEveryChange) {
   FramesFixture f;
   auto one = std::make_shared<RecordingSink>(), two = std::make_shared<RecordingSink>(), three = std::make_shared<RecordingSink>();
