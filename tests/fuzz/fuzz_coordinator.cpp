@@ -9,6 +9,8 @@
 // (appended to the route: more path, a query), and the body.
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -80,9 +82,17 @@ struct World {
   }
 };
 
+// A new coordinator every 20,000 inputs: one lives long enough to reach deep states, and the
+// sessions, peers and events the inputs create (up to kMaxSessions of them, as in a real one)
+// do not grow the run's memory past libFuzzer's limit.
 World& world() {
-  static World w;
-  return w;
+  static std::unique_ptr<World> w;
+  static std::size_t inputs = 0;
+  if (!w || ++inputs % 20000 == 0) {
+    w.reset();
+    w = std::make_unique<World>();
+  }
+  return *w;
 }
 
 }  // namespace
@@ -116,6 +126,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string target = routes[data[1] % std::size(routes)] + tail;
   // Deleting the session or the peer would leave every later input at a 404: keep them.
   if (method == bhttp::verb::delete_ && (target == s || target == s + "/peers/" + w.peerId)) return 0;
-  (void)w.call(method, target, body, tokens[data[2] % std::size(tokens)]);  // handle() never throws: if it does, that is a finding
+  // handle() never throws (if it does, that is a finding), and answers every request with a
+  // status the API describes: a 500 ("the coordinator failed: ...") is a fault inside.
+  const Response response = w.call(method, target, body, tokens[data[2] % std::size(tokens)]);
+  if (response.result_int() >= 500) {
+    std::fprintf(stderr, "%s %s: %u %s\n", std::string(bhttp::to_string(method)).c_str(), target.c_str(), response.result_int(), response.body().c_str());
+    std::abort();
+  }
   return 0;
 }

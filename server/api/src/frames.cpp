@@ -170,7 +170,7 @@ std::optional<std::string> Coordinator::onObserverMessage(const std::shared_ptr<
       s.frames.watching[sink.get()] = same->first;
     }
     return jsonText(json{{"type", "view"}, {"view_id", same->first}, {"renderer", detail::rendererJson(s)}});
-  } catch (const json::parse_error& error) {
+  } catch (const json::exception& error) {  // parse_error, and out_of_range for a number past a double
     return jsonText(json{{"type", "error"}, {"message", std::string("not JSON: ") + error.what()}});
   } catch (const jf::FieldError& fault) {
     return jsonText(json{{"type", "error"}, {"field", fault.path()}, {"message", fault.what()}});

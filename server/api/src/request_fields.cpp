@@ -31,7 +31,7 @@ json parseBody(const Request& request, bool allowEmpty) {
   }
   try {
     return json::parse(request.body());
-  } catch (const json::parse_error& error) {
+  } catch (const json::exception& error) {  // parse_error, and out_of_range for a number past a double (found by fuzz_coordinator)
     fail(400, "invalid_json", std::string("the body is not JSON: ") + error.what(), "body");
   }
 }

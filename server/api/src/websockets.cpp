@@ -153,7 +153,7 @@ std::optional<std::string> Coordinator::onControlMessage(const std::shared_ptr<E
     object.finish();
     st.heard(s->second, p->second, stats ? &*stats : nullptr);
     return std::nullopt;
-  } catch (const json::parse_error& error) {
+  } catch (const json::exception& error) {  // parse_error, and out_of_range for a number past a double
     return jsonText(json{{"type", "error"}, {"message", std::string("not JSON: ") + error.what()}});
   } catch (const jf::FieldError& fault) {
     return jsonText(json{{"type", "error"}, {"message", fault.what()}});

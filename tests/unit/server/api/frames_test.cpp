@@ -48,7 +48,8 @@ TEST(Frames, AMessageOfInvalidUtf8GetsAnErrorAndTheCoordinatorGoesOn) {
   auto observer = std::make_shared<RecordingSink>();
   ASSERT_TRUE(f.c.attach({WebSocketRoute::Kind::Frames, f.s.id}, observer));
   ASSERT_TRUE(f.c.attach({WebSocketRoute::Kind::Control, f.s.id, f.viewer.id}, f.upload));
-  for (const std::string& text : {std::string("{\"type\": \"pa\xf3""e\"}"), std::string("\xff\xfe{"), std::string("{\"type\": \"view\", \"view\": \"\xc3\"}")}) {
+  for (const std::string& text : {std::string("{\"type\": \"pa\xf3""e\"}"), std::string("\xff\xfe{"), std::string("{\"type\": \"view\", \"view\": \"\xc3\"}"),
+                                  std::string("{\"type\": 1e999999999}")}) {
     std::optional<std::string> reply;
     ASSERT_NO_THROW(reply = f.c.onObserverMessage(observer, text));
     ASSERT_TRUE(reply);

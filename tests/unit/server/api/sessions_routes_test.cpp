@@ -38,6 +38,12 @@ TEST(Coordinator, BadRequestsNameTheField) {
   Response r = post("{not json");
   EXPECT_EQ(r.result_int(), 400);
   EXPECT_EQ(errorOf(r)["code"], "invalid_json");
+  // A number past a double is not a parse_error but out_of_range in nlohmann's parser: it was a
+  // 500 ("the coordinator failed") until fuzz_coordinator sent one to POST .../peers.
+  r = post(R"({"scene": 7777777e7777777777777377})");
+  EXPECT_EQ(r.result_int(), 400) << r.body();
+  EXPECT_EQ(errorOf(r)["code"], "invalid_json");
+  EXPECT_EQ(errorOf(r)["field"], "body");
 
   json scene = json::parse(sessionBody());
   scene["scene"]["material"] = {{"tension", -1}};
