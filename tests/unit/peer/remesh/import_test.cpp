@@ -765,8 +765,12 @@ TEST_F(ImportTest, AReaderThatCrashesIsAnErrorAndTheProgramGoesOn) {
   writeText(ply, "ply\nformat binary_little_endian 1.0\nelement vertex 642\nproperty float x\nproperty float y\nproperty float z\n"
                  "element face 1280\nproperty list uchar int vertex_index\nend_header\n" + std::string(20, '\x01'));
   ASSERT_TRUE(failsCleanly(ply, &message));
-#if defined(__SANITIZE_ADDRESS__)  // ASan reports the fault itself and exits with status 1
-  EXPECT_EQ(message, ply.string() + ": cannot read: the reader failed (exit status 1)");
+#if defined(__SANITIZE_ADDRESS__)
+  // ASan reports the fault itself, then exits with status 1, or aborts under abort_on_error=1
+  // (the asan test preset's setting).
+  EXPECT_TRUE(message == ply.string() + ": cannot read: the reader failed (exit status 1)" ||
+              message == ply.string() + ": cannot read: the reader crashed (signal 6, Aborted)")
+      << message;
 #else
   EXPECT_EQ(message, ply.string() + ": cannot read: the reader crashed (signal 11, Segmentation fault)");
 #endif
