@@ -151,7 +151,7 @@ DecodedFrame decodeFrame(std::span<const std::byte> bytes) {
     const json meta = json::parse(reinterpret_cast<const char*>(bytes.data() + 8), reinterpret_cast<const char*>(bytes.data() + 8 + n));
     out.meta = frameMetaFromJson(meta);
     out.jpeg = jpeg;
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number past a double (found by fuzz_frame)
     out.error = std::string("frame: the metadata is not JSON: ") + e.what();
   } catch (const jf::FieldError& e) {
     out.error = e.what();

@@ -249,7 +249,7 @@ Scene loadScene(const std::filesystem::path& path) {
   json document;
   try {
     document = json::parse(text.str());
-  } catch (const json::parse_error& error) {
+  } catch (const json::exception& error) {  // parse_error, and out_of_range for a number past a double
     // nlohmann's message carries the line, column and the last token read.
     throw std::runtime_error(path.string() + ": not valid JSON: " + error.what());
   }

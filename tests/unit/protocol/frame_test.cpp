@@ -123,6 +123,15 @@ TEST(FrameMessage, HostileBytesAreRefusedWithAReason) {
   const auto jpeg = someJpeg();
   bytes.insert(bytes.end(), jpeg.begin(), jpeg.end());
   EXPECT_NE(refused(bytes).find("frame.level_drawn"), std::string::npos);
+  // A number past a double: nlohmann throws out_of_range there, not parse_error, and it escaped
+  // decodeFrame (found by fuzz_frame: '10e640').
+  const std::string overflow = R"({"view": 10e640})";
+  std::vector<std::byte> big(8 + overflow.size());
+  std::memcpy(big.data(), "MFR1", 4);
+  big[4] = std::byte(overflow.size());
+  std::memcpy(big.data() + 8, overflow.data(), overflow.size());
+  big.insert(big.end(), jpeg.begin(), jpeg.end());
+  EXPECT_NE(refused(big).find("not JSON"), std::string::npos);
   EXPECT_EQ(fieldOf({{"view", 1}}, false), "frame.frame");
   EXPECT_THROW(encodeFrame(someMeta(), std::vector<std::byte>(kMaxFrameBytes)), std::invalid_argument);
 }
