@@ -22,6 +22,7 @@
 #include <boost/beast/http.hpp>
 #include <nlohmann/json.hpp>
 
+#include "coordinator_test_support.hpp"  // makeRequest, as the coordinator's tests build requests
 #include "membrane/api/coordinator.hpp"
 
 namespace {
@@ -70,13 +71,7 @@ struct World {
   }
 
   Response call(bhttp::verb method, const std::string& target, const std::string& body, const std::string& token) {
-    Request request{method, target, 11};
-    request.set(bhttp::field::host, "127.0.0.1");
-    if (!token.empty()) request.set(bhttp::field::authorization, "Bearer " + token);
-    request.set(bhttp::field::content_type, "application/json");
-    request.body() = body;
-    request.prepare_payload();
-    Reply reply = coordinator->handle(request);
+    Reply reply = coordinator->handle(test::makeRequest(method, target, body, token));
     if (auto* response = std::get_if<Response>(&reply)) return std::move(*response);
     return Response{};
   }
