@@ -238,8 +238,8 @@ function onEvent(message, stream) {
   if (typeof event.seq === "number") current.lastSeq = Math.max(current.lastSeq, event.seq);
   listEvent(`${event.seq} ${event.time} ${event.type}`);
   if (event.type === "peer_left" || event.type === "peer_timed_out") current.stats.forget(event.peer_id);
-  if (event.type === "session_deleted") {
-    sessionGone(current.id, "was deleted");
+  if (event.type === "session_deleted" || event.type === "session_expired") {
+    sessionGone(current.id, event.type === "session_deleted" ? "was deleted" : "expired (idle, no peers)");
     return;
   }
   refreshSession();

@@ -36,16 +36,31 @@ info:
     any route: a request target with bad escapes, empty, `.` or `..` segments), `unauthorized` (401),
     `forbidden` (403), `not_found` (404: also every path under /api that this document does
     not describe), `method_not_allowed` (405, with an `Allow` header listing the methods this
-    document gives the path), `conflict` (409), `payload_too_large` (413),
+    document gives the path), `conflict` (409), `limit_reached` (409: one of the coordinator's
+    limits, below, named in the message), `payload_too_large` (413),
     `unsupported_media_type` (415: a JSON body sent as another content type, geometry sent as
     anything but application/octet-stream), `upgrade_required` (426: a WebSocket-only route
     without an upgrade), `internal` (500).
 
-    **Limits.** JSON bodies at most 1 MiB (1048576 bytes), geometry at most 64 MiB, request
-    headers at most 8 KiB, each over its limit 413 `payload_too_large`. At most 64 peers per
-    session and 10000 sessions (409 `conflict` beyond). Heartbeat stats at most 32 entries.
-    A frame message at most 4 MiB (4194304 bytes), its metadata at most 4 KiB; other
-    WebSocket messages from clients are small (a larger one closes the connection).
+    **Limits.** Each is membrane-coordinator's flag (the defaults here), each is reached with
+    an error naming it, and each refusal is counted in `/metrics` as
+    `membrane_limit_refusals_total{limit}`. JSON bodies at most 1 MiB (1048576 bytes,
+    `--max-body`), geometry at most 64 MiB (`--max-geometry`, which can only lower it), request
+    headers at most 8 KiB: each over its limit 413 `payload_too_large`. Scene levels (geometry,
+    physics, network, render) at most 10 (`--max-level`; 400 `invalid_field` naming the level).
+    At most 64 peers per session (`--max-peers`), 10000 sessions (`--max-sessions`) and 256
+    observers (event and frame streams) per session (`--max-observers`, refused at the
+    upgrade): 409 `limit_reached` beyond. Heartbeat stats at most 32 entries. A frame message
+    at most 4 MiB (4194304 bytes), its metadata at most 4 KiB; other WebSocket messages from
+    clients are at most 64 KiB (a larger one closes the connection with 1009, counted as
+    `message`). A slow WebSocket client has at most 256 messages queued (`--event-queue`; the
+    oldest go first and it is told how many) and one frame (the newest wins).
+
+    **Idle sessions.** A session without peers that has logged no event for a day
+    (`--session-idle`, in seconds; 0: never) is deleted: its observers get
+    `{"type": "session_expired"}` before their streams close, and
+    `membrane_sessions_expired_total` counts it. Nothing else is ever deleted without a
+    request.
 
     **Liveness.** A peer silent (no heartbeat, no control message) for longer than its
     session's `heartbeat_timeout_s` is dropped (event `peer_timed_out`); closing a peer's
@@ -748,7 +763,7 @@ components:
           properties:
             status: {type: integer, minimum: 400, maximum: 599}
             code:
-              enum: [invalid_json, invalid_field, invalid_target, unauthorized, forbidden, not_found,
+              enum: [invalid_json, invalid_field, invalid_target, unauthorized, forbidden, not_found, limit_reached,
                      method_not_allowed, conflict, payload_too_large, unsupported_media_type, upgrade_required,
                      internal]
             message: {type: string, minLength: 1}
@@ -964,6 +979,7 @@ components:
         - {$ref: '#/components/schemas/SessionCreatedEvent'}
         - {$ref: '#/components/schemas/GeometryUploadedEvent'}
         - {$ref: '#/components/schemas/SessionDeletedEvent'}
+        - {$ref: '#/components/schemas/SessionExpiredEvent'}
         - {$ref: '#/components/schemas/PeerJoinedEvent'}
         - {$ref: '#/components/schemas/PeerLeftEvent'}
         - {$ref: '#/components/schemas/PeerTimedOutEvent'}
@@ -976,6 +992,7 @@ components:
           session_created: '#/components/schemas/SessionCreatedEvent'
           geometry_uploaded: '#/components/schemas/GeometryUploadedEvent'
           session_deleted: '#/components/schemas/SessionDeletedEvent'
+          session_expired: '#/components/schemas/SessionExpiredEvent'
           peer_joined: '#/components/schemas/PeerJoinedEvent'
           peer_left: '#/components/schemas/PeerLeftEvent'
           peer_timed_out: '#/components/schemas/PeerTimedOutEvent'
@@ -1008,6 +1025,15 @@ components:
         seq: {$ref: '#/components/schemas/Seq'}
         time: {$ref: '#/components/schemas/Time'}
         type: {const: session_deleted}
+    SessionExpiredEvent:
+      description: Streamed, never logged, before the streams of a session that was idle too long close (see Idle sessions).
+      type: object
+      additionalProperties: false
+      required: [seq, time, type]
+      properties:
+        seq: {$ref: '#/components/schemas/Seq'}
+        time: {$ref: '#/components/schemas/Time'}
+        type: {const: session_expired}
     PeerJoinedEvent:
       type: object
       additionalProperties: false

@@ -60,7 +60,7 @@ ERROR_CODES = {
     403: {"forbidden"},
     404: {"not_found"},
     405: {"method_not_allowed"},
-    409: {"conflict"},
+    409: {"conflict", "limit_reached"},
     413: {"payload_too_large"},
     415: {"unsupported_media_type"},
     426: {"upgrade_required"},
@@ -1383,10 +1383,10 @@ class ApiTest:
         for i in range(MAX_PEERS):
             self.join(s["id"], owner, "viewer", f"127.0.0.1:{41000 + i}")
         c.call("POST", "/api/v1/sessions/{id}/peers", {"id": s["id"]}, body={"role": "viewer", "endpoint": "127.0.0.1:42000"},
-               token=owner, expect=409, code="conflict", what="POST peers (the 65th)")
+               token=owner, expect=409, code="limit_reached", what="POST peers (the 65th)")
         check(len(self.session(s["id"])["peers"]) == MAX_PEERS, "peer count after the refused 65th")
         self.delete_session(s["id"], owner)
-        ok(f"{MAX_PEERS} peers join, the 65th is 409 conflict")
+        ok(f"{MAX_PEERS} peers join, the 65th is 409 limit_reached")
 
     def section_delete(self):
         c = self.c

@@ -1,10 +1,11 @@
 // The coordinator over real sockets on loopback, with a Beast client: HTTP keep-alive, both
-// WebSocket routes, frames to observers, a slow client's bounded queue, limits, timeouts,
-// hostile bytes, and the graceful stop.
+// WebSocket routes, frames to observers, a slow client's bounded queue, geometry transfers on
+// their own thread, limits, timeouts, hostile bytes, and the graceful stop.
 #include "membrane/http/server.hpp"
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <thread>
 
 #include <boost/asio/connect.hpp>
@@ -31,7 +32,8 @@ using bhttp::verb;
 /// A coordinator serving on a free loopback port from a thread of its own.
 class Running {
  public:
-  explicit Running(const std::filesystem::path& data, http::ServerOptions options = {}) : coordinator_({data, std::nullopt}) {
+  explicit Running(const std::filesystem::path& data, http::ServerOptions options = {}, Limits limits = {})
+      : coordinator_({data, std::nullopt, limits}) {
     options.address = "127.0.0.1";
     options.port = 0;
     options.handleSignals = false;
@@ -313,11 +315,60 @@ TEST(CoordinatorEndToEnd, FramesReachObserversAndTheNewestWinsForASlowOne) {
       << metrics;
 }
 
+// The geometry routes are served on server/http's bulk thread: uploads and downloads on one
+// keep-alive connection, other requests on another at the same time, on one I/O thread. Every
+// answer is right (the bytes come back as they went in), and the bulk connection goes on with
+// ordinary requests after its transfers. (How long the others wait is bench/
+// coordinator_geometry_stall.py's to measure, not a test's.)
+TEST(CoordinatorEndToEnd, GeometryTransfersAreServedBesideEverythingElse) {
+  ScratchDir dir;
+  Running server(dir.path());
+  Client bulk(server.port());
+  const Response created = bulk.send(verb::post, "/api/v1/sessions", sessionBody(2, 8));
+  ASSERT_EQ(created.result_int(), 201) << created.body();
+  const std::string id = bodyOf(created)["session"]["id"], owner = bodyOf(created)["owner_token"];
+  const std::string route = "/api/v1/sessions/" + id + "/geometry";
+  const std::string mgrid = mgridBytes(8);
+  std::atomic<bool> done{false};
+  std::vector<std::string> wrong;
+  std::thread transfers([&] {
+    for (int i = 0; i < 4; ++i) {
+      const Response put = bulk.send(verb::put, route, mgrid, owner, "application/octet-stream");
+      if (put.result_int() != 204) wrong.push_back("PUT " + std::to_string(put.result_int()) + " " + put.body());
+      const Response get = bulk.send(verb::get, route);
+      if (get.result_int() != 200 || get.body() != mgrid) wrong.push_back("GET " + std::to_string(get.result_int()));
+    }
+    done = true;
+  });
+  Client other(server.port());
+  int answered = 0;
+  while (!done) {
+    EXPECT_EQ(other.send(verb::get, "/healthz").result_int(), 200);
+    EXPECT_EQ(other.send(verb::get, "/api/v1/sessions/" + id).result_int(), 200);
+    ++answered;
+  }
+  transfers.join();
+  EXPECT_EQ(wrong, std::vector<std::string>{});
+  EXPECT_GT(answered, 0);
+  EXPECT_TRUE(bodyOf(bulk.send(verb::get, "/api/v1/sessions/" + id))["has_geometry"]);
+  EXPECT_EQ(bulk.send(verb::get, "/healthz").result_int(), 200);
+}
+
+/// The value of one line of /metrics ("name{labels} value"); -1 when the line is missing.
+double metric(Client& client, const std::string& series) {
+  const std::string text = client.send(verb::get, "/metrics").body();
+  const std::string prefix = "\n" + series + " ";
+  const auto at = text.find(prefix);
+  return at == std::string::npos ? -1 : std::stod(text.substr(at + prefix.size()));
+}
+
 TEST(CoordinatorEndToEnd, LimitsTimeoutsAndHostileBytes) {
   ScratchDir dir;
   http::ServerOptions options;
   options.readTimeout = std::chrono::milliseconds(300);
-  Running server(dir.path(), options);
+  Limits limits;
+  limits.geometryBytes = 64 * 1024;
+  Running server(dir.path(), options, limits);
   {
     Client client(server.port());
     const Response r = client.send(verb::post, "/api/v1/sessions", std::string((1u << 20) + 1, ' '));
@@ -356,6 +407,34 @@ TEST(CoordinatorEndToEnd, LimitsTimeoutsAndHostileBytes) {
   }
   Client client(server.port());
   EXPECT_EQ(client.send(verb::get, "/healthz").result_int(), 200) << "still serving";
+  {
+    // A geometry upload over the configured limit, announced by its Content-Length.
+    const Session s = create(client);
+    Client uploader(server.port());
+    const Response r = uploader.send(verb::put, "/api/v1/sessions/" + s.id + "/geometry", std::string(64 * 1024 + 1, 'x'),
+                                     s.owner, "application/octet-stream");
+    EXPECT_EQ(r.result_int(), 413);
+    EXPECT_NE(r.body().find("65536"), std::string::npos) << r.body();
+    // A WebSocket message over 64 KiB: the connection closes with "too big".
+    Socket events(server.port(), "/api/v1/sessions/" + s.id + "/events");
+    events.read();  // hello
+    events.write(std::string(kMaxClientMessageBytes + 1, ' '));
+    beast::error_code ec;
+    beast::flat_buffer buffer;
+    beast::get_lowest_layer(events.ws()).expires_after(std::chrono::seconds(10));
+    while (!ec) events.ws().read(buffer, ec);
+    EXPECT_EQ(ec, websocket::error::closed) << ec.message();
+    EXPECT_EQ(events.ws().reason().code, websocket::close_code::too_big);
+  }
+  // Each of server/http's refusals is counted, under its limit's name.
+  Client metrics(server.port());
+  EXPECT_EQ(metric(metrics, "membrane_limit_refusals_total{limit=\"body\"}"), 1);
+  EXPECT_EQ(metric(metrics, "membrane_limit_refusals_total{limit=\"header\"}"), 1);
+  EXPECT_EQ(metric(metrics, "membrane_limit_refusals_total{limit=\"geometry\"}"), 1);
+  for (int i = 0; i < 50 && metric(metrics, "membrane_limit_refusals_total{limit=\"message\"}") != 1; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));  // counted when the server's read ends
+  }
+  EXPECT_EQ(metric(metrics, "membrane_limit_refusals_total{limit=\"message\"}"), 1);
 }
 
 TEST(CoordinatorEndToEnd, GracefulStopClosesSocketsAndKeepsPeers) {

@@ -1,6 +1,6 @@
 #pragma once
 // Shared by the coordinator's tests: requests built in memory, a recording EventSink, a scratch
-// data directory, and a scene body.
+// data directory, a scene body and a valid .mgrid file.
 
 #include <chrono>
 #include <filesystem>
@@ -14,6 +14,8 @@
 #include <nlohmann/json.hpp>
 
 #include "membrane/api/coordinator.hpp"
+#include "membrane/protocol/mgrid.hpp"
+#include "membrane/protocol/tetra_grid.hpp"
 
 namespace membrane::api::test {
 
@@ -108,5 +110,20 @@ class RecordingSink : public EventSink {
   std::vector<std::shared_ptr<const std::string>> frames_;
   bool closed_ = false;
 };
+
+/// A valid .mgrid file of a level: each node's position made from its distinct id, so that
+/// seam duplicates agree as the decoder demands.
+inline std::string mgridBytes(int level) {
+  const protocol::TetraGrid tetra(level);
+  protocol::Mgrid grid;
+  grid.level = level;
+  grid.positions.resize(3 * tetra.gridNodeCount());
+  for (std::size_t i = 0; i < tetra.gridNodeCount(); ++i) {
+    const auto id = tetra.distinctId(tetra.node(i));
+    for (int k = 0; k < 3; ++k) grid.positions[3 * i + std::size_t(k)] = double(id) * 0.01 + k;
+  }
+  const auto bytes = protocol::encodeMgrid(grid);
+  return std::string(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+}
 
 }  // namespace membrane::api::test

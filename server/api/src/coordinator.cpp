@@ -2,6 +2,9 @@
 // table, and what server/http's timer and stop call. The WebSocket methods are websockets.cpp's.
 #include "membrane/api/coordinator.hpp"
 
+#include <algorithm>
+#include <stdexcept>
+
 #include "api_error.hpp"
 #include "request_fields.hpp"
 #include "routes.hpp"
@@ -16,7 +19,30 @@ using detail::PeerState;
 using detail::SessionState;
 using detail::State;
 
-Coordinator::Coordinator(CoordinatorOptions options) : state_(std::make_unique<State>(std::move(options))) {
+namespace {
+
+CoordinatorOptions checked(CoordinatorOptions options) {
+  const Limits& l = options.limits;
+  const auto refuse = [](const std::string& what) { throw std::invalid_argument("coordinator limits: " + what); };
+  if (l.bodyBytes < 1024) refuse("the JSON body limit must be at least 1024 bytes, got " + std::to_string(l.bodyBytes));
+  if (l.geometryBytes < 1024 || l.geometryBytes > kMaxGeometryUploadBytes) {
+    refuse("the geometry limit must be from 1024 to " + std::to_string(kMaxGeometryUploadBytes) + " bytes, got " +
+           std::to_string(l.geometryBytes));
+  }
+  if (l.level < protocol::kMinLevel || l.level > protocol::kMaxLevel) {
+    refuse("the level limit must be from " + std::to_string(protocol::kMinLevel) + " to " +
+           std::to_string(protocol::kMaxLevel) + ", got " + std::to_string(l.level));
+  }
+  if (l.sessions < 1 || l.peersPerSession < 1 || l.observersPerSession < 1) {
+    refuse("the sessions, peers and observers limits must be at least 1");
+  }
+  if (l.sessionIdle.count() < 0) refuse("the idle session expiry must not be negative");
+  return options;
+}
+
+}  // namespace
+
+Coordinator::Coordinator(CoordinatorOptions options) : state_(std::make_unique<State>(checked(std::move(options)))) {
   State& st = *state_;
   const store::Snapshot snapshot = st.store.load();
   const Clock::time_point now = Clock::now();
@@ -27,6 +53,10 @@ Coordinator::Coordinator(CoordinatorOptions options) : state_(std::make_unique<S
     s.scene = protocol::parseScene(s.sceneJson);
     s.hasGeometry = snapshot.sessionsWithGeometry.count(record.id) != 0;
     if (const auto seq = snapshot.lastEventSeq.find(record.id); seq != snapshot.lastEventSeq.end()) s.lastSeq = seq->second;
+    s.lastActiveMs = record.createdAtMs;
+    if (const auto t = snapshot.lastEventTimeMs.find(record.id); t != snapshot.lastEventTimeMs.end()) {
+      s.lastActiveMs = std::max(s.lastActiveMs, t->second);
+    }
     if (const auto plan = snapshot.partitionJson.find(record.id); plan != snapshot.partitionJson.end()) {
       s.plan = protocol::partitionPlanFromJson(json::parse(plan->second));
     }
@@ -48,6 +78,8 @@ Coordinator::Coordinator(CoordinatorOptions options) : state_(std::make_unique<S
 Coordinator::~Coordinator() = default;
 
 ConnectionMetrics& Coordinator::connectionMetrics() { return state_->connections; }
+
+const Limits& Coordinator::limits() const { return state_->options.limits; }
 
 Reply Coordinator::handle(const Request& request) {
   State& st = *state_;
@@ -89,6 +121,41 @@ std::size_t Coordinator::expireSilentPeers(Clock::time_point now) {
     }
   }
   return dropped;
+}
+
+std::size_t Coordinator::expireIdleSessions(std::int64_t now) {
+  State& st = *state_;
+  const std::int64_t idleMs = std::int64_t(st.options.limits.sessionIdle.count()) * 1000;
+  if (idleMs == 0) return 0;
+  if (now == 0) now = detail::nowMs();
+  std::vector<std::string> expired;
+  std::vector<std::shared_ptr<EventSink>> closing;
+  {
+    std::lock_guard lock(st.mutex);
+    std::vector<std::string> idle;
+    for (const auto& [id, s] : st.sessions) {
+      if (s.peers.empty() && now - s.lastActiveMs >= idleMs) idle.push_back(id);
+    }
+    for (const std::string& id : idle) {
+      try {
+        const auto sinks = st.removeSession(st.sessions.at(id), "session_expired");
+        closing.insert(closing.end(), sinks.begin(), sinks.end());
+        expired.push_back(id);
+        ++st.sessionsExpired;
+      } catch (const std::exception&) {
+        // The store failed: the session stays, and the next tick tries again.
+      }
+    }
+  }
+  for (const auto& sink : closing) sink->close();
+  for (const std::string& id : expired) {
+    try {
+      st.store.deleteGeometry(id);
+    } catch (const std::exception&) {
+      // Dropped at the next start (Store::load) if still there.
+    }
+  }
+  return expired.size();
 }
 
 void Coordinator::beginShutdown() {

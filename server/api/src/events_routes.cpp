@@ -25,7 +25,9 @@ Reply eventLog(State& state, const Call& call) {
 WebSocketRoute eventsUpgrade(State& state, const Call& call) {
   WebSocketRoute route;
   route.kind = WebSocketRoute::Kind::Events;
-  route.sessionId = state.session(call.param("id")).record.id;
+  const SessionState& s = state.session(call.param("id"));
+  state.checkObserverRoom(s);
+  route.sessionId = s.record.id;
   if (const std::optional<std::uint64_t> after = readAfter(call.target)) {
     route.replay = true;
     route.replayAfter = *after;

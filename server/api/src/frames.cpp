@@ -77,7 +77,9 @@ std::vector<std::shared_ptr<EventSink>> State::sinksOf(const SessionState& s) co
 }
 
 WebSocketRoute framesUpgrade(State& state, const Call& call) {
-  return WebSocketRoute{WebSocketRoute::Kind::Frames, state.session(call.param("id")).record.id, 0, 0, false};
+  const SessionState& s = state.session(call.param("id"));
+  state.checkObserverRoom(s);
+  return WebSocketRoute{WebSocketRoute::Kind::Frames, s.record.id, 0, 0, false};
 }
 
 WebSocketRoute frameUploadUpgrade(State& state, const Call& call) {

@@ -1,6 +1,6 @@
 // /healthz (is it up, and how much does it hold) and /metrics (Prometheus' text format 0.0.4:
 // sessions, peers, WebSocket clients, requests by route, events and what slow clients lost,
-// frames relayed and dropped).
+// frames relayed and dropped, sessions expired, refusals at each limit).
 #include "routes.hpp"
 
 #include <sstream>
@@ -63,7 +63,15 @@ Reply metrics(State& state, const Call& call) {
       << "membrane_frames_dropped_total " << connections.framesDropped.load() << "\n"
       << "# HELP membrane_frame_views Distinct views observers watch, over all sessions.\n"
       << "# TYPE membrane_frame_views gauge\n"
-      << "membrane_frame_views " << viewCount(state) << "\n";
+      << "membrane_frame_views " << viewCount(state) << "\n"
+      << "# HELP membrane_sessions_expired_total Sessions deleted after Limits::sessionIdle without a peer or an event.\n"
+      << "# TYPE membrane_sessions_expired_total counter\n"
+      << "membrane_sessions_expired_total " << state.sessionsExpired << "\n"
+      << "# HELP membrane_limit_refusals_total Requests and messages refused at a limit (membrane-coordinator --help lists them).\n"
+      << "# TYPE membrane_limit_refusals_total counter\n";
+  for (std::size_t i = 0; i < kLimitCount; ++i) {
+    out << "membrane_limit_refusals_total{limit=\"" << limitName(Limit(i)) << "\"} " << connections.refusals[i].load() << "\n";
+  }
   return bodyResponse(call.request, 200, "text/plain; version=0.0.4; charset=utf-8", out.str());
 }
 

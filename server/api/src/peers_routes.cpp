@@ -40,8 +40,9 @@ Reply joinPeer(State& state, const Call& call) {
   } catch (const jf::FieldError& fault) {
     failField(fault, "body");
   }
-  if (s.peers.size() >= kMaxPeersPerSession) {
-    fail(409, "conflict", "session " + s.record.id + " has " + std::to_string(kMaxPeersPerSession) + " peers, its limit");
+  if (const std::size_t limit = state.options.limits.peersPerSession; s.peers.size() >= limit) {
+    state.atLimit(Limit::Peers, 409, "limit_reached",
+                  "session " + s.record.id + " has " + std::to_string(limit) + " peers, its limit (--max-peers)");
   }
   for (const auto& [id, other] : s.peers) {
     if (other.record.endpoint == p.record.endpoint) {

@@ -41,11 +41,12 @@ const std::vector<Route>& routes() {
   static const std::vector<Route> table = withSegments({
       {"/healthz", {{verb::get, healthz}}},
       {"/metrics", {{verb::get, metrics}}},
-      {"/api/v1/openapi.yaml", {{verb::get, openApiDocument}}, nullptr, kMaxJsonBodyBytes, false},
+      {"/api/v1/openapi.yaml", {{verb::get, openApiDocument, Serving::Unlocked}}},
       {"/api/v1/sessions", {{verb::get, listSessions}, {verb::post, createSession}}},
-      {"/api/v1/sessions/{id}", {{verb::get, getSession}, {verb::delete_, deleteSession}}},
-      {"/api/v1/sessions/{id}/geometry", {{verb::get, getGeometry}, {verb::put, putGeometry}}, nullptr,
-       store::kMaxGeometryBytes},
+      {"/api/v1/sessions/{id}", {{verb::get, getSession}, {verb::delete_, deleteSession, Serving::OwnLock}}},
+      {"/api/v1/sessions/{id}/geometry",
+       {{verb::get, getGeometry, Serving::OwnLock, true}, {verb::put, putGeometry, Serving::OwnLock, true}}, nullptr,
+       Route::Body::Geometry},
       {"/api/v1/sessions/{id}/peers", {{verb::post, joinPeer}}},
       {"/api/v1/sessions/{id}/peers/{peer}", {{verb::delete_, leavePeer}}},
       {"/api/v1/sessions/{id}/peers/{peer}/heartbeat", {{verb::post, heartbeat}}},
@@ -111,7 +112,7 @@ Reply dispatch(State& state, const Request& request, std::string_view& label, st
     label = match->route.pattern;
     const Method* method = findMethod(match->route, request.method());
     if (!method) return methodNotAllowed(request, match->route);
-    if (match->route.locked) lock.lock();
+    if (method->serving == Serving::Locked) lock.lock();
     return method->handler(state, Call{request, *target, std::move(match->params)});
   }
   if (seg.empty() || seg[0] != "api") {
@@ -127,16 +128,31 @@ Reply dispatch(State& state, const Request& request, std::string_view& label, st
 
 namespace membrane::api {
 
-std::uint64_t bodyLimit(std::string_view target) {
-  const std::optional<RequestTarget> parsed = parseTarget(target);
-  const std::optional<detail::RouteMatch> match = parsed ? detail::matchRoute(*parsed) : std::nullopt;
-  return match ? match->route.bodyLimit : kMaxJsonBodyBytes;
+static_assert(kMaxGeometryUploadBytes == store::kMaxGeometryBytes, "the upload's limit is the store's");
+
+std::string_view limitName(Limit limit) {
+  static constexpr std::string_view names[kLimitCount] = {"header", "body",  "geometry", "message",
+                                                          "level",  "sessions", "peers", "observers"};
+  return names[static_cast<std::size_t>(limit)];
 }
 
-std::uint64_t maxBodyLimit() {
-  std::uint64_t limit = 0;
-  for (const detail::Route& route : detail::routes()) limit = std::max(limit, route.bodyLimit);
-  return limit;
+Limit Coordinator::bodyLimitKind(std::string_view target) const {
+  const std::optional<RequestTarget> parsed = parseTarget(target);
+  const std::optional<detail::RouteMatch> match = parsed ? detail::matchRoute(*parsed) : std::nullopt;
+  return match && match->route.body == detail::Route::Body::Geometry ? Limit::Geometry : Limit::Body;
+}
+
+std::uint64_t Coordinator::bodyLimit(std::string_view target) const {
+  return bodyLimitKind(target) == Limit::Geometry ? limits().geometryBytes : limits().bodyBytes;
+}
+
+std::uint64_t Coordinator::maxBodyLimit() const { return std::max(limits().bodyBytes, limits().geometryBytes); }
+
+bool servedApart(const Request& request) {
+  const std::optional<RequestTarget> parsed = parseTarget(request.target());
+  const std::optional<detail::RouteMatch> match = parsed ? detail::matchRoute(*parsed) : std::nullopt;
+  const detail::Method* method = match ? detail::findMethod(match->route, request.method()) : nullptr;
+  return method != nullptr && method->bulk;
 }
 
 }  // namespace membrane::api

@@ -35,19 +35,31 @@ using Handler = Reply (*)(State&, const Call&);
 /// An upgrade request's route: the WebSocket it opens (Coordinator::authorizeWebSocket).
 using UpgradeHandler = WebSocketRoute (*)(State&, const Call&);
 
+/// How a handler runs with respect to the state's lock.
+enum class Serving {
+  Locked,    // under the state's lock, taken by dispatch()
+  Unlocked,  // IMPORTANT: reads nothing of the state but `options` (which never changes)
+  /// A bulk transfer (a session's geometry, up to 64 MiB): the handler takes the state's lock
+  /// itself, only to check the caller and to record the result, and does the rest (decoding,
+  /// the store's geometry file) without it; server/http runs it on a thread of its own.
+  /// Also for a handler whose slow part must run after the lock is let go (deleting a session
+  /// deletes its geometry after).
+  OwnLock,
+};
+
 struct Method {
   boost::beast::http::verb verb;  // GET answers HEAD as well
   Handler handler;
+  Serving serving = Serving::Locked;
+  bool bulk = false;  // served on server/http's bulk thread (Coordinator::servedApart)
 };
 
 struct Route {
   std::string_view pattern;    // "/api/v1/sessions/{id}/peers/{peer}"; also the route's label in /metrics
   std::vector<Method> methods;  // in the order 405's Allow lists them
   UpgradeHandler upgrade = nullptr;  // the routes that are WebSockets when asked to upgrade
-  std::uint64_t bodyLimit = kMaxJsonBodyBytes;
-  /// IMPORTANT: false for handlers that read nothing of the state but `options` (which never
-  /// changes): they run without the state's lock (the web UI's files, the OpenAPI document).
-  bool locked = true;
+  /// Which of the Limits bounds the body: Limits::bodyBytes (JSON) or Limits::geometryBytes.
+  enum class Body { Json, Geometry } body = Body::Json;
   std::vector<std::string_view> segments = {};  // the pattern's, split once when the table is built
 };
 
@@ -61,7 +73,7 @@ struct RouteMatch {
 std::optional<RouteMatch> matchRoute(const RequestTarget& target);
 
 /// Runs one request through the table: the route's handler (with the state's lock taken on
-/// `lock` first when the route is `locked`), methodNotAllowed() for a method the route lacks,
+/// `lock` first when the method is Serving::Locked), methodNotAllowed() for a method the route lacks,
 /// staticFile() for a target outside /api that no route has, 404 for the rest. `label` gets the
 /// route's label for /metrics ("static" and "other" for the last two). Throws ApiError.
 Reply dispatch(State& state, const Request& request, std::string_view& label, std::unique_lock<std::mutex>& lock);

@@ -34,8 +34,22 @@ Reply createSession(State& state, const Call& call) {
   } catch (const jf::FieldError& fault) {
     failField(fault, "body");
   }
-  if (state.sessions.size() >= kMaxSessions) {
-    fail(409, "conflict", "the coordinator holds " + std::to_string(kMaxSessions) + " sessions, its limit");
+  const Limits& limits = state.options.limits;
+  const std::pair<const char*, int> levels[] = {{"scene.geometry.level", scene.geometry.level},
+                                                {"scene.levels.physics", scene.levels.physics},
+                                                {"scene.levels.network", scene.levels.network},
+                                                {"scene.levels.render", scene.levels.render}};
+  for (const auto& [field, level] : levels) {
+    if (level > limits.level) {
+      state.atLimit(Limit::Level, 400, "invalid_field",
+                    std::string(field) + ": " + std::to_string(level) + " is above this coordinator's limit of " +
+                        std::to_string(limits.level) + " (--max-level)",
+                    field);
+    }
+  }
+  if (state.sessions.size() >= limits.sessions) {
+    state.atLimit(Limit::Sessions, 409, "limit_reached",
+                  "the coordinator holds " + std::to_string(limits.sessions) + " sessions, its limit (--max-sessions)");
   }
   SessionState s;
   s.scene = scene;
@@ -49,7 +63,7 @@ Reply createSession(State& state, const Call& call) {
   s.record.ownerTokenHash = tokenHash(ownerToken);
   s.record.sessionKey = randomHex32();
   s.record.heartbeatTimeoutSeconds = timeout;
-  s.record.createdAtMs = nowMs();
+  s.record.createdAtMs = s.lastActiveMs = nowMs();
   s.record.nextPeerId = 1;
   s.record.partitionVersion = 0;
   auto& stored = state.sessions.emplace(s.record.id, std::move(s)).first->second;
@@ -80,16 +94,24 @@ Reply getSession(State& state, const Call& call) {
   return bodyResponse(call.request, 200, "application/json", *s.body);
 }
 
+// Serving::OwnLock: the geometry goes after the lock is let go (its file has a lock of its own,
+// which a transfer of another session may hold for a while).
 Reply deleteSession(State& state, const Call& call) {
-  SessionState& s = state.session(call.param("id"));
-  requireOwner(authorize(s, bearer(call.request)), "deleting a session");
-  const std::string id = s.record.id;
-  state.publish(s, "session_deleted", json::object(), false);
-  const std::vector<std::shared_ptr<EventSink>> closing = state.sinksOf(s);
-  for (const auto& sink : closing) state.sinks.erase(sink.get());
-  state.store.deleteSession(id);
-  state.sessions.erase(id);
+  std::string id;
+  std::vector<std::shared_ptr<EventSink>> closing;
+  {
+    std::lock_guard lock(state.mutex);
+    SessionState& s = state.session(call.param("id"));
+    requireOwner(authorize(s, bearer(call.request)), "deleting a session");
+    id = s.record.id;
+    closing = state.removeSession(s, "session_deleted");
+  }
   for (const auto& sink : closing) sink->close();
+  try {
+    state.store.deleteGeometry(id);
+  } catch (const std::exception&) {
+    // The session is gone all the same; the next start drops its geometry (Store::load).
+  }
   return emptyResponse(call.request, 204);
 }
 

@@ -18,6 +18,19 @@ void send(const std::shared_ptr<EventSink>& sink, const std::shared_ptr<const st
   if (sink) sink->deliver(message);
 }
 
+void State::atLimit(Limit limit, unsigned status, std::string code, const std::string& message, std::string field) {
+  connections.refused(limit);
+  fail(status, std::move(code), message, std::move(field));
+}
+
+void State::checkObserverRoom(const SessionState& s) {
+  const std::size_t limit = options.limits.observersPerSession;
+  if (s.observers.size() + s.frames.observers.size() >= limit) {
+    atLimit(Limit::Observers, 409, "limit_reached",
+            "session " + s.record.id + " has " + std::to_string(limit) + " observers (event and frame streams), its limit (--max-observers)");
+  }
+}
+
 const planner::PartitionPlanner& State::plannerFor(int level) {
   auto& slot = planners[level];
   if (!slot) slot = std::make_unique<planner::PartitionPlanner>(level);
@@ -42,7 +55,11 @@ void State::publish(SessionState& s, std::string_view type, json fields, bool lo
   json event = {{"seq", ++s.lastSeq}, {"time", formatTime(nowMs())}, {"type", type}};
   for (auto& [key, value] : fields.items()) event[key] = std::move(value);
   auto text = std::make_shared<const std::string>(event.dump(-1, ' ', false, json::error_handler_t::replace));
-  if (logged) store.appendEvent({s.record.id, s.lastSeq, nowMs(), std::string(type), *text});
+  if (logged) {
+    const std::int64_t now = nowMs();
+    store.appendEvent({s.record.id, s.lastSeq, now, std::string(type), *text});
+    s.lastActiveMs = now;
+  }
   ++eventsTotal;
   for (const auto& sink : s.observers) send(sink, text);
   for (const auto& [id, p] : s.peers) send(p.control, text);
@@ -93,6 +110,16 @@ void State::dropPeer(SessionState& s, PeerId id, std::string_view eventType, std
   });
   if (control) control->close();
   if (upload) upload->close();
+}
+
+std::vector<std::shared_ptr<EventSink>> State::removeSession(SessionState& s, std::string_view eventType) {
+  const std::string id = s.record.id;
+  store.deleteSession(id);  // first: a store that fails leaves the session as it was
+  publish(s, eventType, json::object(), false);
+  std::vector<std::shared_ptr<EventSink>> closing = sinksOf(s);
+  for (const auto& sink : closing) sinks.erase(sink.get());
+  sessions.erase(id);
+  return closing;
 }
 
 void State::heard(SessionState& s, PeerState& p, const json* stats) {

@@ -1,7 +1,9 @@
 #pragma once
 // Private to server/api: the coordinator's state and what every route shares: finding sessions
 // and peers, the event bus (publish), re-planning, dropping peers and hearing from them.
-// IMPORTANT: every member function, and every field but `options`, is used with `mutex` held.
+// IMPORTANT: every member function, and every field but `options`, is used with `mutex` held;
+// the one exception is `store`'s geometry methods, which are thread-safe and used without it
+// (geometry_routes.cpp).
 
 #include <cstdint>
 #include <map>
@@ -71,6 +73,9 @@ struct SessionState {
   bool hasGeometry = false;
   std::vector<std::shared_ptr<EventSink>> observers;
   FrameRelay frames;
+  /// When the session last logged an event (Unix ms; its creation before any): with no peer,
+  /// it expires Limits::sessionIdle after (Coordinator::expireIdleSessions).
+  std::int64_t lastActiveMs = 0;
   /// GET /sessions/{id}'s body, serialised once per change (observers poll it; building the JSON
   /// tree for every request was most of the route's time). Every change of the session or its
   /// peers goes through publish(), heard() or a control connection, which reset it.
@@ -98,7 +103,14 @@ struct State {
   /// /metrics' request counts by (route label, method, status).
   std::map<std::tuple<std::string, std::string, unsigned>, std::uint64_t> requests;
   std::uint64_t eventsTotal = 0;
+  std::uint64_t sessionsExpired = 0;
   Clock::time_point started = Clock::now();
+
+  /// A limit is reached: counted for /metrics, then the error response (throws ApiError).
+  [[noreturn]] void atLimit(Limit limit, unsigned status, std::string code, const std::string& message,
+                            std::string field = {});
+  /// 409 limit_reached when the session has Limits::observersPerSession event and frame streams.
+  void checkObserverRoom(const SessionState& s);
 
   /// One planner per level, made on first use (its tile graph is the costly part).
   const planner::PartitionPlanner& plannerFor(int level);
@@ -114,6 +126,12 @@ struct State {
   /// Removes a peer, logs `eventType` (with `reason` unless empty), re-plans if it was an actor
   /// and closes its control connection.
   void dropPeer(SessionState& s, PeerId id, std::string_view eventType, std::string_view reason);
+  /// Deletes a session from memory and the store's main file, after streaming `eventType`
+  /// (session_deleted, session_expired; not logged: the log goes with it) to its observers and
+  /// peers. Returns its connections, for the caller to close once it lets go of the lock; the
+  /// caller also deletes its geometry then (Store::deleteGeometry). Nothing changes when the
+  /// store fails (it throws).
+  std::vector<std::shared_ptr<EventSink>> removeSession(SessionState& s, std::string_view eventType);
   /// A peer was heard (a heartbeat, with or without stats): in memory, written by saveHeard().
   void heard(SessionState& s, PeerState& p, const json* stats);
   /// Writes every peer heard since its last write, in one transaction; a failed store is tried

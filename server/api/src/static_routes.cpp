@@ -1,6 +1,6 @@
 // What is served as it is stored: the OpenAPI document (compiled in from server/api/openapi.yaml)
 // and the web UI's files (--webui DIR, for every target outside /api that no route has).
-// IMPORTANT: both run without the state's lock (Route::locked is false, staticFile is not in
+// IMPORTANT: both run without the state's lock (Serving::Unlocked, and staticFile is not in
 // the table): they read nothing but state.options, and a file is opened here and streamed by
 // server/http with Beast's file_body, so a large or slow file holds up no other client.
 #include "routes.hpp"

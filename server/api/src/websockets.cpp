@@ -44,6 +44,11 @@ bool Coordinator::attach(const WebSocketRoute& route, const std::shared_ptr<Even
   const auto found = st.sessions.find(route.sessionId);
   if (found == st.sessions.end()) return false;
   SessionState& s = found->second;
+  const bool observer = route.kind == WebSocketRoute::Kind::Events || route.kind == WebSocketRoute::Kind::Frames;
+  if (observer && s.observers.size() + s.frames.observers.size() >= st.options.limits.observersPerSession) {
+    st.connections.refused(Limit::Observers);  // others took the room since its upgrade was allowed
+    return false;
+  }
   if (route.kind == WebSocketRoute::Kind::Events) {
     st.sinks[sink.get()] = {route.kind, s.record.id, 0};
     s.observers.push_back(sink);

@@ -18,6 +18,7 @@
 #include <boost/asio/signal_set.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <boost/asio/strand.hpp>
+#include <boost/asio/thread_pool.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
@@ -104,6 +105,7 @@ class WebSocketSession : public api::EventSink, public std::enable_shared_from_t
 
   void onRead(beast::error_code ec, std::size_t) {
     if (ec) {
+      if (ec == websocket::error::message_too_big) coordinator_.connectionMetrics().refused(api::Limit::Message);
       if (ec != websocket::error::closed) fail(ec, "websocket read");
       finish();
       return;
@@ -244,8 +246,9 @@ class Registry {
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
  public:
   HttpSession(tcp::socket&& socket, api::Coordinator& coordinator, const ServerOptions& options, Registry& registry,
-              std::atomic<bool>& stopping)
-      : stream_(std::move(socket)), coordinator_(coordinator), options_(options), registry_(registry), stopping_(stopping) {
+              std::atomic<bool>& stopping, asio::thread_pool& bulk)
+      : stream_(std::move(socket)), coordinator_(coordinator), options_(options), registry_(registry), stopping_(stopping),
+        bulk_(bulk) {
     coordinator_.connectionMetrics().httpConnections++;
   }
   ~HttpSession() {
@@ -277,7 +280,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     parser_->header_limit(api::kMaxHeaderBytes);
     // The route's own limit is applied once the target is known (onHeader); this one only
     // keeps the header parser from refusing a large geometry upload before that.
-    parser_->body_limit(api::maxBodyLimit());
+    parser_->body_limit(coordinator_.maxBodyLimit());
     stream_.expires_after(options_.readTimeout);
     bhttp::async_read_header(stream_, buffer_, *parser_,
                              beast::bind_front_handler(&HttpSession::onHeader, shared_from_this()));
@@ -287,11 +290,13 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     busy_ = true;
     if (ec == bhttp::error::end_of_stream) return closeAfterWrite();
     if (ec == bhttp::error::body_limit) {
+      coordinator_.connectionMetrics().refused(coordinator_.bodyLimitKind(parser_->get().target()));
       return reply(api::errorResponse(413, "payload_too_large", "the body is over the limit of " +
-                                                                    std::to_string(api::maxBodyLimit()) + " bytes",
+                                                                    std::to_string(coordinator_.maxBodyLimit()) + " bytes",
                                       {}, 11, false));
     }
     if (ec == bhttp::error::header_limit) {
+      coordinator_.connectionMetrics().refused(api::Limit::Header);
       // 413 rather than 431 so that every size limit reads the same to clients (the API's contract).
       return reply(api::errorResponse(413, "payload_too_large", "the request's header is over 8 KiB", {}, 11, false));
     }
@@ -303,8 +308,9 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       return closeAfterWrite();
     }
     const auto& header = parser_->get();
-    const std::uint64_t limit = api::bodyLimit(header.target());
+    const std::uint64_t limit = coordinator_.bodyLimit(header.target());
     if (const auto length = parser_->content_length(); length && *length > limit) {
+      coordinator_.connectionMetrics().refused(coordinator_.bodyLimitKind(header.target()));
       return reply(api::errorResponse(413, "payload_too_large",
                                       "the body of " + std::to_string(*length) + " bytes is over this route's limit of " +
                                           std::to_string(limit),
@@ -317,8 +323,9 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
 
   void onRead(beast::error_code ec, std::size_t) {
     if (ec == bhttp::error::body_limit) {
+      coordinator_.connectionMetrics().refused(coordinator_.bodyLimitKind(parser_->get().target()));
       return reply(api::errorResponse(413, "payload_too_large", "the body is over this route's limit of " +
-                                                                    std::to_string(api::bodyLimit(parser_->get().target())) + " bytes",
+                                                                    std::to_string(coordinator_.bodyLimit(parser_->get().target())) + " bytes",
                                       {}, 11, false));
     }
     if (ec) {
@@ -339,7 +346,26 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       }
       return reply(std::move(std::get<api::Response>(decision)));
     }
+    if (api::servedApart(request)) return serveApart(std::move(request));
     std::visit([this](auto&& response) { reply(std::move(response)); }, coordinator_.handle(request));
+  }
+
+  /// A bulk transfer (a session's geometry): handled on the bulk thread, so that decoding and
+  /// storing 64 MiB holds up no other connection of this I/O thread; the response is written
+  /// back on this connection's strand. The connection reads nothing more meanwhile.
+  void serveApart(api::Request request) {
+    asio::post(bulk_, [self = shared_from_this(), executor = stream_.get_executor(), request = std::move(request)]() mutable {
+      std::optional<api::Reply> answer;
+      try {
+        answer.emplace(self->coordinator_.handle(request));
+      } catch (const std::exception& error) {  // handle() does not throw; memory may still run out
+        answer.emplace(api::errorResponse(500, "internal", std::string("the coordinator failed: ") + error.what(), {},
+                                          request.version(), false));
+      }
+      asio::post(executor, [self = std::move(self), answer = std::move(answer)]() mutable {
+        std::visit([&self](auto&& response) { self->reply(std::move(response)); }, std::move(*answer));
+      });
+    });
   }
 
   /// A response in memory (api::Response) or a static file streamed from disk (api::FileResponse).
@@ -382,6 +408,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   const ServerOptions& options_;
   Registry& registry_;
   std::atomic<bool>& stopping_;
+  asio::thread_pool& bulk_;
   beast::flat_buffer buffer_;
   std::optional<bhttp::request_parser<bhttp::string_body>> parser_;
   std::shared_ptr<void> response_;
@@ -411,6 +438,10 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
   asio::steady_timer expiry;
   asio::steady_timer deadline;  // polls for the last connection during a stop
   asio::steady_timer acceptPause;
+  // Bulk transfers (api::servedApart), one at a time: the store's geometry file serves one
+  // anyway. Declared after `io`, so destroyed (joined) first: its jobs post their responses to
+  // `io`.
+  asio::thread_pool bulk{1};
   std::once_flag stopOnce;
 
   void doAccept() {
@@ -427,7 +458,9 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
       } else {
         beast::error_code ignored;
         socket.set_option(tcp::no_delay(true), ignored);
-        std::make_shared<HttpSession>(std::move(socket), self->coordinator, self->options, self->registry, self->stopping)->run();
+        std::make_shared<HttpSession>(std::move(socket), self->coordinator, self->options, self->registry, self->stopping,
+                                      self->bulk)
+            ->run();
       }
       self->doAccept();
     });
@@ -438,6 +471,7 @@ struct Server::Impl : std::enable_shared_from_this<Server::Impl> {
     expiry.async_wait([self = shared_from_this()](beast::error_code ec) {
       if (ec || self->stopping) return;
       self->coordinator.expireSilentPeers();
+      self->coordinator.expireIdleSessions();
       self->coordinator.saveHeard();
       self->scheduleExpiry();
     });
@@ -493,6 +527,7 @@ Server::Server(api::Coordinator& coordinator, ServerOptions options)
 Server::~Server() {
   impl_->beginStop();
   impl_->io.stop();
+  impl_->bulk.join();  // no transfer may call the coordinator once the server is gone
 }
 
 boost::asio::ip::tcp::endpoint Server::endpoint() const { return impl_->acceptor.local_endpoint(); }
@@ -512,6 +547,7 @@ void Server::run() {
   for (int i = 1; i < m.options.threads; ++i) threads.emplace_back([&m] { m.io.run(); });
   m.io.run();
   for (auto& t : threads) t.join();
+  m.bulk.join();  // a transfer the stop's deadline cut off still finishes its call into the coordinator
 }
 
 void Server::stop() { impl_->beginStop(); }

@@ -13,6 +13,8 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <mutex>
+#include <span>
 #include <stdexcept>
 #include <string_view>
 #include <system_error>
@@ -24,11 +26,13 @@ namespace {
 constexpr int kBusyTimeoutMs = 5000;
 constexpr auto kInt64Max = static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max());
 
-// Schema version 1 (kSchemaVersion). STRICT tables reject values of the wrong type; the CHECKs
+// Schema version 2 (kSchemaVersion). STRICT tables reject values of the wrong type; the CHECKs
 // keep the unsigned fields in range, so reading them back needs no test. Children of a session
-// name it by foreign key: a peer, geometry, partition or event of an unknown session is refused.
+// name it by foreign key: a peer, partition or event of an unknown session is refused.
 // sessions.event_count is the length of the session's log, so that trimming it to
 // kMaxEventsPerSession costs an index probe rather than a count of 10000 rows per append.
+// Version 1 kept the geometry in this file too (the table `geometry`); opening such a file moves
+// it into kGeometryFileName (Impl::moveGeometryOut).
 constexpr const char* kSchema[] = {
     R"sql(CREATE TABLE sessions (
   id                  TEXT NOT NULL PRIMARY KEY,
@@ -41,10 +45,6 @@ constexpr const char* kSchema[] = {
   next_peer_id        INTEGER NOT NULL CHECK (next_peer_id BETWEEN 0 AND 4294967295),
   partition_version   INTEGER NOT NULL CHECK (partition_version >= 0),
   event_count         INTEGER NOT NULL DEFAULT 0 CHECK (event_count >= 0)
-) STRICT)sql",
-    R"sql(CREATE TABLE geometry (
-  session_id TEXT NOT NULL PRIMARY KEY REFERENCES sessions (id) ON DELETE CASCADE,
-  mgrid      BLOB NOT NULL
 ) STRICT)sql",
     R"sql(CREATE TABLE peers (
   session_id             TEXT NOT NULL REFERENCES sessions (id) ON DELETE CASCADE,
@@ -72,9 +72,21 @@ constexpr const char* kSchema[] = {
   PRIMARY KEY (session_id, seq)
 ) STRICT, WITHOUT ROWID)sql",
     // PRAGMA takes no bound parameter; the literal must follow kSchemaVersion.
+    "PRAGMA user_version = 2",
+};
+static_assert(kSchemaVersion == 2, "kSchema writes user_version 2");
+
+// The geometry file's schema (its own user_version 1). No foreign key: the sessions are in the
+// other file. The coordinator deletes a session's row after the session (deleteGeometry), and
+// load() drops any row whose session is gone (a crash between the two deletes).
+constexpr const char* kGeometrySchema[] = {
+    R"sql(CREATE TABLE geometry (
+  session_id TEXT NOT NULL PRIMARY KEY,
+  mgrid      BLOB NOT NULL
+) STRICT)sql",
     "PRAGMA user_version = 1",
 };
-static_assert(kSchemaVersion == 1, "kSchema writes user_version 1");
+constexpr int kGeometrySchemaVersion = 1;
 
 class Connection;
 
@@ -179,7 +191,8 @@ class Statement {
 class Connection {
  public:
   explicit Connection(std::filesystem::path file) : file_(std::move(file)) {
-    // NOMUTEX: the Store is used under the coordinator's lock, never by two threads at once.
+    // NOMUTEX: each connection is used by one thread at a time (the main file's under the
+    // coordinator's lock, the geometry file's under Store::Impl::geometryMutex).
     const int rc = sqlite3_open_v2(file_.c_str(), &db_,
                                    SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
                                    nullptr);
@@ -309,23 +322,26 @@ class DirectoryLock {
   int fd_ = -1;
 };
 
-}  // namespace
-
-struct Store::Impl {
-  DirectoryLock lock;  // first in, last out: the database is closed before the lock goes
+/// One SQLite file of the store: its connection, its schema and its transactions.
+struct File {
   Connection db;
   int depth = 0;  // nesting of transaction(): 0 none, 1 BEGIN, > 1 savepoints inside it
 
-  explicit Impl(const std::filesystem::path& dataDir) : lock(dataDir), db(dataDir / kFileName) {
+  /// Opens (creating) the file with the schema `schema` (ending in its PRAGMA user_version =
+  /// `version`). A file of a version from `oldest` up to `version` is opened as it is (the
+  /// caller upgrades it); a newer one, another program's database and a file that is not SQLite
+  /// are refused as they were found. WAL mode, synchronous=NORMAL.
+  File(std::filesystem::path file, std::span<const char* const> schema, std::int64_t version)
+      : db(std::move(file)), schema_(schema), version_(version) {
     db.prepare("open (foreign_keys)", {}, "PRAGMA foreign_keys = ON").run();
     // Read before anything writes: a file that is not ours is refused as it was found. This is
     // the first read of the file, where one that is not SQLite fails.
-    const std::int64_t version = schemaVersion();
-    if (version > kSchemaVersion)
+    found = schemaVersion();
+    if (found > version_)
       throw std::runtime_error("membrane::store: '" + db.file().string() + "' has schema version " +
-                               std::to_string(version) + ", newer than this coordinator's " +
-                               std::to_string(kSchemaVersion) + "; run a newer membrane-coordinator");
-    if (version == 0 && schemaObjects() != 0) refuseForeign();
+                               std::to_string(found) + ", newer than this coordinator's " +
+                               std::to_string(version_) + "; run a newer membrane-coordinator");
+    if (found == 0 && schemaObjects() != 0) refuseForeign();
     {
       auto mode = db.prepare("open (journal_mode)", {}, "PRAGMA journal_mode = WAL");
       const std::string got = mode.step() ? mode.text(0) : std::string();
@@ -339,13 +355,18 @@ struct Store::Impl {
     db.prepare("open (secure_delete)", {}, "PRAGMA secure_delete = FAST").run();
     // A 64 MiB geometry upload grows the WAL to 64 MiB; give the space back after checkpoints.
     db.prepare("open (journal_size_limit)", {}, "PRAGMA journal_size_limit = 8388608").run();
-    if (version == 0) createSchema();
+    if (found == 0) createSchema();
   }
 
-  ~Impl() {
+  ~File() {
     // Best effort: closing the last connection checkpoints too; TRUNCATE also empties the WAL.
     sqlite3_wal_checkpoint_v2(db.handle(), nullptr, SQLITE_CHECKPOINT_TRUNCATE, nullptr, nullptr);
   }
+  File(const File&) = delete;
+  File& operator=(const File&) = delete;
+
+  /// The schema version the file had when it was opened (0: it was new).
+  std::int64_t found = 0;
 
   std::int64_t schemaVersion() {
     auto query = db.prepare("open (user_version)", {}, "PRAGMA user_version");
@@ -365,9 +386,9 @@ struct Store::Impl {
   void createSchema() {
     transaction([&] {
       // Under the write lock: another process may have created it since we looked.
-      if (schemaVersion() == kSchemaVersion) return;
+      if (schemaVersion() == version_) return;
       if (schemaObjects() != 0) refuseForeign();
-      for (const char* sql : kSchema) db.exec("open (create schema)", sql);
+      for (const char* sql : schema_) db.exec("open (create schema)", sql);
     });
   }
 
@@ -411,6 +432,54 @@ struct Store::Impl {
       throw;
     }
   }
+
+ private:
+  std::span<const char* const> schema_;
+  std::int64_t version_;
+};
+
+}  // namespace
+
+struct Store::Impl {
+  DirectoryLock lock;  // first in, last out: the databases are closed before the lock goes
+  File main;           // sessions, peers, partitions, events: used under the caller's lock
+  // The geometry: its own file and connection, used under geometryMutex only, so that a 64 MiB
+  // transfer holds neither the caller's lock nor the main file's write lock.
+  std::mutex geometryMutex;
+  File geometry;
+
+  explicit Impl(const std::filesystem::path& dataDir)
+      : lock(dataDir),
+        main(dataDir / kFileName, kSchema, kSchemaVersion),
+        geometry(dataDir / kGeometryFileName, kGeometrySchema, kGeometrySchemaVersion) {
+    if (main.found == 1) moveGeometryOut();
+  }
+
+  /// Schema version 1 kept the geometry in the main file: copies each row into the geometry
+  /// file (committed there first), then drops the table and marks the main file version 2 in
+  /// one transaction. A crash half-way leaves a version 1 file, and the next open copies again.
+  void moveGeometryOut() {
+    main.transaction([&] {
+      if (main.schemaVersion() != 1) return;  // another process did it since we looked
+      auto rows = main.db.prepare("open (move geometry out)", {}, "SELECT session_id, mgrid FROM geometry");
+      while (rows.step()) {
+        const std::string id = rows.text(0);
+        putGeometry(id, rows.blob(1));
+      }
+      main.db.exec("open (move geometry out)", "DROP TABLE geometry");
+      main.db.exec("open (move geometry out)", "PRAGMA user_version = 2");
+    });
+  }
+
+  void putGeometry(const std::string& sessionId, std::span<const std::byte> mgrid) {
+    geometry.db
+        .prepare("putGeometry", sessionId,
+                 "INSERT INTO geometry (session_id, mgrid) VALUES (?1, ?2) "
+                 "ON CONFLICT (session_id) DO UPDATE SET mgrid = excluded.mgrid")
+        .bind(1, sessionId)
+        .bindBlob(2, mgrid)
+        .run();
+  }
 };
 
 Store::Store(const std::filesystem::path& dataDir) {
@@ -431,7 +500,7 @@ Store::Impl& Store::impl() const {
   return *impl_;
 }
 
-const std::filesystem::path& Store::file() const { return impl().db.file(); }
+const std::filesystem::path& Store::file() const { return impl().main.db.file(); }
 
 void Store::putSession(const SessionRecord& s) {
   if (!std::isfinite(s.heartbeatTimeoutSeconds))
@@ -439,7 +508,7 @@ void Store::putSession(const SessionRecord& s) {
                                 "': heartbeatTimeoutSeconds is not finite");
   checkInt64(s.partitionVersion, "partitionVersion");
   impl()
-      .db
+      .main.db
       .prepare("putSession", s.id,
                "INSERT INTO sessions (id, name, scene_json, owner_token_hash, session_key, "
                "heartbeat_timeout_s, created_at_ms, next_peer_id, partition_version) "
@@ -468,12 +537,11 @@ void Store::deleteSession(const std::string& id) {
   Impl& impl = this->impl();
   // Explicit deletes rather than relying on the cascade alone: the children go even if a
   // future schema loses a REFERENCES clause.
-  impl.transaction([&] {
-    impl.db.prepare("deleteSession", id, "DELETE FROM events WHERE session_id = ?1").bind(1, id).run();
-    impl.db.prepare("deleteSession", id, "DELETE FROM peers WHERE session_id = ?1").bind(1, id).run();
-    impl.db.prepare("deleteSession", id, "DELETE FROM partitions WHERE session_id = ?1").bind(1, id).run();
-    impl.db.prepare("deleteSession", id, "DELETE FROM geometry WHERE session_id = ?1").bind(1, id).run();
-    impl.db.prepare("deleteSession", id, "DELETE FROM sessions WHERE id = ?1").bind(1, id).run();
+  impl.main.transaction([&] {
+    impl.main.db.prepare("deleteSession", id, "DELETE FROM events WHERE session_id = ?1").bind(1, id).run();
+    impl.main.db.prepare("deleteSession", id, "DELETE FROM peers WHERE session_id = ?1").bind(1, id).run();
+    impl.main.db.prepare("deleteSession", id, "DELETE FROM partitions WHERE session_id = ?1").bind(1, id).run();
+    impl.main.db.prepare("deleteSession", id, "DELETE FROM sessions WHERE id = ?1").bind(1, id).run();
   });
 }
 
@@ -482,34 +550,39 @@ void Store::putGeometry(const std::string& sessionId, std::span<const std::byte>
     throw std::invalid_argument("membrane::store: geometry of session '" + sessionId + "' has " +
                                 std::to_string(mgrid.size()) + " bytes, more than " +
                                 std::to_string(kMaxGeometryBytes));
-  impl()
-      .db
-      .prepare("putGeometry", sessionId,
-               "INSERT INTO geometry (session_id, mgrid) VALUES (?1, ?2) "
-               "ON CONFLICT (session_id) DO UPDATE SET mgrid = excluded.mgrid")
-      .bind(1, sessionId)
-      .bindBlob(2, mgrid)
-      .run();
+  Impl& impl = this->impl();
+  std::lock_guard lock(impl.geometryMutex);
+  impl.putGeometry(sessionId, mgrid);
 }
 
 std::optional<std::vector<std::byte>> Store::geometry(const std::string& sessionId) const {
-  auto query = impl().db.prepare("geometry", sessionId,
-                                 "SELECT mgrid FROM geometry WHERE session_id = ?1");
+  Impl& impl = this->impl();
+  std::lock_guard lock(impl.geometryMutex);
+  auto query = impl.geometry.db.prepare("geometry", sessionId, "SELECT mgrid FROM geometry WHERE session_id = ?1");
   query.bind(1, sessionId);
   if (!query.step()) return std::nullopt;
   return query.blob(0);
 }
 
 bool Store::hasGeometry(const std::string& sessionId) const {
-  auto query = impl().db.prepare("hasGeometry", sessionId,
-                                 "SELECT 1 FROM geometry WHERE session_id = ?1");
+  Impl& impl = this->impl();
+  std::lock_guard lock(impl.geometryMutex);
+  auto query = impl.geometry.db.prepare("hasGeometry", sessionId, "SELECT 1 FROM geometry WHERE session_id = ?1");
   query.bind(1, sessionId);
   return query.step();
 }
 
+void Store::deleteGeometry(const std::string& sessionId) {
+  Impl& impl = this->impl();
+  std::lock_guard lock(impl.geometryMutex);
+  impl.geometry.db.prepare("deleteGeometry", sessionId, "DELETE FROM geometry WHERE session_id = ?1")
+      .bind(1, sessionId)
+      .run();
+}
+
 void Store::putPeer(const PeerRecord& p) {
   impl()
-      .db
+      .main.db
       .prepare("putPeer", p.sessionId,
                "INSERT INTO peers (session_id, id, role, endpoint, token_hash, "
                "point_of_interest_json, stats_json, joined_at_ms, last_seen_at_ms) "
@@ -533,7 +606,7 @@ void Store::putPeer(const PeerRecord& p) {
 
 void Store::deletePeer(const std::string& sessionId, std::uint32_t peerId) {
   impl()
-      .db.prepare("deletePeer", sessionId, "DELETE FROM peers WHERE session_id = ?1 AND id = ?2")
+      .main.db.prepare("deletePeer", sessionId, "DELETE FROM peers WHERE session_id = ?1 AND id = ?2")
       .bind(1, sessionId)
       .bind(2, peerId)
       .run();
@@ -543,8 +616,8 @@ void Store::putPartition(const std::string& sessionId, std::uint64_t version,
                          const std::string& planJson) {
   checkInt64(version, "partition version");
   Impl& impl = this->impl();
-  impl.transaction([&] {
-    impl.db
+  impl.main.transaction([&] {
+    impl.main.db
         .prepare("putPartition", sessionId,
                  "INSERT INTO partitions (session_id, version, plan_json) VALUES (?1, ?2, ?3) "
                  "ON CONFLICT (session_id) DO UPDATE SET version = excluded.version, "
@@ -553,7 +626,7 @@ void Store::putPartition(const std::string& sessionId, std::uint64_t version,
         .bind(2, version)
         .bind(3, planJson)
         .run();
-    impl.db
+    impl.main.db
         .prepare("putPartition", sessionId,
                  "UPDATE sessions SET partition_version = ?2 WHERE id = ?1")
         .bind(1, sessionId)
@@ -565,8 +638,8 @@ void Store::putPartition(const std::string& sessionId, std::uint64_t version,
 void Store::appendEvent(const EventRecord& e) {
   checkInt64(e.seq, "event seq");
   Impl& impl = this->impl();
-  impl.transaction([&] {
-    impl.db
+  impl.main.transaction([&] {
+    impl.main.db
         .prepare("appendEvent", e.sessionId,
                  "INSERT INTO events (session_id, seq, time_ms, type, json) "
                  "VALUES (?1, ?2, ?3, ?4, ?5)")
@@ -578,7 +651,7 @@ void Store::appendEvent(const EventRecord& e) {
         .run();
     std::int64_t count = 0;
     {
-      auto query = impl.db.prepare(
+      auto query = impl.main.db.prepare(
           "appendEvent", e.sessionId,
           "UPDATE sessions SET event_count = event_count + 1 WHERE id = ?1 RETURNING event_count");
       query.bind(1, e.sessionId);
@@ -589,14 +662,14 @@ void Store::appendEvent(const EventRecord& e) {
     if (excess <= 0) return;
     // Deletes the excess oldest: every seq up to the excess-th lowest. (The same as
     // "seq IN (SELECT ... LIMIT excess)", which with foreign keys on costs 40 times more.)
-    impl.db
+    impl.main.db
         .prepare("appendEvent (trim)", e.sessionId,
                  "DELETE FROM events WHERE session_id = ?1 AND seq <= "
                  "(SELECT seq FROM events WHERE session_id = ?1 ORDER BY seq LIMIT 1 OFFSET ?2)")
         .bind(1, e.sessionId)
         .bind(2, excess - 1)
         .run();
-    impl.db
+    impl.main.db
         .prepare("appendEvent (trim)", e.sessionId,
                  "UPDATE sessions SET event_count = event_count - ?2 WHERE id = ?1")
         .bind(1, e.sessionId)
@@ -609,7 +682,7 @@ std::vector<EventRecord> Store::events(const std::string& sessionId, std::uint64
                                        std::size_t limit) const {
   std::vector<EventRecord> result;
   if (afterSeq >= kInt64Max || limit == 0) return result;  // no seq can follow
-  auto query = impl().db.prepare("events", sessionId,
+  auto query = impl().main.db.prepare("events", sessionId,
                                  "SELECT seq, time_ms, type, json FROM events "
                                  "WHERE session_id = ?1 AND seq > ?2 ORDER BY seq LIMIT ?3");
   query.bind(1, sessionId)
@@ -625,14 +698,15 @@ std::vector<EventRecord> Store::events(const std::string& sessionId, std::uint64
 Snapshot Store::load() const {
   Impl& impl = this->impl();
   Snapshot snapshot;
-  // One transaction: the five reads see one state of the file.
-  impl.transaction([&] {
+  // One transaction: the reads of the main file see one state of it.
+  impl.main.transaction([&] {
     {
-      auto query = impl.db.prepare(
+      auto query = impl.main.db.prepare(
           "load (sessions)", {},
           "SELECT id, name, scene_json, owner_token_hash, session_key, heartbeat_timeout_s, "
           "created_at_ms, next_peer_id, partition_version, "
-          "(SELECT max(seq) FROM events WHERE events.session_id = sessions.id) "
+          "(SELECT max(seq) FROM events WHERE events.session_id = sessions.id), "
+          "(SELECT max(time_ms) FROM events WHERE events.session_id = sessions.id) "
           "FROM sessions ORDER BY created_at_ms, id");
       while (query.step()) {
         SessionRecord& s = snapshot.sessions.emplace_back();
@@ -646,10 +720,11 @@ Snapshot Store::load() const {
         s.nextPeerId = static_cast<std::uint32_t>(query.integer(7));
         s.partitionVersion = static_cast<std::uint64_t>(query.integer(8));
         snapshot.lastEventSeq[s.id] = static_cast<std::uint64_t>(query.integer(9));  // NULL -> 0
+        if (!query.isNull(10)) snapshot.lastEventTimeMs[s.id] = query.integer(10);
       }
     }
     {
-      auto query = impl.db.prepare(
+      auto query = impl.main.db.prepare(
           "load (peers)", {},
           "SELECT session_id, id, role, endpoint, token_hash, point_of_interest_json, stats_json, "
           "joined_at_ms, last_seen_at_ms FROM peers ORDER BY session_id, id");
@@ -662,30 +737,49 @@ Snapshot Store::load() const {
       }
     }
     {
-      auto query = impl.db.prepare("load (partitions)", {},
+      auto query = impl.main.db.prepare("load (partitions)", {},
                                    "SELECT session_id, plan_json FROM partitions");
       while (query.step()) snapshot.partitionJson.emplace(query.text(0), query.text(1));
     }
-    {
-      auto query = impl.db.prepare("load (geometry)", {}, "SELECT session_id FROM geometry");
-      while (query.step()) snapshot.sessionsWithGeometry.insert(query.text(0));
-    }
   });
+  // The geometry file: the sessions that have some; a row of a session that is gone (a crash
+  // between deleteSession and deleteGeometry) is dropped here.
+  std::lock_guard lock(impl.geometryMutex);
+  std::vector<std::string> orphans;
+  {
+    auto query = impl.geometry.db.prepare("load (geometry)", {}, "SELECT session_id FROM geometry");
+    while (query.step()) {
+      std::string id = query.text(0);
+      if (snapshot.lastEventSeq.count(id) != 0) {
+        snapshot.sessionsWithGeometry.insert(std::move(id));
+      } else {
+        orphans.push_back(std::move(id));
+      }
+    }
+  }
+  for (const std::string& id : orphans) {
+    impl.geometry.db.prepare("load (drop orphan geometry)", id, "DELETE FROM geometry WHERE session_id = ?1")
+        .bind(1, id)
+        .run();
+  }
   return snapshot;
 }
 
 void Store::checkpoint() {
   Impl& impl = this->impl();
-  if (impl.depth != 0)
+  if (impl.main.depth != 0)
     throw std::logic_error("membrane::store: checkpoint() inside a transaction");
-  impl.db.check("checkpoint", sqlite3_wal_checkpoint_v2(impl.db.handle(), nullptr,
-                                                        SQLITE_CHECKPOINT_TRUNCATE, nullptr, nullptr));
+  impl.main.db.check("checkpoint", sqlite3_wal_checkpoint_v2(impl.main.db.handle(), nullptr,
+                                                             SQLITE_CHECKPOINT_TRUNCATE, nullptr, nullptr));
+  std::lock_guard lock(impl.geometryMutex);
+  impl.geometry.db.check("checkpoint", sqlite3_wal_checkpoint_v2(impl.geometry.db.handle(), nullptr,
+                                                                 SQLITE_CHECKPOINT_TRUNCATE, nullptr, nullptr));
 }
 
-void Store::beginTransaction() { impl().begin(); }
-void Store::commitTransaction() { impl().commit(); }
+void Store::beginTransaction() { impl().main.begin(); }
+void Store::commitTransaction() { impl().main.commit(); }
 void Store::rollbackTransaction() noexcept {
-  if (impl_) impl_->rollback();
+  if (impl_) impl_->main.rollback();
 }
 
 }  // namespace membrane::store

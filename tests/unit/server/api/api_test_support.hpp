@@ -1,6 +1,6 @@
 #pragma once
 // Shared by server/api's tests (no sockets): handle()'s answer in memory, a session created and
-// peers joined through it, the error of a response, a valid .mgrid file, a streamed file's text.
+// peers joined through it, the error of a response, a streamed file's text.
 
 #include <gtest/gtest.h>
 
@@ -9,9 +9,7 @@
 #include <variant>
 
 #include "coordinator_test_support.hpp"
-#include "membrane/protocol/mgrid.hpp"
 #include "membrane/protocol/partition.hpp"
-#include "membrane/protocol/tetra_grid.hpp"
 
 namespace membrane::api::test {
 
@@ -66,20 +64,5 @@ inline Joined join(Coordinator& c, const Created& s, const std::string& role, in
 }
 
 inline json errorOf(const Response& r) { return bodyOf(r).at("error"); }
-
-/// A valid .mgrid file of a level: each node's position made from its distinct id, so that
-/// seam duplicates agree as the decoder demands.
-inline std::string mgridBytes(int level) {
-  const protocol::TetraGrid tetra(level);
-  protocol::Mgrid grid;
-  grid.level = level;
-  grid.positions.resize(3 * tetra.gridNodeCount());
-  for (std::size_t i = 0; i < tetra.gridNodeCount(); ++i) {
-    const auto id = tetra.distinctId(tetra.node(i));
-    for (int k = 0; k < 3; ++k) grid.positions[3 * i + std::size_t(k)] = double(id) * 0.01 + k;
-  }
-  const auto bytes = protocol::encodeMgrid(grid);
-  return std::string(reinterpret_cast<const char*>(bytes.data()), bytes.size());
-}
 
 }  // namespace membrane::api::test

@@ -15,8 +15,10 @@
 #include <limits>
 #include <optional>
 #include <random>
+#include <atomic>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace fs = std::filesystem;
@@ -82,6 +84,7 @@ class StoreTest : public ::testing::Test {
   }
   fs::path dataDir() const { return dir_ / "data"; }
   fs::path dbFile() const { return dataDir() / kFileName; }
+  fs::path geometryFile() const { return dataDir() / kGeometryFileName; }
 
   fs::path dir_;
 };
@@ -159,6 +162,7 @@ struct Fixture {
     s.peers = {a1, a2, b1};
     s.partitionJson = {{a.id, plan}};
     s.lastEventSeq = {{a.id, 5}, {b.id, 0}};
+    s.lastEventTimeMs = {{a.id, 1'700'000'000'005}};
     s.sessionsWithGeometry = {a.id};
     return s;
   }
@@ -174,6 +178,7 @@ void expectSnapshot(const Snapshot& got, const Snapshot& want) {
   EXPECT_EQ(got.peers, want.peers);
   EXPECT_EQ(got.partitionJson, want.partitionJson);
   EXPECT_EQ(got.lastEventSeq, want.lastEventSeq);
+  EXPECT_EQ(got.lastEventTimeMs, want.lastEventTimeMs);
   EXPECT_EQ(got.sessionsWithGeometry, want.sessionsWithGeometry);
 }
 
@@ -275,16 +280,23 @@ TEST_F(StoreTest, DeleteSessionRemovesEverythingOfIt) {
   store.putGeometry(f.b.id, f.mgrid);
   store.appendEvent(event(f.b.id, 1));
   RawDb raw(dbFile());
-  const char* tables[] = {"sessions", "geometry", "peers", "partitions", "events"};
-  const std::int64_t before[] = {1, 1, 2, 1, 5};
-  for (std::size_t i = 0; i < 5; ++i) EXPECT_EQ(raw.count(tables[i], f.a.id), before[i]) << tables[i];
+  RawDb rawGeometry(geometryFile());
+  const char* tables[] = {"sessions", "peers", "partitions", "events"};
+  const std::int64_t before[] = {1, 2, 1, 5};
+  for (std::size_t i = 0; i < 4; ++i) EXPECT_EQ(raw.count(tables[i], f.a.id), before[i]) << tables[i];
+  EXPECT_EQ(rawGeometry.count("geometry", f.a.id), 1);
 
   store.deleteSession(f.a.id);
   for (const char* table : tables) EXPECT_EQ(raw.count(table, f.a.id), 0) << table;
+  EXPECT_EQ(rawGeometry.count("geometry", f.a.id), 1);  // the other file: deleteGeometry's
+  store.deleteGeometry(f.a.id);
+  EXPECT_EQ(rawGeometry.count("geometry", f.a.id), 0);
   // The other session is untouched.
-  const std::int64_t other[] = {1, 1, 1, 0, 1};
-  for (std::size_t i = 0; i < 5; ++i) EXPECT_EQ(raw.count(tables[i], f.b.id), other[i]) << tables[i];
+  const std::int64_t other[] = {1, 1, 0, 1};
+  for (std::size_t i = 0; i < 4; ++i) EXPECT_EQ(raw.count(tables[i], f.b.id), other[i]) << tables[i];
+  EXPECT_EQ(rawGeometry.count("geometry", f.b.id), 1);
   EXPECT_FALSE(store.geometry(f.a.id).has_value());
+  store.deleteGeometry(f.a.id);  // absent: no-op
 
   store.deleteSession(f.a.id);  // absent: no-op
   store.deleteSession("no such session");
@@ -346,7 +358,6 @@ TEST_F(StoreTest, TransactionCommitsAllOrNothing) {
   struct Boom {};
   EXPECT_THROW(store.transaction([&] {
     store.putSession(f.a);
-    store.putGeometry(f.a.id, f.mgrid);
     store.putPeer(f.a1);
     store.putPartition(f.a.id, 7, f.plan);
     store.appendEvent(event(f.a.id, 1));
@@ -355,7 +366,7 @@ TEST_F(StoreTest, TransactionCommitsAllOrNothing) {
                Boom);
   expectSnapshot(store.load(), Snapshot{});
   RawDb raw(dbFile());
-  for (const char* table : {"sessions", "geometry", "peers", "partitions", "events"})
+  for (const char* table : {"sessions", "peers", "partitions", "events"})
     EXPECT_EQ(raw.count(table, f.a.id), 0) << table;
 
   // A failing statement rolls back too (peer of an unknown session), and the store goes on.
@@ -518,8 +529,12 @@ TEST_F(StoreTest, CommittedDataSurvivesACrashLikeExit) {
   const fs::path mainOnly = dir_ / "main-only";
   fs::create_directories(crashed);
   fs::create_directories(mainOnly);
+  const fs::path geometryWal = geometryFile().string() + "-wal";
+  ASSERT_TRUE(fs::exists(geometryWal));
   fs::copy_file(dbFile(), crashed / kFileName);
   fs::copy_file(wal, crashed / (std::string(kFileName) + "-wal"));
+  fs::copy_file(geometryFile(), crashed / kGeometryFileName);
+  fs::copy_file(geometryWal, crashed / (std::string(kGeometryFileName) + "-wal"));
   fs::copy_file(dbFile(), mainOnly / kFileName);
 
   {
@@ -541,7 +556,6 @@ TEST_F(StoreTest, ChildOfAnUnknownSessionIsRefusedNamingIt) {
   EXPECT_NE(message.find(dbFile().string()), std::string::npos) << message;
   EXPECT_NE(message.find("FOREIGN KEY"), std::string::npos) << message;
   EXPECT_THROW(store.appendEvent(event("0000000000000bad", 1)), std::runtime_error);
-  EXPECT_THROW(store.putGeometry("0000000000000bad", randomBytes(8, 5)), std::runtime_error);
   EXPECT_THROW(store.putPartition("0000000000000bad", 1, "{}"), std::runtime_error);
 
   store.putSession(session("0000000000000001", 1));
@@ -551,6 +565,7 @@ TEST_F(StoreTest, ChildOfAnUnknownSessionIsRefusedNamingIt) {
     Snapshot s;
     s.sessions = {session("0000000000000001", 1)};
     s.lastEventSeq = {{"0000000000000001", 1}};
+    s.lastEventTimeMs = {{"0000000000000001", event("0000000000000001", 1).timeMs}};
     return s;
   }());
 }
@@ -594,6 +609,90 @@ TEST_F(StoreTest, MovesKeepTheConnection) {
   third = std::move(second);
   EXPECT_EQ(third.file(), dbFile());
   expectSnapshot(third.load(), f.expected());
+}
+
+TEST_F(StoreTest, GeometryOfASessionThatIsGoneIsDroppedAtLoad) {
+  Fixture f;
+  Store store(dataDir());
+  f.write(store);
+  // The geometry file knows no sessions: what a crash inside deleteSession would leave.
+  store.putGeometry("0000000000000bad", randomBytes(8, 5));
+  EXPECT_TRUE(store.hasGeometry("0000000000000bad"));
+  expectSnapshot(store.load(), f.expected());
+  EXPECT_FALSE(store.hasGeometry("0000000000000bad"));
+  EXPECT_EQ(store.geometry(f.a.id), f.mgrid);
+}
+
+// A coordinator.sqlite of schema version 1 as membrane-coordinator wrote it (a level-3 sphere
+// session after its host left; tests/data/store): its geometry moves into geometry.sqlite.
+TEST_F(StoreTest, AVersionOneFileHasItsGeometryMovedOut) {
+  fs::create_directories(dataDir());
+  fs::copy_file(fs::path(MEMBRANE_SOURCE_DIR) / "tests/data/store/coordinator-schema1.sqlite", dbFile());
+  const std::string id = "01df84e4be3ccf81";
+  std::string before;
+  {
+    RawDb raw(dbFile());
+    ASSERT_EQ(raw.text("PRAGMA user_version"), "1");
+    before = raw.text("SELECT hex(mgrid) FROM geometry WHERE session_id = '" + id + "'");
+  }
+  ASSERT_EQ(before.size(), 2u * 3708);
+  {
+    Store store(dataDir());
+    const Snapshot s = store.load();
+    ASSERT_EQ(s.sessions.size(), 1u);
+    EXPECT_EQ(s.sessions[0].id, id);
+    EXPECT_EQ(s.sessions[0].name, "sphere");
+    EXPECT_EQ(s.lastEventSeq.at(id), 10u);  // 7 logged; stats events take a seq unlogged
+    EXPECT_EQ(s.sessionsWithGeometry, std::set<std::string>{id});
+    EXPECT_EQ(store.events(id, 0, 100).size(), 7u);
+    EXPECT_EQ(store.geometry(id)->size(), 3708u);
+  }
+  RawDb raw(dbFile());
+  EXPECT_EQ(raw.text("PRAGMA user_version"), std::to_string(kSchemaVersion));
+  EXPECT_EQ(raw.text("SELECT count(*) FROM sqlite_schema WHERE name = 'geometry'"), "0");
+  RawDb rawGeometry(geometryFile());
+  EXPECT_EQ(rawGeometry.text("SELECT hex(mgrid) FROM geometry WHERE session_id = '" + id + "'"), before);
+  // Opened again, it is a version 2 file like any other.
+  Store again(dataDir());
+  EXPECT_EQ(again.load().sessionsWithGeometry, std::set<std::string>{id});
+}
+
+// The geometry has its own connection and lock: a transfer on one thread is not held up by a
+// transaction of the main file on another, nor the other way round (and ThreadSanitizer, which
+// runs StoreTest, sees no race between them).
+TEST_F(StoreTest, GeometryGoesOnWhileTheMainFileIsInATransaction) {
+  Fixture f;
+  Store store(dataDir());
+  f.write(store);
+  const std::vector<std::byte> big = randomBytes(std::size_t{4} << 20, 9);
+  std::atomic<bool> inside{false};
+  std::atomic<bool> release{false};
+  std::atomic<int> transfers{0};
+  std::thread main([&] {
+    store.transaction([&] {
+      store.appendEvent(event(f.a.id, 6));
+      inside = true;
+      while (!release) std::this_thread::yield();
+      store.putPeer(peer(f.b.id, 2));
+    });
+  });
+  while (!inside) std::this_thread::yield();
+  // The main file's write lock is held until `release`: each of these would wait 5 s (the busy
+  // timeout) and fail if the geometry shared its file or its connection.
+  for (int i = 0; i < 3; ++i) {
+    store.putGeometry(f.b.id, big);
+    EXPECT_EQ(store.geometry(f.b.id), big);
+    ++transfers;
+  }
+  release = true;
+  main.join();
+  EXPECT_EQ(transfers, 3);
+  Snapshot want = f.expected();
+  want.peers.push_back(peer(f.b.id, 2));
+  want.lastEventSeq[f.a.id] = 6;
+  want.lastEventTimeMs[f.a.id] = event(f.a.id, 6).timeMs;
+  want.sessionsWithGeometry.insert(f.b.id);
+  expectSnapshot(store.load(), want);
 }
 
 }  // namespace

@@ -8,7 +8,10 @@
 // leaves, so a restart loses nothing a route acknowledged; heartbeats (last_seen_at and stats,
 // over HTTP or the control connection) change memory only and are written behind by
 // saveHeard(), which server/http calls every expiry interval (100 ms), so a crash loses at most
-// one interval of them. The API contract is server/api/openapi.yaml.
+// one interval of them. A session's geometry (up to 64 MiB) is the exception to the one mutex:
+// its routes take it only to check the caller and record the result, and keep the bytes in the
+// store's geometry file, which has a connection and a lock of its own (servedApart: server/http
+// runs them off its I/O threads). The API contract is server/api/openapi.yaml.
 //
 // Where things live (src/): state.hpp, the state and what every route shares (lookups, the
 // event bus, re-planning, dropping peers); auth.hpp, who is calling; views.hpp, the JSON the
@@ -24,6 +27,7 @@
 // attach()es the accepted connection as an EventSink. The coordinator pushes each message to the
 // sinks of its session as one shared immutable string; a sink queues it without blocking.
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -52,18 +56,41 @@ using FileResponse = boost::beast::http::response<boost::beast::http::file_body>
 using Reply = std::variant<Response, FileResponse>;
 using Clock = std::chrono::steady_clock;
 
-/// Request bodies: JSON routes take at most this much; the geometry upload takes
-/// store::kMaxGeometryBytes (its route's limit in the route table).
-inline constexpr std::uint64_t kMaxJsonBodyBytes = 1u << 20;
 inline constexpr std::uint32_t kMaxHeaderBytes = 8u << 10;
-inline constexpr std::size_t kMaxPeersPerSession = 64;
-inline constexpr std::size_t kMaxSessions = 10000;
 inline constexpr double kDefaultHeartbeatTimeoutSeconds = 2;
+/// The largest WebSocket message a client may send us; the renderer's frames may be larger
+/// (protocol::kMaxFrameBytes).
+inline constexpr std::size_t kMaxClientMessageBytes = 64 * 1024;
+inline constexpr std::size_t kMaxFrameUploadBytes = 4u << 20;
+/// The geometry upload's limit can be lowered, never raised past this (the store's).
+inline constexpr std::uint64_t kMaxGeometryUploadBytes = std::uint64_t{64} << 20;
 
-/// The body limit of a request target: its route's (kMaxJsonBodyBytes for a target no route has).
-std::uint64_t bodyLimit(std::string_view target);
-/// The largest body any route takes: server/http's limit before it knows the target.
-std::uint64_t maxBodyLimit();
+/// What one coordinator takes at most (membrane-coordinator's --max-* flags; the defaults suit
+/// one machine). Each is reached with an error that names it, and counted in /metrics as
+/// membrane_limit_refusals_total{limit="NAME"}, NAME as limitName() gives it.
+struct Limits {
+  std::uint64_t bodyBytes = 1u << 20;                     // body: a JSON request's body (413)
+  std::uint64_t geometryBytes = kMaxGeometryUploadBytes;  // geometry: a .mgrid upload (413)
+  int level = 10;                       // level: a scene's geometry and simulation levels (400, naming the field)
+  std::size_t sessions = 10000;         // sessions (409 limit_reached)
+  std::size_t peersPerSession = 64;     // peers: of one session (409 limit_reached)
+  std::size_t observersPerSession = 256;  // observers: event and frame streams of one session (409 at the upgrade)
+  /// A session that has had no peer and logged no event for this long is deleted, with the
+  /// event session_expired and membrane_sessions_expired_total; zero: never.
+  std::chrono::seconds sessionIdle{24 * 3600};
+};
+
+/// Every limit, for the counters; server/http counts the first four itself.
+enum class Limit { Header, Body, Geometry, Message, Level, Sessions, Peers, Observers };
+inline constexpr std::size_t kLimitCount = 8;
+/// "header", "body", "geometry", "message" (a WebSocket message over its limit), "level",
+/// "sessions", "peers", "observers".
+std::string_view limitName(Limit limit);
+
+/// Whether a request is a bulk transfer (a session's geometry, in or out): server/http hands it
+/// to Coordinator::handle on a thread of its own, so that the I/O threads go on serving everybody
+/// else meanwhile. handle() answers it like any other request, from any thread.
+bool servedApart(const Request& request);
 
 /// A JSON error response as every route gives it: {"error": {"status", "code", "message", "field"?}}.
 Response errorResponse(unsigned status, std::string_view code, std::string_view message,
@@ -103,16 +130,15 @@ struct ConnectionMetrics {
   std::atomic<std::uint64_t> httpConnections{0};
   std::atomic<std::uint64_t> framesRelayed{0};  // frames written to observers
   std::atomic<std::uint64_t> framesDropped{0};  // frames replaced by a newer one before an observer took them
+  /// Requests and messages refused at a limit, by Limit.
+  std::array<std::atomic<std::uint64_t>, kLimitCount> refusals{};
+  void refused(Limit limit) { refusals[static_cast<std::size_t>(limit)]++; }
 };
 
-/// The largest WebSocket message a client may send us; the renderer's frames may be larger
-/// (protocol::kMaxFrameBytes).
-inline constexpr std::size_t kMaxClientMessageBytes = 64 * 1024;
-inline constexpr std::size_t kMaxFrameUploadBytes = 4u << 20;
-
 struct CoordinatorOptions {
-  std::filesystem::path dataDir;             // the SQLite file lives here
+  std::filesystem::path dataDir;             // the SQLite files live here
   std::optional<std::filesystem::path> webuiDir;  // static files for every target outside the API
+  Limits limits = {};
 };
 
 class Coordinator {
@@ -129,6 +155,14 @@ class Coordinator {
   /// throws: a fault inside is a 500 with the reason. A static file that exists comes back as a
   /// FileResponse, opened without the state's lock; everything else as a Response.
   Reply handle(const Request& request);
+
+  /// The body limit of a request target: its route's (the JSON limit for a target no route has).
+  std::uint64_t bodyLimit(std::string_view target) const;
+  /// Which limit that is: Limit::Geometry or Limit::Body.
+  Limit bodyLimitKind(std::string_view target) const;
+  /// The largest body any route takes: server/http's limit before it knows the target.
+  std::uint64_t maxBodyLimit() const;
+  const Limits& limits() const;
 
   /// Whether an upgrade request may become a WebSocket: the route, or the error response to send.
   std::variant<WebSocketRoute, Response> authorizeWebSocket(const Request& request);
@@ -154,6 +188,10 @@ class Coordinator {
   /// Drops every peer silent for longer than its session's heartbeat timeout; server/http calls
   /// it from a timer. Returns how many were dropped.
   std::size_t expireSilentPeers(Clock::time_point now = Clock::now());
+  /// Deletes every session that has had no peer and logged no event for Limits::sessionIdle
+  /// (its observers get session_expired, then their streams close); server/http calls it from
+  /// the same timer. nowMs: Unix time in ms (0: now). Returns how many were deleted.
+  std::size_t expireIdleSessions(std::int64_t nowMs = 0);
 
   /// From now on closing connections drop nobody; closes every WebSocket sink.
   void beginShutdown();

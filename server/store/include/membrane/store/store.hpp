@@ -1,15 +1,20 @@
 #pragma once
-// membrane::store: the coordinator's persistence (DESIGN.md, "Parts"). Sessions, their geometry,
-// peers, partitions and event logs live in one SQLite file, DATA_DIR/coordinator.sqlite, in WAL
-// mode, so that a restarted coordinator loses no session and reconnecting peers carry on.
+// membrane::store: the coordinator's persistence (DESIGN.md, "Parts"). Sessions, peers,
+// partitions and event logs live in one SQLite file, DATA_DIR/coordinator.sqlite; the sessions'
+// geometry lives in another, DATA_DIR/geometry.sqlite. Both are in WAL mode, so that a
+// restarted coordinator loses no session and reconnecting peers carry on.
 //
 // Plain data in, plain data out: the coordinator keeps its own state in memory, writes every
 // change through to the Store, and rebuilds its state from load() when it starts. The Store
 // knows nothing of HTTP or JSON; JSON values are stored as the text the coordinator gives.
 // Uses SQLite's C API only (hidden behind a pimpl); depends on nothing of ours but protocol/.
 //
-// IMPORTANT: a Store is not thread-safe. It owns one SQLite connection opened without SQLite's
-// own mutex; the coordinator calls it under its own lock, one thread at a time.
+// IMPORTANT: a Store is not thread-safe, except for its geometry. It owns one SQLite connection
+// to the main file, opened without SQLite's own mutex; the coordinator calls it under its own
+// lock, one thread at a time. The geometry methods (putGeometry, geometry, hasGeometry,
+// deleteGeometry) use a connection of their own to the geometry file, under a mutex of their
+// own: they may be called from any thread, at any time, without the caller's lock, so that a
+// 64 MiB transfer holds up nothing else. They are never part of a transaction().
 
 #include <cstddef>
 #include <cstdint>
@@ -25,10 +30,12 @@
 
 namespace membrane::store {
 
-/// The file inside the data directory.
+/// The files inside the data directory.
 inline constexpr const char* kFileName = "coordinator.sqlite";
-/// The schema this build writes, kept in PRAGMA user_version; a newer file is refused.
-inline constexpr int kSchemaVersion = 1;
+inline constexpr const char* kGeometryFileName = "geometry.sqlite";
+/// The schema this build writes, kept in PRAGMA user_version; a newer file is refused. A file of
+/// version 1 (the geometry inside it) is upgraded when it is opened: its geometry moves out.
+inline constexpr int kSchemaVersion = 2;
 /// The event log of a session keeps only its newest events (by seq).
 inline constexpr std::size_t kMaxEventsPerSession = 10000;
 /// The largest geometry (.mgrid) accepted, as the API's upload limit.
@@ -79,6 +86,7 @@ struct Snapshot {
   std::vector<PeerRecord> peers;
   std::map<std::string, std::string> partitionJson;  // by session, those with a partition
   std::map<std::string, std::uint64_t> lastEventSeq;  // by session, every session (0: no event)
+  std::map<std::string, std::int64_t> lastEventTimeMs;  // by session, those with a logged event
   std::set<std::string> sessionsWithGeometry;
   friend bool operator==(const Snapshot&, const Snapshot&) = default;
 };
@@ -88,10 +96,11 @@ struct Snapshot {
 /// KEY constraint failed"). Each write outside transaction() is atomic on its own.
 class Store {
  public:
-  /// Opens (creating) dataDir/coordinator.sqlite, creating dataDir if missing. WAL mode,
+  /// Opens (creating) dataDir/coordinator.sqlite and dataDir/geometry.sqlite, creating dataDir
+  /// if missing, and upgrades a version 1 file (moving its geometry out). WAL mode,
   /// synchronous=NORMAL (a commit survives a crash of the process, not necessarily of the
   /// machine), foreign keys on, a 5 s busy timeout. std::runtime_error naming the file when it
-  /// is not an SQLite database or its schema version is newer than kSchemaVersion, or when
+  /// is not an SQLite database or its schema version is newer than this build's, or when
   /// another Store (in this process or another) has dataDir open: it holds
   /// dataDir/coordinator.lock while it lives.
   explicit Store(const std::filesystem::path& dataDir);
@@ -108,14 +117,20 @@ class Store {
   /// Inserts or updates (nextPeerId, partitionVersion and all). Updating keeps the session's
   /// peers, geometry, partition and events.
   void putSession(const SessionRecord& session);
-  /// Removes the session and everything of it (peers, geometry, partition, events); no-op if
-  /// absent.
+  /// Removes the session and everything of it in the main file (peers, partition, events);
+  /// no-op if absent. Its geometry is deleteGeometry's (the other file, the other lock): call it
+  /// after, without the caller's lock. What a crash in between leaves, load() drops.
   void deleteSession(const std::string& id);
 
-  /// Inserts or replaces; std::invalid_argument above kMaxGeometryBytes.
+  /// The geometry file: thread-safe, without the caller's lock (see the top of this file).
+  /// Inserts or replaces; std::invalid_argument above kMaxGeometryBytes. The store does not
+  /// check that the session exists (it is in the other file); load() drops the geometry of a
+  /// session that is gone.
   void putGeometry(const std::string& sessionId, std::span<const std::byte> mgrid);
   std::optional<std::vector<std::byte>> geometry(const std::string& sessionId) const;
   bool hasGeometry(const std::string& sessionId) const;
+  /// No-op if absent.
+  void deleteGeometry(const std::string& sessionId);
 
   /// Inserts or updates.
   void putPeer(const PeerRecord& peer);
@@ -134,6 +149,7 @@ class Store {
   std::vector<EventRecord> events(const std::string& sessionId, std::uint64_t afterSeq,
                                   std::size_t limit) const;
 
+  /// Everything but geometry blobs and events; drops the geometry of sessions that are gone.
   Snapshot load() const;
 
   /// Runs f in one transaction (BEGIN IMMEDIATE ... COMMIT) and returns what it returns; an
@@ -158,7 +174,7 @@ class Store {
     }
   }
 
-  /// Copies the WAL into the database file and truncates the WAL. Not inside transaction().
+  /// Copies each file's WAL into it and truncates the WAL. Not inside transaction().
   void checkpoint();
 
  private:
