@@ -286,6 +286,7 @@ class Client:
     """Requests against the running coordinator, each checked against the document."""
 
     NOTHING = object()
+    issued = set()  # every owner and peer token a response gave, over every Client of the run
 
     def __init__(self, document, port):
         self.d = document
@@ -321,6 +322,10 @@ class Client:
             hdrs.append(("Authorization", authorization))
         reply = http_request(self.port, method, target, data, hdrs)
         self.check_reply(method, template, reply, label)
+        if 200 <= reply.status < 300 and (reply.header("content-type") or "").startswith("application/json"):
+            for key in ("owner_token", "peer_token"):
+                if isinstance(reply.json.get(key), str):
+                    Client.issued.add(reply.json[key])
 
         op = self.d.operation(template, method) if template else None
         if op is not None and body is not Client.NOTHING:
@@ -2048,10 +2053,47 @@ class ApiTest:
         ok(f"every route and method was called; every documented status was seen ({len(self.d.seen)}) but "
            f"{', '.join(' '.join(k) for k in sorted(UNEXERCISED))}")
 
+    def section_tokens_served(self):
+        """No token the run was issued comes back in what anybody may read: /metrics, /healthz,
+        the session list, any session, its partition or its event log."""
+        tokens = Client.issued
+        check(len(tokens) >= 60, f"only {len(tokens)} tokens issued in the run")
+        c = self.c
+        texts = {"/metrics": c.call("GET", "/metrics", expect=200).body,
+                 "/healthz": c.call("GET", "/healthz", expect=200).body}
+        sessions = c.call("GET", "/api/v1/sessions", expect=200).json["sessions"]
+        texts["/api/v1/sessions"] = json.dumps(sessions).encode()
+        for s in sessions:
+            ids = {"id": s["id"]}
+            texts[f"session {s['id']}"] = c.call("GET", "/api/v1/sessions/{id}", ids, expect=200).body
+            texts[f"partition {s['id']}"] = c.call("GET", "/api/v1/sessions/{id}/partition", ids, expect=200).body
+            texts[f"events {s['id']}"] = c.call("GET", "/api/v1/sessions/{id}/events", ids, query={"limit": 10000},
+                                                expect=200).body
+        for where, text in texts.items():
+            leaked = [t for t in tokens if t.encode() in text]
+            check(not leaked, f"{where} shows {len(leaked)} issued token(s), e.g. {leaked[:1]}")
+        ok(f"none of the {len(tokens)} issued tokens is in /metrics, /healthz or any of {len(sessions)} sessions, "
+           "partitions and event logs")
+
     def section_stop(self):
         seconds = self.server.stop()
         self.expect(seconds < STOP_SECONDS, f"SIGTERM: the coordinator took {seconds:.2f} s to exit, over {STOP_SECONDS} s")
         ok(f"SIGTERM: exit 0 in {seconds:.2f} s")
+
+    def section_tokens_kept(self):
+        """After the stop: no issued token is in the coordinator's log (its stdout and stderr over
+        the whole run, both starts) nor in any file of its data directory (the store keeps hashes)."""
+        tokens = Client.issued
+        places = {self.server.log_path: open(self.server.log_path, "rb").read()}
+        for name in sorted(os.listdir(self.server.data_dir)):
+            path = os.path.join(self.server.data_dir, name)
+            if os.path.isfile(path):
+                places[path] = open(path, "rb").read()
+        check(any(p.endswith("coordinator.sqlite") for p in places), f"no coordinator.sqlite among {sorted(places)}")
+        for path, data in places.items():
+            leaked = [t for t in tokens if t.encode() in data or bytes.fromhex(t) in data]
+            check(not leaked, f"{path} holds {len(leaked)} issued token(s) as text or bytes, e.g. {leaked[:1]}")
+        ok(f"none of the {len(tokens)} issued tokens is in the coordinator's log or its {len(places) - 1} data files")
 
 
 def main(argv):
@@ -2107,7 +2149,9 @@ def main(argv):
         run("websockets", test.section_websockets)
         run("restart", test.section_restart, geometry)
         run("coverage", test.section_coverage)
+        run("tokens served", test.section_tokens_served)
         run("stop", test.section_stop)
+        run("tokens kept", test.section_tokens_kept)
     finally:
         test.server.kill()
     if failures:
