@@ -7,8 +7,8 @@ find_package(nlohmann_json 3.11 REQUIRED)
 membrane_library(cli
   SOURCES src/subcommands.cpp src/sphere_command.cpp src/remesh_command.cpp src/shape_command.cpp src/simulate_command.cpp
           src/peer_command.cpp src/commands.cpp
-  PUBLIC_DEPS membrane::geometry CLI11::CLI11
-  PRIVATE_DEPS membrane::remesh membrane::physics membrane::session membrane::control membrane::net nlohmann_json::nlohmann_json)
+  PUBLIC_DEPS membrane::geometry membrane::net CLI11::CLI11
+  PRIVATE_DEPS membrane::remesh membrane::physics membrane::session membrane::control nlohmann_json::nlohmann_json)
 if(MEMBRANE_WITH_RENDER)
   target_link_libraries(membrane_cli PRIVATE membrane::render)
   target_compile_definitions(membrane_cli PRIVATE MEMBRANE_WITH_RENDER=1)

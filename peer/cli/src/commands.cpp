@@ -143,6 +143,11 @@ void addPeerRunOptions(CLI::App* command, const std::shared_ptr<PeerRunOptions>&
         return parsePoke(text, poke) ? std::string() : "expected FACE,FORCE,ONSET,DURATION, got " + text;
       });
   command->add_option("--seconds", o->seconds, "wall-clock seconds to run (default: until Ctrl-C or SIGTERM)")->check(CLI::Range(0.0, 1e7));
+  command->add_option("--max-packet-rate", o->maxPacketRate,
+                      "datagrams a second one sender address may send this peer; beyond, dropped undecoded and counted "
+                      "(summary: rate_limited); 0: no limit")
+      ->check(CLI::Range(0.0, 1e9))
+      ->capture_default_str();
   command->add_option("--faults", o->faults, "a fault injector before the UDP socket: loss=0.1,dup=0.01,reorder=0.05,delay=50ms,jitter=20ms,seed=7");
   command->add_option("--state-out", o->stateOut, "at the end, write this peer's replica of the surface (x of every node), its owned "
                                                   "nodes and the replication's quantum as JSON (for tests)");

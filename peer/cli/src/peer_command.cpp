@@ -132,6 +132,7 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
   session::NetworkSession::Options options;
   for (const auto& p : joined.kit.peers) options.joiningRunningSession |= p.role == protocol::PeerRole::Actor;
   if (o.faults) options.faults = net::parseFaultConfig(*o.faults, "--faults");
+  options.maxDatagramsPerSecond = o.maxPacketRate;
   options.log = [&](const std::string& line) { err << "peer " << membership.self << ": " << line << "\n"; };
   session::NetworkSession peer(joined.scene, joined.rest, *key, membership, socket, options);
   // This peer's pokes act here at once, and go to every other actor through the coordinator
@@ -386,6 +387,7 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
                   {"bytes_out", c.bytesSent},
                   {"dropped", c.droppedTotal()},
                   {"strangers", c.strangers},
+                  {"rate_limited", c.rateLimited},
                   {"replays", c.replays},
                   {"retransmissions", c.retransmissions},
                   {"lockstep_stalls", stalls},

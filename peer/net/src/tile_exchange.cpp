@@ -51,7 +51,8 @@ std::uint64_t ExchangeCounters::droppedTotal() const { return std::accumulate(dr
 
 TileExchange::TileExchange(UdpSocket& socket, const protocol::TileTree& tree, int tileDepth, const protocol::SessionKey& key,
                            ExchangeSettings settings, FaultInjector* faults)
-    : socket_(socket), tree_(tree), tileDepth_(tileDepth), key_(key), settings_(std::move(settings)), faults_(faults) {
+    : socket_(socket), tree_(tree), tileDepth_(tileDepth), key_(key), settings_(std::move(settings)), faults_(faults),
+      rate_(settings_.maxDatagramsPerSecond) {
   if (tileDepth < 0 || tileDepth > tree.grid().level()) {
     throw std::invalid_argument("TileExchange: tile depth " + std::to_string(tileDepth) + " is not 0.." +
                                 std::to_string(tree.grid().level()));
@@ -356,9 +357,14 @@ void TileExchange::send(std::span<const protocol::TileId> tiles, std::span<const
 void TileExchange::handle(const UdpEndpoint& from, std::span<const std::byte> bytes, std::span<double> x, std::span<double> v,
                           const Filter& filter, std::vector<TileArrival>& arrivals,
                           std::map<PeerId, std::vector<protocol::AckEntry>>& acks) {
-  (void)from;  // peers are known by id (authenticated), not by address: NAT and restarts move addresses
+  // Peers are known by id (authenticated), not by address: NAT and restarts move addresses. The
+  // address only meters the sender, before anything is decoded.
   ++counters_.datagramsReceived;
   counters_.bytesReceived += bytes.size();
+  if (!rate_.admit(from, std::chrono::steady_clock::now())) {
+    ++counters_.rateLimited;
+    return;
+  }
   protocol::DecodeResult decoded = protocol::decodePacket(key_, settings_.session, bytes);
   if (!decoded) {
     ++counters_.dropped[std::min<std::size_t>(std::size_t(decoded.reason), counters_.dropped.size() - 1)];

@@ -69,6 +69,7 @@ NetworkSession::NetworkSession(const protocol::Scene& scene, const geometry::Gri
   settings.delta = scene.network.delta;
   settings.compress = scene.network.compress;
   settings.scale = boundingDiagonal(rest);
+  settings.maxDatagramsPerSecond = options_.maxDatagramsPerSecond;
   exchange_ = std::make_unique<TileExchange>(socket_, tree_, plan.tileDepth, key, settings, faults_.get());
   exchange_->setPeers(membership_.peers);
   const std::size_t n = rest.grid().distinctNodeCount();

@@ -453,5 +453,37 @@ TEST(TileExchange, StrangersOtherKeysAndReplaysAreDroppedAndCounted) {
   EXPECT_EQ(p.b->counters().tilesApplied, 1u);
 }
 
+// One address floods past the receiver's datagrams-per-second: what is over the limit is dropped
+// before it is decoded and counted, and a genuine peer on another address gets its tiles through.
+TEST(TileExchange, AFloodFromOneAddressIsDroppedUndecodedAndThePeerGetsThrough) {
+  protocol::TetraGrid grid{kLevel};
+  protocol::TileTree tree{grid};
+  const int depth = protocol::planningTileDepth(kLevel);
+  UdpSocket socketA{"127.0.0.1:0"}, socketB{"127.0.0.1:0"}, flooder{"127.0.0.1:0"};
+  ExchangeSettings sb = settings(2, protocol::TileEncoding::Raw);
+  sb.maxDatagramsPerSecond = 50;
+  TileExchange a(socketA, tree, depth, key('a'), settings(1, protocol::TileEncoding::Raw));
+  TileExchange b(socketB, tree, depth, key('a'), sb);
+  a.setPeers({{2, socketB.localEndpoint()}});
+  b.setPeers({{1, socketA.localEndpoint()}});
+  const std::vector<std::byte> junk(300, std::byte{0x5a});
+  for (int i = 0; i < 200; ++i) flooder.sendTo(socketB.localEndpoint(), junk);
+  const auto tiles = tree.tilesAtDepth(depth);
+  std::vector<double> x = field(grid.distinctNodeCount(), 0.1, 0), none, rx(grid.distinctNodeCount(), 0.0);
+  a.send({tiles.data(), 1}, x, none, 1, 0, TileExchange::Mode::Raw);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+  while (b.counters().datagramsReceived < 201 && std::chrono::steady_clock::now() < deadline) {
+    socketB.wait(std::chrono::milliseconds(2));
+    b.receive(rx, none);
+  }
+  ASSERT_EQ(b.counters().datagramsReceived, 201u);
+  // The flood's first second (50) was decoded and refused; the rest never were. Its last
+  // datagrams may have come a few ms after its first: a token or two more.
+  EXPECT_GE(b.counters().rateLimited, 140u);
+  EXPECT_LE(b.counters().rateLimited, 150u);
+  EXPECT_EQ(b.counters().droppedTotal() + b.counters().rateLimited, 200u);
+  EXPECT_EQ(b.counters().tilesApplied, 1u);
+}
+
 }  // namespace
 }  // namespace membrane::net

@@ -13,6 +13,7 @@
 
 #include "membrane/cli/exit_status.hpp"
 #include "membrane/geometry/butterfly.hpp"
+#include "membrane/net/rate_limit.hpp"
 #include "membrane/protocol/scene.hpp"
 
 namespace membrane::cli {
@@ -92,6 +93,7 @@ struct PeerRunOptions {
   std::optional<double> seconds;           // wall-clock seconds to run; default until Ctrl-C or SIGTERM
   std::optional<std::string> faults;       // a fault injector in front of the UDP socket (net::parseFaultConfig)
   std::optional<std::filesystem::path> stateOut;  // at the end: this peer's replica (x of every node) and owned nodes, JSON
+  double maxPacketRate = net::kDefaultDatagramsPerSecond;  // datagrams a second per sender address; 0: no limit
 };
 
 struct HostOptions {

@@ -19,7 +19,8 @@
 //   each tile and field that arrived. A Reliable datagram not acknowledged in time is sealed
 //   again under a new counter and sent again (the same bytes would meet the receiver's replay
 //   window); a replay is never acknowledged.
-// - Everything from the socket is hostile: decodePacket authenticates it with the session key,
+// - Everything from the socket is hostile: each sender address may have so many datagrams a
+//   second (rate_limit.hpp), decodePacket authenticates it with the session key,
 //   a ReplayWindow per sender refuses repeats, strangers (senders not in the peer list) and
 //   stale states (older than what is held) are dropped; every drop is counted by reason and
 //   nothing throws out of receive().
@@ -38,6 +39,7 @@
 #include <vector>
 
 #include "membrane/net/fault_injector.hpp"
+#include "membrane/net/rate_limit.hpp"
 #include "membrane/net/udp_socket.hpp"
 #include "membrane/protocol/packet.hpp"
 #include "membrane/protocol/scene.hpp"
@@ -54,6 +56,9 @@ struct ExchangeSettings {
   bool compress = true;
   double scale = 1;                    // the quantisation's scale: the surface's bounding diagonal (m)
   bool merge = true;                   // quantised replication sends coarse tiles where it can (above)
+  /// Datagrams a second one sender address may have taken, before decoding (rate_limit.hpp);
+  /// beyond, dropped and counted (ExchangeCounters::rateLimited). 0: no limit.
+  double maxDatagramsPerSecond = kDefaultDatagramsPerSecond;
 };
 
 /// The most values a coarse tile may hold: at more, a body of 1,144 bytes would need under 6 bits
@@ -79,6 +84,7 @@ struct ExchangeCounters {
   std::uint64_t heldAside = 0;                             // exact states a filter deferred, kept here until it took them
   double largestSentError = 0;                             // largest |what a receiver reconstructs - the value| sent (m)
   std::uint64_t encodeFailures = 0;                        // a state that fit no datagram (not sent)
+  std::uint64_t rateLimited = 0;                           // over the sender's datagrams per second, dropped undecoded
   std::uint64_t strangers = 0;                             // authenticated, from a peer not in the list
   std::uint64_t replays = 0;                               // a counter seen before or too old
   std::uint64_t stale = 0;                                 // a tile state not newer than the one held
@@ -272,6 +278,7 @@ class TileExchange {
   FaultInjector* faults_;
   std::map<protocol::PeerId, UdpEndpoint> peers_;
   protocol::ReplayWindows replay_;
+  SenderRateLimit rate_;
   std::uint64_t counter_ = 0;
   std::uint16_t sequence_ = 0;
   std::map<std::uint32_t, std::vector<protocol::DistinctId>> owned_;  // tile code -> owned nodes, cached

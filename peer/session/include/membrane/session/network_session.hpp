@@ -116,6 +116,8 @@ class NetworkSession {
     /// This peer joins a session whose actors already simulate: its first plan took its tiles
     /// from them, so each waits for its hand-off (loose coupling) before it is integrated.
     bool joiningRunningSession = false;
+    /// Datagrams a second each sender address may have taken (net::ExchangeSettings); 0: no limit.
+    double maxDatagramsPerSecond = net::kDefaultDatagramsPerSecond;
     Log log;
   };
 
