@@ -37,8 +37,8 @@ class HttpError extends Error {
   }
 }
 
-async function getJson(path) {
-  const response = await fetch(path);
+async function getJson(path, token) {
+  const response = await fetch(path, token ? { headers: { Authorization: `Bearer ${token}` } } : {});
   if (!response.ok) throw new HttpError(path, response.status, await response.json().catch(() => null));
   return response.json();
 }
@@ -126,7 +126,9 @@ async function showSessions() {
     const row = document.createElement("tr");
     row.dataset.id = s.id;
     if (s.id === current?.id) row.classList.add("selected");
-    cell(row, s.name);
+    if (s.private) privateSessions.add(s.id);
+    else privateSessions.delete(s.id);
+    cell(row, s.private ? `${s.name} (private)` : s.name);
     cell(row, s.id);
     cell(row, s.peer_count);
     cell(row, s.has_geometry ? "yes" : "no");
@@ -137,6 +139,7 @@ async function showSessions() {
 }
 
 let pollAttempt = 0;
+const privateSessions = new Set();  // the ids the list marks private
 
 async function poll() {
   try {
@@ -158,6 +161,16 @@ function tokenKey(id) {
   return `membrane.owner_token.${id}`;
 }
 
+function viewerTokenKey(id) {
+  return `membrane.viewer_token.${id}`;
+}
+
+/// The token this page reads a session with: a private session's viewer token if one was given
+/// (or kept when this page created it), else the owner token kept here; none for most sessions.
+function readToken(id) {
+  return localStorage.getItem(viewerTokenKey(id)) || localStorage.getItem(tokenKey(id)) || "";
+}
+
 function setupCreateForm() {
   const select = $("create-scene");
   for (const [i, s] of bundledScenes.entries()) select.add(new Option(s.name, String(i)));
@@ -167,7 +180,9 @@ function setupCreateForm() {
     const heartbeat = Number($("create-heartbeat").value);
     $("create-status").textContent = "creating…";
     try {
-      const created = await sendJson("POST", `${api}/sessions`, { scene: bundled.scene, heartbeat_timeout_s: heartbeat });
+      const body = { scene: bundled.scene, heartbeat_timeout_s: heartbeat };
+      if ($("create-private").checked) body.private = true;
+      const created = await sendJson("POST", `${api}/sessions`, body);
       if (created.status !== 201) {
         const e = created.json?.error;
         $("create-status").textContent = `not created (${created.status}): ${e ? `${e.field ?? ""} ${e.message}` : "no reason given"}`;
@@ -175,6 +190,7 @@ function setupCreateForm() {
       }
       const id = created.json.session.id;
       localStorage.setItem(tokenKey(id), created.json.owner_token);
+      if (created.json.viewer_token) localStorage.setItem(viewerTokenKey(id), created.json.viewer_token);
       $("created-id").textContent = id;
       $("created-commands").textContent = peerCommands({
         url: location.origin, session: id, token: created.json.owner_token, roles: bundled.scene.peers?.roles,
@@ -195,9 +211,12 @@ function setupCreateForm() {
 let current = null;  // {id, events, frames: LiveSocket, lastSeq, roles: Map}
 
 async function showSession(id) {
-  const session = await getJson(`${api}/sessions/${id}`);
-  const plan = await getJson(`${api}/sessions/${id}/partition`);
+  const token = readToken(id);
+  const session = await getJson(`${api}/sessions/${id}`, token);
+  const plan = await getJson(`${api}/sessions/${id}/partition`, token);
   if (current?.id !== id) return;
+  $("private-box").hidden = !session.private;
+  $("private-status").textContent = "";
   $("session-id").textContent = `${session.name} (${id})`;
   $("partition").textContent = plan.actors.length === 0
     ? "No actors: nobody simulates yet."
@@ -264,8 +283,8 @@ function sessionGone(id, why) {
 
 function closeSession() {
   if (!current) return;
-  current.events.stop();
-  current.frames.stop();
+  current.events?.stop();
+  current.frames?.stop();
   clearInterval(current.fpsTimer);
   clearTimeout(current.refreshTimer);
   clearTimeout(observer.sendTimer);
@@ -286,18 +305,37 @@ function openSession(id) {
   const scheme = location.protocol === "https:" ? "wss" : "ws";
   const base = `${scheme}://${location.host}${api}/sessions/${id}`;
   current = { id, lastSeq: 0, roles: new Map(), stats: new StatsTracker(60), fps: new Series(60) };
+  $("private-box").hidden = true;
+  $("viewer-token").value = localStorage.getItem(viewerTokenKey(id)) ?? "";
+  // A private session the list named, and no token for it: nothing to ask the coordinator yet.
+  if (privateSessions.has(id) && !readToken(id)) {
+    privateWithoutToken(id, 401);
+    return;
+  }
   // The event stream resumes after the last event listed, so a reconnect neither repeats nor loses any.
   const session = current;
-  current.events = new LiveSocket("event stream", () => `${base}/events?after=${session.lastSeq}`, { onMessage: onEvent });
-  current.frames = new LiveSocket("frame stream", () => `${base}/frames`, { binary: true, onOpen: () => sendViewNow(), onMessage: onFrameMessage });
+  // A private session's streams take its token in the query (a browser cannot set their headers).
+  const token = (sep) => (readToken(id) ? `${sep}token=${encodeURIComponent(readToken(id))}` : "");
+  current.events = new LiveSocket("event stream", () => `${base}/events?after=${session.lastSeq}${token("&")}`, { onMessage: onEvent });
+  current.frames = new LiveSocket("frame stream", () => `${base}/frames${token("?")}`, { binary: true, onOpen: () => sendViewNow(), onMessage: onFrameMessage });
   current.fpsTimer = setInterval(() => {
     current.fps.push(observer.rate.rate(performance.now()));
     drawStats();
   }, 1000);
   showSession(id).catch((error) => {
     if (error.status === 404) sessionGone(id, "is not on this coordinator");
+    else if (error.status === 401 || error.status === 403) privateWithoutToken(id, error.status);
     else $("partition").textContent = error.message;
   });
+}
+
+/// A private session this page has no (right) token for: its streams stop until one is given.
+function privateWithoutToken(id, status) {
+  current.events?.stop();
+  current.frames?.stop();
+  $("private-box").hidden = false;
+  $("private-status").textContent = status === 401 ? "Enter its viewer token to watch it." : "That token does not open this session.";
+  $("partition").textContent = "";
 }
 
 // ---- stats charts: sparklines on canvases, one line per peer
@@ -460,7 +498,7 @@ function sendViewNow() {
   clearTimeout(observer.sendTimer);
   observer.sendTimer = null;
   if (!current || document.visibilityState === "hidden") return;
-  if (current.frames.send(JSON.stringify({ type: "view", view: observer.view }))) {
+  if (current.frames?.send(JSON.stringify({ type: "view", view: observer.view }))) {
     observer.throttle.sent(performance.now());
     observer.paused = false;
   }
@@ -512,6 +550,18 @@ async function poke(pixel) {
   }
 }
 
+function setupPrivateSessions() {
+  $("viewer-token").addEventListener("change", () => {
+    if (!current) return;
+    const id = current.id;
+    const token = $("viewer-token").value.trim();
+    if (token) localStorage.setItem(viewerTokenKey(id), token);
+    else localStorage.removeItem(viewerTokenKey(id));
+    closeSession();
+    openSession(id);
+  });
+}
+
 function setupObserver() {
   const img = $("frame");
   img.addEventListener("load", () => onPictureDecoded(true));
@@ -559,7 +609,7 @@ function setupObserver() {
     if (document.visibilityState === "hidden") {
       clearTimeout(observer.sendTimer);
       observer.sendTimer = null;
-      if (current.frames.send(JSON.stringify({ type: "pause" }))) observer.paused = true;
+      if (current.frames?.send(JSON.stringify({ type: "pause" }))) observer.paused = true;
     } else {
       sendViewNow();
     }
@@ -569,6 +619,7 @@ function setupObserver() {
 }
 
 setupCreateForm();
+setupPrivateSessions();
 setupObserver();
 poll();
 if (/^#[0-9a-f]{16}$/.test(location.hash)) openSession(location.hash.slice(1));

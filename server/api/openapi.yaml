@@ -187,13 +187,18 @@ paths:
     get:
       tags: [sessions]
       operationId: getSession
-      summary: One session with its scene and peers.
+      summary: One session with its scene and peers (a private one's needs a token).
+      security:  # none, or (a private session's) a token
+        - {}
+        - bearer: []
       responses:
         '200':
           description: The session.
           content:
             application/json:
               schema: {$ref: '#/components/schemas/Session'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
         '413': {$ref: '#/components/responses/PayloadTooLarge'}
         '500': {$ref: '#/components/responses/Internal'}
@@ -245,13 +250,18 @@ paths:
     get:
       tags: [sessions]
       operationId: getGeometry
-      summary: The geometry as uploaded, byte for byte.
+      summary: The geometry as uploaded, byte for byte (a private session's needs a token).
+      security:  # none, or (a private session's) a token
+        - {}
+        - bearer: []
       responses:
         '200':
           description: The .mgrid file.
           content:
             application/octet-stream:
               schema: {type: string, contentEncoding: binary}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
         '404':
           description: No such session, or no geometry uploaded yet.
           content:
@@ -389,13 +399,18 @@ paths:
     get:
       tags: [partition]
       operationId: getPartition
-      summary: The session's current partition.
+      summary: The session's current partition (a private session's needs a token).
+      security:  # none, or (a private session's) a token
+        - {}
+        - bearer: []
       responses:
         '200':
           description: The partition.
           content:
             application/json:
               schema: {$ref: '#/components/schemas/Partition'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
         '413': {$ref: '#/components/responses/PayloadTooLarge'}
         '500': {$ref: '#/components/responses/Internal'}
@@ -506,7 +521,7 @@ paths:
     get:
       tags: [frames]
       operationId: observeFrames
-      summary: An observer's frame stream (a WebSocket, no token).
+      summary: An observer's frame stream (a WebSocket; a private session's needs a token).
       description: |
         A WebSocket only (RFC 6455 upgrade); a request that is not an upgrade is 426
         `upgrade_required`. The coordinator's first message is `hello`, with the rendering
@@ -526,13 +541,24 @@ paths:
         observer that reads slowly gets the newest frame not yet written, never a queue of
         them; text messages it reads too slowly are dropped oldest first and announced with
         `dropped`. The stream is closed when the session is deleted.
+
+        A private session's stream needs its viewer token, the owner's or a peer's (`?token=`
+        or Authorization): 401 without, 403 with another. 409 `limit_reached` when the session
+        has its most observers (`--max-observers`, event and frame streams together).
       x-websocket:
         server-messages: {$ref: '#/components/schemas/FrameStreamMessage'}
         server-binary-messages: {$ref: '#/components/schemas/FrameMessage'}
         client-messages: {$ref: '#/components/schemas/ObserverMessage'}
+      security:  # none, or (a private session's) a token
+        - {}
+        - bearer: []
+        - tokenQuery: []
       responses:
         '101': {description: Switching Protocols; FrameStreamMessage texts and FrameMessage binaries follow.}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
         '413': {$ref: '#/components/responses/PayloadTooLarge'}
         '426': {$ref: '#/components/responses/UpgradeRequired'}
         '500': {$ref: '#/components/responses/Internal'}
@@ -592,7 +618,11 @@ paths:
         Plain GET: the persisted log, events with seq > `after`, oldest first, at most `limit`.
         `stats` events are never logged.
 
-        With `Upgrade: websocket`: the live stream (no token needed). The first message is
+        A private session's log and stream need its viewer token, the owner's or a peer's
+        (Authorization; `?token=` on the stream): 401 without, 403 with another.
+
+        With `Upgrade: websocket`: the live stream (409 `limit_reached` when the session has
+        its most observers, `--max-observers`). The first message is
         `hello` with the log's last seq; with `?after=` the logged events after that seq are
         replayed next (at most 1000); then every event as it happens (stats included). A client that reads too
         slowly loses the oldest queued messages and is told with `dropped`. The stream closes
@@ -608,6 +638,10 @@ paths:
           schema: {type: integer, minimum: 1, maximum: 10000}
       x-websocket:
         server-messages: {$ref: '#/components/schemas/EventStreamMessage'}
+      security:  # none, or (a private session's) a token
+        - {}
+        - bearer: []
+        - tokenQuery: []
       responses:
         '101': {description: Switching Protocols; EventStreamMessage texts follow.}
         '200':
@@ -616,7 +650,10 @@ paths:
             application/json:
               schema: {$ref: '#/components/schemas/EventList'}
         '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403': {$ref: '#/components/responses/Forbidden'}
         '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
         '413': {$ref: '#/components/responses/PayloadTooLarge'}
         '500': {$ref: '#/components/responses/Internal'}
 
@@ -625,7 +662,7 @@ components:
     bearer:
       type: http
       scheme: bearer
-      description: An owner or peer token, 64 lowercase hex characters.
+      description: An owner, peer or (reading a private session) viewer token, 64 lowercase hex characters.
     tokenQuery:
       type: apiKey
       in: query
@@ -792,6 +829,13 @@ components:
           minimum: 0.1
           maximum: 3600
           default: 2
+        private:
+          description: |
+            Observers need a token: reading the session, its geometry, partition and event
+            log, and opening its event and frame streams, take its viewer token (in the
+            response), the owner's or one of its peers' (401 without one, 403 with another).
+          type: boolean
+          default: false
     CreateSessionResponse:
       type: object
       additionalProperties: false
@@ -799,32 +843,38 @@ components:
       properties:
         session: {$ref: '#/components/schemas/Session'}
         owner_token: {$ref: '#/components/schemas/Token'}
+        viewer_token:
+          description: A private session's (only then), for its observers; it reads, it never writes.
+          allOf: [{$ref: '#/components/schemas/Token'}]
     Session:
       type: object
       additionalProperties: false
-      required: [id, name, created_at, heartbeat_timeout_s, scene, has_geometry, peers, partition_version]
+      required: [id, name, created_at, heartbeat_timeout_s, private, scene, has_geometry, peers, partition_version]
       properties:
         id: {$ref: '#/components/schemas/SessionId'}
         name: {description: The scene's name., type: string}
         created_at: {$ref: '#/components/schemas/Time'}
         heartbeat_timeout_s: {type: number, minimum: 0.1, maximum: 3600}
+        private: {description: Observers need its viewer token (CreateSessionRequest.private)., type: boolean}
         scene: {$ref: '#/components/schemas/Scene'}
         has_geometry: {type: boolean}
         peers:
+          description: At most 64 with the default --max-peers (1024 at most with any).
           type: array
-          maxItems: 64
+          maxItems: 1024
           items: {$ref: '#/components/schemas/Peer'}
         partition_version: {type: integer, minimum: 0}
     SessionSummary:
       type: object
       additionalProperties: false
-      required: [id, name, created_at, peer_count, has_geometry]
+      required: [id, name, created_at, peer_count, has_geometry, private]
       properties:
         id: {$ref: '#/components/schemas/SessionId'}
         name: {type: string}
         created_at: {$ref: '#/components/schemas/Time'}
-        peer_count: {type: integer, minimum: 0, maximum: 64}
+        peer_count: {type: integer, minimum: 0, maximum: 1024}
         has_geometry: {type: boolean}
+        private: {type: boolean}
     SessionList:
       type: object
       additionalProperties: false

@@ -1,6 +1,7 @@
 // The sessions page in a real browser (Debian's Chromium through playwright-core): the page
 // lists a session made over REST, opens it on a click, shows its peers and partition, and its
-// event list grows live over the session's WebSocket when a peer joins.
+// event list grows live over the session's WebSocket when a peer joins; a private session shows
+// nothing until its viewer token is given.
 //
 // Usage: node webui_sessions_test.mjs COORDINATOR SOURCE_DIR WORKDIR
 import { spawn } from "node:child_process";
@@ -109,6 +110,29 @@ try {
   const after = await eventText();
   if (after.filter((t) => t.includes("peer_joined")).length !== 3) fail(`live events: ${JSON.stringify(after)}`);
   console.log(`ok: the third peer's join arrived live (${after.length} events)`);
+
+  // A private session: listed as such; opened without its token the page asks for it and shows
+  // nothing of it; with the viewer token typed in, its partition and events come.
+  const hidden = await call(base, "POST", "/api/v1/sessions", { scene, heartbeat_timeout_s: 600, private: true });
+  if (hidden.status !== 201 || !hidden.json.viewer_token) fail(`private create: ${hidden.status}`);
+  const hiddenId = hidden.json.session.id;
+  const hiddenRow = page.locator(`#sessions tbody tr[data-id="${hiddenId}"]`);
+  await hiddenRow.waitFor({ timeout: 10000 });
+  const hiddenName = (await hiddenRow.locator("td").allTextContents())[0];
+  if (hiddenName !== "poked-sphere (private)") fail(`the private session's row reads ${hiddenName}`);
+  await hiddenRow.click();
+  await page.locator("#private-box").waitFor({ state: "visible", timeout: 5000 });
+  await page.waitForFunction(() => /Enter its viewer token/.test(document.querySelector("#private-status").textContent), null,
+    { timeout: 5000 });
+  if ((await page.locator("#events li").count()) !== 0) fail("a private session's events showed without its token");
+  console.log("ok: a private session opened without its token asks for it and shows no event");
+  await page.locator("#viewer-token").fill(hidden.json.viewer_token);
+  await page.locator("#viewer-token").dispatchEvent("change");
+  await page.waitForFunction(() => [...document.querySelectorAll("#events li")].some((li) => li.textContent.includes("session_created")),
+    null, { timeout: 5000 });
+  const hiddenPartition = await page.locator("#partition").textContent();
+  if (!/No actors/.test(hiddenPartition)) fail(`private session's partition line: ${hiddenPartition}`);
+  console.log("ok: with its viewer token the private session's partition and events show");
 
   await page.screenshot({ path: path.join(workDir, "sessions.png") });
   if (errors.length) fail(`the page logged errors: ${errors.join("; ")}`);

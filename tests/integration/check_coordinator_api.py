@@ -67,7 +67,10 @@ ERROR_CODES = {
     500: {"internal"},
 }
 # Documented statuses no test provokes: a fault of the server, and 10000 sessions.
-UNEXERCISED = {("*", "*", "500"), ("/api/v1/sessions", "post", "409")}
+# 409s at limits this run cannot reach with the default flags (10000 sessions, 256 observers of a
+# session): tests/unit/server/api/limits_test.cpp reaches each with small limits.
+UNEXERCISED = {("*", "*", "500"), ("/api/v1/sessions", "post", "409"), ("/api/v1/sessions/{id}/events", "get", "409"),
+               ("/api/v1/sessions/{id}/frames", "get", "409")}
 
 
 class CheckFailure(Exception):
@@ -894,7 +897,8 @@ class ApiTest:
         check(got == s, f"GET session differs from the created one:\n  {short(got)}\n  {short(s)}")
         listed = c.call("GET", "/api/v1/sessions", expect=200).json["sessions"]
         mine = [x for x in listed if x["id"] == s["id"]]
-        check(mine == [{"id": s["id"], "name": "sphere", "created_at": s["created_at"], "peer_count": 0, "has_geometry": False}],
+        check(mine == [{"id": s["id"], "name": "sphere", "created_at": s["created_at"], "peer_count": 0, "has_geometry": False,
+                        "private": False}],
               f"GET /api/v1/sessions lists {short(mine)}")
         ok("GET /api/v1/sessions/{id} equals the created session; the list has its summary")
         p = self.partition(s["id"])
@@ -905,7 +909,7 @@ class ApiTest:
                     f"a new session's log must start with session_created (seq 1): {short([(e['seq'], e['type']) for e in ev])}")
         ev = [e for e in ev if e["type"] == "session_created"] + [e for e in ev if e["type"] != "session_created"]
         check(ev[0]["session"] == {"id": s["id"], "name": "sphere", "created_at": s["created_at"], "peer_count": 0,
-                                   "has_geometry": False}, f"session_created: {ev[0]}")
+                                   "has_geometry": False, "private": False}, f"session_created: {ev[0]}")
         check(all(e["type"] in ("session_created", "partition_changed") for e in ev), f"log of a new session: {short(ev)}")
         ok("a new session has an empty partition at its physics level; its log starts with session_created")
 
@@ -1392,6 +1396,47 @@ class ApiTest:
         check(len(self.session(s["id"])["peers"]) == MAX_PEERS, "peer count after the refused 65th")
         self.delete_session(s["id"], owner)
         ok(f"{MAX_PEERS} peers join, the 65th is 409 limit_reached")
+
+    def section_private(self):
+        """A session created with "private": true: every read of it (its state, geometry, partition,
+        log, both observer streams) needs its viewer token, the owner's or a peer's."""
+        c = self.c
+        body = {"scene": self.scene("private", physics=4), "private": True}
+        reply = c.call("POST", "/api/v1/sessions", body=body, expect=201)
+        s, owner, viewer = reply.json["session"], reply.json["owner_token"], reply.json.get("viewer_token")
+        check(isinstance(viewer, str) and len(viewer) == 64, f"a private session's response has a viewer_token: {short(reply.body)}")
+        check(s["private"] is True, "the private session says so")
+        ids = {"id": s["id"]}
+        peer = self.join(s["id"], owner, "viewer")
+        c.call("PUT", "/api/v1/sessions/{id}/geometry", ids, raw=mgrid_bytes(4), content_type="application/octet-stream",
+               token=owner, expect=204)
+        reads = ["/api/v1/sessions/{id}", "/api/v1/sessions/{id}/geometry", "/api/v1/sessions/{id}/partition",
+                 "/api/v1/sessions/{id}/events"]
+        for t in reads:
+            c.call("GET", t, ids, expect=401, code="unauthorized", what=f"GET {t} of a private session without a token")
+            c.call("GET", t, ids, token=random_token(), expect=403, code="forbidden", what=f"GET {t} of a private session, another token")
+            for name, token in (("viewer", viewer), ("owner", owner), ("peer", peer["peer_token"])):
+                c.call("GET", t, ids, token=token, expect=200, what=f"GET {t} of a private session with the {name}'s token")
+        for t in ("/api/v1/sessions/{id}/events", "/api/v1/sessions/{id}/frames"):
+            c.upgrade_request(t, ids, expect=401, code="unauthorized")
+            c.upgrade_request(t, ids, token=random_token(), expect=403, code="forbidden")
+
+        async def streams():
+            for t in ("/api/v1/sessions/{id}/events", "/api/v1/sessions/{id}/frames"):
+                async with websockets.connect(c.websocket_uri(t, ids, {"token": viewer}), open_timeout=5, close_timeout=2) as ws:
+                    hello = json.loads(await asyncio.wait_for(ws.recv(), 5))
+                    check(hello["type"] == "hello", f"{t} with the viewer token: {hello}")
+                c.upgraded(t)
+        asyncio.run(streams())
+        c.call("DELETE", "/api/v1/sessions/{id}", ids, token=viewer, expect=403, code="forbidden",
+               what="DELETE a private session with its viewer token")
+        listed = [x for x in c.call("GET", "/api/v1/sessions", expect=200).json["sessions"] if x["id"] == s["id"]]
+        check(len(listed) == 1 and listed[0]["private"] is True, f"the private session is listed as private: {listed}")
+        c.call("POST", "/api/v1/sessions", body=dict(body, private="yes"), expect=400, code="invalid_field", field="private",
+               doc_rejects=True)
+        self.delete_session(s["id"], owner)
+        ok("a private session: its state, geometry, partition, log and both streams take its viewer token, the owner's or "
+           "a peer's (401 without one, 403 with another); the viewer token reads, never writes")
 
     def section_delete(self):
         c = self.c
@@ -2145,6 +2190,7 @@ def main(argv):
             run("413 headers", test.section_header_limit, sid, peers[0]["peer"]["id"])
             run("leave", test.section_leave, sid, owner, *peers)
         run("peer limit", test.section_peer_limit)
+        run("private", test.section_private)
         run("delete", test.section_delete)
         run("websockets", test.section_websockets)
         run("restart", test.section_restart, geometry)

@@ -214,6 +214,31 @@ TEST(CoordinatorClient, CreatesUploadsJoinsListsAndLeaves) {
   EXPECT_EQ(client.getSession(id).partitionVersion, after.version);
 }
 
+// A private session: the client reads it only with a token (useReadToken), the viewer token or
+// the owner's; without one each read is a CoordinatorError with status 401.
+TEST(CoordinatorClient, ReadsAPrivateSessionWithItsToken) {
+  ScratchDir dir;
+  Running server(dir.path());
+  CoordinatorClient client(server.url());
+  const CreatedSession created = client.createSession(scene(), std::nullopt, true);
+  ASSERT_TRUE(created.viewerToken.has_value());
+  EXPECT_EQ(created.viewerToken->size(), 64u);
+  const std::string id = created.session.id;
+  const std::vector<std::byte> mgrid = sphereMgrid(kGeometryLevel);
+  client.uploadGeometry(id, created.ownerToken, mgrid);
+  EXPECT_EQ(failureOf([&] { client.getSession(id); }).status(), 401);
+  EXPECT_EQ(failureOf([&] { client.downloadGeometry(id); }).status(), 401);
+  EXPECT_EQ(failureOf([&] { client.getPartition(id); }).status(), 401);
+  for (const std::string& token : {*created.viewerToken, created.ownerToken}) {
+    CoordinatorClient reader(server.url());
+    reader.useReadToken(token);
+    EXPECT_TRUE(reader.getSession(id).hasGeometry);
+    EXPECT_EQ(reader.downloadGeometry(id), mgrid);
+    EXPECT_EQ(reader.getPartition(id).level, kPhysicsLevel);
+  }
+  EXPECT_FALSE(client.createSession(scene()).viewerToken.has_value()) << "only a private session has one";
+}
+
 TEST(CoordinatorClient, EveryFailureIsACoordinatorErrorWithStatusCodeFieldAndALine) {
   ScratchDir dir;
   Running server(dir.path());

@@ -172,6 +172,8 @@ Subcommand addHost(CLI::App& app) {
   command->add_option("scene", options->scene, "scene file (scenes/*.json)")->required()->check(CLI::ExistingFile);
   command->add_option("--heartbeat", options->heartbeat, "the session's heartbeat timeout in seconds (default: the coordinator's)")
       ->check(CLI::Range(0.1, 3600.0));
+  command->add_flag("--private", options->isPrivate,
+                    "a private session: observers need the viewer token printed with the session id (viewer_token)");
   addPeerRunOptions(command, run, pokes);
   return {command, [options, run, pokes](std::ostream& out, std::ostream& err) {
             HostOptions o = *options;

@@ -472,7 +472,7 @@ int runHost(const HostOptions& o, std::ostream& out, std::ostream& err) {
         control::CoordinatorClient client(o.run.coordinator);
         std::ifstream text(o.scene);
         const json sceneJson = json::parse(text);
-        const control::CreatedSession created = setup([&] { return client.createSession(sceneJson, o.heartbeat); });
+        const control::CreatedSession created = setup([&] { return client.createSession(sceneJson, o.heartbeat, o.isPrivate); });
         const std::string& id = created.session.id;
         protocol::Mgrid mgrid{surface.level(), std::vector<double>(surface.values().begin(), surface.values().end())};
         setup([&] {
@@ -490,13 +490,13 @@ int runHost(const HostOptions& o, std::ostream& out, std::ostream& err) {
           return client.join(id, created.ownerToken,
                              {protocol::PeerRole::Actor, endpointText(*socket), interestOf(o.run, joined.scene.levels.physics)});
         });
-        out << json{{"type", "joined"},
-                    {"session", id},
-                    {"owner_token", created.ownerToken},
-                    {"peer", joined.kit.self.id},
-                    {"udp", endpointText(*socket)}}
-                   .dump()
-            << std::endl;
+        json line = {{"type", "joined"},
+                     {"session", id},
+                     {"owner_token", created.ownerToken},
+                     {"peer", joined.kit.self.id},
+                     {"udp", endpointText(*socket)}};
+        if (created.viewerToken) line["viewer_token"] = *created.viewerToken;
+        out << line.dump() << std::endl;
         err << "host: session " << id << "; others join with: membrane-peer join --coordinator " << o.run.coordinator << " --session "
             << id << " --token " << created.ownerToken << "\n";
         PeerRunOptions run = o.run;
@@ -510,6 +510,7 @@ int runJoin(const JoinOptions& o, std::ostream& out, std::ostream& err) {
   return guarded(
       [&] {
         control::CoordinatorClient client(o.run.coordinator);
+        client.useReadToken(o.token);  // the owner's: it reads a private session too
         const control::SessionInfo info = setup([&] { return client.getSession(o.session); });
         if (!info.hasGeometry) throw BadInput("session " + o.session + " has no geometry yet (its host uploads it)");
         pokesOf(o.run, info.scene);

@@ -186,6 +186,7 @@ SessionInfo readSession(const json& value, const std::string& path) {
 struct CoordinatorClient::Impl {
   CoordinatorAddress address;
   ClientOptions options;
+  std::string readToken;  // useReadToken's
 
   std::string coordinatorName() const { return "coordinator " + address.text(); }
 
@@ -355,6 +356,8 @@ CoordinatorClient& CoordinatorClient::operator=(CoordinatorClient&&) noexcept = 
 
 const CoordinatorAddress& CoordinatorClient::address() const { return impl_->address; }
 
+void CoordinatorClient::useReadToken(std::string token) { impl_->readToken = std::move(token); }
+
 namespace {
 
 std::string sessionTarget(const std::string& sessionId) {
@@ -366,15 +369,17 @@ std::string sessionSubject(const std::string& sessionId) { return "session " + s
 
 }  // namespace
 
-CreatedSession CoordinatorClient::createSession(const json& scene, std::optional<double> heartbeatTimeoutSeconds) {
+CreatedSession CoordinatorClient::createSession(const json& scene, std::optional<double> heartbeatTimeoutSeconds, bool isPrivate) {
   json body = {{"scene", scene}};
   if (heartbeatTimeoutSeconds) body["heartbeat_timeout_s"] = *heartbeatTimeoutSeconds;
+  if (isPrivate) body["private"] = true;
   const Reply reply = impl_->call(bhttp::verb::post, "/api/v1/sessions", 201, {}, body.dump(), "application/json");
   return impl_->parse(reply, "POST /api/v1/sessions", [](const json& j) {
     jf::ObjectReader object(j, "response");
     CreatedSession created;
     created.session = readSession(object.required("session"), object.pathOf("session"));
     created.ownerToken = readHex(object.required("owner_token"), object.pathOf("owner_token"), 64);
+    if (const json* viewer = object.optional("viewer_token")) created.viewerToken = readHex(*viewer, object.pathOf("viewer_token"), 64);
     return created;
   });
 }
@@ -386,7 +391,8 @@ void CoordinatorClient::uploadGeometry(const std::string& sessionId, const std::
 }
 
 std::vector<std::byte> CoordinatorClient::downloadGeometry(const std::string& sessionId) {
-  const Reply reply = impl_->call(bhttp::verb::get, sessionTarget(sessionId) + "/geometry", 200, {sessionSubject(sessionId), ""});
+  const Reply reply =
+      impl_->call(bhttp::verb::get, sessionTarget(sessionId) + "/geometry", 200, {sessionSubject(sessionId), ""}, {}, {}, impl_->readToken);
   std::vector<std::byte> bytes(reply.body.size());
   std::transform(reply.body.begin(), reply.body.end(), bytes.begin(), [](char ch) { return static_cast<std::byte>(ch); });
   return bytes;
@@ -394,7 +400,7 @@ std::vector<std::byte> CoordinatorClient::downloadGeometry(const std::string& se
 
 SessionInfo CoordinatorClient::getSession(const std::string& sessionId) {
   const std::string target = sessionTarget(sessionId);
-  const Reply reply = impl_->call(bhttp::verb::get, target, 200, {sessionSubject(sessionId), ""});
+  const Reply reply = impl_->call(bhttp::verb::get, target, 200, {sessionSubject(sessionId), ""}, {}, {}, impl_->readToken);
   return impl_->parse(reply, "GET " + target, [](const json& j) { return readSession(j, "response"); });
 }
 
@@ -419,7 +425,7 @@ std::vector<PeerInfo> CoordinatorClient::listPeers(const std::string& sessionId)
 
 protocol::PartitionPlan CoordinatorClient::getPartition(const std::string& sessionId) {
   const std::string target = sessionTarget(sessionId) + "/partition";
-  const Reply reply = impl_->call(bhttp::verb::get, target, 200, {sessionSubject(sessionId), ""});
+  const Reply reply = impl_->call(bhttp::verb::get, target, 200, {sessionSubject(sessionId), ""}, {}, {}, impl_->readToken);
   return impl_->parse(reply, "GET " + target, [](const json& j) { return protocol::partitionPlanFromJson(j, "response"); });
 }
 

@@ -28,6 +28,17 @@ Caller authorize(const SessionState& s, const std::optional<std::string>& token)
   fail(403, "forbidden", "the token is not valid for session " + s.record.id);
 }
 
+void requireViewer(const SessionState& s, const std::optional<std::string>& token) {
+  if (!s.record.viewerTokenHash) return;
+  if (!token || token->empty()) {
+    fail(401, "unauthorized", "session " + s.record.id +
+                                  " is private: reading it needs its viewer token, the owner's or a peer's "
+                                  "(Authorization: Bearer ..., or ?token= on a WebSocket)");
+  }
+  if (sameSecret(tokenHash(*token), *s.record.viewerTokenHash)) return;
+  authorize(s, token);  // the owner or a peer; 403 for anything else
+}
+
 void requireOwner(const Caller& caller, std::string_view what) {
   if (!caller.owner) fail(403, "forbidden", std::string(what) + " needs the session owner's token");
 }

@@ -1,6 +1,7 @@
 #pragma once
 // Private to server/api: who is calling. A session's owner and each of its peers hold a bearer
-// token (tokens.hpp); the state keeps only their hashes.
+// token (tokens.hpp), and so do the observers of a private session (its viewer token); the
+// state keeps only their hashes.
 
 #include <optional>
 #include <string>
@@ -28,6 +29,10 @@ std::optional<std::string> socketToken(const Request& request, const RequestTarg
 void requirePeersOwnToken(const SessionState& s, PeerId peer, const std::optional<std::string>& token, std::string_view what);
 /// The caller behind a token: 401 without one, 403 with one that is neither the owner's nor a peer's.
 Caller authorize(const SessionState& s, const std::optional<std::string>& token);
+/// Reading a private session (one created with "private": true: its state, geometry, partition,
+/// events and frames) needs its viewer token, the owner's or one of its peers': 401 without a
+/// token, 403 with another. Anybody may read a session that is not private.
+void requireViewer(const SessionState& s, const std::optional<std::string>& token);
 /// 403 unless the caller is the owner; `what` names the action in the message.
 void requireOwner(const Caller& caller, std::string_view what);
 

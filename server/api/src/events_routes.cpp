@@ -3,6 +3,7 @@
 #include "routes.hpp"
 
 #include "api_error.hpp"
+#include "auth.hpp"
 #include "request_fields.hpp"
 #include "responses.hpp"
 
@@ -10,6 +11,7 @@ namespace membrane::api::detail {
 
 Reply eventLog(State& state, const Call& call) {
   const SessionState& s = state.session(call.param("id"));
+  requireViewer(s, bearer(call.request));
   const std::uint64_t after = readAfter(call.target).value_or(0);
   std::size_t limit = 1000;
   if (const auto l = call.target.query.find("limit"); l != call.target.query.end()) {
@@ -26,6 +28,7 @@ WebSocketRoute eventsUpgrade(State& state, const Call& call) {
   WebSocketRoute route;
   route.kind = WebSocketRoute::Kind::Events;
   const SessionState& s = state.session(call.param("id"));
+  requireViewer(s, socketToken(call.request, call.target));
   state.checkObserverRoom(s);
   route.sessionId = s.record.id;
   if (const std::optional<std::uint64_t> after = readAfter(call.target)) {

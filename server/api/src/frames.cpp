@@ -78,6 +78,7 @@ std::vector<std::shared_ptr<EventSink>> State::sinksOf(const SessionState& s) co
 
 WebSocketRoute framesUpgrade(State& state, const Call& call) {
   const SessionState& s = state.session(call.param("id"));
+  requireViewer(s, socketToken(call.request, call.target));
   state.checkObserverRoom(s);
   return WebSocketRoute{WebSocketRoute::Kind::Frames, s.record.id, 0, 0, false};
 }

@@ -64,7 +64,9 @@ Reply getGeometry(State& state, const Call& call) {
   bool has = false;
   {
     std::lock_guard lock(state.mutex);
-    has = state.session(id).hasGeometry;
+    const SessionState& s = state.session(id);
+    requireViewer(s, bearer(call.request));
+    has = s.hasGeometry;
   }
   std::optional<std::vector<std::byte>> bytes = has ? state.store.geometry(id) : std::nullopt;
   if (!bytes) fail(404, "not_found", "session " + id + " has no geometry yet");

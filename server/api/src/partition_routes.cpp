@@ -16,7 +16,9 @@ namespace membrane::api::detail {
 namespace jf = protocol::json_fields;
 
 Reply getPartition(State& state, const Call& call) {
-  return jsonResponse(call.request, 200, protocol::toJson(state.session(call.param("id")).plan));
+  const SessionState& s = state.session(call.param("id"));
+  requireViewer(s, bearer(call.request));
+  return jsonResponse(call.request, 200, protocol::toJson(s.plan));
 }
 
 Reply requestPartition(State& state, const Call& call) {

@@ -20,6 +20,7 @@ Reply createSession(State& state, const Call& call) {
   const json body = parseBody(call.request, false);
   protocol::Scene scene;
   double timeout = kDefaultHeartbeatTimeoutSeconds;
+  bool isPrivate = false;
   try {
     jf::ObjectReader object(body, "body");
     const json& sceneJson = object.required("scene");
@@ -28,6 +29,10 @@ Reply createSession(State& state, const Call& call) {
       if (!(timeout >= 0.1 && timeout <= 3600)) {
         jf::fieldError(object.pathOf("heartbeat_timeout_s"), "must be from 0.1 to 3600 s, got " + jf::describe(*t));
       }
+    }
+    if (const json* p = object.optional("private")) {
+      if (!p->is_boolean()) jf::fieldError(object.pathOf("private"), "must be true or false, got " + jf::describe(*p));
+      isPrivate = p->get<bool>();
     }
     object.finish();
     scene = protocol::parseScene(sceneJson);  // its paths start at "scene", the body's field
@@ -61,6 +66,8 @@ Reply createSession(State& state, const Call& call) {
   s.record.name = scene.name;
   s.record.sceneJson = jsonText(s.sceneJson);
   s.record.ownerTokenHash = tokenHash(ownerToken);
+  const std::string viewerToken = isPrivate ? randomHex32() : std::string();
+  if (isPrivate) s.record.viewerTokenHash = tokenHash(viewerToken);
   s.record.sessionKey = randomHex32();
   s.record.heartbeatTimeoutSeconds = timeout;
   s.record.createdAtMs = s.lastActiveMs = nowMs();
@@ -77,7 +84,9 @@ Reply createSession(State& state, const Call& call) {
     state.sessions.erase(stored.record.id);
     throw;
   }
-  Response response = jsonResponse(call.request, 201, {{"session", sessionJson(stored)}, {"owner_token", ownerToken}});
+  json created = {{"session", sessionJson(stored)}, {"owner_token", ownerToken}};
+  if (isPrivate) created["viewer_token"] = viewerToken;
+  Response response = jsonResponse(call.request, 201, created);
   response.set(http::field::location, "/api/v1/sessions/" + stored.record.id);
   return response;
 }
@@ -90,6 +99,7 @@ Reply listSessions(State& state, const Call& call) {
 
 Reply getSession(State& state, const Call& call) {
   const SessionState& s = state.session(call.param("id"));
+  requireViewer(s, bearer(call.request));
   if (!s.body) s.body = std::make_shared<const std::string>(sessionJson(s).dump(-1, ' ', false, json::error_handler_t::replace));
   return bodyResponse(call.request, 200, "application/json", *s.body);
 }

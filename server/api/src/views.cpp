@@ -37,7 +37,8 @@ json summaryJson(const SessionState& s) {
           {"name", s.record.name},
           {"created_at", formatTime(s.record.createdAtMs)},
           {"peer_count", s.peers.size()},
-          {"has_geometry", s.hasGeometry}};
+          {"has_geometry", s.hasGeometry},
+          {"private", s.record.viewerTokenHash.has_value()}};
 }
 
 json sessionJson(const SessionState& s) {
@@ -47,6 +48,7 @@ json sessionJson(const SessionState& s) {
           {"name", s.record.name},
           {"created_at", formatTime(s.record.createdAtMs)},
           {"heartbeat_timeout_s", s.record.heartbeatTimeoutSeconds},
+          {"private", s.record.viewerTokenHash.has_value()},
           {"scene", s.sceneJson},
           {"has_geometry", s.hasGeometry},
           {"peers", peers},

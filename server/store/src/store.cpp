@@ -31,8 +31,9 @@ constexpr auto kInt64Max = static_cast<std::uint64_t>(std::numeric_limits<std::i
 // name it by foreign key: a peer, partition or event of an unknown session is refused.
 // sessions.event_count is the length of the session's log, so that trimming it to
 // kMaxEventsPerSession costs an index probe rather than a count of 10000 rows per append.
-// Version 1 kept the geometry in this file too (the table `geometry`); opening such a file moves
-// it into kGeometryFileName (Impl::moveGeometryOut).
+// Version 1 kept the geometry in this file too (the table `geometry`) and had no
+// sessions.viewer_token_hash; opening such a file moves the geometry into kGeometryFileName and
+// adds the column (Impl::upgradeFromVersion1).
 constexpr const char* kSchema[] = {
     R"sql(CREATE TABLE sessions (
   id                  TEXT NOT NULL PRIMARY KEY,
@@ -44,7 +45,8 @@ constexpr const char* kSchema[] = {
   created_at_ms       INTEGER NOT NULL,
   next_peer_id        INTEGER NOT NULL CHECK (next_peer_id BETWEEN 0 AND 4294967295),
   partition_version   INTEGER NOT NULL CHECK (partition_version >= 0),
-  event_count         INTEGER NOT NULL DEFAULT 0 CHECK (event_count >= 0)
+  event_count         INTEGER NOT NULL DEFAULT 0 CHECK (event_count >= 0),
+  viewer_token_hash   TEXT
 ) STRICT)sql",
     R"sql(CREATE TABLE peers (
   session_id             TEXT NOT NULL REFERENCES sessions (id) ON DELETE CASCADE,
@@ -452,22 +454,26 @@ struct Store::Impl {
       : lock(dataDir),
         main(dataDir / kFileName, kSchema, kSchemaVersion),
         geometry(dataDir / kGeometryFileName, kGeometrySchema, kGeometrySchemaVersion) {
-    if (main.found == 1) moveGeometryOut();
+    if (main.found == 1) upgradeFromVersion1();
   }
 
   /// Schema version 1 kept the geometry in the main file: copies each row into the geometry
-  /// file (committed there first), then drops the table and marks the main file version 2 in
-  /// one transaction. A crash half-way leaves a version 1 file, and the next open copies again.
-  void moveGeometryOut() {
+  /// file (committed there first), then drops the table, adds sessions.viewer_token_hash and
+  /// marks the main file version 2, in one transaction. A crash half-way leaves a version 1
+  /// file, and the next open copies again.
+  void upgradeFromVersion1() {
     main.transaction([&] {
       if (main.schemaVersion() != 1) return;  // another process did it since we looked
-      auto rows = main.db.prepare("open (move geometry out)", {}, "SELECT session_id, mgrid FROM geometry");
-      while (rows.step()) {
-        const std::string id = rows.text(0);
-        putGeometry(id, rows.blob(1));
+      {
+        auto rows = main.db.prepare("open (upgrade: move geometry out)", {}, "SELECT session_id, mgrid FROM geometry");
+        while (rows.step()) {
+          const std::string id = rows.text(0);
+          putGeometry(id, rows.blob(1));
+        }
       }
-      main.db.exec("open (move geometry out)", "DROP TABLE geometry");
-      main.db.exec("open (move geometry out)", "PRAGMA user_version = 2");
+      main.db.exec("open (upgrade: move geometry out)", "DROP TABLE geometry");
+      main.db.exec("open (upgrade: viewer tokens)", "ALTER TABLE sessions ADD COLUMN viewer_token_hash TEXT");
+      main.db.exec("open (upgrade)", "PRAGMA user_version = 2");
     });
   }
 
@@ -511,8 +517,8 @@ void Store::putSession(const SessionRecord& s) {
       .main.db
       .prepare("putSession", s.id,
                "INSERT INTO sessions (id, name, scene_json, owner_token_hash, session_key, "
-               "heartbeat_timeout_s, created_at_ms, next_peer_id, partition_version) "
-               "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9) "
+               "heartbeat_timeout_s, created_at_ms, next_peer_id, partition_version, viewer_token_hash) "
+               "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10) "
                // An upsert, not INSERT OR REPLACE: REPLACE deletes the row first, and the
                // cascade would take the session's peers, geometry and events with it.
                "ON CONFLICT (id) DO UPDATE SET name = excluded.name, "
@@ -520,7 +526,7 @@ void Store::putSession(const SessionRecord& s) {
                "session_key = excluded.session_key, "
                "heartbeat_timeout_s = excluded.heartbeat_timeout_s, "
                "created_at_ms = excluded.created_at_ms, next_peer_id = excluded.next_peer_id, "
-               "partition_version = excluded.partition_version")
+               "partition_version = excluded.partition_version, viewer_token_hash = excluded.viewer_token_hash")
       .bind(1, s.id)
       .bind(2, s.name)
       .bind(3, s.sceneJson)
@@ -530,6 +536,7 @@ void Store::putSession(const SessionRecord& s) {
       .bind(7, s.createdAtMs)
       .bind(8, s.nextPeerId)
       .bind(9, s.partitionVersion)
+      .bind(10, s.viewerTokenHash)
       .run();
 }
 
@@ -704,7 +711,7 @@ Snapshot Store::load() const {
       auto query = impl.main.db.prepare(
           "load (sessions)", {},
           "SELECT id, name, scene_json, owner_token_hash, session_key, heartbeat_timeout_s, "
-          "created_at_ms, next_peer_id, partition_version, "
+          "created_at_ms, next_peer_id, partition_version, viewer_token_hash, "
           "(SELECT max(seq) FROM events WHERE events.session_id = sessions.id), "
           "(SELECT max(time_ms) FROM events WHERE events.session_id = sessions.id) "
           "FROM sessions ORDER BY created_at_ms, id");
@@ -719,8 +726,9 @@ Snapshot Store::load() const {
         s.createdAtMs = query.integer(6);
         s.nextPeerId = static_cast<std::uint32_t>(query.integer(7));
         s.partitionVersion = static_cast<std::uint64_t>(query.integer(8));
-        snapshot.lastEventSeq[s.id] = static_cast<std::uint64_t>(query.integer(9));  // NULL -> 0
-        if (!query.isNull(10)) snapshot.lastEventTimeMs[s.id] = query.integer(10);
+        s.viewerTokenHash = query.optionalText(9);
+        snapshot.lastEventSeq[s.id] = static_cast<std::uint64_t>(query.integer(10));  // NULL -> 0
+        if (!query.isNull(11)) snapshot.lastEventTimeMs[s.id] = query.integer(11);
       }
     }
     {

@@ -139,7 +139,11 @@ std::vector<std::byte> randomBytes(std::size_t n, std::uint64_t seed) {
 // A populated store: two sessions, one with geometry, peers, a partition and events.
 struct Fixture {
   SessionRecord a = session("0123456789abcdef", 1000);
-  SessionRecord b = session("fedcba9876543210", 2000);
+  SessionRecord b = [] {
+    SessionRecord s = session("fedcba9876543210", 2000);
+    s.viewerTokenHash = std::string(64, 'c');  // a private session; a's has none
+    return s;
+  }();
   PeerRecord a1 = peer(a.id, 1);
   PeerRecord a2 = peer(a.id, 2);
   PeerRecord b1 = peer(b.id, 1);
@@ -642,6 +646,7 @@ TEST_F(StoreTest, AVersionOneFileHasItsGeometryMovedOut) {
     ASSERT_EQ(s.sessions.size(), 1u);
     EXPECT_EQ(s.sessions[0].id, id);
     EXPECT_EQ(s.sessions[0].name, "sphere");
+    EXPECT_EQ(s.sessions[0].viewerTokenHash, std::nullopt);
     EXPECT_EQ(s.lastEventSeq.at(id), 10u);  // 7 logged; stats events take a seq unlogged
     EXPECT_EQ(s.sessionsWithGeometry, std::set<std::string>{id});
     EXPECT_EQ(store.events(id, 0, 100).size(), 7u);
@@ -650,6 +655,7 @@ TEST_F(StoreTest, AVersionOneFileHasItsGeometryMovedOut) {
   RawDb raw(dbFile());
   EXPECT_EQ(raw.text("PRAGMA user_version"), std::to_string(kSchemaVersion));
   EXPECT_EQ(raw.text("SELECT count(*) FROM sqlite_schema WHERE name = 'geometry'"), "0");
+  EXPECT_EQ(raw.text("SELECT count(*) FROM sessions WHERE viewer_token_hash IS NULL"), "1");
   RawDb rawGeometry(geometryFile());
   EXPECT_EQ(rawGeometry.text("SELECT hex(mgrid) FROM geometry WHERE session_id = '" + id + "'"), before);
   // Opened again, it is a version 2 file like any other.

@@ -99,6 +99,7 @@ struct PeerRunOptions {
 struct HostOptions {
   std::filesystem::path scene;
   std::optional<double> heartbeat;         // the session's heartbeat timeout (s); default the coordinator's
+  bool isPrivate = false;                  // observers need the viewer token printed
   PeerRunOptions run;
 };
 

@@ -97,6 +97,7 @@ struct SessionInfo {
 struct CreatedSession {
   SessionInfo session;
   std::string ownerToken;  // 64 lowercase hex characters: the only way to upload, join or delete
+  std::optional<std::string> viewerToken;  // a private session's: what its observers read it with
 };
 
 struct JoinRequest {
@@ -139,10 +140,15 @@ class CoordinatorClient {
   CoordinatorClient& operator=(CoordinatorClient&&) noexcept;
 
   const CoordinatorAddress& address() const;
+  /// The bearer token sent with every read (GET session, geometry, partition): a private
+  /// session's reads need its viewer token, the owner's or a peer's. None by default.
+  void useReadToken(std::string token);
 
   /// POST /sessions. `scene` is a scene file's JSON; the coordinator checks it as membrane-peer
   /// does (a fault is status 400 with the scene's field path, "scene.levels.physics").
-  CreatedSession createSession(const nlohmann::json& scene, std::optional<double> heartbeatTimeoutSeconds = {});
+  /// isPrivate: observers need the viewer token it returns (CreatedSession::viewerToken).
+  CreatedSession createSession(const nlohmann::json& scene, std::optional<double> heartbeatTimeoutSeconds = {},
+                               bool isPrivate = false);
   /// PUT /sessions/{id}/geometry: a .mgrid file of the scene's geometry.level (owner token).
   void uploadGeometry(const std::string& sessionId, const std::string& ownerToken, std::span<const std::byte> mgrid);
   /// GET /sessions/{id}/geometry, byte for byte (404 before an upload).

@@ -34,7 +34,8 @@ namespace membrane::store {
 inline constexpr const char* kFileName = "coordinator.sqlite";
 inline constexpr const char* kGeometryFileName = "geometry.sqlite";
 /// The schema this build writes, kept in PRAGMA user_version; a newer file is refused. A file of
-/// version 1 (the geometry inside it) is upgraded when it is opened: its geometry moves out.
+/// version 1 (the geometry inside it, no viewer tokens) is upgraded when it is opened: its
+/// geometry moves out and sessions get viewer_token_hash.
 inline constexpr int kSchemaVersion = 2;
 /// The event log of a session keeps only its newest events (by seq).
 inline constexpr std::size_t kMaxEventsPerSession = 10000;
@@ -54,6 +55,7 @@ struct SessionRecord {
   std::int64_t createdAtMs = 0;  // Unix time
   std::uint32_t nextPeerId = 1;
   std::uint64_t partitionVersion = 0;
+  std::optional<std::string> viewerTokenHash;  // a private session's: observers need its token
   friend bool operator==(const SessionRecord&, const SessionRecord&) = default;
 };
 
