@@ -26,8 +26,12 @@ def fail(message):
 
 def trace(command, log):
     """Runs command under strace -f (socket calls only); returns (exit code, stdout, socket lines)."""
+    # LeakSanitizer cannot run under ptrace (it ends the process with "fatal error"): a traced
+    # ASan build checks everything but leaks here; the untraced runs of the other tests check those.
+    env = dict(os.environ)
+    env["ASAN_OPTIONS"] = ":".join(filter(None, [env.get("ASAN_OPTIONS", ""), "detect_leaks=0"]))
     run = subprocess.run(["strace", "-f", "-qq", "-e", "trace=socket", "-o", log] + command,
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=120)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=120, env=env)
     refused = run.stderr.lower()
     if "ptrace" in refused and ("not permitted" in refused or "permission denied" in refused):
         print("SKIP: this machine refuses ptrace, so strace cannot trace: %s" % run.stderr.strip()[:300])
