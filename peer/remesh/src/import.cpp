@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <fstream>
 #include <limits>
 #include <numeric>
 #include <system_error>
@@ -19,6 +20,7 @@
 #include <vector>
 
 #include "membrane/remesh/contained.hpp"
+#include "ply_header.hpp"
 #include "membrane/geometry/vec3.hpp"
 
 namespace membrane::remesh {
@@ -297,6 +299,12 @@ bool weldMayHaveJoined(const std::string& fault) {
 }
 
 // STL stores each face's corners and nothing of which are one vertex: only the weld can say.
+bool isPly(const std::filesystem::path& path) {
+  std::string extension = path.extension().string();
+  std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return extension == ".ply";
+}
+
 bool carriesConnectivity(const std::filesystem::path& path) {
   std::string extension = path.extension().string();
   std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return char(std::tolower(c)); });
@@ -325,7 +333,39 @@ ReadMesh readAndWeld(const std::string& name) {
   // counted and reported. Joining and the nodes' transforms are the Welder's.
   if (importer.ReadFile(name, 0) == nullptr) throw MeshError(name + ": cannot read: " + oneLine(importer.GetErrorString()));
   ReadMesh read;
-  for (unsigned m = 0; m < importer.GetScene()->mNumMeshes; ++m) read.facesRead += importer.GetScene()->mMeshes[m]->mNumFaces;
+  for (unsigned m = 0; m < importer.GetScene()->mNumMeshes; ++m) {
+    aiMesh& mesh = *importer.GetScene()->mMeshes[m];
+    read.facesRead += mesh.mNumFaces;
+    // Each mesh's primitive types as its faces have them: a reader may flag a mesh as holding
+    // polygons when none has more than three corners (assimp 5.2.5's OFF reader, on face lines
+    // it cannot parse), and the triangulation then ends the process on an assertion
+    // (TriangulateProcess.cpp:238, found by fuzz_mesh_file). The importer's scene is its own to
+    // change until post-processing, as its own steps do.
+    // A face without corners is what a reader leaves of face lines it could not read (OFF):
+    // refused here, before the triangulation asserts on it too.
+    unsigned types = 0;
+    for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
+      const unsigned corners = mesh.mFaces[f].mNumIndices;
+      if (corners == 0 || mesh.mFaces[f].mIndices == nullptr) {
+        throw MeshError(name + ": cannot read: face " + std::to_string(f) + " of " + std::to_string(mesh.mNumFaces) +
+                        " has no corners (the file is cut short or malformed)");
+      }
+      // A polygon's index past the vertices: the triangulation would read past them (a
+      // segmentation fault on a binary PLY, fuzz_mesh_file's finding). A triangle's is left to
+      // the weld and the validation, which count them.
+      for (unsigned c = 0; corners > 3 && c < corners; ++c) {
+        if (mesh.mFaces[f].mIndices[c] >= mesh.mNumVertices) {
+          throw MeshError(name + ": cannot read: face " + std::to_string(f) + " names vertex " +
+                          std::to_string(mesh.mFaces[f].mIndices[c]) + ", and there are " + std::to_string(mesh.mNumVertices));
+        }
+      }
+      if (corners == 1) types |= aiPrimitiveType_POINT;
+      if (corners == 2) types |= aiPrimitiveType_LINE;
+      if (corners == 3) types |= aiPrimitiveType_TRIANGLE;
+      if (corners > 3) types |= aiPrimitiveType_POLYGON;
+    }
+    mesh.mPrimitiveTypes = types;
+  }
   const aiScene* scene = importer.ApplyPostProcessing(aiProcess_Triangulate);
   if (scene == nullptr) throw MeshError(name + ": cannot read: " + oneLine(importer.GetErrorString()));
   // By position: many files give each face its own normals or uvs, or each part its own copy
@@ -412,6 +452,17 @@ ImportedMesh importMesh(const std::filesystem::path& path, const ImportLimits& l
   if (!std::filesystem::exists(status)) throw fault("no such file");
   if (!std::filesystem::is_regular_file(status)) throw fault("cannot read: not a regular file");
 
+  // What assimp would read past the end of or loop on: checked here, at once (ply_header.hpp).
+  if (std::ifstream in{path, std::ios::binary}) {
+    std::string head(detail::kMaxPlyHeaderBytes, '\0');
+    in.read(head.data(), std::streamsize(head.size()));
+    head.resize(std::size_t(in.gcount()));
+    if (detail::looksLikePly(head) || isPly(path)) {
+      if (const auto problem = detail::plyFault(head, std::filesystem::file_size(path, ec))) throw fault("cannot read: " + *problem);
+    }
+  } else {
+    throw fault("cannot read: cannot open the file");
+  }
   ReadMesh read = limits.contained ? readContained(name, limits) : readAndWeld(name);
   ImportedMesh result;
   result.report.verticesRead = read.verticesRead;

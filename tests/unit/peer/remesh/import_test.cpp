@@ -750,9 +750,8 @@ std::string readBytes(const fs::path& path) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
-// Files on which Debian's assimp 5.2 ends the process (tests/data/hostile_meshes/README.md):
-// a corrupted glTF 1 binary fails an ai_assert (abort), a binary PLY cut short after its
-// header is read past its end (segmentation fault). In a process of their own, each is an
+// A file on which Debian's assimp 5.2 ends the process (tests/data/hostile_meshes/README.md):
+// a corrupted glTF 1 binary fails an ai_assert (abort). In a process of its own, it is an
 // error naming what happened, and the next file reads as ever.
 TEST_F(ImportTest, AReaderThatCrashesIsAnErrorAndTheProgramGoesOn) {
   const fs::path glb = fs::path(MEMBRANE_SOURCE_DIR) / "tests/data/hostile_meshes/corrupted-gltf1.glb";
@@ -761,26 +760,76 @@ TEST_F(ImportTest, AReaderThatCrashesIsAnErrorAndTheProgramGoesOn) {
   EXPECT_EQ(message, glb.string() + ": cannot read: the reader crashed (signal 6, Aborted)");
   std::printf("  %s\n", message.c_str());
 
-  const fs::path ply = file("cut-short.ply");
-  writeText(ply, "ply\nformat binary_little_endian 1.0\nelement vertex 642\nproperty float x\nproperty float y\nproperty float z\n"
-                 "element face 1280\nproperty list uchar int vertex_index\nend_header\n" + std::string(20, '\x01'));
-  ASSERT_TRUE(failsCleanly(ply, &message));
-#if defined(__SANITIZE_ADDRESS__)
-  // ASan reports the fault itself, then exits with status 1, or aborts under abort_on_error=1
-  // (the asan test preset's setting).
-  EXPECT_TRUE(message == ply.string() + ": cannot read: the reader failed (exit status 1)" ||
-              message == ply.string() + ": cannot read: the reader crashed (signal 6, Aborted)")
-      << message;
-#else
-  EXPECT_EQ(message, ply.string() + ": cannot read: the reader crashed (signal 11, Segmentation fault)");
-#endif
-  std::printf("  %s\n", message.c_str());
-
   const fs::path good = file("good.ply");
   ASSERT_TRUE(exported({ellipsoid(2, 1, 1, 2)}, "plyb", good));
   EXPECT_EQ(importMesh(good).mesh.triangles.size(), ellipsoid(2, 1, 1, 2).triangles.size());
   // Read in this process, the same file ends it: `contained` is what saves the program.
   EXPECT_DEATH(importMesh(glb, ImportLimits{.contained = false}), "ai_assert");
+}
+
+// PLY files assimp would read past the end of (a binary body cut short: a segmentation fault)
+// or loop on forever (a header without its end_header line, fuzz_mesh_file's first finding):
+// refused by the header's check before assimp sees them, each with its reason. Good PLY files,
+// ASCII and binary, still read.
+TEST_F(ImportTest, APlyHeaderIsCheckedBeforeTheReaderSeesTheFile) {
+  const std::string header = "ply\nformat binary_little_endian 1.0\nelement vertex 642\nproperty float x\nproperty float y\n"
+                             "property float z\nelement face 1280\nproperty list uchar int vertex_index\nend_header\n";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {header + std::string(20, '\x01'), "truncated PLY: its header declares 642 vertex, 1280 face, more than the 20 bytes"},
+      {"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nend_header\xfd\xcf\n0\n1\n", "no PLY header keyword"},
+      {"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\n", "no \"end_header\" line"},
+      {"ply\nformat ascii 2.0\nend_header\n", "line 2: the format is"},
+      {"ply\nformat ascii 1.0\nproperty float x\nelement vertex 1\nend_header\n0\n", "a property before any element"},
+      {"ply\nformat ascii 1.0\nelement face 1\nproperty list float int vertex_index\nend_header\n3 0 1 2\n", "an integer count type"},
+      {"ply\nformat binary_big_endian 1.0\nelement vertex 18446744073709551615\nproperty double x\nend_header\n", "truncated PLY"},
+      {"ply\nformat ascii 1.0\nelement vertex -4\nend_header\n", "\"element NAME COUNT\""},
+      {"ply\nformat ascii 1.0\nend_header\n", "no element"},
+      {"not a ply\n", "not a PLY file"},
+      {"", "not a PLY file"},
+  };
+  for (const auto& [bytes, reason] : cases) {
+    const fs::path path = file("hostile.ply");
+    writeText(path, bytes);
+    std::string message;
+    ASSERT_TRUE(failsCleanly(path, &message)) << reason;
+    EXPECT_NE(message.find(path.string() + ": cannot read: "), std::string::npos) << message;
+    EXPECT_NE(message.find(reason), std::string::npos) << message;
+    // Not the reader's crash or its time limit: refused before assimp ran.
+    EXPECT_EQ(message.find("reader"), std::string::npos) << message;
+  }
+  for (const char* exporter : {"ply", "plyb"}) {
+    const fs::path good = file(std::string("good-") + exporter + ".ply");
+    ASSERT_TRUE(exported({ellipsoid(2, 1, 1, 2)}, exporter, good));
+    EXPECT_EQ(importMesh(good).mesh.triangles.size(), ellipsoid(2, 1, 1, 2).triangles.size()) << exporter;
+  }
+}
+
+// Faces assimp's readers get wrong and its triangulation then ends the process on: OFF face
+// lines it cannot parse leave faces without corners (an assertion), a binary PLY polygon names
+// vertices past the last (a segmentation fault). fuzz_mesh_file's findings, kept in
+// tests/fuzz/corpus/fuzz_mesh_file (byte 0 there picks the format). Read in this process (not
+// contained), each is an error line, and the program goes on.
+TEST_F(ImportTest, FacesTheReaderGetsWrongAreAnErrorEvenInThisProcess) {
+  const std::string vertices = "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n";
+  const fs::path corpus = fs::path(MEMBRANE_SOURCE_DIR) / "tests/fuzz/corpus/fuzz_mesh_file";
+  const std::vector<std::pair<std::string, std::string>> files = {
+      {"OFF\n4 4 0\n0 0 0\n1 0 0\n0 0 3 2\n3 1 2 3\n", "off"},                                  // faces missing
+      {vertices + "3 0 2 1\n3 0 1 3\nC" + std::string(7, '\0') + "3 1 2 3\n", "off"},           // a face line of junk
+      {readBytes(corpus / "off-faces-unread").substr(1), "off"},
+      {readBytes(corpus / "ply-polygon-past-the-vertices").substr(1), "ply"},
+  };
+  for (const auto& [bytes, extension] : files) {
+    ASSERT_FALSE(bytes.empty());
+    const fs::path path = file("hostile." + extension);
+    writeText(path, bytes);
+    try {
+      const ImportedMesh m = importMesh(path, ImportLimits{.contained = false});
+      EXPECT_FALSE(closedGenusZeroFault(m.mesh).has_value());
+    } catch (const MeshError& e) {
+      EXPECT_TRUE(std::string(e.what()).starts_with(path.string() + ": ")) << e.what();
+      std::printf("  %s\n", e.what());
+    }
+  }
 }
 
 // Truncated and corrupted files of the binary formats, and files under the wrong extension:

@@ -1,0 +1,120 @@
+#include "ply_header.hpp"
+
+#include <charconv>
+#include <vector>
+
+namespace membrane::remesh::detail {
+
+namespace {
+
+/// Bytes of a PLY scalar type; 0 for a name that is none.
+std::uint64_t scalarBytes(std::string_view type) {
+  if (type == "char" || type == "uchar" || type == "int8" || type == "uint8") return 1;
+  if (type == "short" || type == "ushort" || type == "int16" || type == "uint16") return 2;
+  if (type == "int" || type == "uint" || type == "int32" || type == "uint32" || type == "float" || type == "float32") return 4;
+  if (type == "double" || type == "float64") return 8;
+  return 0;
+}
+
+bool isIntegerType(std::string_view type) { return scalarBytes(type) != 0 && type != "float" && type != "float32" && type != "double" && type != "float64"; }
+
+std::vector<std::string_view> words(std::string_view line) {
+  std::vector<std::string_view> out;
+  std::size_t at = 0;
+  while (at < line.size()) {
+    while (at < line.size() && (line[at] == ' ' || line[at] == '\t')) ++at;
+    const std::size_t start = at;
+    while (at < line.size() && line[at] != ' ' && line[at] != '\t') ++at;
+    if (at > start) out.push_back(line.substr(start, at - start));
+  }
+  return out;
+}
+
+struct Element {
+  std::string name;
+  std::uint64_t count = 0;
+  std::uint64_t minimumRowBytes = 0;  // fixed properties, plus each list's count
+};
+
+}  // namespace
+
+bool looksLikePly(std::string_view head) { return head.starts_with("ply\n") || head.starts_with("ply\r\n"); }
+
+std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSize) {
+  if (!looksLikePly(head)) return "not a PLY file (it does not start with the line \"ply\")";
+  std::size_t at = 0, lineNumber = 0;
+  bool binary = false, haveFormat = false;
+  std::vector<Element> elements;
+  for (;;) {
+    const std::size_t end = head.find('\n', at);
+    if (end == std::string_view::npos || end >= kMaxPlyHeaderBytes) {
+      return "PLY header: no \"end_header\" line in the first " + std::to_string(std::min(head.size(), kMaxPlyHeaderBytes)) + " bytes";
+    }
+    std::string_view line = head.substr(at, end - at);
+    if (line.ends_with('\r')) line.remove_suffix(1);
+    at = end + 1;
+    ++lineNumber;
+    const std::string where = "PLY header, line " + std::to_string(lineNumber) + ": ";
+    const std::vector<std::string_view> w = words(line);
+    if (lineNumber == 1) continue;  // "ply", checked above
+    if (w.empty()) return where + "an empty line";
+    if (w[0] == "comment" || w[0] == "obj_info") continue;
+    if (w[0] == "format") {
+      if (haveFormat) return where + "a second format line";
+      if (w.size() != 3 || w[2] != "1.0" || (w[1] != "ascii" && w[1] != "binary_little_endian" && w[1] != "binary_big_endian")) {
+        return where + "the format is \"ascii\", \"binary_little_endian\" or \"binary_big_endian\", version 1.0";
+      }
+      haveFormat = true;
+      binary = w[1] != "ascii";
+      continue;
+    }
+    if (!haveFormat) return where + "the format line must come first";
+    if (w[0] == "element") {
+      std::uint64_t count = 0;
+      if (w.size() != 3 || std::from_chars(w[2].data(), w[2].data() + w[2].size(), count).ptr != w[2].data() + w[2].size()) {
+        return where + "an element is \"element NAME COUNT\"";
+      }
+      elements.push_back({std::string(w[1]), count, 0});
+      continue;
+    }
+    if (w[0] == "property") {
+      if (elements.empty()) return where + "a property before any element";
+      Element& e = elements.back();
+      if (w.size() >= 2 && w[1] == "list") {
+        if (w.size() != 5 || !isIntegerType(w[2]) || scalarBytes(w[3]) == 0) {
+          return where + "a list property is \"property list COUNT-TYPE ITEM-TYPE NAME\" (an integer count type)";
+        }
+        e.minimumRowBytes += scalarBytes(w[2]);
+      } else {
+        if (w.size() != 3 || scalarBytes(w[1]) == 0) return where + "a property is \"property TYPE NAME\" with a PLY type (float, int, uchar, ...)";
+        e.minimumRowBytes += scalarBytes(w[1]);
+      }
+      continue;
+    }
+    if (w[0] == "end_header") {
+      if (w.size() != 1) return where + "\"end_header\" stands alone on its line";
+      break;
+    }
+    return where + "\"" + std::string(w[0].substr(0, 40)) + "\" is no PLY header keyword";
+  }
+  if (!haveFormat) return std::string("PLY header: no format line");
+  if (elements.empty()) return std::string("PLY header: no element");
+  if (!binary) return std::nullopt;
+  // Binary: at least each row's fixed bytes and list counts, element by element; taken from
+  // what is left of the body, so that no count in the header can overflow a sum.
+  const std::uint64_t body = fileSize > at ? fileSize - at : 0;
+  std::uint64_t left = body;
+  for (const Element& e : elements) {
+    if (e.minimumRowBytes == 0) continue;
+    if (e.count > left / e.minimumRowBytes) {
+      std::string counts;
+      for (const Element& f : elements) counts += (counts.empty() ? "" : ", ") + std::to_string(f.count) + " " + f.name;
+      return "truncated PLY: its header declares " + counts + ", more than the " + std::to_string(body) +
+             " bytes after the header can hold";
+    }
+    left -= e.count * e.minimumRowBytes;
+  }
+  return std::nullopt;
+}
+
+}  // namespace membrane::remesh::detail
