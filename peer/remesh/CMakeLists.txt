@@ -7,7 +7,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 membrane_library(remesh
   SOURCES
     src/import.cpp
-    src/ply_header.cpp
+    src/file_checks.cpp
     src/contained.cpp
     src/shapes.cpp
     src/surface_distance.cpp

@@ -20,7 +20,7 @@
 #include <vector>
 
 #include "membrane/remesh/contained.hpp"
-#include "ply_header.hpp"
+#include "file_checks.hpp"
 #include "membrane/geometry/vec3.hpp"
 
 namespace membrane::remesh {
@@ -299,10 +299,10 @@ bool weldMayHaveJoined(const std::string& fault) {
 }
 
 // STL stores each face's corners and nothing of which are one vertex: only the weld can say.
-bool isPly(const std::filesystem::path& path) {
+bool hasExtension(const std::filesystem::path& path, std::string_view wanted) {
   std::string extension = path.extension().string();
   std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-  return extension == ".ply";
+  return extension == wanted;
 }
 
 bool carriesConnectivity(const std::filesystem::path& path) {
@@ -452,13 +452,19 @@ ImportedMesh importMesh(const std::filesystem::path& path, const ImportLimits& l
   if (!std::filesystem::exists(status)) throw fault("no such file");
   if (!std::filesystem::is_regular_file(status)) throw fault("cannot read: not a regular file");
 
-  // What assimp would read past the end of or loop on: checked here, at once (ply_header.hpp).
+  // What assimp would read past the end of or loop on: checked here, at once (file_checks.hpp).
   if (std::ifstream in{path, std::ios::binary}) {
     std::string head(detail::kMaxPlyHeaderBytes, '\0');
     in.read(head.data(), std::streamsize(head.size()));
     head.resize(std::size_t(in.gcount()));
-    if (detail::looksLikePly(head) || isPly(path)) {
+    if (detail::looksLikePly(head) || hasExtension(path, ".ply")) {
       if (const auto problem = detail::plyFault(head, std::filesystem::file_size(path, ec))) throw fault("cannot read: " + *problem);
+    } else if (detail::looksLikeOff(head)) {
+      // The whole file: an OFF is text, small beside the meshes it makes.
+      in.clear();
+      in.seekg(0);
+      const std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+      if (const auto problem = detail::offFault(text)) throw fault("cannot read: " + *problem);
     }
   } else {
     throw fault("cannot read: cannot open the file");

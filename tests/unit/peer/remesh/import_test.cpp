@@ -804,9 +804,9 @@ TEST_F(ImportTest, APlyHeaderIsCheckedBeforeTheReaderSeesTheFile) {
   }
 }
 
-// Faces assimp's readers get wrong and its triangulation then ends the process on: OFF face
-// lines it cannot parse leave faces without corners (an assertion), a binary PLY polygon names
-// vertices past the last (a segmentation fault). fuzz_mesh_file's findings, kept in
+// Faces assimp's readers get wrong and then end the process on: OFF face lines it cannot parse
+// leave faces without corners (an assertion) or are read past (a segmentation fault), a binary
+// PLY polygon names vertices past the last (a segmentation fault in the triangulation). fuzz_mesh_file's findings, kept in
 // tests/fuzz/corpus/fuzz_mesh_file (byte 0 there picks the format). Read in this process (not
 // contained), each is an error line, and the program goes on.
 TEST_F(ImportTest, FacesTheReaderGetsWrongAreAnErrorEvenInThisProcess) {
@@ -816,6 +816,7 @@ TEST_F(ImportTest, FacesTheReaderGetsWrongAreAnErrorEvenInThisProcess) {
       {"OFF\n4 4 0\n0 0 0\n1 0 0\n0 0 3 2\n3 1 2 3\n", "off"},                                  // faces missing
       {vertices + "3 0 2 1\n3 0 1 3\nC" + std::string(7, '\0') + "3 1 2 3\n", "off"},           // a face line of junk
       {readBytes(corpus / "off-faces-unread").substr(1), "off"},
+      {readBytes(corpus / "off-face-line-of-junk").substr(1), "off"},
       {readBytes(corpus / "ply-polygon-past-the-vertices").substr(1), "ply"},
   };
   for (const auto& [bytes, extension] : files) {

@@ -1,6 +1,7 @@
-#include "ply_header.hpp"
+#include "file_checks.hpp"
 
 #include <charconv>
+#include <system_error>
 #include <vector>
 
 namespace membrane::remesh::detail {
@@ -113,6 +114,115 @@ std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSiz
              " bytes after the header can hold";
     }
     left -= e.count * e.minimumRowBytes;
+  }
+  return std::nullopt;
+}
+
+namespace {
+
+/// OFF's tokens: white space separates them, a '#' starts a comment to the line's end.
+class OffTokens {
+ public:
+  explicit OffTokens(std::string_view text) : text_(text) {}
+  std::optional<std::string_view> next() {
+    for (;;) {
+      while (at_ < text_.size() && (text_[at_] == ' ' || text_[at_] == '\t' || text_[at_] == '\r' || text_[at_] == '\n')) {
+        if (text_[at_] == '\n') ++line_;
+        ++at_;
+      }
+      if (at_ < text_.size() && text_[at_] == '#') {
+        while (at_ < text_.size() && text_[at_] != '\n') ++at_;
+        continue;
+      }
+      break;
+    }
+    if (at_ >= text_.size()) return std::nullopt;
+    const std::size_t start = at_;
+    while (at_ < text_.size() && text_[at_] != ' ' && text_[at_] != '\t' && text_[at_] != '\r' && text_[at_] != '\n') ++at_;
+    return text_.substr(start, at_ - start);
+  }
+  /// The rest of the current line, for a vertex's optional colour or a face's.
+  void skipLine() {
+    while (at_ < text_.size() && text_[at_] != '\n') ++at_;
+  }
+  std::size_t line() const { return line_; }
+
+ private:
+  std::string_view text_;
+  std::size_t at_ = 0, line_ = 1;
+};
+
+template <class T>
+bool parse(std::string_view token, T& value) {
+  const auto end = token.data() + token.size();
+  const auto [ptr, ec] = std::from_chars(token.data(), end, value);
+  return ec == std::errc() && ptr == end;
+}
+
+bool isNumber(std::string_view token) {
+  double value = 0;
+  return parse(token, value);
+}
+
+}  // namespace
+
+bool looksLikeOff(std::string_view head) {
+  std::size_t at = 0;
+  if (head.substr(at).starts_with("ST")) at += 2;
+  if (head.substr(at).starts_with("C")) at += 1;
+  if (head.substr(at).starts_with("N")) at += 1;
+  if (head.substr(at).starts_with("4")) at += 1;
+  if (!head.substr(at).starts_with("OFF")) return false;
+  at += 3;
+  return at < head.size() && (head[at] == '\n' || head[at] == '\r' || head[at] == ' ' || head[at] == '\t');
+}
+
+std::optional<std::string> offFault(std::string_view bytes) {
+  if (!looksLikeOff(bytes)) return "not an OFF file (it does not start with OFF)";
+  OffTokens tokens(bytes);
+  const std::string_view keyword = *tokens.next();
+  if (keyword.find('4') != std::string_view::npos) return std::nullopt;  // 4D: the reader's to refuse
+  const bool normals = keyword.find('N') != std::string_view::npos;
+  const bool texture = keyword.starts_with("ST");
+  if (const auto next = tokens.next(); next && *next == "BINARY") return std::nullopt;  // left to the reader
+  // The counts, after a BINARY check: re-read from the start.
+  OffTokens counts(bytes);
+  counts.next();
+  std::uint64_t vertices = 0, faces = 0, edges = 0;
+  const auto v = counts.next(), f = counts.next(), e = counts.next();
+  if (!v || !f || !e || !parse(*v, vertices) || !parse(*f, faces) || !parse(*e, edges)) {
+    return std::string("OFF: the second line is \"VERTICES FACES EDGES\", three counts");
+  }
+  if (vertices > bytes.size() || faces > bytes.size()) {
+    return "OFF: " + std::to_string(vertices) + " vertices and " + std::to_string(faces) + " faces cannot fit in " +
+           std::to_string(bytes.size()) + " bytes";
+  }
+  const std::size_t perVertex = 3 + (normals ? 3 : 0) + (texture ? 2 : 0);
+  for (std::uint64_t i = 0; i < vertices; ++i) {
+    for (std::size_t k = 0; k < perVertex; ++k) {
+      const auto token = counts.next();
+      if (!token) return "OFF: the file ends in vertex " + std::to_string(i) + " of " + std::to_string(vertices);
+      if (!isNumber(*token)) return "OFF, line " + std::to_string(counts.line()) + ": vertex " + std::to_string(i) + " has a non-number";
+    }
+    counts.skipLine();  // a colour, or whatever else a writer put after the coordinates
+  }
+  for (std::uint64_t i = 0; i < faces; ++i) {
+    const auto n = counts.next();
+    std::uint64_t corners = 0;
+    if (!n) return "OFF: the file ends in face " + std::to_string(i) + " of " + std::to_string(faces);
+    if (!parse(*n, corners) || corners == 0 || corners > bytes.size()) {
+      return "OFF, line " + std::to_string(counts.line()) + ": face " + std::to_string(i) + " does not start with its corner count";
+    }
+    for (std::uint64_t k = 0; k < corners; ++k) {
+      const auto token = counts.next();
+      std::uint64_t index = 0;
+      if (!token) return "OFF: the file ends in face " + std::to_string(i) + " of " + std::to_string(faces);
+      if (!parse(*token, index) || index >= vertices) {
+        return "OFF, line " + std::to_string(counts.line()) + ": face " + std::to_string(i) + " has a corner that is no vertex index below " +
+               std::to_string(vertices);
+      }
+    }
+    counts.skipLine();  // a face's colour, if any
   }
   return std::nullopt;
 }

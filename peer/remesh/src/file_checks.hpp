@@ -1,0 +1,41 @@
+#pragma once
+// Private to peer/remesh: checks of a file before assimp sees it, for formats simple enough to
+// check and on which Debian's assimp 5.2.5 crashes or hangs (fuzz_mesh_file's findings). It
+// reads a binary PLY cut short past its end (a segmentation fault), loops forever on a PLY
+// header that never ends in "end_header", and reads past its arrays on OFF face lines it
+// cannot parse. The child process contains all of them, but a hang costs the user the
+// reader's whole time limit, and a crash says less than the fault in the file; here such a
+// file gets its reason at once.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+
+namespace membrane::remesh::detail {
+
+/// Whether the bytes start as a PLY file does ("ply" and a line end).
+bool looksLikePly(std::string_view head);
+
+/// The first fault of a PLY file, nullopt if none is found: `head` is the file's first bytes
+/// (at least the whole header, or the whole file), `fileSize` its size. Checks the header's
+/// lines (ply; format ascii, binary_little_endian or binary_big_endian 1.0; comment, obj_info;
+/// element NAME COUNT; property TYPE NAME; property list COUNT-TYPE ITEM-TYPE NAME;
+/// end_header), and for a binary body that it holds at least what the elements need (each list
+/// at least its count). An ASCII body is left to the reader.
+std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSize);
+
+/// The most bytes of a file plyFault reads for its header.
+inline constexpr std::size_t kMaxPlyHeaderBytes = 64 * 1024;
+
+/// Whether the bytes start as an OFF file does (an optional ST, C, N, 4 prefix, "OFF", then
+/// white space).
+bool looksLikeOff(std::string_view head);
+
+/// The first fault of an OFF file (the whole file in `bytes`), nullopt if none: the header
+/// keyword, then "VERTICES FACES EDGES", each vertex line's numbers, and each face's corner
+/// count and indices (integers, each below the vertex count). Comments (#) are skipped; a
+/// binary OFF is left to the reader.
+std::optional<std::string> offFault(std::string_view bytes);
+
+}  // namespace membrane::remesh::detail
