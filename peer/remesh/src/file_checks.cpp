@@ -166,32 +166,46 @@ bool isNumber(std::string_view token) {
 
 }  // namespace
 
+namespace {
+
+/// OFF's keyword: [ST][C][N][4]OFF.
+bool isOffKeyword(std::string_view word) {
+  if (word.starts_with("ST")) word.remove_prefix(2);
+  if (word.starts_with("C")) word.remove_prefix(1);
+  if (word.starts_with("N")) word.remove_prefix(1);
+  if (word.starts_with("4")) word.remove_prefix(1);
+  return word == "OFF";
+}
+
+}  // namespace
+
 bool looksLikeOff(std::string_view head) {
-  std::size_t at = 0;
-  if (head.substr(at).starts_with("ST")) at += 2;
-  if (head.substr(at).starts_with("C")) at += 1;
-  if (head.substr(at).starts_with("N")) at += 1;
-  if (head.substr(at).starts_with("4")) at += 1;
-  if (!head.substr(at).starts_with("OFF")) return false;
-  at += 3;
-  return at < head.size() && (head[at] == '\n' || head[at] == '\r' || head[at] == ' ' || head[at] == '\t');
+  OffTokens tokens(head);
+  const auto first = tokens.next();  // after comments and white space
+  return first && isOffKeyword(*first);
 }
 
 std::optional<std::string> offFault(std::string_view bytes) {
-  if (!looksLikeOff(bytes)) return "not an OFF file (it does not start with OFF)";
-  OffTokens tokens(bytes);
-  const std::string_view keyword = *tokens.next();
-  if (keyword.find('4') != std::string_view::npos) return std::nullopt;  // 4D: the reader's to refuse
-  const bool normals = keyword.find('N') != std::string_view::npos;
-  const bool texture = keyword.starts_with("ST");
-  if (const auto next = tokens.next(); next && *next == "BINARY") return std::nullopt;  // left to the reader
-  // The counts, after a BINARY check: re-read from the start.
+  // The keyword is optional (Geomview's OFF); without it the file starts with the counts.
   OffTokens counts(bytes);
-  counts.next();
+  OffTokens first = counts;
+  const std::optional<std::string_view> word = first.next();
+  if (!word) return std::string("an empty OFF file");
+  const bool keyword = isOffKeyword(*word);
+  bool normals = false, texture = false;
+  if (keyword) {
+    const std::string_view word = *counts.next();
+    if (word.find('4') != std::string_view::npos) return std::nullopt;  // 4D: the reader's to refuse
+    normals = word.find('N') != std::string_view::npos;
+    texture = word.starts_with("ST");
+    OffTokens peek = counts;
+    if (const auto next = peek.next(); next && *next == "BINARY") return std::nullopt;  // left to the reader
+  }
   std::uint64_t vertices = 0, faces = 0, edges = 0;
   const auto v = counts.next(), f = counts.next(), e = counts.next();
   if (!v || !f || !e || !parse(*v, vertices) || !parse(*f, faces) || !parse(*e, edges)) {
-    return std::string("OFF: the second line is \"VERTICES FACES EDGES\", three counts");
+    return keyword ? std::string("OFF: the line after OFF is \"VERTICES FACES EDGES\", three counts")
+                   : std::string("not an OFF file (neither the keyword OFF nor the counts \"VERTICES FACES EDGES\" start it)");
   }
   if (vertices > bytes.size() || faces > bytes.size()) {
     return "OFF: " + std::to_string(vertices) + " vertices and " + std::to_string(faces) + " faces cannot fit in " +

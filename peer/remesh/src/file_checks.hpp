@@ -28,14 +28,14 @@ std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSiz
 /// The most bytes of a file plyFault reads for its header.
 inline constexpr std::size_t kMaxPlyHeaderBytes = 64 * 1024;
 
-/// Whether the bytes start as an OFF file does (an optional ST, C, N, 4 prefix, "OFF", then
-/// white space).
+/// Whether the bytes start as an OFF file does: after comments (#) and white space, the
+/// keyword [ST][C][N][4]OFF.
 bool looksLikeOff(std::string_view head);
 
 /// The first fault of an OFF file (the whole file in `bytes`), nullopt if none: the header
-/// keyword, then "VERTICES FACES EDGES", each vertex line's numbers, and each face's corner
-/// count and indices (integers, each below the vertex count). Comments (#) are skipped; a
-/// binary OFF is left to the reader.
+/// keyword (optional, as Geomview's format has it), then "VERTICES FACES EDGES", each vertex
+/// line's numbers, and each face's corner count and indices (integers, each below the vertex
+/// count). Comments (#) are skipped; a binary or 4D OFF is left to the reader.
 std::optional<std::string> offFault(std::string_view bytes);
 
 }  // namespace membrane::remesh::detail

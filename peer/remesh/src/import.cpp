@@ -459,7 +459,7 @@ ImportedMesh importMesh(const std::filesystem::path& path, const ImportLimits& l
     head.resize(std::size_t(in.gcount()));
     if (detail::looksLikePly(head) || hasExtension(path, ".ply")) {
       if (const auto problem = detail::plyFault(head, std::filesystem::file_size(path, ec))) throw fault("cannot read: " + *problem);
-    } else if (detail::looksLikeOff(head)) {
+    } else if (detail::looksLikeOff(head) || hasExtension(path, ".off")) {
       // The whole file: an OFF is text, small beside the meshes it makes.
       in.clear();
       in.seekg(0);

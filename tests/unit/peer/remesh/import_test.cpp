@@ -804,6 +804,34 @@ TEST_F(ImportTest, APlyHeaderIsCheckedBeforeTheReaderSeesTheFile) {
   }
 }
 
+// OFF as writers write it reads: the keyword after comments, colours after a vertex or a face;
+// what the check refuses is named. (Without its keyword, which Geomview's format makes
+// optional, the check lets a file through and assimp refuses it.)
+TEST_F(ImportTest, AnOffFileIsCheckedBeforeTheReaderSeesIt) {
+  const std::string body = "4 4 6\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
+  for (const std::string& good : {"# written by hand\n#CBP\nOFF\n" + body,
+                                  std::string("COFF\n4 4 6\n0 0 0 255 0 0 255\n1 0 0 0 255 0 255\n0 1 0 0 0 255 255\n"
+                                              "0 0 1 9 9 9 255\n3 0 2 1 1 1 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n")}) {
+    const fs::path path = file("good.off");
+    writeText(path, good);
+    EXPECT_EQ(importMesh(path).mesh.triangles.size(), 4u) << good;
+  }
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"f 1 2 3\n", "not an OFF file"},
+      {"OFF\n4 four 6\n", "three counts"},
+      {"OFF\n4 4 6\n0 0 0\n1 0 x\n", "vertex 1 has a non-number"},
+      {"OFF\n4 4 6\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 9\n", "no vertex index below 4"},
+      {"OFF\n4 1 6\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n", "the file ends in face 0 of 1"},
+  };
+  for (const auto& [bytes, reason] : bad) {
+    const fs::path path = file("bad.off");
+    writeText(path, bytes);
+    std::string message;
+    ASSERT_TRUE(failsCleanly(path, &message)) << reason;
+    EXPECT_NE(message.find(reason), std::string::npos) << message;
+  }
+}
+
 // Faces assimp's readers get wrong and then end the process on: OFF face lines it cannot parse
 // leave faces without corners (an assertion) or are read past (a segmentation fault), a binary
 // PLY polygon names vertices past the last (a segmentation fault in the triangulation). fuzz_mesh_file's findings, kept in
@@ -817,6 +845,7 @@ TEST_F(ImportTest, FacesTheReaderGetsWrongAreAnErrorEvenInThisProcess) {
       {vertices + "3 0 2 1\n3 0 1 3\nC" + std::string(7, '\0') + "3 1 2 3\n", "off"},           // a face line of junk
       {readBytes(corpus / "off-faces-unread").substr(1), "off"},
       {readBytes(corpus / "off-face-line-of-junk").substr(1), "off"},
+      {readBytes(corpus / "off-without-its-keyword").substr(1), "off"},
       {readBytes(corpus / "ply-polygon-past-the-vertices").substr(1), "ply"},
   };
   for (const auto& [bytes, extension] : files) {
