@@ -17,7 +17,7 @@ function(membrane_fuzz name)
   add_test(NAME fuzz.${name}
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzz.sh $<TARGET_FILE:${name}> ${MEMBRANE_FUZZ_TEST_SECONDS}
             ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name} ${CMAKE_CURRENT_BINARY_DIR}/work/${name})
-  set_tests_properties(fuzz.${name} PROPERTIES LABELS fuzz TIMEOUT 300)
+  set_tests_properties(fuzz.${name} PROPERTIES LABELS fuzz TIMEOUT 300 ENVIRONMENT FUZZ_SEED=1)
 endfunction()
 
 set(MEMBRANE_FUZZ_TEST_SECONDS 10 CACHE STRING "How long ctest runs each fuzz target")
