@@ -281,8 +281,9 @@ paths:
         The response holds the new peer's token, the session key peers authenticate UDP
         packets with, the other peers and the partition (re-planned when the peer is an
         actor). `point_of_interest` is for actors only (400 on a viewer). Logs `peer_joined`,
-        and `partition_changed` for an actor. 409 when the session has 64 peers, or when
-        another peer of the session has the same endpoint (field `endpoint`).
+        and `partition_changed` for an actor. 409 `limit_reached` when the session has its most
+        peers (64 by default, `--max-peers`), 409 `conflict` when another peer of the session
+        has the same endpoint (field `endpoint`).
       security:
         - bearer: []
       requestBody:
@@ -723,7 +724,7 @@ components:
         application/json:
           schema: {$ref: '#/components/schemas/Error'}
     PayloadTooLarge:
-      description: '`payload_too_large`: a JSON body over 1 MiB, geometry over 64 MiB or headers over 8 KiB.'
+      description: '`payload_too_large`: a JSON body over 1 MiB, geometry over 64 MiB (the defaults of --max-body and --max-geometry) or headers over 8 KiB.'
       content:
         application/json:
           schema: {$ref: '#/components/schemas/Error'}

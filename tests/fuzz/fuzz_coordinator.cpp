@@ -78,7 +78,7 @@ struct World {
 };
 
 // A new coordinator every 20,000 inputs: one lives long enough to reach deep states, and the
-// sessions, peers and events the inputs create (up to kMaxSessions of them, as in a real one)
+// sessions, peers and events the inputs create (up to Limits::sessions of them, as in a real one)
 // do not grow the run's memory past libFuzzer's limit.
 World& world() {
   static std::unique_ptr<World> w;
