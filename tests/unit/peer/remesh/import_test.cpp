@@ -985,8 +985,10 @@ TEST(Contained, AnAbortACrashAHangAndARunawayAllocationEachGiveAReason) {
   ASSERT_TRUE(std::holds_alternative<std::string>(answer));
   EXPECT_EQ(std::get<std::string>(answer), "needs more than the reader's 64 MiB of memory");
 #endif
-  // A big answer (more than a pipe holds) comes back whole.
+  // A big answer (more than a pipe holds) comes back whole. Its time is not what is tested: a
+  // 1 s limit stopped it once under ASan on a loaded machine.
   limits.memoryBytes = 0;
+  limits.seconds = 60;
   answer = runContained([] { return std::vector<char>(std::size_t(50) << 20, 'y'); }, limits);
   ASSERT_TRUE(std::holds_alternative<std::vector<char>>(answer));
   EXPECT_EQ(std::get<std::vector<char>>(answer).size(), std::size_t(50) << 20);
