@@ -305,11 +305,7 @@ bool hasExtension(const std::filesystem::path& path, std::string_view wanted) {
   return extension == wanted;
 }
 
-bool carriesConnectivity(const std::filesystem::path& path) {
-  std::string extension = path.extension().string();
-  std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-  return extension != ".stl";
-}
+bool carriesConnectivity(const std::filesystem::path& path) { return !hasExtension(path, ".stl"); }
 
 // What the reader's process hands back: the mesh welded by position, each welded triangle's
 // corners as the file numbered them, and the counts read.
@@ -326,7 +322,30 @@ std::string oneLine(std::string text) {
   return text;
 }
 
+// What assimp would read past the end of or loop on (file_checks.hpp): checked before it reads,
+// in the reader's process, so that the program's own holds nothing of the file.
+void checkBeforeTheReader(const std::string& name) {
+  const std::filesystem::path path = name;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw MeshError(name + ": cannot read: cannot open the file");
+  std::string head(detail::kMaxPlyHeaderBytes, '\0');
+  in.read(head.data(), std::streamsize(head.size()));
+  head.resize(std::size_t(in.gcount()));
+  std::optional<std::string> problem;
+  if (detail::looksLikePly(head) || hasExtension(path, ".ply")) {
+    std::error_code ec;
+    problem = detail::plyFault(head, std::filesystem::file_size(path, ec));
+  } else if (detail::looksLikeOff(head) || hasExtension(path, ".off")) {
+    // The whole file: an OFF is text, small beside the meshes it makes.
+    in.clear();
+    in.seekg(0);
+    problem = detail::offFault(std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()));
+  }
+  if (problem) throw MeshError(name + ": cannot read: " + *problem);
+}
+
 ReadMesh readAndWeld(const std::string& name) {
+  checkBeforeTheReader(name);
   Assimp::Importer importer;
   // Read the file as it is, to count its faces before triangulation, then triangulate in
   // place. Nothing that drops faces (FindDegenerates, FindInvalidData): removal is ours,
@@ -452,23 +471,6 @@ ImportedMesh importMesh(const std::filesystem::path& path, const ImportLimits& l
   if (!std::filesystem::exists(status)) throw fault("no such file");
   if (!std::filesystem::is_regular_file(status)) throw fault("cannot read: not a regular file");
 
-  // What assimp would read past the end of or loop on: checked here, at once (file_checks.hpp).
-  if (std::ifstream in{path, std::ios::binary}) {
-    std::string head(detail::kMaxPlyHeaderBytes, '\0');
-    in.read(head.data(), std::streamsize(head.size()));
-    head.resize(std::size_t(in.gcount()));
-    if (detail::looksLikePly(head) || hasExtension(path, ".ply")) {
-      if (const auto problem = detail::plyFault(head, std::filesystem::file_size(path, ec))) throw fault("cannot read: " + *problem);
-    } else if (detail::looksLikeOff(head) || hasExtension(path, ".off")) {
-      // The whole file: an OFF is text, small beside the meshes it makes.
-      in.clear();
-      in.seekg(0);
-      const std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-      if (const auto problem = detail::offFault(text)) throw fault("cannot read: " + *problem);
-    }
-  } else {
-    throw fault("cannot read: cannot open the file");
-  }
   ReadMesh read = limits.contained ? readContained(name, limits) : readAndWeld(name);
   ImportedMesh result;
   result.report.verticesRead = read.verticesRead;

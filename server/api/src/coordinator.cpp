@@ -148,13 +148,7 @@ std::size_t Coordinator::expireIdleSessions(std::int64_t now) {
     }
   }
   for (const auto& sink : closing) sink->close();
-  for (const std::string& id : expired) {
-    try {
-      st.store.deleteGeometry(id);
-    } catch (const std::exception&) {
-      // Dropped at the next start (Store::load) if still there.
-    }
-  }
+  for (const std::string& id : expired) st.deleteGeometryOfRemoved(id);
   return expired.size();
 }
 

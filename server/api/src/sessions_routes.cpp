@@ -117,11 +117,7 @@ Reply deleteSession(State& state, const Call& call) {
     closing = state.removeSession(s, "session_deleted");
   }
   for (const auto& sink : closing) sink->close();
-  try {
-    state.store.deleteGeometry(id);
-  } catch (const std::exception&) {
-    // The session is gone all the same; the next start drops its geometry (Store::load).
-  }
+  state.deleteGeometryOfRemoved(id);  // the session is gone all the same
   return emptyResponse(call.request, 204);
 }
 

@@ -23,11 +23,15 @@ void State::atLimit(Limit limit, unsigned status, std::string code, const std::s
   fail(status, std::move(code), message, std::move(field));
 }
 
+bool State::hasObserverRoom(const SessionState& s) const {
+  return s.observers.size() + s.frames.observers.size() < options.limits.observersPerSession;
+}
+
 void State::checkObserverRoom(const SessionState& s) {
-  const std::size_t limit = options.limits.observersPerSession;
-  if (s.observers.size() + s.frames.observers.size() >= limit) {
+  if (!hasObserverRoom(s)) {
     atLimit(Limit::Observers, 409, "limit_reached",
-            "session " + s.record.id + " has " + std::to_string(limit) + " observers (event and frame streams), its limit (--max-observers)");
+            "session " + s.record.id + " has " + std::to_string(options.limits.observersPerSession) +
+                " observers (event and frame streams), its limit (--max-observers)");
   }
 }
 
@@ -120,6 +124,14 @@ std::vector<std::shared_ptr<EventSink>> State::removeSession(SessionState& s, st
   for (const auto& sink : closing) sinks.erase(sink.get());
   sessions.erase(id);
   return closing;
+}
+
+void State::deleteGeometryOfRemoved(const std::string& id) noexcept {
+  try {
+    store.deleteGeometry(id);
+  } catch (const std::exception&) {
+    // Dropped at the next start (Store::load).
+  }
 }
 
 void State::heard(SessionState& s, PeerState& p, const json* stats) {

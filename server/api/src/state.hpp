@@ -2,8 +2,8 @@
 // Private to server/api: the coordinator's state and what every route shares: finding sessions
 // and peers, the event bus (publish), re-planning, dropping peers and hearing from them.
 // IMPORTANT: every member function, and every field but `options`, is used with `mutex` held;
-// the one exception is `store`'s geometry methods, which are thread-safe and used without it
-// (geometry_routes.cpp).
+// the exceptions are `store`'s geometry methods, which are thread-safe and used without it
+// (geometry_routes.cpp), and deleteGeometryOfRemoved, which calls one of them.
 
 #include <cstdint>
 #include <map>
@@ -109,7 +109,9 @@ struct State {
   /// A limit is reached: counted for /metrics, then the error response (throws ApiError).
   [[noreturn]] void atLimit(Limit limit, unsigned status, std::string code, const std::string& message,
                             std::string field = {});
-  /// 409 limit_reached when the session has Limits::observersPerSession event and frame streams.
+  /// Whether the session has fewer event and frame streams than Limits::observersPerSession.
+  bool hasObserverRoom(const SessionState& s) const;
+  /// 409 limit_reached (counted) unless hasObserverRoom.
   void checkObserverRoom(const SessionState& s);
 
   /// One planner per level, made on first use (its tile graph is the costly part).
@@ -132,6 +134,10 @@ struct State {
   /// caller also deletes its geometry then (Store::deleteGeometry). Nothing changes when the
   /// store fails (it throws).
   std::vector<std::shared_ptr<EventSink>> removeSession(SessionState& s, std::string_view eventType);
+  /// The geometry of a session removeSession removed, deleted without the lock (the store's
+  /// geometry methods are thread-safe). Never throws: a failed delete leaves an orphan, which
+  /// the next start drops (Store::load).
+  void deleteGeometryOfRemoved(const std::string& id) noexcept;
   /// A peer was heard (a heartbeat, with or without stats): in memory, written by saveHeard().
   void heard(SessionState& s, PeerState& p, const json* stats);
   /// Writes every peer heard since its last write, in one transaction; a failed store is tried

@@ -45,7 +45,7 @@ bool Coordinator::attach(const WebSocketRoute& route, const std::shared_ptr<Even
   if (found == st.sessions.end()) return false;
   SessionState& s = found->second;
   const bool observer = route.kind == WebSocketRoute::Kind::Events || route.kind == WebSocketRoute::Kind::Frames;
-  if (observer && s.observers.size() + s.frames.observers.size() >= st.options.limits.observersPerSession) {
+  if (observer && !st.hasObserverRoom(s)) {
     st.connections.refused(Limit::Observers);  // others took the room since its upgrade was allowed
     return false;
   }

@@ -745,6 +745,17 @@ TEST_F(ImportTest, GarbageCannotBeRead) {
   }
 }
 
+/// A file of these bytes at `path` is refused with `reason` by the checks before assimp
+/// (file_checks.hpp): not the reader's crash nor its time limit.
+void expectRefusedBeforeTheReader(const fs::path& path, const std::string& bytes, const std::string& reason) {
+  writeText(path, bytes);
+  std::string message;
+  ASSERT_TRUE(failsCleanly(path, &message)) << reason;
+  EXPECT_NE(message.find(path.string() + ": cannot read: "), std::string::npos) << message;
+  EXPECT_NE(message.find(reason), std::string::npos) << message;
+  EXPECT_EQ(message.find("reader"), std::string::npos) << message;
+}
+
 std::string readBytes(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
   return std::string(std::istreambuf_iterator<char>(in), {});
@@ -787,16 +798,7 @@ TEST_F(ImportTest, APlyHeaderIsCheckedBeforeTheReaderSeesTheFile) {
       {"not a ply\n", "not a PLY file"},
       {"", "not a PLY file"},
   };
-  for (const auto& [bytes, reason] : cases) {
-    const fs::path path = file("hostile.ply");
-    writeText(path, bytes);
-    std::string message;
-    ASSERT_TRUE(failsCleanly(path, &message)) << reason;
-    EXPECT_NE(message.find(path.string() + ": cannot read: "), std::string::npos) << message;
-    EXPECT_NE(message.find(reason), std::string::npos) << message;
-    // Not the reader's crash or its time limit: refused before assimp ran.
-    EXPECT_EQ(message.find("reader"), std::string::npos) << message;
-  }
+  for (const auto& [bytes, reason] : cases) expectRefusedBeforeTheReader(file("hostile.ply"), bytes, reason);
   for (const char* exporter : {"ply", "plyb"}) {
     const fs::path good = file(std::string("good-") + exporter + ".ply");
     ASSERT_TRUE(exported({ellipsoid(2, 1, 1, 2)}, exporter, good));
@@ -823,13 +825,7 @@ TEST_F(ImportTest, AnOffFileIsCheckedBeforeTheReaderSeesIt) {
       {"OFF\n4 4 6\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 9\n", "no vertex index below 4"},
       {"OFF\n4 1 6\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n", "the file ends in face 0 of 1"},
   };
-  for (const auto& [bytes, reason] : bad) {
-    const fs::path path = file("bad.off");
-    writeText(path, bytes);
-    std::string message;
-    ASSERT_TRUE(failsCleanly(path, &message)) << reason;
-    EXPECT_NE(message.find(reason), std::string::npos) << message;
-  }
+  for (const auto& [bytes, reason] : bad) expectRefusedBeforeTheReader(file("bad.off"), bytes, reason);
 }
 
 // Faces assimp's readers get wrong and then end the process on: OFF face lines it cannot parse
