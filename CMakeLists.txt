@@ -10,6 +10,12 @@ include(MembraneOptions)
 add_subdirectory(protocol)
 add_subdirectory(peer)
 add_subdirectory(server)
+# What a deployment needs beside the two programs (docker/'s run image is such a prefix): the
+# observer page the coordinator serves (--webui) and the bundled scenes.
+include(GNUInstallDirs)
+install(DIRECTORY webui/ DESTINATION ${CMAKE_INSTALL_DATADIR}/membrane/webui PATTERN README.md EXCLUDE)
+install(DIRECTORY scenes/ DESTINATION ${CMAKE_INSTALL_DATADIR}/membrane/scenes)
+
 if(MEMBRANE_WITH_BENCH)
   add_subdirectory(bench)
 endif()

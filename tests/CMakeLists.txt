@@ -24,7 +24,7 @@ function(membrane_test name)
 endfunction()
 
 # tests/unit/<part>/<folder> follows the source tree; tests/integration runs real processes and
-# sockets on loopback; tests/browser drives webui/ in Chromium.
+# sockets on loopback; tests/browser drives webui/ in Chromium; tests/container runs docker/test.sh.
 add_subdirectory(unit/protocol)
 add_subdirectory(unit/peer/geometry)
 add_subdirectory(unit/peer/remesh)
@@ -43,3 +43,4 @@ if(MEMBRANE_WITH_BENCH)
 endif()
 add_subdirectory(integration)
 add_subdirectory(browser)
+add_subdirectory(container)

@@ -18,3 +18,4 @@ add_executable(membrane-peer src/main.cpp)
 target_link_libraries(membrane-peer PRIVATE membrane::cli membrane::options)
 # One translation unit (CMake's unity build): CLI11, header-only in Debian, compiles once.
 set_target_properties(membrane_cli PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
+install(TARGETS membrane-peer RUNTIME)  # docker/: the run image takes what cmake --install puts in its prefix

@@ -6,3 +6,4 @@ membrane_library(coordinator_cli
   PRIVATE_DEPS CLI11::CLI11)
 add_executable(membrane-coordinator src/main.cpp)
 target_link_libraries(membrane-coordinator PRIVATE membrane::coordinator_cli membrane::options)
+install(TARGETS membrane-coordinator RUNTIME)  # docker/: the run image takes what cmake --install puts in its prefix

@@ -17,7 +17,10 @@ second actor and a viewer, real processes on 127.0.0.1, scenes/shared-sphere.jso
    within the session's heartbeat timeout (1 s here) and its tiles go to the survivor.
 5. A coordinator restart: the peers keep exchanging over UDP and re-attach their control
    sockets (the restarted coordinator sees them connected again).
-6. Lockstep (the shared sphere at level 5, rk4): a second actor joins a running host, takes
+6. A session created through REST (no host): the first peers to join make the scene's sphere and
+   upload it (two at once upload the same bytes), and both run; a scene whose geometry is a file
+   is refused by join with exit status 2, naming the file.
+7. Lockstep (the shared sphere at level 5, rk4): a second actor joins a running host, takes
    its step and time from the hand-offs of its tiles, both switch plans at an agreed step,
    a poke from REST reaches both (started at a step they agree on), neither stalls; the joiner
    leaves first and the host takes its tiles back without waiting.
@@ -26,9 +29,11 @@ Usage: check_peers.py <membrane-coordinator> <membrane-peer> <source dir> <scrat
 """
 import atexit
 import json
+import math
 import os
 import shutil
 import signal
+import struct
 import subprocess
 import sys
 import time
@@ -77,8 +82,10 @@ class Coordinator:
             return json.loads(r.read())
 
     def post(self, path, body, token):
-        request = urllib.request.Request(self.url + path, data=json.dumps(body).encode(), method="POST",
-                                         headers={"Content-Type": "application/json", "Authorization": "Bearer " + token})
+        headers = {"Content-Type": "application/json"}
+        if token:
+            headers["Authorization"] = "Bearer " + token
+        request = urllib.request.Request(self.url + path, data=json.dumps(body).encode(), method="POST", headers=headers)
         with urllib.request.urlopen(request, timeout=5) as r:
             return json.loads(r.read())
 
@@ -347,6 +354,46 @@ def scenario_restart(coord_bin, peer, source, scratch):
           (host_s["packets_in"], actor_s["packets_in"]))
 
 
+def scenario_rest_created(coord_bin, peer, source, scratch):
+    coord = Coordinator(coord_bin, os.path.join(scratch, "rest"))
+    with open(os.path.join(source, "scenes", "shared-sphere.json")) as f:
+        scene = json.load(f)
+    created = coord.post("/api/v1/sessions", {"scene": scene}, "")
+    session, token = created["session"]["id"], created["owner_token"]
+    if created["session"].get("has_geometry"):
+        fail("a session made through REST has geometry before any upload: %r" % created["session"])
+    common = ["join", "--coordinator", coord.url, "--session", session, "--token", token, "--seconds", "3"]
+    logs = [os.path.join(scratch, "rest-%d.log" % i) for i in range(2)]
+    actors = [start_peer(peer, common + ["--poke", poke], log) for poke, log in zip(["2080,1.0,0.5,0.5", "10300,-0.8,0.5,0.5"], logs)]
+    for i, actor in enumerate(actors):
+        joined_line(actor, "REST-session actor %d" % i)
+    summaries = [summary_of(actor, "REST-session actor %d" % i, log) for i, (actor, log) in enumerate(zip(actors, logs))]
+    for i, s in enumerate(summaries):
+        check_summary(s, "REST-session actor %d" % i, "actor")
+    uploaded = sum("making its scene's level-6 sphere" in open(log).read() for log in logs)
+    if uploaded < 1:
+        fail("neither actor of a REST-made session made its geometry: %s" % [open(log).read()[-500:] for log in logs])
+    with urllib.request.urlopen(coord.url + "/api/v1/sessions/%s/geometry" % session, timeout=5) as r:
+        mgrid = r.read()
+    # The .mgrid of the scene's level-6 unit sphere: its header's level, its size, every node at radius 1.
+    rows, cols = 65, 129
+    if len(mgrid) != 32 + 24 * rows * cols + 4 or struct.unpack_from("<I", mgrid, 12)[0] != 6:
+        fail("the uploaded geometry is %d bytes of level %d, not the level-6 sphere" % (len(mgrid), struct.unpack_from("<I", mgrid, 12)[0]))
+    radii = [math.sqrt(sum(c * c for c in struct.unpack_from("<3d", mgrid, 32 + 24 * i))) for i in range(rows * cols)]
+    if max(abs(r - 1) for r in radii) > 1e-12:
+        fail("the uploaded geometry is not the unit sphere: radii from %.6g to %.6g" % (min(radii), max(radii)))
+    # A scene that names a mesh file: join cannot make it and says whose job it is.
+    scene["geometry"] = {"source": "organ.stl", "level": 6}
+    filed = coord.post("/api/v1/sessions", {"scene": scene}, "")
+    proc = subprocess.run([peer, "join", "--coordinator", coord.url, "--session", filed["session"]["id"], "--token",
+                           filed["owner_token"], "--seconds", "1"], capture_output=True, text=True, timeout=30)
+    if proc.returncode != 2 or "organ.stl" not in proc.stderr or "membrane-peer host" not in proc.stderr:
+        fail("join on a session whose file geometry was never uploaded: exit %d, %r" % (proc.returncode, proc.stderr))
+    coord.stop()
+    print("rest: a REST-made session's sphere uploaded by %d of 2 joining actors; both ran (%d and %d steps); a file scene refused: %s" %
+          (uploaded, summaries[0]["steps"], summaries[1]["steps"], proc.stderr.strip()))
+
+
 def scenario_lockstep(coord_bin, peer, source, scratch):
     coord = Coordinator(coord_bin, os.path.join(scratch, "lockstep"))
     with open(os.path.join(source, "scenes", "shared-sphere.json")) as f:
@@ -419,6 +466,7 @@ def main():
     scenario_kill(coord_bin, peer, source, scratch)
     scenario_hang(coord_bin, peer, source, scratch)
     scenario_restart(coord_bin, peer, source, scratch)
+    scenario_rest_created(coord_bin, peer, source, scratch)
     scenario_lockstep(coord_bin, peer, source, scratch)
     print("ok")
     return 0

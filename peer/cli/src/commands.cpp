@@ -183,6 +183,9 @@ Subcommand addHost(CLI::App& app) {
           }};
 }
 
+// A variable left unset in a compose file or a script gives --session= : say so, not "not found".
+const CLI::Validator nonEmpty([](const std::string& text) { return text.empty() ? std::string("is empty") : std::string(); }, "TEXT");
+
 Subcommand addJoin(CLI::App& app) {
   auto options = std::make_shared<JoinOptions>();
   auto run = std::make_shared<PeerRunOptions>();
@@ -190,8 +193,14 @@ Subcommand addJoin(CLI::App& app) {
   auto roleText = std::make_shared<std::string>("actor");
   auto* command = app.add_subcommand("join", "Join a session as an actor (simulates the tiles around its pokes) or a viewer (only "
                                              "receives), until --seconds or Ctrl-C; prints a JSON summary");
-  command->add_option("--session", options->session, "the session id the host printed")->required();
-  command->add_option("--token", options->token, "the owner token the host printed")->required();
+  command->add_option("--session", options->session,
+                      "the session id the host printed (or POST /api/v1/sessions returned: a sphere scene's geometry is then made "
+                      "and uploaded by the first peer to join)")
+      ->required()
+      ->check(nonEmpty);
+  command->add_option("--token", options->token, "the session's owner token (the host printed it, or POST /api/v1/sessions returned it)")
+      ->required()
+      ->check(nonEmpty);
   command->add_option("--role", *roleText, "actor or viewer")->check(CLI::IsMember({"actor", "viewer"}))->capture_default_str();
   addPeerRunOptions(command, run, pokes);
   return {command, [options, run, pokes, roleText](std::ostream& out, std::ostream& err) {

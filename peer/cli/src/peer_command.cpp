@@ -80,6 +80,10 @@ geometry::GridField surfaceFrom(const std::vector<std::byte>& bytes, const proto
   return session::atLevel(std::move(field), scene.levels.physics, scene.subdivision.corner);
 }
 
+std::vector<std::byte> mgridBytes(const geometry::GridField& surface) {
+  return protocol::encodeMgrid({surface.level(), std::vector<double>(surface.values().begin(), surface.values().end())});
+}
+
 struct Joined {
   std::string sessionId;
   std::string ownerToken;  // the host's only
@@ -474,9 +478,8 @@ int runHost(const HostOptions& o, std::ostream& out, std::ostream& err) {
         const json sceneJson = json::parse(text);
         const control::CreatedSession created = setup([&] { return client.createSession(sceneJson, o.heartbeat, o.isPrivate); });
         const std::string& id = created.session.id;
-        protocol::Mgrid mgrid{surface.level(), std::vector<double>(surface.values().begin(), surface.values().end())};
         setup([&] {
-          client.uploadGeometry(id, created.ownerToken, protocol::encodeMgrid(mgrid));
+          client.uploadGeometry(id, created.ownerToken, mgridBytes(surface));
           return 0;
         });
         const std::unique_ptr<net::UdpSocket> socket = bindUdp(o.run.udp);
@@ -506,20 +509,41 @@ int runHost(const HostOptions& o, std::ostream& out, std::ostream& err) {
       err);
 }
 
+/// A session created through REST has no geometry until someone uploads it. Where its scene's
+/// geometry is the procedural sphere, the scene alone defines it: the joining peer makes it and
+/// uploads it with the owner token (the bytes are the same whoever does it, so two peers joining
+/// at once upload the same file twice). A file's geometry is its host's to re-mesh and upload.
+std::vector<std::byte> uploadedSphere(control::CoordinatorClient& client, const JoinOptions& o, const protocol::Scene& scene,
+                                      std::ostream& err) {
+  if (!scene.geometry.isSphere()) {
+    throw BadInput("session " + o.session + " has no geometry yet, and its scene's geometry is the file " + scene.geometry.source +
+                   ": its host re-meshes and uploads it (membrane-peer host)");
+  }
+  err << "join: session " << o.session << " has no geometry yet; making its scene's level-" << scene.geometry.level
+      << " sphere and uploading it\n";
+  std::vector<std::byte> bytes = mgridBytes(session::sceneGeometry(scene, {}, {}));
+  setup([&] {
+    client.uploadGeometry(o.session, o.token, bytes);
+    return 0;
+  });
+  return bytes;
+}
+
 int runJoin(const JoinOptions& o, std::ostream& out, std::ostream& err) {
   return guarded(
       [&] {
         control::CoordinatorClient client(o.run.coordinator);
         client.useReadToken(o.token);  // the owner's: it reads a private session too
         const control::SessionInfo info = setup([&] { return client.getSession(o.session); });
-        if (!info.hasGeometry) throw BadInput("session " + o.session + " has no geometry yet (its host uploads it)");
         pokesOf(o.run, info.scene);
         if (o.run.faults) net::parseFaultConfig(*o.run.faults, "--faults");
         Joined joined;
         joined.sessionId = o.session;
         joined.scene = info.scene;
         joined.heartbeatTimeout = info.heartbeatTimeoutSeconds;
-        joined.rest = surfaceFrom(setup([&] { return client.downloadGeometry(o.session); }), info.scene);
+        joined.rest = surfaceFrom(info.hasGeometry ? setup([&] { return client.downloadGeometry(o.session); })
+                                                   : uploadedSphere(client, o, info.scene, err),
+                                  info.scene);
         const std::unique_ptr<net::UdpSocket> socket = bindUdp(o.run.udp);
         joined.kit = setup([&] {
           return client.join(o.session, o.token, {o.run.role, endpointText(*socket), interestOf(o.run, joined.scene.levels.physics)});
