@@ -53,7 +53,7 @@ def step(text):
 
 
 def compose(*args, env=None, check=True):
-    command = ["docker-compose", "--no-ansi", "-f", compose_file, "-p", project] + list(args)
+    command = ["docker-compose", "--ansi", "never", "-f", compose_file, "-p", project] + list(args)
     done = subprocess.run(command, capture_output=True, text=True, env={**os.environ, **(env or {})})
     if check and done.returncode != 0:
         fail("docker-compose %s" % " ".join(args), "exit status 0", "%d: %s" % (done.returncode, done.stderr.strip()[-2000:]))

@@ -29,7 +29,7 @@ if [[ -n "$seconds" && ! "$seconds" =~ ^[0-9]+$ ]]; then echo "demo: --seconds t
 bash .ci/deps
 export MEMBRANE_NET="${MEMBRANE_NET:-127.77.0}" MEMBRANE_PORT="${MEMBRANE_PORT:-8080}" MEMBRANE_IMAGE=membrane:latest
 export MEMBRANE_SESSION="" MEMBRANE_TOKEN=""
-compose=(docker-compose --no-ansi -f docker/docker-compose.yml -p membrane-demo)
+compose=(docker-compose --ansi never -f docker/docker-compose.yml -p membrane-demo)
 url="http://$MEMBRANE_NET.2:$MEMBRANE_PORT"
 out=out/docker
 

@@ -36,8 +36,9 @@ work=$(mktemp -d "${TMPDIR:-/tmp}/membrane-container-test.XXXXXX")
 project="membrane-test-$$"
 export MEMBRANE_IMAGE="membrane-test:$run_id"
 export MEMBRANE_NET="${MEMBRANE_NET:-127.78.0}" MEMBRANE_PORT="${MEMBRANE_PORT:-18080}"
-compose=(docker-compose --no-ansi -f docker/docker-compose.yml -p "$project")
+compose=(docker-compose --ansi never -f docker/docker-compose.yml -p "$project")
 made_images=()
+images_before="" volumes_before=""
 
 cleanup() {
   local rc=$?
@@ -49,6 +50,10 @@ cleanup() {
     for ((i = ${#made_images[@]} - 1; i >= 0; i--)); do docker rmi -f "${made_images[i]}" >/dev/null 2>&1; done
     left=$(docker ps -a --filter "label=com.docker.compose.project=$project" -q)
     [[ -n "$left" ]] && echo "container test: containers left behind: $left" >&2 && rc=1
+    left=$(comm -13 <(echo "$volumes_before") <(docker volume ls -q | sort -u))
+    [[ -n "$left" ]] && echo "container test: volumes left behind: $(tr '\n' ' ' <<<"$left")" >&2 && rc=1
+    left=$(comm -13 <(echo "$images_before") <(docker images -aq | sort -u))
+    [[ -n "$left" ]] && echo "container test: images (or build cache) left behind: $(tr '\n' ' ' <<<"$left")" >&2 && rc=1
   fi
   stop_docker_daemon
   rm -rf "$work"
@@ -63,6 +68,8 @@ docker_daemon "$work/docker" || daemon_rc=$?
 if ((daemon_rc == 77)); then echo "container test: skipped" >&2; exit 77; fi
 ((daemon_rc == 0)) || { echo "container test: no Docker daemon" >&2; exit 1; }
 [[ -n "$own_dockerd" ]] && echo "container test: a Docker daemon of its own (pid $own_dockerd, data in $work/docker)"
+images_before=$(docker images -aq | sort -u)  # what the test must leave as it found it
+volumes_before=$(docker volume ls -q | sort -u)
 
 build() {  # build TAG DOCKERFILE CONTEXT [ARGS...]: the classic builder with host networking (no bridge here)
   local tag=$1 file=$2 context=$3
@@ -111,7 +118,7 @@ if [[ -n "$forbidden" ]]; then echo "FAIL: the run image holds build, test or be
 # What the two programs link by name (ELF NEEDED), read from the image's own files.
 container_id=$(quiet docker create "$MEMBRANE_IMAGE")
 docker cp "$container_id:/opt/membrane/bin" "$work/bin" >/dev/null
-docker rm "$container_id" >/dev/null
+docker rm -v "$container_id" >/dev/null  # -v: the anonymous volume of VOLUME too
 needed=$(for b in "$work"/bin/*; do readelf -d "$b" | sed -n 's/.*(NEEDED).*\[\(.*\)\]/\1/p'; done | sort -u | tr '\n' ' ')
 if grep -qiE 'metis|openmesh|boost|gtest|benchmark' <<<"$needed"; then echo "FAIL: the programs link $needed" >&2; status=1; fi
 metis=$(grep -c '^libmetis5$' <<<"$packages" || true)
