@@ -7,7 +7,8 @@
 #   MEMBRANE_NET      the first three parts of the loopback addresses (default 127.77.0):
 #                     coordinator .2, actor-a .3, actor-b .4, viewer .5
 #   MEMBRANE_PORT     the coordinator's port (default 8080)
-#   MEMBRANE_SESSION  the session the peers join, and MEMBRANE_TOKEN its owner token
+#   MEMBRANE_SESSION  the session the peers join, and MEMBRANE_TOKEN its owner token (unset, a
+#                     peer stops at once: "--session: is empty")
 #   MEMBRANE_IMAGE    the run image (default membrane:latest)
 version: "3.7"
 
@@ -38,8 +39,10 @@ services:
       - membrane-peer
       - join
       - --coordinator=http://${MEMBRANE_NET:-127.77.0}.2:${MEMBRANE_PORT:-8080}
-      - --session=${MEMBRANE_SESSION:-}
-      - --token=${MEMBRANE_TOKEN:-}
+      - --session
+      - ${MEMBRANE_SESSION:-}
+      - --token
+      - ${MEMBRANE_TOKEN:-}
       - --udp=${MEMBRANE_NET:-127.77.0}.3:0
       - --poke=2080,1.0,0.5,0.5
 
@@ -49,8 +52,10 @@ services:
       - membrane-peer
       - join
       - --coordinator=http://${MEMBRANE_NET:-127.77.0}.2:${MEMBRANE_PORT:-8080}
-      - --session=${MEMBRANE_SESSION:-}
-      - --token=${MEMBRANE_TOKEN:-}
+      - --session
+      - ${MEMBRANE_SESSION:-}
+      - --token
+      - ${MEMBRANE_TOKEN:-}
       - --udp=${MEMBRANE_NET:-127.77.0}.4:0
       - --poke=11000,-0.8,0.4,0.5
 
@@ -60,8 +65,10 @@ services:
       - membrane-peer
       - join
       - --coordinator=http://${MEMBRANE_NET:-127.77.0}.2:${MEMBRANE_PORT:-8080}
-      - --session=${MEMBRANE_SESSION:-}
-      - --token=${MEMBRANE_TOKEN:-}
+      - --session
+      - ${MEMBRANE_SESSION:-}
+      - --token
+      - ${MEMBRANE_TOKEN:-}
       - --udp=${MEMBRANE_NET:-127.77.0}.5:0
       - --role=viewer
 

@@ -194,7 +194,6 @@ function setupCreateForm() {
       $("created-id").textContent = id;
       $("created-commands").textContent = peerCommands({
         url: location.origin, session: id, token: created.json.owner_token, roles: bundled.scene.peers?.roles,
-        sphereLevel: bundled.sphereLevel ?? null, name: bundled.name,
       }).join("\n");
       $("created").hidden = false;
       $("create-status").textContent = "";

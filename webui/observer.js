@@ -313,17 +313,10 @@ function shellQuote(s) {
 }
 
 /// The commands that bring a session a browser created to life: a browser cannot start
-/// processes. `sphereLevel` (the scene's surface is the grid's sphere at that level): the
-/// geometry to make and upload first, which `membrane-peer host` would have done. One process per
-/// peer the scene expects (its `peers.roles`, default two actors and a viewer).
-export function peerCommands({ url, session, token, roles = ["actor", "actor", "viewer"], sphereLevel = null, name = "scene" }) {
+/// processes. One process per peer the scene expects (its `peers.roles`, default two actors and a
+/// viewer); the first to join a sphere scene's session makes its geometry and uploads it.
+export function peerCommands({ url, session, token, roles = ["actor", "actor", "viewer"] }) {
   const lines = [];
-  if (sphereLevel !== null) {
-    const file = `${name}.mgrid`;
-    lines.push(`membrane-peer sphere --level ${sphereLevel} --to ${sphereLevel} -o ${shellQuote(file)}`);
-    lines.push(`curl -X PUT -H ${shellQuote(`Authorization: Bearer ${token}`)} -H 'Content-Type: application/octet-stream' ` +
-      `--data-binary @${shellQuote(file)} ${shellQuote(`${url}/api/v1/sessions/${session}/geometry`)}`);
-  }
   for (const role of roles) {
     lines.push(`membrane-peer join --coordinator ${shellQuote(url)} --session ${session} --token ${token}` +
       (role === "viewer" ? " --role viewer" : ""));

@@ -20,9 +20,8 @@ export const observedSphere = {
   "observe": true
 };
 
-/// What the create form lists. `sphereLevel` is set for scenes whose surface is the grid's sphere
-/// at that level: a session a browser creates has no geometry yet (only `membrane-peer host`
-/// uploads one, and `join` needs it), so the page says how to make and upload it.
+/// What the create form lists. A session a browser creates has no geometry yet: the first
+/// `membrane-peer join` makes a sphere scene's and uploads it (a mesh file's needs `host`).
 export const bundledScenes = [
-  { name: "observed-sphere", scene: observedSphere, sphereLevel: 6 },
+  { name: "observed-sphere", scene: observedSphere },
 ];

@@ -254,20 +254,19 @@ test("a pick names the frame's own view, the pixel and the controls", () => {
   }
 });
 
-test("peer commands: geometry first for a sphere scene, then one process per expected role", () => {
+test("peer commands: one process per expected role (the first to join makes a sphere's geometry)", () => {
   const lines = peerCommands({ url: "http://127.0.0.1:8080", session: "0123456789abcdef", token: "t0k",
-    roles: ["actor", "actor", "viewer"], sphereLevel: 6, name: "observed-sphere" });
-  assert.equal(lines.length, 5);
-  assert.equal(lines[0], "membrane-peer sphere --level 6 --to 6 -o observed-sphere.mgrid");
-  assert.match(lines[1], /^curl -X PUT -H 'Authorization: Bearer t0k' .*--data-binary @observed-sphere\.mgrid http:\/\/127\.0\.0\.1:8080\/api\/v1\/sessions\/0123456789abcdef\/geometry$/);
-  assert.equal(lines[2], "membrane-peer join --coordinator http://127.0.0.1:8080 --session 0123456789abcdef --token t0k");
-  assert.equal(lines[4], `${lines[2]} --role viewer`);
-  assert.equal(peerCommands({ url: "u", session: "s", token: "t" }).length, 3, "no geometry step without a sphere level");
+    roles: ["actor", "actor", "viewer"] });
+  assert.equal(lines.length, 3);
+  assert.equal(lines[0], "membrane-peer join --coordinator http://127.0.0.1:8080 --session 0123456789abcdef --token t0k");
+  assert.equal(lines[1], lines[0]);
+  assert.equal(lines[2], `${lines[0]} --role viewer`);
+  assert.equal(peerCommands({ url: "u", session: "s", token: "t", roles: ["actor"] }).length, 1);
 });
 
 test("the bundled scene is scenes/observed-sphere.json", () => {
   const file = JSON.parse(readFileSync(new URL("../../scenes/observed-sphere.json", import.meta.url), "utf8"));
   assert.deepEqual(observedSphere, file);
   assert.equal(bundledScenes[0].scene, observedSphere);
-  assert.equal(bundledScenes[0].sphereLevel, file.geometry.level);
+  assert.equal(bundledScenes[0].scene.geometry.source, "sphere", "the page's commands rely on join making a sphere's geometry");
 });

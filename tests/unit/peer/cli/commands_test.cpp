@@ -33,6 +33,19 @@ TEST(PeerCommand, BadUsageExitsTwoWithAMessage) {
   }
 }
 
+// A variable a script left unset reaches join as --session "" : refused before any connection,
+// naming the option, not as "session  not found" from the coordinator. (CLI11 itself refuses
+// --session= with nothing after the equals sign.)
+TEST(PeerCommand, JoinRefusesAnEmptySessionOrToken) {
+  for (const auto& [args, option] : std::vector<std::pair<std::vector<std::string>, std::string>>{
+           {{"join", "--coordinator", "http://127.0.0.1:9", "--session", "", "--token", "t"}, "--session"},
+           {{"join", "--coordinator", "http://127.0.0.1:9", "--session", "0123456789abcdef", "--token", ""}, "--token"}}) {
+    const CommandRun r = run(args);
+    EXPECT_EQ(r.status, kExitUsage) << ::testing::PrintToString(args);
+    EXPECT_NE(r.err.find(option + ": is empty"), std::string::npos) << r.err;
+  }
+}
+
 TEST(PeerCommand, SpherePrintsOneRowPerLevelAndWritesTheMesh) {
   const auto path = std::filesystem::temp_directory_path() / ("membrane-cli-test-" + std::to_string(::getpid()) + ".ply");
   const CommandRun r = run({"sphere", "--level", "3", "--to", "5", "--json", "-o", path.string()});
