@@ -8,6 +8,7 @@ option(MEMBRANE_WARNINGS_AS_ERRORS "Treat compiler warnings as errors (CI preset
 option(MEMBRANE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(MEMBRANE_SANITIZE_THREADS "Build with ThreadSanitizer (not with MEMBRANE_SANITIZE)" OFF)
 option(MEMBRANE_FUZZ "Build the libFuzzer targets of tests/fuzz (Clang), everything under ASan and UBSan" OFF)
+option(MEMBRANE_FUZZ_SANITIZE "With MEMBRANE_FUZZ: ASan and UBSan too (OFF: coverage alone, glibc's heap checks, and speed)" ON)
 if(MEMBRANE_SANITIZE AND MEMBRANE_SANITIZE_THREADS)
   message(FATAL_ERROR "MEMBRANE_SANITIZE and MEMBRANE_SANITIZE_THREADS exclude each other: pick one")
 endif()
@@ -43,9 +44,13 @@ if(MEMBRANE_FUZZ)
     message(FATAL_ERROR "MEMBRANE_FUZZ needs Clang (libFuzzer): configure with the fuzz preset")
   endif()
   # Coverage for libFuzzer in every library; the fuzz targets link its main (tests/fuzz).
-  target_compile_options(membrane_options INTERFACE
-    -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
-  target_link_options(membrane_options INTERFACE -fsanitize=address,undefined)
+  if(MEMBRANE_FUZZ_SANITIZE)
+    target_compile_options(membrane_options INTERFACE
+      -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+    target_link_options(membrane_options INTERFACE -fsanitize=address,undefined)
+  else()
+    target_compile_options(membrane_options INTERFACE -fsanitize=fuzzer-no-link -fno-omit-frame-pointer)
+  endif()
 endif()
 if(MEMBRANE_SANITIZE OR MEMBRANE_SANITIZE_THREADS OR MEMBRANE_FUZZ)
   # Line tables only (after RelWithDebInfo's -g, so this one stands): a sanitizer's report still

@@ -41,6 +41,11 @@ add_subdirectory(unit/server/api)
 if(MEMBRANE_WITH_BENCH)
   add_subdirectory(unit/bench)
 endif()
+# fuzz_mesh_file's inputs replayed without libFuzzer or sanitizers (tests/fuzz/replay_main.cpp),
+# for valgrind: integration.mesh_file_seeds_valgrind, and a campaign's corpus by hand.
+add_executable(replay_mesh_file fuzz/fuzz_mesh_file.cpp fuzz/replay_main.cpp)
+target_link_libraries(replay_mesh_file PRIVATE membrane::options membrane::remesh)
+
 add_subdirectory(integration)
 add_subdirectory(browser)
 add_subdirectory(container)

@@ -130,3 +130,14 @@ if(TARGET membrane-coordinator)
     set_tests_properties(integration.scene_renderer PROPERTIES LABELS integration TIMEOUT 120)
   endif()
 endif()
+
+# fuzz_mesh_file's seed corpus (its findings among them) replayed under valgrind's memcheck
+# (tests/fuzz/replay_main.cpp, no sanitizer): the bad reads and writes inside Debian's assimp,
+# which is not instrumented, so ASan sees them only when they break its own bookkeeping.
+find_program(MEMBRANE_VALGRIND valgrind)
+if(MEMBRANE_VALGRIND AND NOT MEMBRANE_SANITIZE AND NOT MEMBRANE_SANITIZE_THREADS)
+  add_test(NAME integration.mesh_file_seeds_valgrind
+    COMMAND ${MEMBRANE_VALGRIND} -q --error-exitcode=9 --leak-check=no $<TARGET_FILE:replay_mesh_file>
+            ${PROJECT_SOURCE_DIR}/tests/fuzz/corpus/fuzz_mesh_file)
+  set_tests_properties(integration.mesh_file_seeds_valgrind PROPERTIES LABELS integration TIMEOUT 300)
+endif()

@@ -35,6 +35,7 @@ struct Element {
   std::string name;
   std::uint64_t count = 0;
   std::uint64_t minimumRowBytes = 0;  // fixed properties, plus each list's count
+  std::vector<std::string> properties;
 };
 
 }  // namespace
@@ -75,12 +76,22 @@ std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSiz
       if (w.size() != 3 || std::from_chars(w[2].data(), w[2].data() + w[2].size(), count).ptr != w[2].data() + w[2].size()) {
         return where + "an element is \"element NAME COUNT\"";
       }
-      elements.push_back({std::string(w[1]), count, 0});
+      // A second element of one name: assimp 5.2.5 sizes the vertex array for one of them and
+      // writes both into it, past its end (fuzz_mesh_file, under valgrind).
+      for (const Element& e : elements) {
+        if (e.name == w[1]) return where + "a second element \"" + std::string(w[1].substr(0, 40)) + "\"";
+      }
+      elements.push_back({std::string(w[1]), count, 0, {}});
       continue;
     }
     if (w[0] == "property") {
       if (elements.empty()) return where + "a property before any element";
       Element& e = elements.back();
+      const std::string_view name = w.back();
+      for (const std::string& p : e.properties) {
+        if (p == name) return where + "a second property \"" + std::string(name.substr(0, 40)) + "\" of element \"" + e.name + "\"";
+      }
+      e.properties.emplace_back(name);
       if (w.size() >= 2 && w[1] == "list") {
         if (w.size() != 5 || !isIntegerType(w[2]) || scalarBytes(w[3]) == 0) {
           return where + "a list property is \"property list COUNT-TYPE ITEM-TYPE NAME\" (an integer count type)";

@@ -795,6 +795,14 @@ TEST_F(ImportTest, APlyHeaderIsCheckedBeforeTheReaderSeesTheFile) {
       {"ply\nformat binary_big_endian 1.0\nelement vertex 18446744073709551615\nproperty double x\nend_header\n", "truncated PLY"},
       {"ply\nformat ascii 1.0\nelement vertex -4\nend_header\n", "\"element NAME COUNT\""},
       {"ply\nformat ascii 1.0\nend_header\n", "no element"},
+      // Two vertex elements: assimp wrote 5 vertices into an array of 4 (fuzz_mesh_file, seen by
+      // valgrind; under ASan only as its quarantine's bookkeeping broken, thousands of inputs later).
+      {"ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+       "element vertex 5\nproperty float x\nproperty float y\nproperty float z\nelement face 4\n"
+       "property list uchar int vertex_indices\nend_header\n" + std::string(4 * 12 + 5 * 12 + 4 * 13, '\0'),
+       "line 7: a second element \"vertex\""},
+      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float x\nend_header\n0 0\n",
+       "line 5: a second property \"x\" of element \"vertex\""},
       {"not a ply\n", "not a PLY file"},
       {"", "not a PLY file"},
   };
