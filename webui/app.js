@@ -128,7 +128,7 @@ async function showSessions() {
     if (s.id === current?.id) row.classList.add("selected");
     if (s.private) privateSessions.add(s.id);
     else privateSessions.delete(s.id);
-    cell(row, s.private ? `${s.name} (private)` : s.name);
+    cell(row, s.private ? "(private)" : s.name);  // the list names no private session
     cell(row, s.id);
     cell(row, s.peer_count);
     cell(row, s.has_geometry ? "yes" : "no");

@@ -871,7 +871,9 @@ components:
       required: [id, name, created_at, peer_count, has_geometry, private]
       properties:
         id: {$ref: '#/components/schemas/SessionId'}
-        name: {type: string}
+        name:
+          type: [string, "null"]
+          description: the scene's name; null in the session list for a private session (reading the session itself, with its token, gives it)
         created_at: {$ref: '#/components/schemas/Time'}
         peer_count: {type: integer, minimum: 0, maximum: 1024}
         has_geometry: {type: boolean}

@@ -119,7 +119,7 @@ try {
   const hiddenRow = page.locator(`#sessions tbody tr[data-id="${hiddenId}"]`);
   await hiddenRow.waitFor({ timeout: 10000 });
   const hiddenName = (await hiddenRow.locator("td").allTextContents())[0];
-  if (hiddenName !== "poked-sphere (private)") fail(`the private session's row reads ${hiddenName}`);
+  if (hiddenName !== "(private)") fail(`the private session's row reads ${hiddenName}: the list must not name it`);
   await hiddenRow.click();
   await page.locator("#private-box").waitFor({ state: "visible", timeout: 5000 });
   await page.waitForFunction(() => /Enter its viewer token/.test(document.querySelector("#private-status").textContent), null,

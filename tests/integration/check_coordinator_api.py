@@ -1431,7 +1431,8 @@ class ApiTest:
         c.call("DELETE", "/api/v1/sessions/{id}", ids, token=viewer, expect=403, code="forbidden",
                what="DELETE a private session with its viewer token")
         listed = [x for x in c.call("GET", "/api/v1/sessions", expect=200).json["sessions"] if x["id"] == s["id"]]
-        check(len(listed) == 1 and listed[0]["private"] is True, f"the private session is listed as private: {listed}")
+        check(len(listed) == 1 and listed[0]["private"] is True and listed[0]["name"] is None,
+              f"the private session is listed as private, without its name: {listed}")
         c.call("POST", "/api/v1/sessions", body=dict(body, private="yes"), expect=400, code="invalid_field", field="private",
                doc_rejects=True)
         self.delete_session(s["id"], owner)

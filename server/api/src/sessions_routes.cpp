@@ -93,7 +93,7 @@ Reply createSession(State& state, const Call& call) {
 
 Reply listSessions(State& state, const Call& call) {
   json list = json::array();
-  for (const auto& [id, s] : state.sessions) list.push_back(summaryJson(s));
+  for (const auto& [id, s] : state.sessions) list.push_back(listedJson(s));
   return jsonResponse(call.request, 200, {{"sessions", list}});
 }
 

@@ -41,6 +41,13 @@ json summaryJson(const SessionState& s) {
           {"private", s.record.viewerTokenHash.has_value()}};
 }
 
+json listedJson(const SessionState& s) {
+  json out = summaryJson(s);
+  // The list answers anyone: a private session shows that it exists, not what it is.
+  if (s.record.viewerTokenHash) out["name"] = nullptr;
+  return out;
+}
+
 json sessionJson(const SessionState& s) {
   json peers = json::array();
   for (const auto& [id, p] : s.peers) peers.push_back(peerJson(p));

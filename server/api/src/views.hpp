@@ -20,6 +20,8 @@ std::string formatTime(std::int64_t ms);
 json interestJson(const std::optional<planner::PointOfInterest>& interest);
 json peerJson(const PeerState& p);
 json summaryJson(const SessionState& s);
+/// summaryJson as the session list shows it to anyone: a private session's name is null.
+json listedJson(const SessionState& s);
 json sessionJson(const SessionState& s);
 /// A plan without its owners (events carry this; the partition route gives the whole plan).
 json planSummary(const protocol::PartitionPlan& plan);
