@@ -1,7 +1,9 @@
 #include "file_checks.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <system_error>
+#include <utility>
 #include <vector>
 
 namespace membrane::remesh::detail {
@@ -31,16 +33,123 @@ std::vector<std::string_view> words(std::string_view line) {
   return out;
 }
 
+struct Property {
+  std::string name;
+  std::string type;       // a scalar's, or a list's items'
+  std::string countType;  // a list's count; empty for a scalar
+};
+
 struct Element {
   std::string name;
   std::uint64_t count = 0;
   std::uint64_t minimumRowBytes = 0;  // fixed properties, plus each list's count
-  std::vector<std::string> properties;
+  std::vector<Property> properties;
 };
+
+/// The range of a PLY integer type.
+std::pair<std::int64_t, std::int64_t> integerRange(std::string_view type) {
+  if (type == "char" || type == "int8") return {-128, 127};
+  if (type == "uchar" || type == "uint8") return {0, 255};
+  if (type == "short" || type == "int16") return {-32768, 32767};
+  if (type == "ushort" || type == "uint16") return {0, 65535};
+  if (type == "int" || type == "int32") return {-2147483648LL, 2147483647LL};
+  return {0, 4294967295LL};  // uint, uint32
+}
+
+/// An ASCII body's numbers, white space between them.
+class AsciiTokens {
+ public:
+  explicit AsciiTokens(std::string_view text) : text_(text) {}
+  std::optional<std::string_view> next() {
+    while (at_ < text_.size() && isSpace(text_[at_])) ++at_;
+    if (at_ == text_.size()) return std::nullopt;
+    const std::size_t start = at_;
+    while (at_ < text_.size() && !isSpace(text_[at_])) ++at_;
+    return text_.substr(start, at_ - start);
+  }
+
+ private:
+  static bool isSpace(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; }
+  std::string_view text_;
+  std::size_t at_ = 0;
+};
+
+/// A token as a message quotes it: at most 40 bytes, each byte outside printable ASCII as \xNN.
+std::string quoted(std::string_view token) {
+  static const char* const kHex = "0123456789abcdef";
+  std::string out = "\"";
+  for (const char c : token.substr(0, 40)) {
+    const auto byte = static_cast<unsigned char>(c);
+    if (byte >= 0x20 && byte < 0x7f && c != '"' && c != '\\') {
+      out += c;
+    } else {
+      out += "\\x";
+      out += kHex[byte >> 4];
+      out += kHex[byte & 15];
+    }
+  }
+  return out + (token.size() > 40 ? "...\"" : "\"");
+}
+
+/// Why a token is no value of a PLY type, nullopt if it is one.
+std::optional<std::string> valueFault(std::string_view token, std::string_view type) {
+  const char* end = token.data() + token.size();
+  if (isIntegerType(type)) {
+    std::int64_t value = 0;
+    if (std::from_chars(token.data(), end, value).ptr != end) return "is not an integer";
+    const auto [low, high] = integerRange(type);
+    if (value < low || value > high) return "is out of range for " + std::string(type);
+    return std::nullopt;
+  }
+  double value = 0;
+  if (std::from_chars(token.data(), end, value).ptr != end) return "is not a number";
+  return std::nullopt;
+}
+
+/// The first fault of an ASCII PLY body: each element's rows in order, each scalar a value of
+/// its type, each list a count of its count type followed by that many values.
+std::optional<std::string> asciiBodyFault(std::string_view body, const std::vector<Element>& elements) {
+  AsciiTokens tokens(body);
+  for (const Element& e : elements) {
+    for (std::uint64_t row = 0; row < e.count; ++row) {
+      const auto where = [&](const Property& p) {
+        return "ASCII PLY: element " + e.name + " " + std::to_string(row) + " of " + std::to_string(e.count) + ", property " + p.name;
+      };
+      for (const Property& p : e.properties) {
+        std::uint64_t items = 1;
+        if (!p.countType.empty()) {
+          const std::optional<std::string_view> count = tokens.next();
+          if (!count) return where(p) + ": the file ends before its count";
+          if (auto fault = valueFault(*count, p.countType)) return where(p) + ": the count " + quoted(*count) + " " + *fault;
+          if (count->starts_with('-')) return where(p) + ": a negative count";
+          std::from_chars(count->data(), count->data() + count->size(), items);
+        }
+        // A list can hold no more values than the file has left: the loop ends with the tokens.
+        for (std::uint64_t i = 0; i < items; ++i) {
+          const std::optional<std::string_view> value = tokens.next();
+          if (!value) return where(p) + ": the file ends in it";
+          if (auto fault = valueFault(*value, p.type)) return where(p) + ": " + quoted(*value) + " " + *fault;
+        }
+      }
+    }
+  }
+  return std::nullopt;
+}
 
 }  // namespace
 
 bool looksLikePly(std::string_view head) { return head.starts_with("ply\n") || head.starts_with("ply\r\n"); }
+
+bool plyIsAscii(std::string_view head) {
+  for (std::size_t at = 0; at < head.size();) {
+    const std::size_t end = std::min(head.find('\n', at), head.size());
+    const std::string_view line = head.substr(at, end - at);
+    if (line.starts_with("format ascii")) return true;
+    if (line.starts_with("end_header")) return false;
+    at = end + 1;
+  }
+  return false;
+}
 
 std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSize) {
   if (!looksLikePly(head)) return "not a PLY file (it does not start with the line \"ply\")";
@@ -88,10 +197,12 @@ std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSiz
       if (elements.empty()) return where + "a property before any element";
       Element& e = elements.back();
       const std::string_view name = w.back();
-      for (const std::string& p : e.properties) {
-        if (p == name) return where + "a second property \"" + std::string(name.substr(0, 40)) + "\" of element \"" + e.name + "\"";
+      for (const Property& p : e.properties) {
+        if (p.name == name) return where + "a second property \"" + std::string(name.substr(0, 40)) + "\" of element \"" + e.name + "\"";
       }
-      e.properties.emplace_back(name);
+      const bool list = w.size() >= 2 && w[1] == "list";
+      e.properties.push_back({std::string(name), std::string(list && w.size() == 5 ? w[3] : w.size() == 3 ? w[1] : ""),
+                              std::string(list && w.size() == 5 ? w[2] : "")});
       if (w.size() >= 2 && w[1] == "list") {
         if (w.size() != 5 || !isIntegerType(w[2]) || scalarBytes(w[3]) == 0) {
           return where + "a list property is \"property list COUNT-TYPE ITEM-TYPE NAME\" (an integer count type)";
@@ -107,11 +218,12 @@ std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSiz
       if (w.size() != 1) return where + "\"end_header\" stands alone on its line";
       break;
     }
-    return where + "\"" + std::string(w[0].substr(0, 40)) + "\" is no PLY header keyword";
+    // Any other line after the format is skipped, as assimp skips it: Blender 2.47 wrote its
+    // "Created by ..." line without the comment keyword (assimp's Wuson.ply).
   }
   if (!haveFormat) return std::string("PLY header: no format line");
   if (elements.empty()) return std::string("PLY header: no element");
-  if (!binary) return std::nullopt;
+  if (!binary) return head.size() == fileSize ? asciiBodyFault(head.substr(at), elements) : std::nullopt;
   // Binary: at least each row's fixed bytes and list counts, element by element; taken from
   // what is left of the body, so that no count in the header can overflow a sum.
   const std::uint64_t body = fileSize > at ? fileSize - at : 0;

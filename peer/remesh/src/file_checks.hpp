@@ -2,8 +2,9 @@
 // Private to peer/remesh: checks of a file before assimp sees it, for formats simple enough to
 // check and on which Debian's assimp 5.2.5 crashes or hangs (fuzz_mesh_file's findings). It
 // reads a binary PLY cut short past its end (a segmentation fault), loops forever on a PLY
-// header that never ends in "end_header", and reads past its arrays on OFF face lines it
-// cannot parse. The child process contains all of them, but a hang costs the user the
+// header that never ends in "end_header", writes past its vertex array for a PLY of two vertex
+// elements, allocates gigabytes for a large ASCII list count, and reads past its arrays on OFF
+// face lines it cannot parse. The child process contains all of them, but a hang costs the user the
 // reader's whole time limit, and a crash says less than the fault in the file; here such a
 // file gets its reason at once.
 
@@ -21,9 +22,15 @@ bool looksLikePly(std::string_view head);
 /// (at least the whole header, or the whole file), `fileSize` its size. Checks the header's
 /// lines (ply; format ascii, binary_little_endian or binary_big_endian 1.0; comment, obj_info;
 /// element NAME COUNT; property TYPE NAME; property list COUNT-TYPE ITEM-TYPE NAME;
-/// end_header), and for a binary body that it holds at least what the elements need (each list
-/// at least its count). An ASCII body is left to the reader.
+/// end_header), no element or property twice in one scope, and for a binary body that it holds
+/// at least what the elements need (each list at least its count). An ASCII body is checked
+/// when `head` is the whole file: every row of every element, each value of its type, each
+/// list's count within its count type and followed by that many values (assimp 5.2.5 reserves
+/// what a count says, 17.7 GB for "100090000" as a char, before reading any of it).
 std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSize);
+
+/// Whether a PLY header says "format ascii" (the caller then reads the whole file for plyFault).
+bool plyIsAscii(std::string_view head);
 
 /// The most bytes of a file plyFault reads for its header.
 inline constexpr std::size_t kMaxPlyHeaderBytes = 64 * 1024;

@@ -334,7 +334,13 @@ void checkBeforeTheReader(const std::string& name) {
   std::optional<std::string> problem;
   if (detail::looksLikePly(head) || hasExtension(path, ".ply")) {
     std::error_code ec;
-    problem = detail::plyFault(head, std::filesystem::file_size(path, ec));
+    const std::uint64_t size = std::filesystem::file_size(path, ec);
+    if (detail::plyIsAscii(head) && head.size() < size) {  // an ASCII body is checked too: the whole file
+      in.clear();
+      in.seekg(0);
+      head.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    }
+    problem = detail::plyFault(head, size);
   } else if (detail::looksLikeOff(head) || hasExtension(path, ".off")) {
     // The whole file: an OFF is text, small beside the meshes it makes.
     in.clear();

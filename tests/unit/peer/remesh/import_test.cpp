@@ -787,7 +787,11 @@ TEST_F(ImportTest, APlyHeaderIsCheckedBeforeTheReaderSeesTheFile) {
                              "property float z\nelement face 1280\nproperty list uchar int vertex_index\nend_header\n";
   const std::vector<std::pair<std::string, std::string>> cases = {
       {header + std::string(20, '\x01'), "truncated PLY: its header declares 642 vertex, 1280 face, more than the 20 bytes"},
-      {"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nend_header\xfd\xcf\n0\n1\n", "no PLY header keyword"},
+      {"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nend_header\xfd\xcf\n0\n1\n", "no \"end_header\" line"},
+      // assimp reserves what an ASCII list's count says before it reads a value: 17.7 GB for this one.
+      {"ply\nformat ascii 1.0\nelement vertex 8\nproperty list char int i\nend_header\n100090000", "the count \"100090000\" is out of range for char"},
+      {"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nend_header\n0\n\x01\n", "element vertex 1 of 2, property x: \"\\x01\" is not a number"},
+      {"ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n3 0 1\n", "element face 0 of 1, property vertex_indices: the file ends in it"},
       {"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\n", "no \"end_header\" line"},
       {"ply\nformat ascii 2.0\nend_header\n", "line 2: the format is"},
       {"ply\nformat ascii 1.0\nproperty float x\nelement vertex 1\nend_header\n0\n", "a property before any element"},
@@ -807,6 +811,20 @@ TEST_F(ImportTest, APlyHeaderIsCheckedBeforeTheReaderSeesTheFile) {
       {"", "not a PLY file"},
   };
   for (const auto& [bytes, reason] : cases) expectRefusedBeforeTheReader(file("hostile.ply"), bytes, reason);
+  // A header line without a keyword is skipped, as assimp skips it (Blender 2.47 wrote one); an
+  // ASCII body larger than the first read is checked whole.
+  std::string blender = "ply\nformat ascii 1.0\nCreated by Blender3D 247\nelement vertex 4\nproperty float x\nproperty float y\n"
+                        "property float z\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n"
+                        "0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
+  const fs::path tetra = file("blender.ply");
+  writeText(tetra, blender);
+  EXPECT_EQ(importMesh(tetra).mesh.triangles.size(), 4u);
+  std::string rows;
+  for (int i = 0; i < 20000; ++i) rows += "0.25 0.5 0.75\n";  // 280 KB of vertices: past the first read
+  expectRefusedBeforeTheReader(file("long.ply"),
+                               "ply\nformat ascii 1.0\nelement vertex 20000\nproperty float x\nproperty float y\nproperty float z\n"
+                               "element face 1\nproperty list uchar int vertex_indices\nend_header\n" + rows + "3 0 1 x\n",
+                               "element face 0 of 1, property vertex_indices: \"x\" is not an integer");
   for (const char* exporter : {"ply", "plyb"}) {
     const fs::path good = file(std::string("good-") + exporter + ".ply");
     ASSERT_TRUE(exported({ellipsoid(2, 1, 1, 2)}, exporter, good));
