@@ -94,6 +94,7 @@ std::string quoted(std::string_view token) {
 /// Why a token is no value of a PLY type, nullopt if it is one.
 std::optional<std::string> valueFault(std::string_view token, std::string_view type) {
   const char* end = token.data() + token.size();
+  if (token.size() > 1 && token[0] == '+') token.remove_prefix(1);  // strtod's and strtol's plus sign
   if (isIntegerType(type)) {
     std::int64_t value = 0;
     if (std::from_chars(token.data(), end, value).ptr != end) return "is not an integer";
@@ -121,8 +122,9 @@ std::optional<std::string> asciiBodyFault(std::string_view body, const std::vect
           const std::optional<std::string_view> count = tokens.next();
           if (!count) return where(p) + ": the file ends before its count";
           if (auto fault = valueFault(*count, p.countType)) return where(p) + ": the count " + quoted(*count) + " " + *fault;
-          if (count->starts_with('-')) return where(p) + ": a negative count";
-          std::from_chars(count->data(), count->data() + count->size(), items);
+          const std::string_view digits = count->starts_with('+') ? count->substr(1) : *count;
+          if (digits.starts_with('-')) return where(p) + ": a negative count";
+          std::from_chars(digits.data(), digits.data() + digits.size(), items);
         }
         // A list can hold no more values than the file has left: the loop ends with the tokens.
         for (std::uint64_t i = 0; i < items; ++i) {
@@ -223,6 +225,10 @@ std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSiz
   }
   if (!haveFormat) return std::string("PLY header: no format line");
   if (elements.empty()) return std::string("PLY header: no element");
+  // Rows of nothing: assimp would read 2^64 - 1 of them, one by one.
+  for (const Element& e : elements) {
+    if (e.count > 0 && e.properties.empty()) return "PLY header: element \"" + e.name + "\" has rows but no property";
+  }
   if (!binary) return head.size() == fileSize ? asciiBodyFault(head.substr(at), elements) : std::nullopt;
   // Binary: at least each row's fixed bytes and list counts, element by element; taken from
   // what is left of the body, so that no count in the header can overflow a sum.

@@ -792,6 +792,11 @@ TEST_F(ImportTest, APlyHeaderIsCheckedBeforeTheReaderSeesTheFile) {
       {"ply\nformat ascii 1.0\nelement vertex 8\nproperty list char int i\nend_header\n100090000", "the count \"100090000\" is out of range for char"},
       {"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nend_header\n0\n\x01\n", "element vertex 1 of 2, property x: \"\\x01\" is not a number"},
       {"ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n3 0 1\n", "element face 0 of 1, property vertex_indices: the file ends in it"},
+      // Rows of no properties, 2^64 - 1 of them, which assimp would read one by one.
+      {"ply\nformat ascii 1.0\nelement vertex 18446744073709551615\nelement face 1\nproperty list uchar int vertex_indices\n"
+       "end_header\n3 0 1 2\n", "element \"vertex\" has rows but no property"},
+      {"ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n+3 0 1 x\n",
+       "element face 0 of 1, property vertex_indices: \"x\" is not an integer"},
       {"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\n", "no \"end_header\" line"},
       {"ply\nformat ascii 2.0\nend_header\n", "line 2: the format is"},
       {"ply\nformat ascii 1.0\nproperty float x\nelement vertex 1\nend_header\n0\n", "a property before any element"},
