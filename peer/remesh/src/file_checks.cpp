@@ -168,6 +168,16 @@ std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSiz
     at = end + 1;
     ++lineNumber;
     const std::string where = "PLY header, line " + std::to_string(lineNumber) + ": ";
+    // Text, as assimp reads it: it ends a line at a NUL or a form feed too, and so reads another
+    // header than this check would (a NUL inside a property's name made it reserve 17.7 GB). Bytes
+    // past ASCII only in comments (a name in UTF-8).
+    const bool comment = line.starts_with("comment") || line.starts_with("obj_info");
+    for (const char c : line) {
+      const auto byte = static_cast<unsigned char>(c);
+      if ((byte < 0x20 && c != '\t') || byte == 0x7f || (byte > 0x7f && !comment)) {
+        return where + (byte > 0x7f ? "a byte past ASCII (" : "a control character (") + quoted(std::string_view(&c, 1)) + ")";
+      }
+    }
     const std::vector<std::string_view> w = words(line);
     if (lineNumber == 1) continue;  // "ply", checked above
     if (w.empty()) return where + "an empty line";

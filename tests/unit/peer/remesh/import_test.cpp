@@ -787,11 +787,15 @@ TEST_F(ImportTest, APlyHeaderIsCheckedBeforeTheReaderSeesTheFile) {
                              "property float z\nelement face 1280\nproperty list uchar int vertex_index\nend_header\n";
   const std::vector<std::pair<std::string, std::string>> cases = {
       {header + std::string(20, '\x01'), "truncated PLY: its header declares 642 vertex, 1280 face, more than the 20 bytes"},
-      {"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nend_header\xfd\xcf\n0\n1\n", "no \"end_header\" line"},
+      {"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nend_header\xfd\xcf\n0\n1\n", "line 5: a byte past ASCII (\"\\xfd\")"},
       // assimp reserves what an ASCII list's count says before it reads a value: 17.7 GB for this one.
       {"ply\nformat ascii 1.0\nelement vertex 8\nproperty list char int i\nend_header\n100090000", "the count \"100090000\" is out of range for char"},
       {"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nend_header\n0\n\x01\n", "element vertex 1 of 2, property x: \"\\x01\" is not a number"},
       {"ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n3 0 1\n", "element face 0 of 1, property vertex_indices: the file ends in it"},
+      // A NUL in a header line: assimp ends the line there and reads another header than the check.
+      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x_" + std::string(1, '\0') + "y\nend_header\n0\n",
+       "line 4: a control character (\"\\x00\")"},
+      {"ply\nformat ascii 1.0\npropert \x84\nelement vertex 1\nproperty float x\nend_header\n0\n", "line 3: a byte past ASCII (\"\\x84\")"},
       // Rows of no properties, 2^64 - 1 of them, which assimp would read one by one.
       {"ply\nformat ascii 1.0\nelement vertex 18446744073709551615\nelement face 1\nproperty list uchar int vertex_indices\n"
        "end_header\n3 0 1 2\n", "element \"vertex\" has rows but no property"},
@@ -818,7 +822,7 @@ TEST_F(ImportTest, APlyHeaderIsCheckedBeforeTheReaderSeesTheFile) {
   for (const auto& [bytes, reason] : cases) expectRefusedBeforeTheReader(file("hostile.ply"), bytes, reason);
   // A header line without a keyword is skipped, as assimp skips it (Blender 2.47 wrote one); an
   // ASCII body larger than the first read is checked whole.
-  std::string blender = "ply\nformat ascii 1.0\nCreated by Blender3D 247\nelement vertex 4\nproperty float x\nproperty float y\n"
+  std::string blender = "ply\nformat ascii 1.0\ncomment by J\xc3\xbcrgen\nCreated by Blender3D 247\nelement vertex 4\nproperty float x\nproperty float y\n"
                         "property float z\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n"
                         "0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
   const fs::path tetra = file("blender.ply");
