@@ -10,6 +10,15 @@ namespace membrane::remesh::detail {
 
 namespace {
 
+/// The whole token as a T, in range (from_chars alone leaves an out-of-range value as it was:
+/// an element count of a hundred digits read as 0, which assimp read as 3 billion).
+template <class T>
+bool parse(std::string_view token, T& value) {
+  const auto end = token.data() + token.size();
+  const auto [ptr, ec] = std::from_chars(token.data(), end, value);
+  return ec == std::errc() && ptr == end;
+}
+
 /// Bytes of a PLY scalar type; 0 for a name that is none.
 std::uint64_t scalarBytes(std::string_view type) {
   if (type == "char" || type == "uchar" || type == "int8" || type == "uint8") return 1;
@@ -93,17 +102,16 @@ std::string quoted(std::string_view token) {
 
 /// Why a token is no value of a PLY type, nullopt if it is one.
 std::optional<std::string> valueFault(std::string_view token, std::string_view type) {
-  const char* end = token.data() + token.size();
   if (token.size() > 1 && token[0] == '+') token.remove_prefix(1);  // strtod's and strtol's plus sign
   if (isIntegerType(type)) {
     std::int64_t value = 0;
-    if (std::from_chars(token.data(), end, value).ptr != end) return "is not an integer";
+    if (!parse(token, value)) return "is not an integer in range";
     const auto [low, high] = integerRange(type);
     if (value < low || value > high) return "is out of range for " + std::string(type);
     return std::nullopt;
   }
   double value = 0;
-  if (std::from_chars(token.data(), end, value).ptr != end) return "is not a number";
+  if (!parse(token, value)) return "is not a number in range";
   return std::nullopt;
 }
 
@@ -124,7 +132,7 @@ std::optional<std::string> asciiBodyFault(std::string_view body, const std::vect
           if (auto fault = valueFault(*count, p.countType)) return where(p) + ": the count " + quoted(*count) + " " + *fault;
           const std::string_view digits = count->starts_with('+') ? count->substr(1) : *count;
           if (digits.starts_with('-')) return where(p) + ": a negative count";
-          std::from_chars(digits.data(), digits.data() + digits.size(), items);
+          parse(digits, items);  // in range: valueFault said so
         }
         // A list can hold no more values than the file has left: the loop ends with the tokens.
         for (std::uint64_t i = 0; i < items; ++i) {
@@ -194,8 +202,8 @@ std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSiz
     if (!haveFormat) return where + "the format line must come first";
     if (w[0] == "element") {
       std::uint64_t count = 0;
-      if (w.size() != 3 || std::from_chars(w[2].data(), w[2].data() + w[2].size(), count).ptr != w[2].data() + w[2].size()) {
-        return where + "an element is \"element NAME COUNT\"";
+      if (w.size() != 3 || !parse(w[2], count)) {
+        return where + "an element is \"element NAME COUNT\" (COUNT below 2^64)";
       }
       // A second element of one name: assimp 5.2.5 sizes the vertex array for one of them and
       // writes both into it, past its end (fuzz_mesh_file, under valgrind).
@@ -290,13 +298,6 @@ class OffTokens {
   std::string_view text_;
   std::size_t at_ = 0, line_ = 1;
 };
-
-template <class T>
-bool parse(std::string_view token, T& value) {
-  const auto end = token.data() + token.size();
-  const auto [ptr, ec] = std::from_chars(token.data(), end, value);
-  return ec == std::errc() && ptr == end;
-}
 
 bool isNumber(std::string_view token) {
   double value = 0;

@@ -800,13 +800,17 @@ TEST_F(ImportTest, APlyHeaderIsCheckedBeforeTheReaderSeesTheFile) {
       {"ply\nformat ascii 1.0\nelement vertex 18446744073709551615\nelement face 1\nproperty list uchar int vertex_indices\n"
        "end_header\n3 0 1 2\n", "element \"vertex\" has rows but no property"},
       {"ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n+3 0 1 x\n",
-       "element face 0 of 1, property vertex_indices: \"x\" is not an integer"},
+       "element face 0 of 1, property vertex_indices: \"x\" is not an integer in range"},
       {"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\n", "no \"end_header\" line"},
       {"ply\nformat ascii 2.0\nend_header\n", "line 2: the format is"},
       {"ply\nformat ascii 1.0\nproperty float x\nelement vertex 1\nend_header\n0\n", "a property before any element"},
       {"ply\nformat ascii 1.0\nelement face 1\nproperty list float int vertex_index\nend_header\n3 0 1 2\n", "an integer count type"},
       {"ply\nformat binary_big_endian 1.0\nelement vertex 18446744073709551615\nproperty double x\nend_header\n", "truncated PLY"},
       {"ply\nformat ascii 1.0\nelement vertex -4\nend_header\n", "\"element NAME COUNT\""},
+      // A count past 2^64: read as 0 by from_chars alone, as 3 billion by assimp (a 40 GB array).
+      {"ply\nformat ascii 1.0\nelement vertex " + std::string(100, '1') + "\nproperty float x\nend_header\n0\n", "\"element NAME COUNT\""},
+      {"ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n99999999999999999999 0\n",
+       "the count \"99999999999999999999\" is not an integer in range"},
       {"ply\nformat ascii 1.0\nend_header\n", "no element"},
       // Two vertex elements: assimp wrote 5 vertices into an array of 4 (fuzz_mesh_file, seen by
       // valgrind; under ASan only as its quarantine's bookkeeping broken, thousands of inputs later).
@@ -833,7 +837,7 @@ TEST_F(ImportTest, APlyHeaderIsCheckedBeforeTheReaderSeesTheFile) {
   expectRefusedBeforeTheReader(file("long.ply"),
                                "ply\nformat ascii 1.0\nelement vertex 20000\nproperty float x\nproperty float y\nproperty float z\n"
                                "element face 1\nproperty list uchar int vertex_indices\nend_header\n" + rows + "3 0 1 x\n",
-                               "element face 0 of 1, property vertex_indices: \"x\" is not an integer");
+                               "element face 0 of 1, property vertex_indices: \"x\" is not an integer in range");
   for (const char* exporter : {"ply", "plyb"}) {
     const fs::path good = file(std::string("good-") + exporter + ".ply");
     ASSERT_TRUE(exported({ellipsoid(2, 1, 1, 2)}, exporter, good));
