@@ -1,4 +1,5 @@
-# docker/daemon.sh, sourced by test.sh and demo.sh: a Docker daemon to talk to.
+# docker/daemon.sh, sourced by test.sh and demo.sh: a Docker daemon to talk to, and the builds
+# both make.
 #
 #   docker_daemon DIR   the daemon that answers (DOCKER_HOST, or the default socket), or else one
 #                       of our own with every file under DIR (no bridge, no firewall changes:
@@ -45,4 +46,24 @@ stop_docker_daemon() {
   grep -o " $own_dockerd_dir/[^ ]*" /proc/mounts | sort -r | xargs -r -n1 umount -l 2>/dev/null
   own_dockerd=""
   return 0
+}
+
+# docker_build TAG DOCKERFILE CONTEXT LOG [ARGS...]: the classic builder with host networking
+# (without a bridge a RUN step has no network otherwise); its output in LOG, the tail on failure.
+docker_build() {
+  local tag=$1 file=$2 context=$3 log=$4
+  shift 4
+  if ! DOCKER_BUILDKIT=0 docker build --network host --force-rm -t "$tag" -f "$file" "$@" "$context" > "$log" 2>&1; then
+    tail -30 "$log" >&2
+    echo "building $tag from $file failed (the whole log: $log)" >&2
+    return 1
+  fi
+}
+
+# stage_programs BUILD_DIR DIR: the prefix cmake --install makes from a build tree here, in
+# DIR/membrane, with DIR/Dockerfile making an image of it alone (the run image's PROGRAMS).
+stage_programs() {
+  mkdir -p "$2"
+  cmake --install "$1" --prefix "$2/membrane" > "$2/install.log"
+  printf 'FROM scratch\nCOPY membrane /opt/membrane\n' > "$2/Dockerfile"
 }

@@ -54,15 +54,12 @@ trap 'stop' EXIT
 
 bash docker/base-image.sh
 build() {  # build TAG DOCKERFILE CONTEXT [ARGS...]
-  local tag=$1 file=$2 context=$3
-  shift 3
-  echo "demo: building $tag ($file)"
-  DOCKER_BUILDKIT=0 docker build --network host --force-rm -q -t "$tag" -f "$file" "$@" "$context" >/dev/null
+  echo "demo: building $1 ($2)"
+  docker_build "$1" "$2" "$3" "${TMPDIR:-/tmp}/membrane-demo-build.log" "${@:4}"
 }
 if [[ -n "$prebuilt" ]]; then
   stage=$(mktemp -d)
-  cmake --install "$prebuilt" --prefix "$stage/membrane" >/dev/null
-  printf 'FROM scratch\nCOPY membrane /opt/membrane\n' > "$stage/Dockerfile"
+  stage_programs "$prebuilt" "$stage"
   build membrane-programs:latest "$stage/Dockerfile" "$stage"
   rm -rf "$stage"
   build membrane:latest docker/Dockerfile docker --build-arg PROGRAMS=membrane-programs:latest

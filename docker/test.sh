@@ -71,16 +71,10 @@ if ((daemon_rc == 77)); then echo "container test: skipped" >&2; exit 77; fi
 images_before=$(docker images -aq | sort -u)  # what the test must leave as it found it
 volumes_before=$(docker volume ls -q | sort -u)
 
-build() {  # build TAG DOCKERFILE CONTEXT [ARGS...]: the classic builder with host networking (no bridge here)
-  local tag=$1 file=$2 context=$3
-  shift 3
+build() {  # build TAG DOCKERFILE CONTEXT [ARGS...], remembered for the cleanup
+  local tag=$1 started=$SECONDS
   made_images+=("$tag")
-  local started=$SECONDS
-  if ! DOCKER_BUILDKIT=0 docker build --network host --force-rm -t "$tag" -f "$file" "$@" "$context" > "$work/build-${tag//[:\/]/-}.log" 2>&1; then
-    tail -30 "$work/build-${tag//[:\/]/-}.log" >&2
-    echo "container test: building $tag from $file failed" >&2
-    exit 1
-  fi
+  docker_build "$1" "$2" "$3" "$work/build-${tag//[:\/]/-}.log" "${@:4}" || exit 1
   echo "container test: $tag built in $((SECONDS - started)) s"
 }
 
@@ -92,11 +86,8 @@ if ! docker image inspect membrane-base:bookworm >/dev/null 2>&1; then
 fi
 
 if [[ -n "$prebuilt" ]]; then
-  # The prefix cmake --install makes from the build tree here, as an image of its own for the
-  # run image's COPY --from (the same Debian 12 packages on both sides).
-  mkdir -p "$work/programs"
-  cmake --install "$prebuilt" --prefix "$work/programs/membrane" > "$work/install.log"
-  printf 'FROM scratch\nCOPY membrane /opt/membrane\n' > "$work/programs/Dockerfile"
+  # The build tree's programs, for the run image's COPY --from (the same Debian 12 packages on both sides).
+  stage_programs "$prebuilt" "$work/programs"
   programs="membrane-test-programs:$run_id"
   build "$programs" "$work/programs/Dockerfile" "$work/programs"
 else
