@@ -65,22 +65,28 @@ std::pair<std::int64_t, std::int64_t> integerRange(std::string_view type) {
   return {0, 4294967295LL};  // uint, uint32
 }
 
-/// An ASCII body's numbers, white space between them.
-class AsciiTokens {
+/// An ASCII body's lines, as assimp's reader takes them: it reads one line per row of an
+/// element and parses the row's values from that line alone.
+class AsciiLines {
  public:
-  explicit AsciiTokens(std::string_view text) : text_(text) {}
-  std::optional<std::string_view> next() {
-    while (at_ < text_.size() && isSpace(text_[at_])) ++at_;
-    if (at_ == text_.size()) return std::nullopt;
-    const std::size_t start = at_;
-    while (at_ < text_.size() && !isSpace(text_[at_])) ++at_;
-    return text_.substr(start, at_ - start);
+  AsciiLines(std::string_view text, std::size_t firstLineNumber) : text_(text), number_(firstLineNumber - 1) {}
+  /// The next line without its line end (LF or CR LF), nullopt past the text's end; `ended`
+  /// says whether a line end closes it.
+  std::optional<std::string_view> next(bool& ended) {
+    if (at_ >= text_.size()) return std::nullopt;
+    const std::size_t end = std::min(text_.find('\n', at_), text_.size());
+    std::string_view line = text_.substr(at_, end - at_);
+    ended = end < text_.size();
+    if (ended && line.ends_with('\r')) line.remove_suffix(1);
+    at_ = end + 1;
+    ++number_;
+    return line;
   }
+  std::size_t number() const { return number_; }
 
  private:
-  static bool isSpace(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; }
   std::string_view text_;
-  std::size_t at_ = 0;
+  std::size_t at_ = 0, number_;
 };
 
 /// A token as a message quotes it: at most 40 bytes, each byte outside printable ASCII as \xNN.
@@ -100,47 +106,121 @@ std::string quoted(std::string_view token) {
   return out + (token.size() > 40 ? "...\"" : "\"");
 }
 
-/// Why a token is no value of a PLY type, nullopt if it is one.
+bool allDigits(std::string_view text) {
+  return std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; });
+}
+
+bool equalsIgnoringCase(std::string_view text, std::string_view lower) {
+  return text.size() == lower.size() && std::equal(text.begin(), text.end(), lower.begin(), [](char a, char b) { return (a | 0x20) == b; });
+}
+
+/// Why a token is no value of a PLY type, nullopt if it is one. A value must be one assimp's
+/// parser reads to its end, or the next value would start inside it: its strtoul10 takes no
+/// sign, and its fast_atoreal_move stops at "nan(...)"'s parenthesis and leaves its place
+/// where the digits before the point overflow 64 bits, so that the next property reads the
+/// same digits again (a list's count of 4.4e39, wrapped to 477 million values).
 std::optional<std::string> valueFault(std::string_view token, std::string_view type) {
-  if (token.size() > 1 && token[0] == '+') token.remove_prefix(1);  // strtod's and strtol's plus sign
   if (isIntegerType(type)) {
+    const bool isSigned = integerRange(type).first < 0;
+    std::string_view digits = token;
+    if (isSigned && digits.size() > 1 && (digits[0] == '+' || digits[0] == '-')) digits.remove_prefix(1);
+    if (digits.empty() || !allDigits(digits)) return isSigned ? "is not an integer" : "is not an unsigned integer (digits only)";
     std::int64_t value = 0;
-    if (!parse(token, value)) return "is not an integer in range";
+    if (!parse(token.starts_with('+') ? token.substr(1) : token, value)) return "is not an integer in range";
     const auto [low, high] = integerRange(type);
     if (value < low || value > high) return "is out of range for " + std::string(type);
     return std::nullopt;
   }
+  std::string_view rest = token;
+  if (!rest.empty() && (rest[0] == '+' || rest[0] == '-')) rest.remove_prefix(1);
+  if (equalsIgnoringCase(rest, "nan") || equalsIgnoringCase(rest, "inf") || equalsIgnoringCase(rest, "infinity")) {
+    return std::nullopt;
+  }
+  // DIGITS [. DIGITS] [e [+-] DIGITS], a digit on one side of the point at least.
+  const std::size_t point = std::min(rest.find_first_of(".eE"), rest.size());
+  const std::string_view whole = rest.substr(0, point);
+  rest.remove_prefix(point);
+  std::string_view fraction;
+  if (rest.starts_with('.')) {
+    fraction = rest.substr(1, std::min(rest.find_first_of("eE"), rest.size()) - 1);
+    rest.remove_prefix(1 + fraction.size());
+  }
+  std::string_view exponent;
+  if (!rest.empty() && (rest[0] == 'e' || rest[0] == 'E')) {
+    exponent = rest.substr(1);
+    if (!exponent.empty() && (exponent[0] == '+' || exponent[0] == '-')) exponent.remove_prefix(1);
+    rest = {};
+    if (exponent.empty()) return "is not a number (no digits after its exponent's e)";
+  }
+  if (!rest.empty() || !allDigits(whole) || !allDigits(fraction) || !allDigits(exponent) || (whole.empty() && fraction.empty())) {
+    return "is not a number";
+  }
+  if (whole.size() > 19) return "has more than 19 digits before its point";
+  if (exponent.size() > 4) return "has more than 4 digits in its exponent";
   double value = 0;
-  if (!parse(token, value)) return "is not a number in range";
+  if (!parse(token.starts_with('+') ? token.substr(1) : token, value)) return "is not a number in range";
   return std::nullopt;
 }
 
-/// The first fault of an ASCII PLY body: each element's rows in order, each scalar a value of
-/// its type, each list a count of its count type followed by that many values.
-std::optional<std::string> asciiBodyFault(std::string_view body, const std::vector<Element>& elements) {
-  AsciiTokens tokens(body);
+/// The first byte of an ASCII body assimp's line reader would take otherwise than this check:
+/// a NUL, a form feed or a CR alone ends a line for it, and a CR it meets at a line's start
+/// makes it skip to the next LF.
+std::optional<std::string> asciiBodyByteFault(std::string_view body, std::size_t firstLineNumber) {
+  std::size_t line = firstLineNumber;
+  for (std::size_t i = 0; i < body.size(); ++i) {
+    const char c = body[i];
+    const auto byte = static_cast<unsigned char>(c);
+    if (c == '\n') {
+      ++line;
+    } else if (c == '\r') {
+      if (i + 1 == body.size() || body[i + 1] != '\n') return "ASCII PLY, line " + std::to_string(line) + ": a carriage return not followed by a line feed";
+    } else if ((byte < 0x20 && c != '\t') || byte >= 0x7f) {
+      return "ASCII PLY, line " + std::to_string(line) + ": " + (byte > 0x7f ? "a byte past ASCII (" : "a control character (") +
+             quoted(std::string_view(&c, 1)) + ")";
+    }
+  }
+  return std::nullopt;
+}
+
+/// The first fault of an ASCII PLY body: each element's rows in order, each on a line of its
+/// own that a line end closes, and on it exactly its properties' values: each scalar a value of
+/// its type, each list a count of its count type followed by that many values. assimp 5.2.5
+/// reads a row from its line alone and reuses one buffer for every line; where a row's line
+/// holds fewer values than its properties, it reads the rest from what an earlier, longer line
+/// left in the buffer after this one's end.
+std::optional<std::string> asciiBodyFault(std::string_view body, std::size_t firstLineNumber, const std::vector<Element>& elements) {
+  if (auto fault = asciiBodyByteFault(body, firstLineNumber)) return fault;
+  AsciiLines lines(body, firstLineNumber);
   for (const Element& e : elements) {
     for (std::uint64_t row = 0; row < e.count; ++row) {
-      const auto where = [&](const Property& p) {
-        return "ASCII PLY: element " + e.name + " " + std::to_string(row) + " of " + std::to_string(e.count) + ", property " + p.name;
-      };
+      const std::string rowName = "element " + e.name + " " + std::to_string(row) + " of " + std::to_string(e.count);
+      bool ended = false;
+      const std::optional<std::string_view> line = lines.next(ended);
+      if (!line) return "ASCII PLY: the file ends before " + rowName;
+      const std::string where = "ASCII PLY, line " + std::to_string(lines.number()) + " (" + rowName + ")";
+      const std::vector<std::string_view> values = words(*line);
+      if (values.empty()) return where + ": an empty line (each row is one line)";
+      std::size_t next = 0;
       for (const Property& p : e.properties) {
         std::uint64_t items = 1;
         if (!p.countType.empty()) {
-          const std::optional<std::string_view> count = tokens.next();
-          if (!count) return where(p) + ": the file ends before its count";
-          if (auto fault = valueFault(*count, p.countType)) return where(p) + ": the count " + quoted(*count) + " " + *fault;
-          const std::string_view digits = count->starts_with('+') ? count->substr(1) : *count;
-          if (digits.starts_with('-')) return where(p) + ": a negative count";
-          parse(digits, items);  // in range: valueFault said so
+          if (next == values.size()) return where + ", property " + p.name + ": the line ends before its count";
+          const std::string_view count = values[next++];
+          if (auto fault = valueFault(count, p.countType)) return where + ", property " + p.name + ": the count " + quoted(count) + " " + *fault;
+          if (count.starts_with('-')) return where + ", property " + p.name + ": a negative count";
+          parse(count.starts_with('+') ? count.substr(1) : count, items);  // in range: valueFault said so
         }
-        // A list can hold no more values than the file has left: the loop ends with the tokens.
+        // A list can hold no more values than its line has left.
+        if (items > values.size() - next) return where + ", property " + p.name + ": the line ends in it";
         for (std::uint64_t i = 0; i < items; ++i) {
-          const std::optional<std::string_view> value = tokens.next();
-          if (!value) return where(p) + ": the file ends in it";
-          if (auto fault = valueFault(*value, p.type)) return where(p) + ": " + quoted(*value) + " " + *fault;
+          const std::string_view value = values[next++];
+          if (auto fault = valueFault(value, p.type)) return where + ", property " + p.name + ": " + quoted(value) + " " + *fault;
         }
       }
+      if (next < values.size()) {
+        return where + ": " + std::to_string(values.size() - next) + " value(s) past its properties, from " + quoted(values[next]);
+      }
+      if (!ended) return where + ": the file ends without a line end after its values";
     }
   }
   return std::nullopt;
@@ -247,7 +327,7 @@ std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSiz
   for (const Element& e : elements) {
     if (e.count > 0 && e.properties.empty()) return "PLY header: element \"" + e.name + "\" has rows but no property";
   }
-  if (!binary) return head.size() == fileSize ? asciiBodyFault(head.substr(at), elements) : std::nullopt;
+  if (!binary) return head.size() == fileSize ? asciiBodyFault(head.substr(at), lineNumber + 1, elements) : std::nullopt;
   // Binary: at least each row's fixed bytes and list counts, element by element; taken from
   // what is left of the body, so that no count in the header can overflow a sum.
   const std::uint64_t body = fileSize > at ? fileSize - at : 0;

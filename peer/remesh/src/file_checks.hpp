@@ -3,10 +3,10 @@
 // check and on which Debian's assimp 5.2.5 crashes or hangs (fuzz_mesh_file's findings). It
 // reads a binary PLY cut short past its end (a segmentation fault), loops forever on a PLY
 // header that never ends in "end_header", writes past its vertex array for a PLY of two vertex
-// elements, allocates gigabytes for a large ASCII list count, and reads past its arrays on OFF
-// face lines it cannot parse. The child process contains all of them, but a hang costs the user the
-// reader's whole time limit, and a crash says less than the fault in the file; here such a
-// file gets its reason at once.
+// elements, allocates gigabytes for a large ASCII list count (or one it reads from a stale line),
+// and reads past its arrays on OFF face lines it cannot parse. The child process contains all
+// of them, but a hang costs the user the reader's whole time limit, and a crash says less than
+// the fault in the file; here such a file gets its reason at once.
 
 #include <cstdint>
 #include <optional>
@@ -24,9 +24,11 @@ bool looksLikePly(std::string_view head);
 /// element NAME COUNT; property TYPE NAME; property list COUNT-TYPE ITEM-TYPE NAME;
 /// end_header), no element or property twice in one scope, and for a binary body that it holds
 /// at least what the elements need (each list at least its count). An ASCII body is checked
-/// when `head` is the whole file: every row of every element, each value of its type, each
-/// list's count within its count type and followed by that many values (assimp 5.2.5 reserves
-/// what a count says, 17.7 GB for "100090000" as a char, before reading any of it).
+/// when `head` is the whole file, as assimp 5.2.5 reads it: each row of each element on a line
+/// of its own, closed by a line end, and on it exactly the row's values, each one of its type
+/// and in a form assimp's parser reads to its end, each list's count within its count type and
+/// followed by that many values. (assimp reserves what a count says before reading any of it,
+/// 17.7 GB for "100090000" as a char, and reads what a short line lacks from an earlier line.)
 std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSize);
 
 /// Whether a PLY header says "format ascii" (the caller then reads the whole file for plyFault).

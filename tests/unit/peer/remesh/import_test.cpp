@@ -790,8 +790,8 @@ TEST_F(ImportTest, APlyHeaderIsCheckedBeforeTheReaderSeesTheFile) {
       {"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nend_header\xfd\xcf\n0\n1\n", "line 5: a byte past ASCII (\"\\xfd\")"},
       // assimp reserves what an ASCII list's count says before it reads a value: 17.7 GB for this one.
       {"ply\nformat ascii 1.0\nelement vertex 8\nproperty list char int i\nend_header\n100090000", "the count \"100090000\" is out of range for char"},
-      {"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nend_header\n0\n\x01\n", "element vertex 1 of 2, property x: \"\\x01\" is not a number"},
-      {"ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n3 0 1\n", "element face 0 of 1, property vertex_indices: the file ends in it"},
+      {"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nend_header\n0\n\x01\n", "ASCII PLY, line 7: a control character (\"\\x01\")"},
+      {"ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n3 0 1\n", "line 6 (element face 0 of 1), property vertex_indices: the line ends in it"},
       // A NUL in a header line: assimp ends the line there and reads another header than the check.
       {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x_" + std::string(1, '\0') + "y\nend_header\n0\n",
        "line 4: a control character (\"\\x00\")"},
@@ -800,7 +800,28 @@ TEST_F(ImportTest, APlyHeaderIsCheckedBeforeTheReaderSeesTheFile) {
       {"ply\nformat ascii 1.0\nelement vertex 18446744073709551615\nelement face 1\nproperty list uchar int vertex_indices\n"
        "end_header\n3 0 1 2\n", "element \"vertex\" has rows but no property"},
       {"ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n+3 0 1 x\n",
-       "element face 0 of 1, property vertex_indices: \"x\" is not an integer in range"},
+       "line 6 (element face 0 of 1), property vertex_indices: the count \"+3\" is not an unsigned integer (digits only)"},
+      // assimp reads a row from its line alone, into one buffer for every line: where the line
+      // holds fewer values than the row's properties, the rest comes from an earlier, longer line
+      // past this one's end. fuzz_mesh_file's fifth finding: a face line "3 0 2 1" read a second
+      // list's count from "4444...43" left by a longer vertex line, 477 million values (3.8 GB).
+      {"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nelement face 1\n"
+       "property list uchar int ver4\nproperty list uchar int vertex_indices\nend_header\n0 4444444444444444443\n0 0\n3 0 2 1\n",
+       "line 12 (element face 0 of 1), property vertex_indices: the line ends before its count"},
+      {"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nend_header\n0\n3 0 2 1\n",
+       "line 7 (element vertex 1 of 2): 3 value(s) past its properties, from \"0\""},
+      {"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nend_header\n0\n\n1\n", "line 7 (element vertex 1 of 2): an empty line"},
+      {"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nend_header\n0\n1", "line 7 (element vertex 1 of 2): the file ends without a line end"},
+      {"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nend_header\n0\r1\n", "line 6: a carriage return not followed by a line feed"},
+      {"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nend_header\n0\n", "the file ends before element vertex 1 of 2"},
+      // Values assimp stops inside, so that the next property starts there: digits before the
+      // point past 64 bits (it does not move at all), "nan(...)" (it stops at the parenthesis).
+      {"ply\nformat ascii 1.0\nelement face 1\nproperty float area\nproperty list uchar int vertex_indices\nend_header\n"
+       "44444444444444444444444444 3 0 1 2\n", "property area: \"44444444444444444444444444\" has more than 19 digits before its point"},
+      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\nnan(1) 0\n", "property x: \"nan(1)\" is not a number"},
+      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1e\n", "no digits after its exponent's e"},
+      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n0e99999\n", "more than 4 digits in its exponent"},
+      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty char x\nend_header\n-\n", "property x: \"-\" is not an integer"},
       {"ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\n", "no \"end_header\" line"},
       {"ply\nformat ascii 2.0\nend_header\n", "line 2: the format is"},
       {"ply\nformat ascii 1.0\nproperty float x\nelement vertex 1\nend_header\n0\n", "a property before any element"},
@@ -832,12 +853,19 @@ TEST_F(ImportTest, APlyHeaderIsCheckedBeforeTheReaderSeesTheFile) {
   const fs::path tetra = file("blender.ply");
   writeText(tetra, blender);
   EXPECT_EQ(importMesh(tetra).mesh.triangles.size(), 4u);
+  // The same with CR LF line ends, and values as writers write them: signs, a point with no
+  // digits after it, exponents.
+  std::string crlf = "ply\r\nformat ascii 1.0\r\nelement vertex 4\r\nproperty double x\r\nproperty float y\r\nproperty float z\r\n"
+                     "element face 4\r\nproperty list uchar int vertex_indices\r\nend_header\r\n"
+                     "-0 +0. 0e0\r\n1.0 0 0\r\n0 1 -0.0E+00\r\n.0 0 1\r\n3 0 2 1\r\n3 0 1 3\r\n3 0 3 2\r\n3 1 2 3\r\n";
+  writeText(tetra, crlf);
+  EXPECT_EQ(importMesh(tetra).mesh.triangles.size(), 4u);
   std::string rows;
   for (int i = 0; i < 20000; ++i) rows += "0.25 0.5 0.75\n";  // 280 KB of vertices: past the first read
   expectRefusedBeforeTheReader(file("long.ply"),
                                "ply\nformat ascii 1.0\nelement vertex 20000\nproperty float x\nproperty float y\nproperty float z\n"
                                "element face 1\nproperty list uchar int vertex_indices\nend_header\n" + rows + "3 0 1 x\n",
-                               "element face 0 of 1, property vertex_indices: \"x\" is not an integer in range");
+                               "line 20010 (element face 0 of 1), property vertex_indices: \"x\" is not an integer");
   for (const char* exporter : {"ply", "plyb"}) {
     const fs::path good = file(std::string("good-") + exporter + ".ply");
     ASSERT_TRUE(exported({ellipsoid(2, 1, 1, 2)}, exporter, good));
