@@ -226,26 +226,55 @@ std::optional<std::string> asciiBodyFault(std::string_view body, std::size_t fir
   return std::nullopt;
 }
 
+/// The first fault of a binary PLY body: each row's values within the body, each list's count
+/// not negative and its values within the body too. assimp 5.2.5 sizes a list for its count
+/// before it reads a value of it: 34 GB for a uint count of 2^32 - 1, or a char count of -1
+/// (which it takes as 2^32 - 1).
+std::optional<std::string> binaryBodyFault(std::string_view body, const std::vector<Element>& elements, bool bigEndian) {
+  std::uint64_t at = 0;
+  const std::uint64_t size = body.size();
+  for (const Element& e : elements) {
+    for (std::uint64_t row = 0; row < e.count; ++row) {
+      for (const Property& p : e.properties) {
+        const auto where = [&] {
+          return "binary PLY: element " + e.name + " " + std::to_string(row) + " of " + std::to_string(e.count) + ", property " + p.name;
+        };
+        std::uint64_t items = 1;
+        if (!p.countType.empty()) {
+          const std::uint64_t bytes = scalarBytes(p.countType);
+          if (bytes > size - at) return where() + ": the file ends in its count";
+          std::uint64_t raw = 0;
+          for (std::uint64_t i = 0; i < bytes; ++i) {
+            const auto byte = static_cast<unsigned char>(body[at + (bigEndian ? i : bytes - 1 - i)]);
+            raw = raw << 8 | byte;
+          }
+          at += bytes;
+          const bool negative = integerRange(p.countType).first < 0 && (raw >> (8 * bytes - 1)) != 0;
+          if (negative) return where() + ": a negative count";
+          items = raw;
+        }
+        const std::uint64_t itemBytes = scalarBytes(p.type);
+        if (items > (size - at) / itemBytes) {
+          return where() + ": " + (p.countType.empty() ? "the file ends in it" : "its count " + std::to_string(items) + " asks for " +
+                                   std::to_string(items) + " x " + std::to_string(itemBytes) + " bytes, and " + std::to_string(size - at) + " are left");
+        }
+        at += items * itemBytes;
+      }
+    }
+  }
+  return std::nullopt;
+}
+
 }  // namespace
 
 bool looksLikePly(std::string_view head) { return head.starts_with("ply\n") || head.starts_with("ply\r\n"); }
 
-bool plyIsAscii(std::string_view head) {
-  for (std::size_t at = 0; at < head.size();) {
-    const std::size_t end = std::min(head.find('\n', at), head.size());
-    const std::string_view line = head.substr(at, end - at);
-    if (line.starts_with("format ascii")) return true;
-    if (line.starts_with("end_header")) return false;
-    at = end + 1;
-  }
-  return false;
-}
-
 std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSize) {
   if (!looksLikePly(head)) return "not a PLY file (it does not start with the line \"ply\")";
   std::size_t at = 0, lineNumber = 0;
-  bool binary = false, haveFormat = false;
+  bool binary = false, bigEndian = false, haveFormat = false;
   std::vector<Element> elements;
+  std::size_t propertiesEnd = 0;  // the line that ended the last element's properties; 0: none yet
   for (;;) {
     const std::size_t end = head.find('\n', at);
     if (end == std::string_view::npos || end >= kMaxPlyHeaderBytes) {
@@ -269,7 +298,15 @@ std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSiz
     const std::vector<std::string_view> w = words(line);
     if (lineNumber == 1) continue;  // "ply", checked above
     if (w.empty()) return where + "an empty line";
-    if (w[0] == "comment" || w[0] == "obj_info") continue;
+    // assimp ends an element's properties at the first line after them that is no property:
+    // a comment too. A property after it it skips, and would read the rows without it.
+    const auto endsTheProperties = [&] {
+      if (!elements.empty() && propertiesEnd == 0) propertiesEnd = lineNumber;
+    };
+    if (w[0] == "comment" || w[0] == "obj_info") {
+      endsTheProperties();
+      continue;
+    }
     if (w[0] == "format") {
       if (haveFormat) return where + "a second format line";
       if (w.size() != 3 || w[2] != "1.0" || (w[1] != "ascii" && w[1] != "binary_little_endian" && w[1] != "binary_big_endian")) {
@@ -277,14 +314,24 @@ std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSiz
       }
       haveFormat = true;
       binary = w[1] != "ascii";
+      bigEndian = w[1] == "binary_big_endian";
       continue;
     }
     if (!haveFormat) return where + "the format line must come first";
     if (w[0] == "element") {
       std::uint64_t count = 0;
-      if (w.size() != 3 || !parse(w[2], count)) {
-        return where + "an element is \"element NAME COUNT\" (COUNT below 2^64)";
+      if (w.size() != 3 || !parse(w[2], count) || count > 0xffffffffu) {
+        return where + "an element is \"element NAME COUNT\" (COUNT below 2^32)";
       }
+      // assimp reads the count after the names it knows; after any other name it reads the
+      // name's leading digits as the count (none: 0 rows), and the rows after go astray.
+      const std::string_view name = w[1];
+      const bool known = name == "vertex" || name == "face" || name == "tristrips" || name == "edge" || name == "material";
+      if (!known && (count > 0 || (name[0] >= '0' && name[0] <= '9'))) {
+        return where + "an element \"" + std::string(name.substr(0, 40)) +
+               "\" of rows: assimp reads rows of vertex, face, tristrips, edge and material elements only";
+      }
+      propertiesEnd = 0;
       // A second element of one name: assimp 5.2.5 sizes the vertex array for one of them and
       // writes both into it, past its end (fuzz_mesh_file, under valgrind).
       for (const Element& e : elements) {
@@ -296,6 +343,10 @@ std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSiz
     if (w[0] == "property") {
       if (elements.empty()) return where + "a property before any element";
       Element& e = elements.back();
+      if (propertiesEnd != 0) {
+        return where + "a property of element \"" + e.name + "\" after line " + std::to_string(propertiesEnd) +
+               ", which is none: assimp ends the element's properties there";
+      }
       const std::string_view name = w.back();
       for (const Property& p : e.properties) {
         if (p.name == name) return where + "a second property \"" + std::string(name.substr(0, 40)) + "\" of element \"" + e.name + "\"";
@@ -320,6 +371,7 @@ std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSiz
     }
     // Any other line after the format is skipped, as assimp skips it: Blender 2.47 wrote its
     // "Created by ..." line without the comment keyword (assimp's Wuson.ply).
+    endsTheProperties();
   }
   if (!haveFormat) return std::string("PLY header: no format line");
   if (elements.empty()) return std::string("PLY header: no element");
@@ -342,7 +394,7 @@ std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSiz
     }
     left -= e.count * e.minimumRowBytes;
   }
-  return std::nullopt;
+  return head.size() == fileSize ? binaryBodyFault(head.substr(at), elements, bigEndian) : std::nullopt;
 }
 
 namespace {

@@ -19,20 +19,22 @@ namespace membrane::remesh::detail {
 bool looksLikePly(std::string_view head);
 
 /// The first fault of a PLY file, nullopt if none is found: `head` is the file's first bytes
-/// (at least the whole header, or the whole file), `fileSize` its size. Checks the header's
-/// lines (ply; format ascii, binary_little_endian or binary_big_endian 1.0; comment, obj_info;
-/// element NAME COUNT; property TYPE NAME; property list COUNT-TYPE ITEM-TYPE NAME;
-/// end_header), no element or property twice in one scope, and for a binary body that it holds
-/// at least what the elements need (each list at least its count). An ASCII body is checked
-/// when `head` is the whole file, as assimp 5.2.5 reads it: each row of each element on a line
-/// of its own, closed by a line end, and on it exactly the row's values, each one of its type
-/// and in a form assimp's parser reads to its end, each list's count within its count type and
-/// followed by that many values. (assimp reserves what a count says before reading any of it,
-/// 17.7 GB for "100090000" as a char, and reads what a short line lacks from an earlier line.)
+/// (at least the whole header, or the whole file), `fileSize` its size.
+/// - The header's lines: ply; format ascii, binary_little_endian or binary_big_endian 1.0;
+///   comment, obj_info; element NAME COUNT; property TYPE NAME; property list COUNT-TYPE
+///   ITEM-TYPE NAME; end_header. No element or property twice in one scope.
+/// - As assimp 5.2.5 reads a header: counts below 2^32; rows only in the elements whose counts
+///   it reads (vertex, face, tristrips, edge, material); no property after a line that ended
+///   its element's properties for assimp (a comment, obj_info or any other line).
+/// - A binary body holds at least what the elements need (each list at least its count).
+/// - When `head` is the whole file, the body row by row. Binary: every row within the body,
+///   each list's count not negative and its values within the body too (assimp sizes a list
+///   for its count before reading it: 34 GB for a uint count of 2^32 - 1). ASCII, as assimp
+///   reads it: each row on a line of its own, closed by a line end, with exactly the row's
+///   values, each of its type and in a form assimp's parser reads to its end, each list's
+///   count within its count type and followed by that many values (assimp reserves 17.7 GB
+///   for "100090000" as a char count, and reads what a short line lacks from an earlier line).
 std::optional<std::string> plyFault(std::string_view head, std::uint64_t fileSize);
-
-/// Whether a PLY header says "format ascii" (the caller then reads the whole file for plyFault).
-bool plyIsAscii(std::string_view head);
 
 /// The most bytes of a file plyFault reads for its header.
 inline constexpr std::size_t kMaxPlyHeaderBytes = 64 * 1024;

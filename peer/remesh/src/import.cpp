@@ -335,7 +335,7 @@ void checkBeforeTheReader(const std::string& name) {
   if (detail::looksLikePly(head) || hasExtension(path, ".ply")) {
     std::error_code ec;
     const std::uint64_t size = std::filesystem::file_size(path, ec);
-    if (detail::plyIsAscii(head) && head.size() < size) {  // an ASCII body is checked too: the whole file
+    if (head.size() < size) {  // the body is checked too: the whole file
       in.clear();
       in.seekg(0);
       head.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());

@@ -778,6 +778,34 @@ TEST_F(ImportTest, AReaderThatCrashesIsAnErrorAndTheProgramGoesOn) {
   EXPECT_DEATH(importMesh(glb, ImportLimits{.contained = false}), "ai_assert");
 }
 
+// A binary PLY tetrahedron: four vertices of three floats, four faces of a COUNT-TYPE count
+// and three ints, in the given byte order; `firstCount` replaces the first face's count bytes.
+std::string binaryTetraPly(bool bigEndian, const std::string& countType, const std::string& firstCount = "") {
+  const auto put = [&](std::string& out, const void* value, std::size_t size) {
+    const auto* bytes = static_cast<const char*>(value);
+    for (std::size_t i = 0; i < size; ++i) out += bytes[bigEndian ? size - 1 - i : i];
+  };
+  std::string out = std::string("ply\nformat binary_") + (bigEndian ? "big" : "little") + "_endian 1.0\nelement vertex 4\n"
+                    "property float x\nproperty float y\nproperty float z\nelement face 4\nproperty list " + countType +
+                    " int vertex_indices\nend_header\n";
+  const float corners[4][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  for (const auto& corner : corners) {
+    for (const float c : corner) put(out, &c, sizeof c);
+  }
+  const std::int32_t faces[4][3] = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+  const std::size_t countBytes = countType == "uchar" || countType == "char" ? 1 : countType == "ushort" || countType == "short" ? 2 : 4;
+  for (std::size_t f = 0; f < 4; ++f) {
+    if (f == 0 && !firstCount.empty()) {
+      out += firstCount;
+    } else {
+      const std::uint32_t three = 3;
+      put(out, &three, countBytes);  // its low bytes: the machine is little-endian
+    }
+    for (const std::int32_t corner : faces[f]) put(out, &corner, sizeof corner);
+  }
+  return out;
+}
+
 // PLY files assimp would read past the end of (a binary body cut short: a segmentation fault)
 // or loop on forever (a header without its end_header line, fuzz_mesh_file's first finding):
 // refused by the header's check before assimp sees them, each with its reason. Good PLY files,
@@ -796,8 +824,8 @@ TEST_F(ImportTest, APlyHeaderIsCheckedBeforeTheReaderSeesTheFile) {
       {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x_" + std::string(1, '\0') + "y\nend_header\n0\n",
        "line 4: a control character (\"\\x00\")"},
       {"ply\nformat ascii 1.0\npropert \x84\nelement vertex 1\nproperty float x\nend_header\n0\n", "line 3: a byte past ASCII (\"\\x84\")"},
-      // Rows of no properties, 2^64 - 1 of them, which assimp would read one by one.
-      {"ply\nformat ascii 1.0\nelement vertex 18446744073709551615\nelement face 1\nproperty list uchar int vertex_indices\n"
+      // Rows of no properties, 2^32 - 1 of them, which assimp would read one by one.
+      {"ply\nformat ascii 1.0\nelement vertex 4294967295\nelement face 1\nproperty list uchar int vertex_indices\n"
        "end_header\n3 0 1 2\n", "element \"vertex\" has rows but no property"},
       {"ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n+3 0 1 x\n",
        "line 6 (element face 0 of 1), property vertex_indices: the count \"+3\" is not an unsigned integer (digits only)"},
@@ -826,7 +854,30 @@ TEST_F(ImportTest, APlyHeaderIsCheckedBeforeTheReaderSeesTheFile) {
       {"ply\nformat ascii 2.0\nend_header\n", "line 2: the format is"},
       {"ply\nformat ascii 1.0\nproperty float x\nelement vertex 1\nend_header\n0\n", "a property before any element"},
       {"ply\nformat ascii 1.0\nelement face 1\nproperty list float int vertex_index\nend_header\n3 0 1 2\n", "an integer count type"},
-      {"ply\nformat binary_big_endian 1.0\nelement vertex 18446744073709551615\nproperty double x\nend_header\n", "truncated PLY"},
+      {"ply\nformat binary_big_endian 1.0\nelement vertex 4294967295\nproperty double x\nend_header\n", "truncated PLY"},
+      // assimp sizes a binary list for its count before it reads a value: 8 GB here, and a char
+      // count of -1 it takes as 2^32 - 1.
+      {binaryTetraPly(false, "uint", std::string("\x00\x00\x00\x40", 4)),
+       "element face 0 of 4, property vertex_indices: its count 1073741824 asks for 1073741824 x 4 bytes, and 60 are left"},
+      {binaryTetraPly(true, "uint", std::string("\xff\xff\xff\xfe", 4)), "its count 4294967294 asks for"},
+      {binaryTetraPly(false, "char", "\xff"), "element face 0 of 4, property vertex_indices: a negative count"},
+      {binaryTetraPly(false, "int", std::string("\x00\x00\x00\x80", 4)), "a negative count"},
+      // assimp keeps a count in 32 bits.
+      {"ply\nformat binary_big_endian 1.0\nelement vertex 4294967296\nproperty double x\nend_header\n", "(COUNT below 2^32)"},
+      // An element of a name assimp does not know: it reads the count from the name's digits
+      // (fuzz_mesh_file's sixth finding: "222...2vertex", 1.4 billion rows, 57 GB), or 0, and
+      // then takes the rows after for the next element's.
+      {"ply\nformat binary_little_endian 1.0\nelement " + std::string(100, '2') + "vertex 4\nproperty float x\nend_header\n" +
+       std::string(16, '\0'), "line 3: an element \"2222"},
+      {"ply\nformat ascii 1.0\nelement normals 2\nproperty float q\nelement vertex 4\nproperty float x\nend_header\n5\n6\n1\n2\n3\n4\n",
+       "line 3: an element \"normals\" of rows: assimp reads rows of vertex, face, tristrips, edge and material elements only"},
+      {"ply\nformat ascii 1.0\nelement 2x 0\nelement vertex 4\nproperty float x\nend_header\n1\n2\n3\n4\n", "line 3: an element \"2x\""},
+      // assimp ends an element's properties at the first other line, a comment too, and skips
+      // the properties after it: it would read the rows with fewer values than they hold.
+      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\ncomment between\nproperty float y\nend_header\n1 2\n",
+       "line 6: a property of element \"vertex\" after line 5, which is none: assimp ends the element's properties there"},
+      {"ply\nformat ascii 1.0\nelement vertex 1\nobj_info first\nproperty float x\nend_header\n1\n", "line 5: a property of element \"vertex\" after line 4"},
+      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nno keyword\nproperty float y\nend_header\n1 2\n", "after line 5"},
       {"ply\nformat ascii 1.0\nelement vertex -4\nend_header\n", "\"element NAME COUNT\""},
       // A count past 2^64: read as 0 by from_chars alone, as 3 billion by assimp (a 40 GB array).
       {"ply\nformat ascii 1.0\nelement vertex " + std::string(100, '1') + "\nproperty float x\nend_header\n0\n", "\"element NAME COUNT\""},
@@ -859,6 +910,18 @@ TEST_F(ImportTest, APlyHeaderIsCheckedBeforeTheReaderSeesTheFile) {
                      "element face 4\r\nproperty list uchar int vertex_indices\r\nend_header\r\n"
                      "-0 +0. 0e0\r\n1.0 0 0\r\n0 1 -0.0E+00\r\n.0 0 1\r\n3 0 2 1\r\n3 0 1 3\r\n3 0 3 2\r\n3 1 2 3\r\n";
   writeText(tetra, crlf);
+  EXPECT_EQ(importMesh(tetra).mesh.triangles.size(), 4u);
+  // Binary, in both byte orders and with each count type.
+  for (const bool bigEndian : {false, true}) {
+    for (const char* countType : {"uchar", "char", "ushort", "short", "uint", "int"}) {
+      writeText(tetra, binaryTetraPly(bigEndian, countType));
+      EXPECT_EQ(importMesh(tetra).mesh.triangles.size(), 4u) << countType << (bigEndian ? " big-endian" : " little-endian");
+    }
+  }
+  // A comment after an element's last property, before the next element, takes nothing away.
+  std::string between = blender;
+  between.insert(between.find("element face"), "comment faces next\n");
+  writeText(tetra, between);
   EXPECT_EQ(importMesh(tetra).mesh.triangles.size(), 4u);
   std::string rows;
   for (int i = 0; i < 20000; ++i) rows += "0.25 0.5 0.75\n";  // 280 KB of vertices: past the first read
