@@ -16,6 +16,7 @@ import asyncio
 import json
 import os
 import shutil
+import signal
 import struct
 import sys
 import time
@@ -86,7 +87,10 @@ def main():
             fail("%s no longer has two actors and no viewer" % scene)
     coordinator = Coordinator(coordinator_bin, os.path.join(scratch, "data"))
     logs = {name: os.path.join(scratch, name + ".log") for name in ["host", "actor"]}
-    host_seconds, actor_seconds = 8, 14
+    # The actor's own end is far off (it is stopped with SIGINT once its frames came): a loaded
+    # machine (ASan beside other tests) delays the start and the takeover, and an actor that
+    # ended at 14 s has been seen to go before it rendered.
+    host_seconds, actor_seconds = 8, 40
     host = start_peer(peer_bin, ["host", scene, "--coordinator", coordinator.url, "--seconds", str(host_seconds)], logs["host"])
     hosted = joined_line(host, "host")
     session, owner = hosted["session"], hosted["owner_token"]
@@ -121,6 +125,7 @@ def main():
         fail("the %s's log says of its refused frame upload %r (once, with the coordinator's 409)" % (waiting, refused))
     print("ok: while the %s rendered, the %s's upload was refused once: %s" % (ids[first], waiting, refused[0].strip()))
 
+    actor.send_signal(signal.SIGINT)  # the same summary as at the end of its --seconds
     actor_summary = summary_of(actor, "actor", logs["actor"])
     host_summary = summary_of(host, "host", logs["host"])
     for what, s in (("host", host_summary), ("actor", actor_summary)):

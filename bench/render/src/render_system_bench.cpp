@@ -101,6 +101,25 @@ std::filesystem::path beside(const char* relative) {
 }
 
 /// One observer: its own view, frames counted (and their metadata kept) as they arrive.
+// io.run() on a thread of its own. join() after the work is closed; leaving the scope early
+// (a throw: no frames came) stops io and joins, where a joinable std::thread would terminate.
+class IoThread {
+ public:
+  explicit IoThread(asio::io_context& io) : io_(io), thread_([&io] { io.run(); }) {}
+  IoThread(const IoThread&) = delete;
+  IoThread& operator=(const IoThread&) = delete;
+  ~IoThread() {
+    if (!thread_.joinable()) return;
+    io_.stop();
+    thread_.join();
+  }
+  void join() { thread_.join(); }
+
+ private:
+  asio::io_context& io_;
+  std::thread thread_;
+};
+
 class Observer : public std::enable_shared_from_this<Observer> {
  public:
   Observer(asio::io_context& io, protocol::View view) : ws_(io), view_(view) {}
@@ -232,7 +251,7 @@ void runRenderSystemBench(const RenderSystemBenchOptions& options, std::ostream&
       observers.push_back(std::make_shared<Observer>(io, view));
       observers.back()->start("127.0.0.1", port, target);
     }
-    std::thread runner([&io] { io.run(); });
+    IoThread runner(io);
     std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
     asio::post(io, [&] {
       for (auto& o : observers) o->close();
@@ -296,7 +315,7 @@ void runRenderSystemBench(const RenderSystemBenchOptions& options, std::ostream&
     view.height = options.height;
     auto observer = std::make_shared<Observer>(io, view);
     observer->start("127.0.0.1", port, target);
-    std::thread runner([&io] { io.run(); });
+    IoThread runner(io);
     control::CoordinatorClient client(url);
     const auto waitFrames = [&](std::size_t count, double seconds) {
       const auto until = Clock::now() + std::chrono::duration<double>(seconds);
