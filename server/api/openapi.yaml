@@ -1550,7 +1550,7 @@ components:
               type: number
               exclusiveMinimum: 0
             stiff:
-              description: 'auto: when rkf45''s accepted steps sit at its stability limit, implicit_bdf2 is put on trial and kept if its steps grow tenfold; every switch is logged'
+              description: 'auto: when rkf45''s accepted steps sit at its stability limit, a cost model (its right-hand sides against implicit_bdf2''s factorisations, solves and predicted step) decides before anything is factored whether to switch to implicit_bdf2, on trial until its step reaches break-even; every decision is logged'
               enum:
               - auto
               - 'off'

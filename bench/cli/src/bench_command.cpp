@@ -103,6 +103,7 @@ Subcommand addWorkPrecision(CLI::App& app) {
 Subcommand addStability(CLI::App& app) {
   struct Parsed {
     bool quick = false;
+    int repeats = 1;
     std::vector<std::string> cases, integrators;
   };
   auto p = std::make_shared<Parsed>();
@@ -113,9 +114,13 @@ Subcommand addStability(CLI::App& app) {
   command->add_flag("--quick", p->quick, "the bounded subset the tests run");
   command->add_option("--cases", p->cases, "only these cases (names as in the output)")->delimiter(',');
   command->add_option("--integrators", p->integrators, "only these integrators")->delimiter(',');
+  command->add_option("--repeats", p->repeats, "runs of each case and integrator; seconds is their median")
+      ->check(CLI::Range(1, 101))
+      ->capture_default_str();
   return {command, [p](std::ostream& out, std::ostream& err) {
             auto options = bench::stabilityBenchOptions(p->quick ? bench::StabilityBenchSize::Quick : bench::StabilityBenchSize::Full);
             options.only = p->cases;
+            options.repeats = p->repeats;
             if (!p->integrators.empty()) options.integrators = p->integrators;
             bench::runStabilityBench(options, out, &err);
             return kExitOk;

@@ -22,6 +22,7 @@
 #include "membrane/physics/integrators.hpp"
 #include "membrane/physics/poke_loads.hpp"
 #include "membrane/physics/simulator.hpp"
+#include "membrane/physics/sparse_cholesky.hpp"
 
 namespace membrane::bench {
 namespace {
@@ -32,6 +33,7 @@ using geometry::Vec3;
 constexpr int kMinCaseLevel = 4;
 constexpr int kMaxCaseLevel = 9;
 constexpr double kTinyEnergy = 1e-300;  // J, the floor of energy_ratio's denominator
+constexpr double kAutoTarget = 1.2;     // auto's time over the faster plain method (issue 16)
 
 constexpr std::array<std::string_view, 3> kImplicit{"implicit_euler", "implicit_trapezoid", "implicit_bdf2"};
 
@@ -166,6 +168,7 @@ void validate(const StabilityBenchOptions& options) {
       throw std::invalid_argument("bench stability: integrators: unknown integrator \"" + name + "\" (" + list + "auto)");
     }
   }
+  if (options.repeats < 1) throw std::invalid_argument("bench stability: repeats is " + std::to_string(options.repeats) + "; it must be at least 1");
   if (!(options.tolerance > 0 && options.tolerance <= 0.1)) {
     throw std::invalid_argument("bench stability: tolerance is " + number(options.tolerance) + "; it must be in (0, 0.1]");
   }
@@ -247,6 +250,38 @@ RunResult runOne(const StabilityCase& c, const geometry::GridField& rest, const 
     r.finite = false;
   }
   return r;
+}
+
+// The switch's cost model (physics::SolveCosts) beside what this machine measures: one
+// factorisation, the median of 5 solves and of 21 right-hand sides, of the matrix BDF2 factors
+// at a step of 1e-3 s.
+nlohmann::ordered_json solveCostsJson(const physics::MembraneModel& model) {
+  const std::size_t n = model.size();
+  const double g = 1e-3;
+  Eigen::SparseMatrix<double> A = g * g * model.stiffnessMatrix();
+  for (Eigen::Index i = 0; i < A.rows(); ++i) A.coeffRef(i, i) += model.mass()[std::size_t(i)] + g * model.dampingDiagonal()[std::size_t(i)];
+  const auto bdf2 = physics::makeIntegrator("implicit_bdf2");
+  const physics::SolveCosts costs = *bdf2->solveCosts(model);
+  physics::SparseCholesky cholesky;
+  cholesky.factorize(A);
+  const auto median = [](int count, const auto& run) {
+    std::vector<double> times;
+    for (int k = 0; k < count; ++k) {
+      const auto start = Clock::now();
+      run();
+      times.push_back(std::chrono::duration<double>(Clock::now() - start).count());
+    }
+    std::sort(times.begin(), times.end());
+    return times[times.size() / 2];
+  };
+  std::vector<double> b(n, 1.0), x(n), v(n, 0.1), a(n);
+  const double solve = median(5, [&] { cholesky.solve(b, x); });
+  const double rhs = median(21, [&] { model.acceleration(b, v, {}, a); });
+  return {{"factor_nonzeros", costs.factorNonzeros},
+          {"factor_flops", costs.factorFlops},
+          {"model", {{"factorization_rhs", costs.factorization}, {"solve_rhs", costs.solve},
+                     {"least_factorization_rhs", physics::leastFactorizationRhs(n)}}},
+          {"measured", {{"factorization_rhs", cholesky.factorSeconds() / rhs}, {"solve_rhs", solve / rhs}, {"rhs_seconds", rhs}}}};
 }
 
 nlohmann::ordered_json nullable(double value) {
@@ -379,6 +414,7 @@ void runStabilityBench(const StabilityBenchOptions& options, std::ostream& jsonL
     }
   }
   std::vector<std::string> violations;
+  std::map<std::string, std::map<std::string, std::pair<double, bool>>> seconds;  // case -> integrator -> (seconds, completed)
   bool nothingFailed = true, implicitStable = true, autoCompletes = true;
   int caseCount = 0, runCount = 0;
 
@@ -409,6 +445,9 @@ void runStabilityBench(const StabilityBenchOptions& options, std::ostream& jsonL
     head["stable_dt"] = {{"rk4", physics::makeIntegrator("rk4")->stableStep(spectrum)},
                          {"symplectic_euler", physics::makeIntegrator("symplectic_euler")->stableStep(spectrum)},
                          {"rkf45", physics::makeIntegrator("rkf45")->stableStep(spectrum)}};
+    if (std::find(options.integrators.begin(), options.integrators.end(), "auto") != options.integrators.end()) {
+      head["solve_costs"] = solveCostsJson(model);
+    }
     head["min_angle_deg"] = q.minAngleDeg;
     head["max_angle_deg"] = q.maxAngleDeg;
     head["shortest_edge"] = q.shortestEdge;
@@ -421,7 +460,14 @@ void runStabilityBench(const StabilityBenchOptions& options, std::ostream& jsonL
       // The step a fixed-step method runs: the case's, or the simulator's default.
       std::optional<double> dt = c.dt;
       if (!dt && !adaptive) dt = method->implicit() ? 1e-2 : 0.8 * method->stableStep(spectrum);
-      const RunResult r = runOne(c, rest, integrator, tolerances);
+      RunResult r = runOne(c, rest, integrator, tolerances);
+      if (options.repeats > 1) {  // the same steps again (the runs are deterministic): the median time
+        std::vector<double> times{r.seconds};
+        for (int k = 1; k < options.repeats; ++k) times.push_back(runOne(c, rest, integrator, tolerances).seconds);
+        std::sort(times.begin(), times.end());
+        r.seconds = times[times.size() / 2];
+      }
+      seconds[c.name][integrator] = {r.seconds, r.outcome == "stable" || r.outcome == "switched_to_implicit"};
 
       nlohmann::ordered_json line;
       line["bench"] = "stability";
@@ -440,6 +486,7 @@ void runStabilityBench(const StabilityBenchOptions& options, std::ostream& jsonL
       line["rejected_steps"] = r.stats.rejectedSteps;
       line["rhs_evals"] = r.stats.rhsEvaluations;
       line["factorizations"] = r.stats.factorizations;
+      line["analyses"] = r.stats.analyses;
       line["switched_at"] = r.stats.switchedAt ? nlohmann::ordered_json(*r.stats.switchedAt) : nlohmann::ordered_json(nullptr);
       line["final_method"] = r.finalMethod;
       line["t_reached"] = r.tReached;
@@ -489,6 +536,25 @@ void runStabilityBench(const StabilityBenchOptions& options, std::ostream& jsonL
                            {"implicit_always_stable", implicitStable},
                            {"auto_completes_every_case", autoCompletes}};
   summary["violations"] = violations;
+  if (const auto has = [&](const char* name) {
+        return std::find(options.integrators.begin(), options.integrators.end(), name) != options.integrators.end();
+      };
+      has("auto") && has("rkf45") && has("implicit_bdf2")) {
+    nlohmann::ordered_json perCase = nlohmann::ordered_json::object();
+    double worst = 0;
+    for (const auto& [name, runs] : seconds) {
+      const auto& [rk, rkDone] = runs.at("rkf45");
+      const auto& [bdf, bdfDone] = runs.at("implicit_bdf2");
+      if (!rkDone && !bdfDone) continue;
+      const bool rkFaster = rkDone && (!bdfDone || rk <= bdf);
+      const double ratio = runs.at("auto").first / (rkFaster ? rk : bdf);
+      perCase[name] = {{"faster", rkFaster ? "rkf45" : "implicit_bdf2"}, {"both_complete", rkDone && bdfDone}, {"ratio", ratio}};
+      if (rkDone && bdfDone) worst = std::max(worst, ratio);
+    }
+    summary["auto_vs_faster"] = {{"target", kAutoTarget}, {"repeats", options.repeats}, {"worst_where_both_complete", worst},
+                                 {"within_target", worst <= kAutoTarget}, {"cases", perCase}};
+    if (progress) *progress << "stability bench: auto's time over the faster of rkf45 and implicit_bdf2, worst where both complete: " << number(worst) << "\n";
+  }
   summary["seconds"] = std::chrono::duration<double>(Clock::now() - began).count();
   jsonLines << summary.dump() << '\n' << std::flush;
   if (progress) {

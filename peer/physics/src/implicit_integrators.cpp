@@ -10,17 +10,26 @@
 #include "implicit.hpp"
 #include "membrane/physics/sparse_cholesky.hpp"
 
-namespace membrane::physics::detail {
+namespace membrane::physics {
+
+double leastFactorizationRhs(std::size_t nodes) {
+  const double n = double(nodes);
+  return kFactorRhs * std::pow(24 * std::sqrt(n), kFactorExponent);
+}
+
+namespace detail {
 namespace {
 
 // A = M + c1 B + c2 (K + F), factored; kept per step (BDF2: per g).
 struct Factor {
   double dt = 0;
+  std::size_t analysis = 0;  // the FactorCache analysis it shares (0: none yet)
   SparseCholesky cholesky;
 };
 
 // The last few factorisations, most recent first: BDF2 steps between powers of two of its
-// first step, so a handful covers its range without refactoring.
+// first step, so a handful covers its range without refactoring. Every A has K's pattern, so
+// all of them share one symbolic analysis, made once per pattern.
 class FactorCache {
  public:
   explicit FactorCache(std::size_t capacity) : capacity_(capacity) {}
@@ -33,14 +42,16 @@ class FactorCache {
         return cache_.front().cholesky;
       }
     }
-    Eigen::SparseMatrix<double> A = c2 * model.stiffnessMatrix();
-    const auto& M = model.mass();
-    const auto& B = model.dampingDiagonal();
-    for (Eigen::Index i = 0; i < A.rows(); ++i) A.coeffRef(i, i) += M[std::size_t(i)] + c1 * B[std::size_t(i)];
+    const Eigen::SparseMatrix<double> A = assemble(model, c1, c2);
+    analyse(A);
     Factor factor;
-    if (cache_.size() == capacity_) {  // reuse the oldest one's analysis (same pattern)
+    if (cache_.size() == capacity_) {  // the oldest one's memory
       factor = std::move(cache_.back());
       cache_.pop_back();
+    }
+    if (factor.analysis != generation_) {
+      factor.cholesky.shareAnalysis(analysis_);
+      factor.analysis = generation_;
     }
     factor.dt = dt;
     factor.cholesky.factorize(A);
@@ -48,12 +59,43 @@ class FactorCache {
     cache_.push_front(std::move(factor));
     return cache_.front().cholesky;
   }
+
+  // What a factorisation and a solve of this model's matrix would cost (SolveCosts), after
+  // the analysis that the first factorisation then uses.
+  SolveCosts solveCosts(const MembraneModel& model) {
+    analyse(assemble(model, 1, 1));
+    SolveCosts costs;
+    costs.factorNonzeros = analysis_.factorNonzeros();
+    costs.factorFlops = analysis_.factorFlops();
+    const double n = double(model.size());
+    costs.solve = kSolveRhsPerNonzero * costs.factorNonzeros / n;
+    costs.factorization = kFactorRhs * std::pow(costs.factorFlops / n, kFactorExponent);
+    return costs;
+  }
+
+  std::size_t analyses() const { return analysis_.analyses(); }
+
   void clear() {
     for (auto& f : cache_) f.dt = -1;  // keep the analyses; no step matches
   }
 
  private:
+  static Eigen::SparseMatrix<double> assemble(const MembraneModel& model, double c1, double c2) {
+    Eigen::SparseMatrix<double> A = c2 * model.stiffnessMatrix();
+    const auto& M = model.mass();
+    const auto& B = model.dampingDiagonal();
+    for (Eigen::Index i = 0; i < A.rows(); ++i) A.coeffRef(i, i) += M[std::size_t(i)] + c1 * B[std::size_t(i)];
+    return A;
+  }
+  void analyse(const Eigen::SparseMatrix<double>& A) {
+    const std::size_t before = analysis_.analyses();
+    analysis_.analyze(A);  // nothing when the pattern is the last one's
+    if (analysis_.analyses() != before) ++generation_;
+  }
+
   std::size_t capacity_;
+  SparseCholesky analysis_;     // symbolic only: what every factor copies
+  std::size_t generation_ = 0;  // counts analysis_'s analyses
   std::list<Factor> cache_;
 };
 
@@ -81,6 +123,8 @@ class ImplicitIntegrator : public Integrator {
   bool implicit() const override { return true; }
   void modelChanged() override { cache_.clear(); }
   double stableStep(const MembraneModel::Spectrum&) const override { return std::numeric_limits<double>::infinity(); }
+  std::size_t analyses() const override { return cache_.analyses(); }
+  std::optional<SolveCosts> solveCosts(const MembraneModel& model) override { return cache_.solveCosts(model); }
 
  protected:
   explicit ImplicitIntegrator(std::size_t cached) : cache_(cached) {}
@@ -206,7 +250,8 @@ class ImplicitBdf2 final : public ImplicitIntegrator {
     StepResult result{true, 0, dt, 0.5 * twice};
 
     double error = 0;
-    if (history_ >= 2) {
+    const bool estimated = history_ >= 2;
+    if (estimated) {
       // Third divided difference over t3 < t2 < t1 = s.t < t0 = to.t.
       const double t0 = to.t, t1 = s.t, t2 = back1_.t, t3 = back2_.t;
       const double scale = 6.0 * (2.0 / 9.0) * dt * dt * dt;
@@ -239,7 +284,8 @@ class ImplicitBdf2 final : public ImplicitIntegrator {
     back1_.t = s.t;
     end_ = to.t;
     history_ = std::min(history_ + 1, 2);
-    result.nextDt = error < 0.9 / 8 && 2 * dt <= tol_.maxStep && history_ >= 2 ? 2 * dt : dt;
+    // Doubles only on an estimate (the first two steps after a start have none).
+    result.nextDt = estimated && error < 0.9 / 8 && 2 * dt <= tol_.maxStep ? 2 * dt : dt;
     return result;
   }
 
@@ -259,4 +305,5 @@ std::unique_ptr<Integrator> makeImplicitEuler() { return std::make_unique<Implic
 std::unique_ptr<Integrator> makeImplicitTrapezoid() { return std::make_unique<ImplicitTrapezoid>(); }
 std::unique_ptr<Integrator> makeImplicitBdf2(const Tolerances& tolerances) { return std::make_unique<ImplicitBdf2>(tolerances); }
 
-}  // namespace membrane::physics::detail
+}  // namespace detail
+}  // namespace membrane::physics

@@ -102,14 +102,22 @@ void Simulator::setDomain(NodeDomain domain) {
   outside_ = std::move(outside);
   ++outsideVersion_;  // nodes that were the domain's are outside now
   // The interface moved with the domain, and its damping with it: the implicit methods' matrix.
-  if (model_.interfaceDelay() > 0) integrator_->prepare(model_);
+  if (model_.interfaceDelay() > 0) dampingChanged();
   integrator_->restart();
+  forgetStiffRun();
 }
 
 void Simulator::setInterfaceDelay(double tau) {
   model_.setInterfaceDelay(tau);
-  integrator_->prepare(model_);
+  dampingChanged();
   integrator_->restart();
+}
+
+void Simulator::dampingChanged() {
+  integrator_->prepare(model_);
+  integrator_->modelChanged();  // the implicit methods' factorisations hold the old damping
+  if (standby_) standby_->modelChanged();
+  costs_.reset();
 }
 
 void Simulator::updateReplica(std::span<const std::uint32_t> nodesX, std::span<const std::uint32_t> nodesV, std::span<const double> x,
@@ -159,21 +167,44 @@ void Simulator::updateReplica(std::span<const std::uint32_t> nodesX, std::span<c
 geometry::GridField Simulator::deformed() const { return geometry::displacedAlongNormals(rest_, normals_, state_.x); }
 
 void Simulator::replaceIntegrator(std::string_view name) {
-  retiredRhs_ += integrator_->rhsEvaluations();
-  retiredFactorizations_ += integrator_->factorizations();
-  integrator_ = makeIntegrator(name, settings_.tolerances);
+  retiredRhs_ += integrator_->rhsEvaluations() - startRhs_;
+  retiredFactorizations_ += integrator_->factorizations() - startFactorizations_;
+  std::unique_ptr<Integrator> next =
+      standby_ && standby_->name() == name ? std::move(standby_) : makeIntegrator(name, settings_.tolerances);
+  standby_ = std::move(integrator_);
+  integrator_ = std::move(next);
   integrator_->prepare(model_);
+  integrator_->restart();
+  startRhs_ = integrator_->rhsEvaluations();
+  startFactorizations_ = integrator_->factorizations();
   stableStep_ = integrator_->stableStep(model_.spectrum());
-  stiffRun_ = 0;
+  forgetStiffRun();
 }
 
-void Simulator::switchToImplicit(const std::string& why, bool onTrial) {
-  const double h = dt_;
+void Simulator::forgetStiffRun() {
+  stiffRun_ = 0;
+  stiffSpan_ = 0;
+  stiffBeyond_ = false;
+  stiffRejected_ = stats_.rejectedSteps;
+  samples_.clear();
+}
+
+double Simulator::explicitRate() const {
+  const double attempts = double(stiffRun_) + double(stats_.rejectedSteps - stiffRejected_);
+  const double share = double(model_.domain().count()) / double(std::max<std::size_t>(size(), 1));
+  return stiffSpan_ > 0 ? 6 * share * attempts / stiffSpan_ : 0.0;
+}
+
+void Simulator::switchToImplicit(const std::string& why, bool onTrial, std::optional<double> firstStep, double keepGain,
+                                 std::optional<double> explicitStep) {
+  const double h = explicitStep.value_or(dt_);
+  const bool beyond = stiffBeyond_;  // (replaceIntegrator forgets the stiff run)
   replaceIntegrator("implicit_bdf2");
+  if (firstStep) dt_ = *firstStep;
   stats_.switchedAt = state_.t;
-  trial_ = onTrial ? std::optional<Trial>(Trial{state_.t, stats_.acceptedSteps, h}) : std::nullopt;
+  trial_ = onTrial ? std::optional<Trial>(Trial{state_.t, stats_.acceptedSteps, h, keepGain, beyond, dt_, 0}) : std::nullopt;
   if (log) {
-    log("t = " + seconds(state_.t) + ": " + why + "; switching to implicit_bdf2 (first step " + seconds(h) + ")" +
+    log("t = " + seconds(state_.t) + ": " + why + "; switching to implicit_bdf2 (first step " + seconds(dt_) + ")" +
         (onTrial ? ", on trial for " + std::to_string(kTrialSteps) + " steps" : ""));
   }
 }
@@ -182,18 +213,26 @@ void Simulator::judgeTrial() {
   if (!trial_) return;
   const std::size_t steps = stats_.acceptedSteps - trial_->acceptedSteps;
   // BDF2's step now (the one it proposes), against RKF45's: decided once BDF2 has settled
-  // (kTrialSteps steps), or early when it is already far ahead or still behind after 5.
+  // (kTrialSteps steps), or early when it is already far enough ahead or still behind after 5.
+  // (A step still doubling is not judged short: BDF2 started where the prediction could vouch
+  // for, which the stiff modes' ringing in RKF45's states may have held below its reach.)
   const double gain = dt_ / trial_->explicitStep;
-  const bool keep = gain >= kStiffGain && steps >= 5;
-  const bool drop = (steps >= 5 && gain < 1) || (steps >= std::size_t(kTrialSteps) && gain < kStiffGain);
+  if (dt_ > trial_->lastStep) trial_->grewAt = steps;
+  trial_->lastStep = dt_;
+  const bool settled = steps >= std::size_t(kTrialSteps) && steps - trial_->grewAt >= 5;
+  const bool keep = (gain >= trial_->keepGain || trial_->explicitBeyond) && steps >= 5;
+  const bool drop = (steps >= 5 && gain < 1) || (settled && gain < trial_->keepGain);
   if (keep) {
-    if (log) log("t = " + seconds(state_.t) + ": implicit_bdf2 keeps: its step is " + seconds(dt_) + ", " + number(gain) + "x rkf45's");
+    if (log) {
+      log("t = " + seconds(state_.t) + ": implicit_bdf2 keeps: its step is " + seconds(dt_) + ", " + number(gain) + "x rkf45's" +
+          (gain < trial_->keepGain ? " (below break-even, " + number(trial_->keepGain) + "x, but rkf45's steps went past its stability limit)" : ""));
+    }
     trial_.reset();
     return;
   }
   if (!drop) return;
   // Not worth a solve per step: back to RKF45, and ask for a longer stiff run before trying again.
-  const double explicitStep = trial_->explicitStep, implicitStep = dt_;
+  const double explicitStep = trial_->explicitStep, implicitStep = dt_, needed = trial_->keepGain;
   trial_.reset();
   replaceIntegrator("rkf45");
   dt_ = explicitStep;
@@ -201,9 +240,104 @@ void Simulator::judgeTrial() {
   stiffRequired_ *= 4;
   if (log) {
     log("t = " + seconds(state_.t) + ": implicit_bdf2's step is " + seconds(implicitStep) + ", only " + number(gain) + "x rkf45's (" +
-        number(kStiffGain) + "x needed) after " + std::to_string(steps) + " steps: back to rkf45; the next switch needs " +
+        number(needed) + "x needed) after " + std::to_string(steps) + " steps: back to rkf45; the next switch needs " +
         std::to_string(stiffRequired_) + " stability-bound steps");
   }
+}
+
+void Simulator::considerSwitch(double end) {
+  const Tolerances& tol = settings_.tolerances;
+  const double share = double(model_.domain().count()) / double(size());
+  const double horizon = std::max(end - state_.t, stiffSpan_);
+  const double explicitCost = horizon * explicitRate();
+  const double explicitStep = stiffSpan_ / double(stiffRun_);
+  auto stay = [&](const std::string& why) {
+    stiffRequired_ = 2 * stiffRun_;
+    samples_.clear();
+    if (log) {
+      log("t = " + seconds(state_.t) + ": rkf45's step " + seconds(explicitStep) + " has stayed within a factor 2 of its stability limit " +
+          seconds(stableStep_) + " for " + std::to_string(stiffRun_) + " steps, but stays: " + why + "; the next decision after " +
+          std::to_string(stiffRequired_) + " stability-bound steps");
+    }
+  };
+  const auto take = [&] {
+    Sample& sample = samples_.emplace_back();
+    sample.x = state_.x;
+    sample.v = state_.v;
+    sample.t = state_.t;
+  };
+
+  if (samples_.empty() && explicitCost / kSwitchMargin <= 2 * leastFactorizationRhs(size())) {
+    stay("over the horizon " + seconds(horizon) + " it costs " + number(explicitCost) +
+         " right-hand sides, less than two factorisations could (" + number(leastFactorizationRhs(size())) + " each at least)");
+    return;
+  }
+  if (!standby_ || standby_->name() != "implicit_bdf2") {
+    standby_ = makeIntegrator("implicit_bdf2", tol);
+    costs_.reset();
+  }
+  if (!costs_) costs_ = standby_->solveCosts(model_);  // the analysis, once per pattern
+  const SolveCosts& costs = *costs_;
+  const double stepCost = costs.solve + kBdf2StepRhs;  // a BDF2 step, in right-hand sides
+  if (samples_.empty()) {
+    // What BDF2's steps may cost over the horizon, its first two factorisations paid, for it
+    // to come out kSwitchMargin times cheaper: the step it needs for that.
+    const double budget = explicitCost / kSwitchMargin - 2 * costs.factorization;
+    if (budget <= 0) {
+      stay("over the horizon " + seconds(horizon) + " it costs " + number(explicitCost) +
+           " right-hand sides, less than implicit_bdf2's first two factorisations (" + number(costs.factorization) + " each)");
+      return;
+    }
+    requiredStep_ = stepCost * horizon / budget;
+    if (requiredStep_ > tol.maxStep) {
+      stay("implicit_bdf2 would need steps of " + seconds(requiredStep_) + ", beyond max_step");
+      return;
+    }
+    sampleSpacing_ = 2 * requiredStep_;
+    take();
+    return;
+  }
+  if (state_.t - samples_.back().t >= sampleSpacing_) take();
+  if (samples_.size() < 4) return;
+
+  // The divided differences of the last three and four samples, over the tolerance's scale at
+  // the newest, RMS over the nodes (x and v): BDF2's and backward Euler's local errors.
+  const Sample &s0 = samples_[3], &s1 = samples_[2], &s2 = samples_[1], &s3 = samples_[0];
+  double sum2 = 0, sum3 = 0;
+  const std::size_t n = size();
+  for (const auto& [y0, y1, y2, y3] : {std::tuple{&s0.x, &s1.x, &s2.x, &s3.x}, std::tuple{&s0.v, &s1.v, &s2.v, &s3.v}}) {
+    for (std::size_t i = 0; i < n; ++i) {
+      const double d01 = ((*y0)[i] - (*y1)[i]) / (s0.t - s1.t), d12 = ((*y1)[i] - (*y2)[i]) / (s1.t - s2.t),
+                   d23 = ((*y2)[i] - (*y3)[i]) / (s2.t - s3.t);
+      const double d012 = (d01 - d12) / (s0.t - s2.t), d123 = (d12 - d23) / (s1.t - s3.t);
+      const double d0123 = (d012 - d123) / (s0.t - s3.t);
+      const double scale = tol.absolute + tol.relative * std::abs((*y0)[i]);
+      sum2 += (d012 / scale) * (d012 / scale);
+      sum3 += (d0123 / scale) * (d0123 / scale);
+    }
+  }
+  const double dd2 = std::sqrt(sum2 / double(2 * n)), dd3 = std::sqrt(sum3 / double(2 * n));
+  // Error 0.5 at the predicted step: BDF2's (2/9) h^3 6 dd3, backward Euler's h^2 dd2.
+  const double bdf2Step = std::min(dd3 > 0 ? std::cbrt(0.5 / (4.0 / 3.0 * dd3)) : tol.maxStep, tol.maxStep);
+  const double firstStep = std::min(bdf2Step, dd2 > 0 ? std::sqrt(0.5 / dd2) : tol.maxStep);
+  const double doublings = std::max(0.0, std::ceil(std::log2(bdf2Step / firstStep)));
+  const double factorizations = 2 + 2 * doublings;
+  const double implicitCost = factorizations * costs.factorization + horizon * stepCost / bdf2Step;
+  const std::string figures = "over the horizon " + seconds(horizon) + ", rkf45 costs " + number(explicitCost) +
+                              " right-hand sides, implicit_bdf2 " + number(implicitCost) + " (steps of " + seconds(bdf2Step) +
+                              " predicted, " + number(factorizations) + " factorisations of " + number(costs.factorization) +
+                              ", a step " + number(stepCost) + ")";
+  if (implicitCost * kSwitchMargin > explicitCost) {
+    stay(figures);
+    return;
+  }
+  // BDF2 on trial: its step must reach break-even, where a step of it costs what RKF45's steps
+  // over the same time do (the margin was for the switch: no back and forth at the edge).
+  const double keepGain = stepCost / (6 * share);
+  switchToImplicit("rkf45's step " + seconds(explicitStep) + " has stayed within a factor 2 of its stability limit " + seconds(stableStep_) +
+                       " (w_max " + number(std::sqrt(model_.spectrum().omegaMaxSquared)) + " rad/s) for " + std::to_string(stiffRun_) +
+                       " steps: bound by stability; " + figures,
+                   /*onTrial=*/true, firstStep, keepGain, explicitStep);
 }
 
 std::optional<std::string> Simulator::checkEnergy(double energy, const State& s) const {
@@ -278,8 +412,9 @@ RunReport Simulator::advanceTo(double t, std::size_t stepBudget) {
     }
     const StepResult result = integrator_->attempt(model_, state_, next_, h, forced ? std::span<const double>(f_) : std::span<const double>{});
     lastStep_ = h;
-    stats_.rhsEvaluations = retiredRhs_ + integrator_->rhsEvaluations();
-    stats_.factorizations = retiredFactorizations_ + integrator_->factorizations();
+    stats_.rhsEvaluations = retiredRhs_ + integrator_->rhsEvaluations() - startRhs_;
+    stats_.factorizations = retiredFactorizations_ + integrator_->factorizations() - startFactorizations_;
+    stats_.analyses = integrator_->analyses() + (standby_ ? standby_->analyses() : 0);
     // The energy of the state this step started from: the guard on the last accepted step.
     if (auto fault = checkEnergy(result.startEnergy, state_)) {
       const std::string message = rollBack(*fault, stats_.acceptedSteps);
@@ -346,15 +481,17 @@ RunReport Simulator::advanceTo(double t, std::size_t stepBudget) {
 
     // Stiffness: RKF45's accepted steps within a factor 2 of its stability limit, many in a
     // row. Its error estimate cannot say whether accuracy would allow more (at the boundary the
-    // stiff modes sit at the tolerance), so BDF2 goes on trial and keeps only if its steps turn
-    // out kStiffGain times longer.
+    // stiff modes sit at the tolerance): the cost model decides (header, considerSwitch).
     if (watchStiffness && integrator_->name() == "rkf45" && !shortened) {
-      stiffRun_ = h >= 0.5 * stableStep_ ? stiffRun_ + 1 : 0;
-      if (stiffRun_ >= stiffRequired_) {
-        switchToImplicit("rkf45's step " + seconds(h) + " has stayed within a factor 2 of its stability limit " +
-                             seconds(stableStep_) + " (w_max " + number(std::sqrt(model_.spectrum().omegaMaxSquared)) +
-                             " rad/s) for " + std::to_string(stiffRun_) + " steps: bound by stability",
-                         /*onTrial=*/true);
+      if (h >= 0.5 * stableStep_) {
+        ++stiffRun_;
+        // At its stability limit, not beyond: a step past it (a mode nothing excites yet) holds
+        // only until that mode grows from rounding, and then RKF45's step falls to the limit.
+        stiffSpan_ += std::min(h, stableStep_);
+        stiffBeyond_ = stiffBeyond_ || h > stableStep_;
+        if (stiffRun_ >= stiffRequired_) considerSwitch(end);
+      } else {
+        forgetStiffRun();
       }
     }
     judgeTrial();
@@ -363,6 +500,8 @@ RunReport Simulator::advanceTo(double t, std::size_t stepBudget) {
       stepsSinceAssembly_ = 0;
       model_.updateStiffness(deformed());
       integrator_->modelChanged();
+      if (standby_) standby_->modelChanged();
+      costs_.reset();
       stableStep_ = integrator_->stableStep(model_.spectrum());
       ++stats_.stiffnessAssemblies;
       energyBound_ = peakBound_ = energy();  // a new K, a new energy: the bound starts again

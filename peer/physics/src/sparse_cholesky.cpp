@@ -25,6 +25,17 @@ class SupernodalFactor : public Eigen::CholmodSupernodalLLT<Matrix, Eigen::Lower
   }
   const cholmod_factor* factor() const { return m_cholmodFactor; }
 
+  // Replaces the factor by a copy of `other`'s (symbolic: an analysis to factor into).
+  bool adoptCopyOf(const SupernodalFactor& other) {
+    cholmod_factor* copy = cholmod_copy_factor(const_cast<cholmod_factor*>(other.m_cholmodFactor), &cholmod());
+    if (copy == nullptr) return false;
+    if (m_cholmodFactor) cholmod_free_factor(&m_cholmodFactor, &cholmod());
+    m_cholmodFactor = copy;
+    m_analysisIsOk = true;
+    m_factorizationIsOk = false;
+    return true;
+  }
+
   bool solveInto(Eigen::Map<const Eigen::VectorXd> b, Eigen::Map<Eigen::VectorXd> x) const {
     m_info = Eigen::Success;
     x = solve(b);
@@ -49,6 +60,7 @@ const char* statusName(int status) {
 double secondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
+
 
 }  // namespace
 
@@ -76,13 +88,12 @@ SparseCholesky::~SparseCholesky() = default;
 SparseCholesky::SparseCholesky(SparseCholesky&&) noexcept = default;
 SparseCholesky& SparseCholesky::operator=(SparseCholesky&&) noexcept = default;
 
-void SparseCholesky::factorize(const Eigen::SparseMatrix<double>& input) {
+const Matrix& SparseCholesky::checked(const Matrix& input, Matrix& compressed) const {
   if (input.rows() != input.cols() || input.rows() == 0) {
     throw std::invalid_argument("SparseCholesky::factorize: A must be square and non-empty, got " +
                                 std::to_string(input.rows()) + " x " + std::to_string(input.cols()));
   }
   // The pattern check reads the compressed arrays; an uncompressed matrix is compressed here.
-  Matrix compressed;
   const Matrix* a = &input;
   if (!input.isCompressed()) {
     compressed = input;
@@ -100,26 +111,61 @@ void SparseCholesky::factorize(const Eigen::SparseMatrix<double>& input) {
       }
     }
   }
+  return A;
+}
 
+void SparseCholesky::analyseIfNew(const Matrix& A) {
+  if (!impl_) impl_ = std::make_unique<Impl>();
+  Impl& impl = *impl_;
+  if (impl.samePattern(A)) return;
+  impl.outer.clear();
+  impl.inner.clear();
+  impl.factorised = false;
+  const auto start = std::chrono::steady_clock::now();
+  impl.llt.analyzePattern(A);
+  analyseSeconds_ += secondsSince(start);
+  ++analyses_;
+  const int status = impl.llt.cholmod().status;
+  if (impl.llt.factor() == nullptr || status < CHOLMOD_OK) {
+    throw std::runtime_error(std::string("SparseCholesky::factorize: CHOLMOD's analysis of a ") +
+                             std::to_string(A.rows()) + " x " + std::to_string(A.cols()) + " matrix with " +
+                             std::to_string(A.nonZeros()) + " entries failed: " + statusName(status));
+  }
+  factorNonzeros_ = impl.llt.cholmod().lnz;
+  factorFlops_ = impl.llt.cholmod().fl;
+  impl.rememberPattern(A);
+}
+
+void SparseCholesky::analyze(const Eigen::SparseMatrix<double>& input) {
+  Matrix compressed;
+  analyseIfNew(checked(input, compressed));
+}
+
+void SparseCholesky::shareAnalysis(const SparseCholesky& other) {
+  if (!other.impl_ || other.impl_->outer.empty()) {
+    throw std::logic_error("SparseCholesky::shareAnalysis: the other object has no analysis (call analyze() on it first)");
+  }
   if (!impl_) impl_ = std::make_unique<Impl>();
   Impl& impl = *impl_;
   impl.factorised = false;
-
-  if (!impl.samePattern(A)) {
-    impl.outer.clear();
-    impl.inner.clear();
-    const auto start = std::chrono::steady_clock::now();
-    impl.llt.analyzePattern(A);
-    analyseSeconds_ += secondsSince(start);
-    ++analyses_;
-    const int status = impl.llt.cholmod().status;
-    if (impl.llt.factor() == nullptr || status < CHOLMOD_OK) {
-      throw std::runtime_error(std::string("SparseCholesky::factorize: CHOLMOD's analysis of a ") +
-                               std::to_string(A.rows()) + " x " + std::to_string(A.cols()) + " matrix with " +
-                               std::to_string(A.nonZeros()) + " entries failed: " + statusName(status));
-    }
-    impl.rememberPattern(A);
+  impl.outer.clear();
+  impl.inner.clear();
+  if (!impl.llt.adoptCopyOf(other.impl_->llt)) {
+    throw std::runtime_error(std::string("SparseCholesky::shareAnalysis: CHOLMOD could not copy the analysis: ") +
+                             statusName(impl.llt.cholmod().status));
   }
+  impl.outer = other.impl_->outer;
+  impl.inner = other.impl_->inner;
+  factorNonzeros_ = other.factorNonzeros_;
+  factorFlops_ = other.factorFlops_;
+}
+
+void SparseCholesky::factorize(const Eigen::SparseMatrix<double>& input) {
+  Matrix compressed;
+  const Matrix& A = checked(input, compressed);
+  analyseIfNew(A);
+  Impl& impl = *impl_;
+  impl.factorised = false;
 
   const auto start = std::chrono::steady_clock::now();
   impl.llt.factorize(A);
@@ -142,6 +188,7 @@ void SparseCholesky::factorize(const Eigen::SparseMatrix<double>& input) {
   impl.factorised = true;
   size_ = std::size_t(A.rows());
 }
+
 
 void SparseCholesky::solve(std::span<const double> b, std::span<double> x) const {
   if (!impl_ || !impl_->factorised) {

@@ -31,7 +31,7 @@ LooseRun looseHalves(double tau, double seconds) {
   const Material material{1.0, 1.0, 0.4, 0.0};
   SimulationSettings settings;
   settings.tolerances.absolute = settings.tolerances.relative = 1e-5;
-  settings.stiffAuto = true;  // the scenes' default: rkf45, and BDF2 on trial when its steps sit at the stability limit
+  settings.stiffAuto = true;  // the scenes' default: rkf45, and BDF2 when its cost model says so at the stability limit
   const std::vector<protocol::Poke> pokes{{kLevel, 2080, {0.25, 0.25, 0.5}, -0.5, 0.15, 0.1, 0.5}};
   Simulator one(rest, material, settings, pokes);
   Simulator a(rest, material, settings, pokes), b(rest, material, settings, pokes);
@@ -73,7 +73,11 @@ TEST(InterfaceDamping, CostsLittleAgainstLooseCouplingsOwnError) {
               plain.largest, damped.largest, plain.fromOnePeer, damped.fromOnePeer);
   EXPECT_FALSE(plain.guardTripped || damped.guardTripped);
   EXPECT_GT(plain.fromOnePeer, 0) << "the halves see each other late";
-  EXPECT_LT(damped.fromOnePeer, 1.5 * plain.fromOnePeer);  // 1.28 here when written
+  // 1.53 here (0.053 m and 0.081 m), all three runs on rkf45 throughout: the stiffness switch's
+  // cost model keeps BDF2 out of this case (its steps would be 0.5 to 4 times rkf45's). When
+  // written, failed BDF2 trials ran in between and raised both errors (0.076 m and 0.098 m: 1.28).
+  EXPECT_LT(damped.fromOnePeer, 1.6 * plain.fromOnePeer);
+  EXPECT_LT(damped.fromOnePeer, 0.09);
   EXPECT_LT(damped.largest, 1.05 * plain.largest);
 }
 

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <numeric>
 #include <string>
+#include <vector>
 
 #include "membrane/geometry/sphere.hpp"
 #include "membrane/physics/node_domain.hpp"
@@ -180,6 +181,91 @@ TEST(Simulator, SwitchesToImplicitWhenStiff) {
   const RunReport budget = plain.advanceTo(2.0, sim.stats().acceptedSteps);
   EXPECT_EQ(budget.outcome, RunOutcome::BudgetExhausted);
   EXPECT_FALSE(plain.stats().switchedAt.has_value());
+}
+
+// The cost model decides before anything is factored. On the level-5 sphere at 1 N/m RKF45's
+// steps sit at its stability limit, yet its whole run costs less than two factorisations: no
+// analysis, no factorisation, and the log says why. Overdamped (zeta = 5000/s), RKF45 would
+// need thousands of steps: one analysis, BDF2 from the predicted step, and a dozen
+// factorisations (stiff: auto used to try BDF2 in both, and paid 5 and 14 factorisations).
+TEST(Simulator, TheStiffnessSwitchDecidesFromItsCostModelBeforeItFactors) {
+  protocol::Poke p;
+  p.level = 2;
+  p.face = 21;
+  p.barycentric = {0.25, 0.25, 0.5};
+  p.forceNewtons = 1.0;
+  p.radius = 0.3;
+  p.durationSeconds = 0.2;
+  SimulationSettings settings;
+  settings.method = "auto";
+  settings.tolerances.absolute = settings.tolerances.relative = 1e-4;
+  settings.dt = 1e-2;
+  for (const double damping : {0.1, 1e4}) {
+    Simulator sim(geometry::spherePositions(5), {1.0, 1.0, damping, 0.0}, settings, std::span(&p, 1));
+    std::string logged;
+    sim.log = [&](const std::string& line) { logged += line + "\n"; };
+    const RunReport r = sim.advanceTo(1.0);
+    ASSERT_EQ(r.outcome, RunOutcome::Completed) << r.message << logged;
+    const SimulationStats& stats = sim.stats();
+    std::printf("  damping %g: %zu steps, %zu factorisations, %zu analyses\n%s", damping, stats.acceptedSteps, stats.factorizations,
+                stats.analyses, logged.c_str());
+    if (damping < 1) {
+      EXPECT_FALSE(stats.switchedAt.has_value()) << logged;
+      EXPECT_EQ(stats.factorizations, 0u) << logged;
+      EXPECT_EQ(stats.analyses, 0u) << logged;
+      EXPECT_NE(logged.find("stays: over the horizon"), std::string::npos) << logged;
+    } else {
+      ASSERT_TRUE(stats.switchedAt.has_value()) << logged;
+      EXPECT_LT(*stats.switchedAt, 0.05) << logged;
+      EXPECT_EQ(sim.method(), "implicit_bdf2");
+      EXPECT_EQ(stats.analyses, 1u) << "the cost model's analysis is BDF2's";
+      EXPECT_LE(stats.factorizations, 16u) << logged;
+      EXPECT_LE(stats.acceptedSteps, 100u) << logged;
+      EXPECT_NE(logged.find("predicted"), std::string::npos) << logged;
+      EXPECT_NE(logged.find("keeps"), std::string::npos) << logged;
+    }
+  }
+}
+
+// BDF2's factorisations, one per step size, share one analysis of K's pattern, also when the
+// cache's six slots turn over.
+TEST(Simulator, Bdf2AnalysesOncePerPattern) {
+  const protocol::Poke p = poke(1.0, 0.3, 0.0, 0.3);
+  SimulationSettings settings;
+  settings.method = "implicit_bdf2";
+  settings.tolerances.absolute = settings.tolerances.relative = 1e-4;
+  Simulator sim(geometry::spherePositions(4), {1.0, 1.0, 0.1, 0.0}, settings, std::span(&p, 1));
+  ASSERT_EQ(sim.advanceTo(1.0).outcome, RunOutcome::Completed);
+  EXPECT_GT(sim.stats().factorizations, 6u) << "the test needs more step sizes than the cache has slots";
+  EXPECT_EQ(sim.stats().analyses, 1u);
+}
+
+// A new interface damping changes BDF2's matrix: the factorisations made before it go, and the
+// next step is the one a simulator made with that damping takes.
+TEST(Simulator, ANewInterfaceDampingRefactors) {
+  const auto sphere = geometry::spherePositions(4);
+  const protocol::Poke p = poke(1.0, 0.3, 0.0, 1.0);
+  SimulationSettings settings;
+  settings.method = "implicit_bdf2";
+  std::vector<std::uint32_t> half(sphere.grid().distinctNodeCount() / 2);
+  std::iota(half.begin(), half.end(), 0u);
+  Simulator sim(sphere, {1.0, 1.0, 0.1, 0.0}, settings, std::span(&p, 1));
+  sim.setDomain(NodeDomain::of(half));
+  sim.setInterfaceDelay(0.01);
+  ASSERT_EQ(sim.advanceTo(0.05).outcome, RunOutcome::Completed);
+  const State before = sim.state();
+  settings.dt = sim.nextStep();  // the fresh one's first step: the one sim takes next
+  sim.setInterfaceDelay(0.2);
+  ASSERT_EQ(sim.advanceTo(0.1).outcome, RunOutcome::Completed);
+  EXPECT_GT(sim.stats().factorizations, 0u);
+
+  Simulator fresh(sphere, {1.0, 1.0, 0.1, 0.0}, settings, std::span(&p, 1));
+  fresh.setDomain(NodeDomain::of(half));
+  fresh.setInterfaceDelay(0.2);
+  fresh.setState(before);
+  ASSERT_EQ(fresh.advanceTo(0.1).outcome, RunOutcome::Completed);
+  EXPECT_EQ(sim.state().x, fresh.state().x);
+  EXPECT_EQ(sim.state().v, fresh.state().v);
 }
 
 TEST(Simulator, ReassemblesStiffness) {

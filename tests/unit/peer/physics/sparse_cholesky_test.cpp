@@ -93,6 +93,51 @@ TEST(SparseCholesky, RefactorsWithoutReanalysingWhileThePatternStays) {
   EXPECT_GT(cholesky.factorSeconds(), 0.0);
 }
 
+// One analysis for many factorisations (the implicit methods' cache): the analysing object
+// factors nothing, the others copy its analysis and factor their own values; each solves to
+// rounding and bit for bit as an object that analysed for itself.
+TEST(SparseCholesky, SharesOneAnalysisBetweenFactorisations) {
+  const MembraneModel model(lumpySurface(4), Material{});
+  const Eigen::VectorXd b = randomVector(Eigen::Index(model.size()), 5);
+  SparseCholesky analysis;
+  EXPECT_EQ(analysis.factorNonzeros(), 0.0);
+  analysis.analyze(implicitMatrix(model, 1.0));
+  EXPECT_EQ(analysis.analyses(), 1u);
+  EXPECT_EQ(analysis.factorizations(), 0u);
+  // L holds at least the lower triangle of A; a factorisation costs at least a flop a nonzero.
+  const Matrix pattern = implicitMatrix(model, 1.0);
+  EXPECT_GE(analysis.factorNonzeros(), double(pattern.nonZeros() + pattern.rows()) / 2);
+  EXPECT_GT(analysis.factorFlops(), analysis.factorNonzeros());
+  EXPECT_THROW(solve(analysis, b), std::logic_error) << "an analysis alone solves nothing";
+
+  std::vector<SparseCholesky> factors(3);
+  const std::vector<double> steps{1e-3, 1e-2, 0.3};
+  for (std::size_t k = 0; k < factors.size(); ++k) {
+    factors[k].shareAnalysis(analysis);
+    EXPECT_EQ(factors[k].factorNonzeros(), analysis.factorNonzeros());
+    const Matrix A = implicitMatrix(model, steps[k] * steps[k]);
+    factors[k].factorize(A);
+    EXPECT_EQ(factors[k].analyses(), 0u) << "shared, not made";
+    SparseCholesky own;
+    own.factorize(A);
+    const Eigen::VectorXd x = solve(factors[k], b);
+    EXPECT_LT(relativeResidual(A, x, b), 1e-12) << "h = " << steps[k];
+    EXPECT_EQ(x, solve(own, b)) << "h = " << steps[k];
+  }
+  // Each kept its own values.
+  for (std::size_t k = 0; k < factors.size(); ++k) {
+    EXPECT_LT(relativeResidual(implicitMatrix(model, steps[k] * steps[k]), solve(factors[k], b), b), 1e-12);
+  }
+  EXPECT_EQ(analysis.analyses(), 1u);
+
+  SparseCholesky none, other;
+  EXPECT_THROW(other.shareAnalysis(none), std::logic_error);
+  // A matrix of another pattern after a shared analysis: analysed anew, and counted.
+  const MembraneModel bigger(lumpySurface(5), Material{});
+  factors[0].factorize(implicitMatrix(bigger, 1e-4));
+  EXPECT_EQ(factors[0].analyses(), 1u);
+}
+
 TEST(SparseCholesky, ReanalysesWhenThePatternChanges) {
   const MembraneModel model(geometry::spherePositions(4), Material{});
   const Matrix A = implicitMatrix(model, 0.01);

@@ -43,16 +43,25 @@
 //              default), duration, step_budget, omega_max (sqrt of Spectrum::omegaMaxSquared),
 //              stable_dt {rk4, symplectic_euler, rkf45}, min_angle_deg, max_angle_deg,
 //              shortest_edge.
+//              With "auto" among the integrators: solve_costs {factor_nonzeros, factor_flops,
+//              model {factorization_rhs, solve_rhs, least_factorization_rhs}, measured
+//              {factorization_rhs, solve_rhs, rhs_seconds}}: the stiffness switch's cost model
+//              (physics::SolveCosts) beside one factorisation, and the medians of 5 solves and
+//              21 right-hand sides, timed here.
 //   "run"      case, level, nodes, integrator, tolerance (adaptive; null otherwise), dt (the
 //              fixed step run, or the adaptive first step; null when absent), duration,
 //              step_budget, outcome, message, steps (accepted), rejected_steps, rhs_evals,
-//              factorizations, switched_at (null: no switch), final_method, t_reached, energy,
+//              factorizations, analyses, switched_at (null: no switch), final_method, t_reached, energy,
 //              energy_bound, energy_ratio, max_abs_x (null when not finite), finite, seconds (of
-//              advanceTo only).
+//              advanceTo only; the median of `repeats` runs).
 //   "summary"  size, cases, runs, outcomes {integrator: {outcome: count}}, assertions
 //              {nothing_failed, implicit_always_stable (implicit_euler, implicit_trapezoid,
 //              implicit_bdf2 end stable in every case), auto_completes_every_case (stable or
-//              switched_to_implicit)}, violations ["case integrator: outcome (message)"], seconds.
+//              switched_to_implicit)}, violations ["case integrator: outcome (message)"], seconds;
+//              with auto, rkf45 and implicit_bdf2 among the integrators, auto_vs_faster {target
+//              1.2, repeats, worst_where_both_complete, within_target, cases {case: {faster,
+//              both_complete, ratio}}}: auto's seconds over the faster plain method's (the one
+//              that completed where only one did; a timing, so reported, not asserted).
 
 #include <cstddef>
 #include <iosfwd>
@@ -94,6 +103,7 @@ struct StabilityBenchOptions {
   std::vector<std::string> integrators{"rkf45", "rk4", "symplectic_euler", "implicit_euler", "implicit_trapezoid",
                                        "implicit_bdf2", "auto"};
   double tolerance = 1e-4;  // abs = rel of the adaptive methods, in (0, 0.1]
+  int repeats = 1;          // runs of each (case, integrator): seconds is their median
 };
 
 /// The defaults of one size.

@@ -28,6 +28,7 @@
 
 #include <cstddef>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string_view>
 #include <vector>
@@ -48,6 +49,28 @@ struct Tolerances {
   double minStep = 1e-9;   // s; an adaptive method that would go below it fails (runtime_error)
   double maxStep = 0.1;    // s
 };
+
+/// The cost model of the implicit methods' linear algebra, in right-hand sides of the whole
+/// surface (one MembraneModel::acceleration over every node: what the explicit methods pay a
+/// stage), from the symbolic analysis of the model's matrix: the nonzeros of its Cholesky
+/// factor L and the flops of one factorisation. A solve reads L twice; a factorisation runs
+/// faster the larger its supernodes. The two laws are fitted to spheres of levels 4 to 9 on the
+/// development machine, where they are within a factor 1.6 of the measured ratios
+/// (membrane-bench stability prints both for every case):
+///   solve = kSolveRhsPerNonzero * nnz(L) / n,  factorization = kFactorRhs * (flops / n)^kFactorExponent.
+struct SolveCosts {
+  double factorNonzeros = 0, factorFlops = 0;  // CHOLMOD's analysis
+  double solve = 0;                            // right-hand sides, one forward and back substitution
+  double factorization = 0;                    // right-hand sides, one numeric factorisation
+};
+inline constexpr double kSolveRhsPerNonzero = 0.6;
+inline constexpr double kFactorRhs = 60;
+inline constexpr double kFactorExponent = 0.3;
+/// A factorisation's cost before the analysis, from the node count alone: the least flops seen
+/// for a surface grid's nested-dissection factor, 24 n^1.5, through the law above (below the
+/// analysed figure on every sphere and sliver of the bench: the switch uses it to skip an
+/// analysis that could not pay).
+double leastFactorizationRhs(std::size_t nodes);
 
 /// What one attempted step did. Fixed-step methods always accept.
 struct StepResult {
@@ -94,6 +117,15 @@ class Integrator {
 
   std::size_t rhsEvaluations() const { return rhsEvaluations_; }
   std::size_t factorizations() const { return factorizations_; }
+  /// The implicit methods' symbolic analyses: one per pattern of K, shared by every factorisation.
+  virtual std::size_t analyses() const { return 0; }
+  /// The implicit methods: what their linear algebra would cost on this model, before any of
+  /// it is paid (SolveCosts); the symbolic analysis this needs is kept for their steps.
+  /// nullopt for the explicit methods.
+  virtual std::optional<SolveCosts> solveCosts(const MembraneModel& model) {
+    (void)model;
+    return std::nullopt;
+  }
 
  protected:
   std::size_t rhsEvaluations_ = 0;

@@ -7,14 +7,29 @@
 //   with step, time and node, and rolls the state back to the last good step. Never silent.
 // - stiffness: the stability limit of RKF45's step comes from the model's spectrum (once per
 //   K). When its accepted steps sit within a factor 2 of that limit for kStiffSteps steps in a
-//   row, its step is bound by stability. Whether accuracy would allow longer steps its error
-//   estimate cannot say (at the boundary the stiff modes are held at the tolerance), so with
-//   stiff: auto (or the method "auto") the simulator switches to implicit_bdf2 (L-stable,
-//   adaptive) on trial and logs why: if BDF2's step grows to kStiffGain times RKF45's within
-//   kTrialSteps steps, it keeps; if not, or if it is still below RKF45's after 5, RKF45 returns (a poke's stiff modes ringing undamped are
-//   accuracy, not stiffness) and the next try needs 4x the stability-bound run. "auto" also
-//   switches, for good, when a guard fires (after rolling back) and when RKF45's step falls
-//   below min_step.
+//   row, its step is bound by stability. Whether BDF2 (L-stable, adaptive) would then be
+//   cheaper, RKF45's error estimate cannot say (at the boundary the stiff modes are held at the
+//   tolerance), so with stiff: auto (or the method "auto") the simulator decides from a cost
+//   model before it factors anything, in right-hand sides (SolveCosts, from the symbolic
+//   analysis of BDF2's matrix, which BDF2 then keeps):
+//     RKF45 over the horizon: 6 stages a step at its steps of the stiff run so far, each
+//       counted up to the stability limit (a step beyond it lasts only until the mode it does
+//       not damp grows), the domain's share of a whole-surface right-hand side a stage;
+//     BDF2 over the horizon: the factorisations to reach its step (2 at the first step, 2 a
+//       doubling) and, each step, a solve and kBdf2StepRhs right-hand sides, at the step its
+//       own error formula (2/9) h^3 |y'''| allows, with y''' from the third divided difference
+//       of four RKF45 states taken at least twice the step it needs apart (the stiff modes'
+//       ringing at the tolerance then lowers the prediction by at most that factor). Its first
+//       step is that one, or less where backward Euler's error (h^2 |y''| / 2) needs less.
+//   The horizon is the longer of what is left of this advanceTo and the stiff run so far. It
+//   switches when BDF2 comes out kSwitchMargin times cheaper, and logs the figures either way;
+//   after a "no" the next decision waits for a stiff run twice as long. On trial: if BDF2's
+//   step falls short of break-even by the model (a step costing what RKF45's do) after
+//   kTrialSteps steps and has not grown for 5, or is still below RKF45's after 5, RKF45
+//   returns and the next try needs 4x the stability-bound run; unless RKF45's steps went past
+//   its stability limit in the stiff run: a mode it amplifies is growing there (the bench's
+//   rkf45 runs of that kind end in the guard), and BDF2 keeps after 5 steps whatever its gain. "auto" also switches, for good, when a guard fires (after
+//   rolling back) and when RKF45's step falls below min_step.
 // - K re-assembly every k steps from the deformed surface (rest + x along the rest normal).
 // - steps end exactly where a poke starts or stops (its force is a square pulse).
 
@@ -36,7 +51,8 @@ namespace membrane::physics {
 
 inline constexpr double kBlowUpFactor = 10;
 inline constexpr int kStiffSteps = 15;
-inline constexpr double kStiffGain = 10;
+inline constexpr double kSwitchMargin = 1.3;  // BDF2 must come out this much cheaper than RKF45
+inline constexpr double kBdf2StepRhs = 3;      // a BDF2 step beside its solve: two operator applications and the vector passes
 inline constexpr int kTrialSteps = 20;
 
 struct SimulationSettings {
@@ -64,6 +80,7 @@ struct RunReport {
 
 struct SimulationStats {
   std::size_t acceptedSteps = 0, rejectedSteps = 0, rhsEvaluations = 0, factorizations = 0, stiffnessAssemblies = 1;
+  std::size_t analyses = 0;  // the implicit methods' symbolic analyses (the switch's cost model's included)
   double smallestStep = std::numeric_limits<double>::infinity(), largestStep = 0;
   // The adaptive methods' error estimate over the accepted steps: the sum of each step's error
   // norm (the estimate over the tolerance, RMS over the domain: accepted when <= 1) and its
@@ -130,10 +147,22 @@ class Simulator {
   std::function<void(const std::string&)> log;
 
  private:
+  /// Makes `name` the running integrator: the standby one when it has that name (it keeps its
+  /// analysis and factorisations), else a new one; the one it replaces becomes the standby.
   void replaceIntegrator(std::string_view name);
-  /// onTrial: BDF2's step must reach kStiffGain times RKF45's within kTrialSteps, or RKF45 returns.
-  void switchToImplicit(const std::string& why, bool onTrial);
+  /// firstStep: BDF2's first step (default: RKF45's step now). onTrial: BDF2's step must
+  /// reach keepGain times explicitStep (default: RKF45's step now) within kTrialSteps, or RKF45 returns.
+  void switchToImplicit(const std::string& why, bool onTrial, std::optional<double> firstStep = std::nullopt, double keepGain = 0,
+                        std::optional<double> explicitStep = std::nullopt);
   void judgeTrial();
+  /// After an accepted stability-bound RKF45 step: the cost model (header), one decision per
+  /// stiff run of stiffRequired_ steps. end: where this advanceTo stops (the horizon).
+  void considerSwitch(double end);
+  /// RKF45's right-hand sides per simulated second over the stiff run, in whole surfaces.
+  double explicitRate() const;
+  void forgetStiffRun();
+  /// The damping diagonal changed (the interface's): what was factored with it goes.
+  void dampingChanged();
   /// The guard: nullopt when `energy` (of s) is within kBlowUpFactor of the bound, else what
   /// is wrong and where.
   std::optional<std::string> checkEnergy(double energy, const State& s) const;
@@ -152,7 +181,9 @@ class Simulator {
   std::uint64_t outsideVersion_ = 0, previousOutside_ = 0, nextOutside_ = 0;
   SimulationStats stats_;
   bool started_ = false;
-  std::size_t retiredRhs_ = 0, retiredFactorizations_ = 0;  // of the integrators switched from
+  std::unique_ptr<Integrator> standby_;  // the integrator switched from, or BDF2 analysed for the cost model
+  // The counts of the integrators switched from, and the running one's when it began to run.
+  std::size_t retiredRhs_ = 0, retiredFactorizations_ = 0, startRhs_ = 0, startFactorizations_ = 0;
   double dt_ = 0;               // the next step
   double lastStep_ = 0;
   double stableStep_ = 0;       // the integrator's stability limit for the model
@@ -162,11 +193,26 @@ class Simulator {
   double forcesFrom_ = 0, forcesValidUntil_ = -std::numeric_limits<double>::infinity();
   bool forced_ = false;
   int stiffRun_ = 0;            // consecutive stability-bound steps
-  int stiffRequired_ = kStiffSteps;  // how many make a switch (grows after a failed trial)
+  int stiffRequired_ = kStiffSteps;  // how many make a decision (grows after a "no" or a failed trial)
+  double stiffSpan_ = 0;             // simulated time of the stiff run, each step counted up to the stability limit
+  bool stiffBeyond_ = false;         // a step of the stiff run went past the stability limit
+  std::size_t stiffRejected_ = 0;    // stats_.rejectedSteps when it began
+  // The cost model's decision in progress: RKF45 states at least sampleSpacing_ apart.
+  struct Sample {
+    std::vector<double> x, v;
+    double t = 0;
+  };
+  std::vector<Sample> samples_;
+  std::optional<SolveCosts> costs_;  // of the standby BDF2 on this model (its analysis), once per K and damping
+  double sampleSpacing_ = 0, requiredStep_ = 0;
   struct Trial {
     double since;                // simulated time of the switch
     std::size_t acceptedSteps;   // stats_.acceptedSteps then
     double explicitStep;         // RKF45's step then
+    double keepGain;             // the gain over it BDF2's step must reach
+    bool explicitBeyond = false; // RKF45's stiff run had steps past its stability limit
+    double lastStep = 0;         // BDF2's proposed step at the last accepted step
+    std::size_t grewAt = 0;      // the trial's step count when that last grew
   };
   std::optional<Trial> trial_;   // BDF2 on trial after a stiffness switch
   std::size_t stepsSinceAssembly_ = 0;

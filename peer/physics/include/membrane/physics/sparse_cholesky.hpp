@@ -30,6 +30,24 @@ class SparseCholesky {
   /// kept, so a retry with the same pattern only refactors.
   void factorize(const Eigen::SparseMatrix<double>& A);
 
+  /// The symbolic analysis of A only (its pattern; the values are not read, nothing is
+  /// factored), when the pattern differs from the last one: for shareAnalysis() and for the
+  /// cost of a factorisation before paying it (factorNonzeros, factorFlops). The same errors as
+  /// factorize() for a bad matrix or a failed analysis.
+  void analyze(const Eigen::SparseMatrix<double>& A);
+
+  /// Takes a copy of other's analysis (pattern, ordering, supernodes; not its values): the next
+  /// factorize() with a matrix of that pattern only refactors, and analyses() does not count
+  /// it. Copy an object that only analysed (a factored one's copy would carry its values).
+  /// logic_error when other has no analysis; this object's factorisation, if any, is dropped.
+  void shareAnalysis(const SparseCholesky& other);
+
+  /// Of the current analysis, from CHOLMOD: the nonzeros of L, and the floating-point
+  /// operations of one numeric factorisation. 0 before an analysis.
+  double factorNonzeros() const { return factorNonzeros_; }
+  double factorFlops() const { return factorFlops_; }
+
+
   /// x = A^-1 b for the last factorised A (b and x may be the same); logic_error before any
   /// successful factorize(), invalid_argument unless both have size() entries.
   /// IMPORTANT: not safe to call concurrently on one object (CHOLMOD's workspace is shared).
@@ -46,6 +64,10 @@ class SparseCholesky {
   std::unique_ptr<Impl> impl_;
   std::size_t size_ = 0, analyses_ = 0, factorizations_ = 0;
   double analyseSeconds_ = 0, factorSeconds_ = 0;
+  double factorNonzeros_ = 0, factorFlops_ = 0;
+
+  const Eigen::SparseMatrix<double>& checked(const Eigen::SparseMatrix<double>& A, Eigen::SparseMatrix<double>& compressed) const;
+  void analyseIfNew(const Eigen::SparseMatrix<double>& A);
 };
 
 }  // namespace membrane::physics
