@@ -55,8 +55,10 @@ struct Tolerances {
 /// stage), from the symbolic analysis of the model's matrix: the nonzeros of its Cholesky
 /// factor L and the flops of one factorisation. A solve reads L twice; a factorisation runs
 /// faster the larger its supernodes. The two laws are fitted to spheres of levels 4 to 9 on the
-/// development machine, where they are within a factor 1.6 of the measured ratios
-/// (membrane-bench stability prints both for every case):
+/// development machine; measured beside them in one run (membrane-bench stability prints both
+/// for every case), they are within a factor 2 at levels 4 to 8, and at level 9 the
+/// factorisation's is 2.7 times what was measured (there the right-hand side has left the
+/// cache, which makes it dearer, and so the factorisation cheaper in its units):
 ///   solve = kSolveRhsPerNonzero * nnz(L) / n,  factorization = kFactorRhs * (flops / n)^kFactorExponent.
 struct SolveCosts {
   double factorNonzeros = 0, factorFlops = 0;  // CHOLMOD's analysis
