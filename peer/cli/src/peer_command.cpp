@@ -363,6 +363,13 @@ int runPeer(const PeerRunOptions& o, Joined joined, control::CoordinatorClient& 
     socket.wait(std::chrono::milliseconds(1));
   }
   if (terminal) err << "\n";
+  // The last state twice, 30 ms apart (acknowledgements read in between): nothing follows it,
+  // and one datagram of it lost on a loaded machine would leave the others with the state before.
+  peer.flush();
+  for (const auto again = std::chrono::steady_clock::now() + std::chrono::milliseconds(30); std::chrono::steady_clock::now() < again;) {
+    socket.wait(std::chrono::milliseconds(1));
+    peer.receive();
+  }
   peer.flush();
   try {
     client.leave(joined.sessionId, membership.self, joined.kit.peerToken);
