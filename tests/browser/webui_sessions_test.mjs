@@ -130,6 +130,9 @@ try {
   await page.locator("#viewer-token").dispatchEvent("change");
   await page.waitForFunction(() => [...document.querySelectorAll("#events li")].some((li) => li.textContent.includes("session_created")),
     null, { timeout: 5000 });
+  // The partition comes by its own request, which may still be on its way after the events.
+  await page.waitForFunction(() => /No actors/.test(document.querySelector("#partition").textContent), null, { timeout: 5000 })
+    .catch(() => {});
   const hiddenPartition = await page.locator("#partition").textContent();
   if (!/No actors/.test(hiddenPartition)) fail(`private session's partition line: ${hiddenPartition}`);
   console.log("ok: with its viewer token the private session's partition and events show");
