@@ -189,10 +189,11 @@ void Simulator::forgetStiffRun() {
   samples_.clear();
 }
 
+double Simulator::domainShare() const { return double(model_.domain().count()) / double(std::max<std::size_t>(size(), 1)); }
+
 double Simulator::explicitRate() const {
   const double attempts = double(stiffRun_) + double(stats_.rejectedSteps - stiffRejected_);
-  const double share = double(model_.domain().count()) / double(std::max<std::size_t>(size(), 1));
-  return stiffSpan_ > 0 ? 6 * share * attempts / stiffSpan_ : 0.0;
+  return stiffSpan_ > 0 ? 6 * domainShare() * attempts / stiffSpan_ : 0.0;
 }
 
 void Simulator::switchToImplicit(const std::string& why, bool onTrial, std::optional<double> firstStep, double keepGain,
@@ -247,7 +248,6 @@ void Simulator::judgeTrial() {
 
 void Simulator::considerSwitch(double end) {
   const Tolerances& tol = settings_.tolerances;
-  const double share = double(model_.domain().count()) / double(size());
   const double horizon = std::max(end - state_.t, stiffSpan_);
   const double explicitCost = horizon * explicitRate();
   const double explicitStep = stiffSpan_ / double(stiffRun_);
@@ -333,7 +333,7 @@ void Simulator::considerSwitch(double end) {
   }
   // BDF2 on trial: its step must reach break-even, where a step of it costs what RKF45's steps
   // over the same time do (the margin was for the switch: no back and forth at the edge).
-  const double keepGain = stepCost / (6 * share);
+  const double keepGain = stepCost / (6 * domainShare());
   switchToImplicit("rkf45's step " + seconds(explicitStep) + " has stayed within a factor 2 of its stability limit " + seconds(stableStep_) +
                        " (w_max " + number(std::sqrt(model_.spectrum().omegaMaxSquared)) + " rad/s) for " + std::to_string(stiffRun_) +
                        " steps: bound by stability; " + figures,

@@ -160,6 +160,7 @@ class Simulator {
   void considerSwitch(double end);
   /// RKF45's right-hand sides per simulated second over the stiff run, in whole surfaces.
   double explicitRate() const;
+  double domainShare() const;  // the domain's nodes over the surface's: an explicit stage's cost in whole right-hand sides
   void forgetStiffRun();
   /// The damping diagonal changed (the interface's): what was factored with it goes.
   void dampingChanged();
