@@ -38,8 +38,8 @@ constexpr int kMaxRuns = 5;                  // ...or there are this many
 constexpr double kAccurate = 0.01;           // the rel_error of the level-8 target
 
 // Bytes per distinct node (see the header).
-constexpr std::size_t kSweepBytes = 3 * 8 + 6 * 8 + 6 * 2 + 8;  // 92
-constexpr std::size_t kStencilBytes = 2 * 8 + 6 * 8 + 6 * 2;     // 76
+constexpr std::size_t kSweepBytes = 3 * 8 + 6 * 8 + 8;  // 80
+constexpr std::size_t kStencilBytes = 2 * 8 + 6 * 8;     // 64
 
 // Keeps every result alive: the optimiser cannot drop work whose value is stored here.
 volatile double gSink = 0;
@@ -258,7 +258,7 @@ void runPhysicsBench(const PhysicsBenchOptions& options, std::ostream& jsonLines
   const physics::Material material = session::material(scene.material);
 
   std::vector<std::pair<int, RunFigures>> runs;
-  nlohmann::ordered_json halfStream = nlohmann::ordered_json::object(), beatsEigen = nlohmann::ordered_json::object();
+  nlohmann::ordered_json nearStream = nlohmann::ordered_json::object(), beatsEigen = nlohmann::ordered_json::object();
   nlohmann::ordered_json streamByLevel = nlohmann::ordered_json::object();
 
   for (const int level : options.levels) {
@@ -325,8 +325,9 @@ void runPhysicsBench(const PhysicsBenchOptions& options, std::ostream& jsonLines
     const double eigenBytes = double(K.nonZeros()) * (8 + 4) + double(n + 1) * 4 + 2.0 * double(n) * 8;
     const double eigenGBs = eigenBytes / (figures.eigenMs * 1e-3) / 1e9;
     const double streamRatio = figures.gbytesPerS / stream.medianGBs;
-    const bool sweepHalfStream = streamRatio >= 0.5, sweepBeatsEigen = figures.sweepMs < figures.eigenMs;
-    halfStream[std::to_string(level)] = sweepHalfStream;
+    // Issue 16's targets (issue 4's were half of STREAM and ahead of Eigen).
+    const bool sweepNearStream = streamRatio >= 0.7, sweepBeatsEigen = figures.eigenMs >= 1.25 * figures.sweepMs;
+    nearStream[std::to_string(level)] = sweepNearStream;
     beatsEigen[std::to_string(level)] = sweepBeatsEigen;
     if (progress) {
       *progress << "physics bench: level " << level << ": sweep " << number(figures.sweepMs, "%.4g") << " ms ("
@@ -386,7 +387,7 @@ void runPhysicsBench(const PhysicsBenchOptions& options, std::ostream& jsonLines
                          {"tolerance", reference.tolerance},
                          {"seconds", reference.seconds},
                          {"steps", reference.steps}};
-    line["targets"] = {{"sweep_ge_half_stream", sweepHalfStream}, {"sweep_beats_eigen_spmv", sweepBeatsEigen}};
+    line["targets"] = {{"sweep_ge_0_7_stream", sweepNearStream}, {"sweep_1_25x_eigen_spmv", sweepBeatsEigen}};
     jsonLines << line.dump() << '\n' << std::flush;
 
     for (const PhysicsBenchMethod& method : options.methods) {
@@ -488,8 +489,8 @@ void runPhysicsBench(const PhysicsBenchOptions& options, std::ostream& jsonLines
   summary["size"] = options.size == PhysicsBenchSize::Quick ? "quick" : "full";
   summary["scene"] = options.scene.string();
   summary["stream_gbs"] = streamByLevel;
-  summary["targets"] = {{"sweep_ge_half_stream", halfStream},
-                        {"sweep_beats_eigen_spmv", beatsEigen},
+  summary["targets"] = {{"sweep_ge_0_7_stream", nearStream},
+                        {"sweep_1_25x_eigen_spmv", beatsEigen},
                         {"rkf45_realtime_l7", rkf45L7},
                         {"l8_fastest_accurate", l8}};
   summary["notes"] = "one core; sweep = MembraneModel::acceleration without forces; levels whose data fit in cache "

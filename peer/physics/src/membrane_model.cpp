@@ -7,6 +7,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "sweep_kernels.hpp"
+
 namespace membrane::physics {
 
 MembraneModel::MembraneModel(const geometry::GridField& rest, const Material& material)
@@ -71,12 +73,11 @@ void MembraneModel::rebuildInterfaceDamping() {
   interfaceRate_.clear();
   if (interfaceDelay_ == 0 || halo_.empty()) return;
   const auto& rings = K_.rings();
-  const auto& weights = K_.offDiagonal();
   domain_.forEachRange([&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
       double coupling = 0;
       for (int k = 0; k < rings[i].count; ++k) {
-        if (!domain_.contains(rings[i].ids[std::size_t(k)])) coupling += std::abs(weights[i][std::size_t(k)]);
+        if (!domain_.contains(rings[i].ids[std::size_t(k)])) coupling += std::abs(K_.weight(i, std::size_t(k)));
       }
       if (coupling == 0) continue;
       const double added = interfaceDelay_ * coupling;
@@ -103,7 +104,7 @@ void MembraneModel::rebuildOperators() {
     const auto& ring = K_.rings()[i];
     entries.emplace_back(Eigen::Index(i), Eigen::Index(i), K_.diagonal()[i] + foundation_[i]);
     for (int k = 0; k < ring.count; ++k) {
-      entries.emplace_back(Eigen::Index(i), Eigen::Index(ring.ids[std::size_t(k)]), K_.offDiagonal()[i][std::size_t(k)]);
+      entries.emplace_back(Eigen::Index(i), Eigen::Index(ring.ids[std::size_t(k)]), K_.weight(i, std::size_t(k)));
     }
   }
   KF_ = Eigen::SparseMatrix<double>(Eigen::Index(n), Eigen::Index(n));
@@ -114,7 +115,7 @@ void MembraneModel::rebuildOperators() {
   double gershgorin = 0;
   for (std::size_t i = 0; i < n; ++i) {
     double row = std::abs(K_.diagonal()[i]) + foundation_[i];
-    for (int k = 0; k < K_.rings()[i].count; ++k) row += std::abs(K_.offDiagonal()[i][std::size_t(k)]);
+    for (int k = 0; k < K_.rings()[i].count; ++k) row += std::abs(K_.weight(i, std::size_t(k)));
     gershgorin = std::max(gershgorin, row * inverseMass_[i]);
   }
   std::mt19937 random(7);
@@ -152,28 +153,20 @@ void MembraneModel::acceleration(std::span<const double> x, std::span<const doub
   // M^-1 B and M^-1 F are the constants damping / density and foundation / density.
   const double* xp = x.data();
   const double cb = material_.damping / material_.density, cf = material_.foundation / material_.density;
-  if (energy) {
-    double e = 0;
-    domain_.forEachRange([&](std::size_t begin, std::size_t end) {
-      K_.sweep(xp, begin, end, [&](std::size_t i, double Kx) {
-        e += mass_[i] * v[i] * v[i] + x[i] * (Kx + foundation_[i] * x[i]);
-        a[i] = inverseMass_[i] * ((f.empty() ? 0.0 : f[i]) - Kx) - cb * v[i] - cf * x[i];
-      });
-    });
-    *energy = 0.5 * e;
-    for (const auto& [i, rate] : interfaceRate_) a[i] -= rate * v[i];
-    return;
-  }
-  if (f.empty()) {
-    domain_.forEachRange([&](std::size_t begin, std::size_t end) {
-      K_.sweep(xp, begin, end, [&](std::size_t i, double Kx) { a[i] = -inverseMass_[i] * Kx - cb * v[i] - cf * x[i]; });
-    });
-    for (const auto& [i, rate] : interfaceRate_) a[i] -= rate * v[i];
-    return;
-  }
+  // One fused pass a range, the hot loop (sweep_kernels.hpp): the same bits with wider vectors
+  // where the CPU has them.
+  const AccelerationTerms terms{xp, v.data(), f.empty() ? nullptr : f.data(), inverseMass_.data(), cb, cf, a.data(),
+                                energy ? mass_.data() : nullptr, energy ? foundation_.data() : nullptr};
+#if defined(__x86_64__)
+  static const bool hasAvx2 = __builtin_cpu_supports("avx2");
+#else
+  constexpr bool hasAvx2 = false;
+#endif
+  double e = 0;
   domain_.forEachRange([&](std::size_t begin, std::size_t end) {
-    K_.sweep(xp, begin, end, [&](std::size_t i, double Kx) { a[i] = inverseMass_[i] * (f[i] - Kx) - cb * v[i] - cf * x[i]; });
+    e = hasAvx2 ? avx2::accelerate(K_, terms, begin, end, e) : baseline::accelerate(K_, terms, begin, end, e);
   });
+  if (energy) *energy = 0.5 * e;
   // Loose coupling's interface damping (setInterfaceDelay), beyond the material's.
   for (const auto& [i, rate] : interfaceRate_) a[i] -= rate * v[i];
 }

@@ -3,6 +3,7 @@
 #include "membrane/geometry/vec3.hpp"
 
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 
@@ -38,8 +39,9 @@ StiffnessStencil::StiffnessStencil(const geometry::GridField& positions, double 
   requirePositions(positions);
   const auto& grid = positions.grid();
   const std::size_t n = grid.distinctNodeCount();
+  if (n > std::size_t(INT32_MAX)) throw std::invalid_argument("stiffness: " + std::to_string(n) + " nodes do not fit the runs' 32-bit ids");
   diagonal_.assign(n, 0.0);
-  offDiagonal_.assign(n, {});
+  weights_.assign(6 * n, 0.0);
   rings_.resize(n);
   for (DistinctId i = 0; i < n; ++i) {
     rings_[i] = grid.neighbours(i);
@@ -58,20 +60,18 @@ StiffnessStencil::StiffnessStencil(const geometry::GridField& positions, double 
         throw std::runtime_error("stiffness: a triangle at grid node (" + std::to_string(node.r) + ", " +
                                  std::to_string(node.c) + ") is degenerate");
       }
-      offDiagonal_[i][std::size_t(k)] = -w;
+      weights_[std::size_t(k) * n + i] = -w;
       diagonal_[i] += w;
     }
     for (int k = ring.count; k < 6; ++k) rings_[i].ids[std::size_t(k)] = i;  // padding, weight 0
   }
-  offsets_.resize(n);
-  for (std::size_t i = 0; i < n && !offsets_.empty(); ++i) {
-    for (std::size_t k = 0; k < 6; ++k) {
-      const std::int64_t offset = std::int64_t(rings_[i].ids[k]) - std::int64_t(i);
-      if (offset < INT16_MIN || offset > INT16_MAX) {
-        offsets_.clear();  // the general path
-        break;
-      }
-      offsets_[i][k] = std::int16_t(offset);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::array<std::int32_t, 6> offsets;
+    for (std::size_t k = 0; k < 6; ++k) offsets[k] = std::int32_t(std::int64_t(rings_[i].ids[k]) - std::int64_t(i));
+    if (!runs_.empty() && runs_.back().offsets == offsets) {
+      runs_.back().end = std::uint32_t(i + 1);
+    } else {
+      runs_.push_back({std::uint32_t(i), std::uint32_t(i + 1), offsets});
     }
   }
 }

@@ -7,9 +7,14 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <span>
+#include <utility>
+#include <vector>
 
 #include "membrane/geometry/butterfly.hpp"
 #include "membrane/geometry/sphere.hpp"
+#include "membrane/physics/membrane_model.hpp"
+#include "sweep_kernels.hpp"  // peer/physics/src: the kernels of both builds
 #include "test_surfaces.hpp"
 
 namespace membrane::physics {
@@ -49,6 +54,91 @@ TEST(StiffnessStencil, SymmetricWithConstantsInTheNullSpace) {
     Eigen::VectorXd x(K.rows());
     for (Eigen::Index i = 0; i < x.size(); ++i) x[i] = g(rng);
     EXPECT_GE(x.dot(K * x), 0.0);  // a Dirichlet energy
+  }
+}
+
+// The sweep's runs and weight columns, and both builds of its kernel, give each node's
+// acceleration as the ring-by-id row does, to the last bit: on the whole surface and on a
+// partitioned peer's ranges, with and without loads and foundation.
+TEST(StiffnessStencil, TheSweepsRunsMatchTheRowsBitForBit) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int level = 2; level <= 7; ++level) {
+    const geometry::GridField surface = level % 2 == 0 ? geometry::spherePositions(level) : lumpySurface(level);
+    const MembraneModel model(surface, Material{2.5, 1.5, 0.3, 0.7});
+    const StiffnessStencil& K = model.stiffness();
+    const std::size_t n = K.size();
+    std::size_t covered = 0;
+    for (const StencilRun& run : K.runs()) {
+      ASSERT_EQ(run.begin, covered) << "level " << level;
+      ASSERT_LT(run.begin, run.end);
+      for (std::size_t i = run.begin; i < run.end; ++i) {
+        for (std::size_t k = 0; k < 6; ++k) ASSERT_EQ(std::int64_t(K.rings()[i].ids[k]), std::int64_t(i) + run.offsets[k]);
+      }
+      covered = run.end;
+    }
+    ASSERT_EQ(covered, n);
+    if (level >= 6) {
+      EXPECT_LT(K.runs().size(), n / 8) << "level " << level << ": rows should give long runs";
+    }
+
+    std::vector<double> x(n), v(n), f(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      x[i] = u(rng);
+      v[i] = u(rng);
+      f[i] = u(rng);
+    }
+    const double cb = 0.3 / 1.5, cf = 0.7 / 1.5;
+    auto expected = [&](std::size_t i, bool loaded) {
+      const double Kx = K.row(i, x.data());
+      const double inverseMass = 1.0 / model.mass()[i];
+      return loaded ? inverseMass * (f[i] - Kx) - cb * v[i] - cf * x[i] : -inverseMass * Kx - cb * v[i] - cf * x[i];
+    };
+    for (const bool loaded : {false, true}) {
+      std::vector<double> a(n, 0.0), b(n, 0.0);
+      model.acceleration(x, v, loaded ? std::span<const double>(f) : std::span<const double>(), a);
+      for (std::size_t i = 0; i < n; ++i) ASSERT_EQ(a[i], expected(i, loaded)) << "level " << level << " node " << i;
+      // The energy comes out of the same pass, summed as MembraneModel::energy sums it.
+      double energy = 0;
+      model.acceleration(x, v, loaded ? std::span<const double>(f) : std::span<const double>(), b, &energy);
+      EXPECT_EQ(energy, model.energy(x, v));
+      ASSERT_EQ(a, b);
+
+      std::vector<double> inverseMass(n);
+      for (std::size_t i = 0; i < n; ++i) inverseMass[i] = 1.0 / model.mass()[i];
+      // Ranges that start and end inside runs and across them.
+      std::vector<std::pair<std::size_t, std::size_t>> ranges;
+      for (std::size_t begin = 0; begin < n;) {
+        const std::size_t end = std::min(n, begin + 1 + std::size_t(rng() % 40));
+        ranges.emplace_back(begin, end);
+        begin = end + std::size_t(rng() % 5);
+      }
+      for (const bool wide : {false, true}) {
+#if defined(__x86_64__)
+        if (wide && !__builtin_cpu_supports("avx2")) continue;
+#else
+        if (wide) continue;
+#endif
+        std::vector<double> b(n, 42.0);
+        std::vector<double> foundation(n);
+        for (std::size_t i = 0; i < n; ++i) foundation[i] = 0.7 / 1.5 * model.mass()[i];
+        const AccelerationTerms terms{x.data(),          v.data(), loaded ? f.data() : nullptr, inverseMass.data(), cb, cf,
+                                      b.data(),          model.mass().data(), foundation.data()};
+        double e = 0, expectedEnergy = 0;
+        for (const auto& [begin, end] : ranges) {
+          e = (wide ? avx2::accelerate : baseline::accelerate)(K, terms, begin, end, e);
+          for (std::size_t i = begin; i < end; ++i) {
+            expectedEnergy += model.mass()[i] * v[i] * v[i] + x[i] * (K.row(i, x.data()) + foundation[i] * x[i]);
+          }
+        }
+        EXPECT_EQ(e, expectedEnergy) << (wide ? "avx2" : "baseline");
+        std::size_t next = 0;
+        for (const auto& [begin, end] : ranges) {
+          for (; next < begin; ++next) ASSERT_EQ(b[next], 42.0) << "node " << next << " is outside every range";
+          for (; next < end; ++next) ASSERT_EQ(b[next], expected(next, loaded)) << (wide ? "avx2" : "baseline") << " node " << next;
+        }
+      }
+    }
   }
 }
 

@@ -13,15 +13,17 @@
 //   sweep: MembraneModel::acceleration(x, v, no forces, a) on a smooth x and v, timed in
 //   batches of at least 1 ms, median over `sweepSamples` batches (taking turns with the
 //   stencil's and Eigen's batches below, so that a busy machine slows all three alike);
-//   ns_per_node_rhs = its time / distinct nodes. bytes_per_node = 92, what one sweep must
-//   move from memory: x, v and a (8 bytes each), 6 off-diagonal weights (48; the diagonal is
-//   their negated sum, not read), the ring as 6 int16 offsets (12) and M^-1's diagonal (8;
-//   M^-1 B and M^-1 F are constants); each node's neighbours' x are counted once, with x
-//   (they are rows of the grid apart: in cache).
-//   The sweep is one fused pass (StiffnessStencil::sweep, then the rest of the node's
-//   acceleration), so this is also what it moves.
+//   ns_per_node_rhs = its time / distinct nodes. bytes_per_node = 80, what one sweep must
+//   move from memory: x, v and a (8 bytes each), 6 off-diagonal weights (48, as six columns;
+//   the diagonal is their negated sum, not read) and M^-1's diagonal (8; M^-1 B and M^-1 F
+//   are constants). The rings cost nothing a node: they are runs of one offset pattern, about
+//   a grid row each (StencilRun), and each node's neighbours' x are counted once, with x
+//   (they are rows of the grid apart: in cache). Before the runs the sweep read 6 int16
+//   offsets a node too (92 bytes).
+//   The sweep is one fused pass (the kernel of peer/physics/src/sweep_kernels.hpp, AVX2 where
+//   the CPU has it), so this is also what it moves.
 //   gbytes_per_s = bytes_per_node * distinct nodes / sweep time (1e9 bytes per second).
-//   stencil_ms: StiffnessStencil::apply alone (y = K x, 76 bytes a node), the same timing.
+//   stencil_ms: StiffnessStencil::apply alone (y = K x, 64 bytes a node; the generic sweep, not vectorised), the same timing.
 //   eigen_spmv_ms: y = K x with K = model.stiffnessMatrix() copied into an
 //   Eigen::SparseMatrix<double, RowMajor>, the same timing (eigen_gbytes_per_s counts its
 //   values, inner and outer indices, x and y once).
@@ -47,15 +49,16 @@
 //              eigen_spmv_ms, eigen_gbytes_per_s, eigen_over_sweep (> 1: the sweep is faster),
 //              stream_gbs, stream_best_gbs, stream_ratio = gbytes_per_s / stream_gbs,
 //              duration, duration_note, reference {method, tolerance, seconds, steps},
-//              targets {sweep_ge_half_stream, sweep_beats_eigen_spmv}.
+//              targets {sweep_ge_0_7_stream: stream_ratio >= 0.7,
+//              sweep_1_25x_eigen_spmv: eigen_over_sweep >= 1.25} (issue 16 §2).
 //   "run"      level, integrator, setting ("tol 0.0001", "dt 0.8 x stable", "dt 0.01 s"),
 //              tolerance (null unless adaptive), dt (null unless fixed), grid_nodes,
 //              distinct_nodes, ns_per_node_rhs, gbytes_per_s, stream_gbs, eigen_spmv_ms (the
 //              level's), duration, duration_note, wall_seconds, min_wall_seconds, runs,
 //              realtime_factor, rel_error, outcome ("completed" or the simulator's), message,
 //              steps, rejected_steps, rhs_evals, factorizations.
-//   "summary"  size, scene, stream_gbs {level: GB/s}, targets: sweep_ge_half_stream and
-//              sweep_beats_eigen_spmv {level: bool}, rkf45_realtime_l7 {realtime_factor, met}
+//   "summary"  size, scene, stream_gbs {level: GB/s}, targets: sweep_ge_0_7_stream and
+//              sweep_1_25x_eigen_spmv {level: bool}, rkf45_realtime_l7 {realtime_factor, met}
 //              (null without level 7 or rkf45 at 1e-4), l8_fastest_accurate {integrator,
 //              setting, realtime_factor, rel_error, met} (the level-8 run with rel_error
 //              <= 0.01 and the highest realtime_factor; null without level 8; met false when
