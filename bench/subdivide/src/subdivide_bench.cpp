@@ -164,7 +164,17 @@ void runSubdivideBench(const SubdivideBenchOptions& options, std::ostream& jsonL
       line["gbytes_per_s"] = gbytesPerS;
       line["stream_gbs"] = stream.medianGBs;
       line["stream_ratio"] = streamRatio;
-      line["targets"] = {{"speedup_ge_100", speedup >= 100.0}, {"bandwidth_ge_0.3_stream", streamRatio >= 0.3}};
+      line["stores"] = subdivider.streamsOutput() ? "streaming" : "cached";
+      // In cache: the input and output together fit the last-level cache, the share of it
+      // Subdivider weighs its stores by.
+      const bool inCache = bytesMoved <= geometry::lastLevelCacheBytes();
+      line["in_cache"] = inCache;
+      line["last_level_cache_bytes"] = geometry::lastLevelCacheBytes();
+      // Issue 16 §3: half of STREAM out of cache, 0.6 of it in cache (issue 2's was 0.3); the
+      // speedup target is meant for level 8.
+      const double bandwidthTarget = inCache ? 0.6 : 0.5;
+      line["targets"] = {{"speedup_ge_100", speedup >= 100.0},
+                         {inCache ? "bandwidth_ge_0.6_stream" : "bandwidth_ge_0.5_stream", streamRatio >= bandwidthTarget}};
       jsonLines << line.dump() << '\n' << std::flush;
 
       if (progress) {

@@ -3,14 +3,38 @@
 #include "butterfly_kernels.hpp"
 
 #include <algorithm>
+#include <fstream>
 #include <cmath>
 #include <stdexcept>
 #include <string>
+
+#if defined(__x86_64__)
+#include <emmintrin.h>
+#endif
 
 namespace membrane::geometry {
 
 using protocol::GridNode;
 using protocol::TetraGrid;
+
+// The last-level cache of CPU 0 as Linux's sysfs gives it ("32768K"): the cache one core
+// shares with its neighbours. sysconf(_SC_LEVEL3_CACHE_SIZE) can give the whole package's
+// (384 MiB seen on a 32 MiB-per-complex EPYC), which is not what one core's stores reach.
+std::size_t lastLevelCacheBytes() {
+  static const std::size_t bytes = [] {
+    for (const char* index : {"index3", "index2"}) {
+      std::ifstream file(std::string("/sys/devices/system/cpu/cpu0/cache/") + index + "/size");
+      std::size_t value = 0;
+      char unit = 0;
+      if (file >> value && value > 0) {
+        file >> unit;
+        return value << (unit == 'K' ? 10 : unit == 'M' ? 20 : 0);
+      }
+    }
+    return std::size_t(32) << 20;
+  }();
+  return bytes;
+}
 
 Subdivider::Subdivider(int levelFrom, int components, CornerRule rule)
     : levelFrom_(levelFrom), components_(components), rule_(rule), grid_(levelFrom), paddedCols_(2 * grid_.n() + 3) {
@@ -22,32 +46,56 @@ Subdivider::Subdivider(int levelFrom, int components, CornerRule rule)
     throw std::invalid_argument("a grid field has 1 to 4 components per node, not " + std::to_string(components));
   }
   const int n = grid_.n();
-  padded_.assign(std::size_t(n + 3) * std::size_t(paddedCols_) * std::size_t(components), 0.0);
+  rows_.assign(4 * std::size_t(paddedCols_) * std::size_t(components), 0.0);
   // Every padded position whose value is not its own: ghosts and in-grid duplicates.
+  ghostBegin_.push_back(0);
   for (int r = -1; r <= n + 1; ++r) {
     for (int c = -1; c <= 2 * n + 1; ++c) {
       const GridNode p{r, c};
       const GridNode q = grid_.fold(p);
       if (q == p) continue;
-      ghostTarget_.push_back(std::size_t(r + 1) * std::size_t(paddedCols_) + std::size_t(c + 1));
+      ghostColumn_.push_back(c + 1);
       ghostSource_.push_back(grid_.index(q));
     }
+    ghostBegin_.push_back(ghostColumn_.size());
   }
 }
 
-void Subdivider::pad(const GridField& in) {
+bool Subdivider::streamsOutput() const {
+  if (stores_ != OutputStores::Automatic) return stores_ == OutputStores::Streaming;
+  const std::size_t n = std::size_t(grid_.n());
+  const std::size_t outputBytes = (2 * n + 1) * (4 * n + 1) * std::size_t(components_) * sizeof(double);
+  return outputBytes > lastLevelCacheBytes();  // the cache this core shares
+}
+
+const double* Subdivider::fillRow(const GridField& in, int q, double* buffer) const {
   const int n = grid_.n();
   const std::size_t k = std::size_t(components_);
   const std::size_t rowValues = std::size_t(2 * n + 1) * k;
   const double* src = in.values().data();
-  for (int r = 0; r <= n; ++r) {
-    std::copy_n(src + std::size_t(r) * rowValues, rowValues,
-                padded_.data() + (std::size_t(r + 1) * std::size_t(paddedCols_) + 1) * k);
+  if (q >= 0 && q <= n) {
+    std::fill_n(buffer, k, 0.0);
+    std::copy_n(src + std::size_t(q) * rowValues, rowValues, buffer + k);
+    std::fill_n(buffer + k + rowValues, k, 0.0);
+  } else {
+    std::fill_n(buffer, std::size_t(paddedCols_) * k, 0.0);
   }
-  for (std::size_t g = 0; g < ghostTarget_.size(); ++g) {
-    std::copy_n(src + ghostSource_[g] * k, k, padded_.data() + ghostTarget_[g] * k);
+  const std::size_t p = std::size_t(q + 1);
+  for (std::size_t g = ghostBegin_[p]; g < ghostBegin_[p + 1]; ++g) {
+    std::copy_n(src + ghostSource_[g] * k, k, buffer + std::size_t(ghostColumn_[g]) * k);
   }
+  return buffer + k;
 }
+
+namespace {
+
+void streamFence() {
+#if defined(__x86_64__)
+  _mm_sfence();  // the streamed lines are visible before anything after them
+#endif
+}
+
+}  // namespace
 
 void Subdivider::applyCornerRule(const GridField& in, GridField& out) const {
   const TetraGrid& fine = out.grid();
@@ -80,20 +128,32 @@ void Subdivider::apply(const GridField& in, GridField& out) {
                                 std::to_string(components_) + " components, not level " + std::to_string(out.level()) +
                                 " with " + std::to_string(out.components()));
   }
-  pad(in);
   const int n = grid_.n();
-  double* dst = out.values().data();
+  const std::size_t k = std::size_t(components_);
+  const std::size_t outRow = std::size_t(4 * n + 1) * k;
+  const bool streaming = streamsOutput();
   // The same passes with wider vectors where the CPU has them; the results are the same bits.
 #if defined(__x86_64__)
   static const bool hasAvx2 = __builtin_cpu_supports("avx2");
 #else
   constexpr bool hasAvx2 = false;
 #endif
-  if (hasAvx2) {
-    avx2::butterflyPasses(components_, padded_.data(), paddedCols_, dst, n);
-  } else {
-    baseline::butterflyPasses(components_, padded_.data(), paddedCols_, dst, n);
+  const auto evenRow = hasAvx2 ? avx2::butterflyEvenRow : baseline::butterflyEvenRow;
+  const auto oddRow = hasAvx2 ? avx2::butterflyOddRow : baseline::butterflyOddRow;
+  // Output rows 2r and 2r+1 read input rows r-1 .. r+2: four row buffers, each input row
+  // copied in once (with its ghosts) as the window moves up.
+  const std::size_t rowStride = std::size_t(paddedCols_) * k;
+  const double* row[4];
+  auto slot = [&](int q) { return std::size_t(q + 1) % 4; };
+  for (int q = -1; q <= std::min(2, n + 1); ++q) row[slot(q)] = fillRow(in, q, rows_.data() + slot(q) * rowStride);
+  double* dst = out.values().data();
+  for (int r = 0; r <= n; ++r) {
+    double* target = dst + std::size_t(2 * r) * outRow;
+    evenRow(components_, row[slot(r + 1)], row[slot(r)], row[slot(r - 1)], target, n, streaming);
+    if (r < n) oddRow(components_, row[slot(r - 1)], row[slot(r)], row[slot(r + 1)], row[slot(r + 2)], target + outRow, n, streaming);
+    if (r + 3 <= n + 1) row[slot(r + 3)] = fillRow(in, r + 3, rows_.data() + slot(r + 3) * rowStride);
   }
+  if (streaming) streamFence();
   if (rule_ == CornerRule::Zorin) applyCornerRule(in, out);
   // Twins across a seam sum the same stencil in another order: make them equal bit for bit.
   out.syncDuplicates();

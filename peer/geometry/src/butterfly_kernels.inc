@@ -4,7 +4,15 @@
 // every instruction set gives the same bits.
 // IMPORTANT: no include guard; this file is meant to be compiled more than once.
 
+#include <algorithm>
+#include <bit>
 #include <cstddef>
+#include <cstdint>
+#include <cstring>
+
+#if defined(__x86_64__)
+#include <emmintrin.h>
+#endif
 
 namespace membrane::geometry::MEMBRANE_KERNEL_NAMESPACE {
 namespace {
@@ -13,71 +21,122 @@ constexpr double kHalf = 1.0 / 2.0;
 constexpr double kEighth = 1.0 / 8.0;
 constexpr double kSixteenth = 1.0 / 16.0;
 
-// One output row pair from the padded input. `row(k)` points at padded row r+k, already
-// offset so that index c*K is grid column c (ghost column -1 at index -K).
+// One output row from the padded input rows around it: each row pointer is its row's column
+// 0, and index -K is the ghost column -1.
 //   even output row 2r:   old nodes at 2c, row-edge midpoints at 2c+1
 //   odd output row 2r+1:  column-edge midpoints at 2c, diagonal midpoints at 2c+1
+// A row's values are K components a node, node after node, so with j = c K + k every mask is
+// a stencil over j with shifts of K: one loop over j, contiguous loads, that vectorises for
+// any K. The new values go to a small buffer (a chunk of columns, in L1) and are then
+// interleaved with the old ones into the output. Each value is the same sum in the same order
+// as the mask written node by node.
+//
+// The interleaved chunk is staged in L1 too and then copied out whole: node-by-node stores
+// straight to an output row that is not in cache stall on every line they touch, where a
+// copy writes each line with a few wide stores (or, streaming, past the caches).
+constexpr int kChunk = 128;  // columns a chunk
+
+// dst[0..count) = src[0..count), with non-temporal stores where the instruction set has them
+// (SSE2: every x86-64), or as memcpy does.
+void copyOut(double* __restrict dst, const double* __restrict src, int count, bool stream) {
+#if defined(__x86_64__)
+  if (stream) {
+    int i = 0;
+    for (; i < count && (reinterpret_cast<std::uintptr_t>(dst + i) & 15) != 0; ++i) {
+      _mm_stream_si64(reinterpret_cast<long long*>(dst + i), std::bit_cast<long long>(src[i]));
+    }
+    for (; i + 2 <= count; i += 2) _mm_stream_pd(dst + i, _mm_loadu_pd(src + i));
+    for (; i < count; ++i) _mm_stream_si64(reinterpret_cast<long long*>(dst + i), std::bit_cast<long long>(src[i]));
+    return;
+  }
+#endif
+  (void)stream;
+  std::memcpy(dst, src, std::size_t(count) * sizeof(double));
+}
+
+template <int K>
+void interleave(const double* __restrict even, const double* __restrict odd, double* __restrict out, int columns) {
+  for (int c = 0; c < columns; ++c) {
+    for (int k = 0; k < K; ++k) out[2 * c * K + k] = even[c * K + k];
+    for (int k = 0; k < K; ++k) out[2 * c * K + K + k] = odd[c * K + k];
+  }
+}
+
 template <int K>
 void evenRow(const double* __restrict up, const double* __restrict mid, const double* __restrict down,
-             double* __restrict out, int n) {
+             double* __restrict out, int n, bool stream) {
   // Edge (r,c)-(r,c+1): opposites (r+1,c), (r-1,c+1); wings (r+1,c-1), (r+1,c+1), (r-1,c), (r-1,c+2).
   // Here `up` is row r+1 and `down` row r-1 (rows grow "up" on the tetrahedron's faces).
-  for (int c = 0; c < 2 * n; ++c) {
-    const int i = c * K;
-    for (int k = 0; k < K; ++k) {
-      out[2 * i + k] = mid[i + k];
-      const double a = mid[i + k] + mid[i + K + k];
-      const double b = up[i + k] + down[i + K + k];
-      const double w = up[i - K + k] + up[i + K + k] + down[i + k] + down[i + 2 * K + k];
-      out[2 * i + K + k] = kHalf * a + kEighth * b - kSixteenth * w;
+  double midpoint[kChunk * K], staged[2 * kChunk * K];
+  for (int c0 = 0; c0 < 2 * n; c0 += kChunk) {
+    const int columns = std::min(kChunk, 2 * n - c0);
+    const int j0 = c0 * K;
+    for (int t = 0; t < columns * K; ++t) {
+      const int j = j0 + t;
+      const double a = mid[j] + mid[j + K];
+      const double b = up[j] + down[j + K];
+      const double w = up[j - K] + up[j + K] + down[j] + down[j + 2 * K];
+      midpoint[t] = kHalf * a + kEighth * b - kSixteenth * w;
     }
+    interleave<K>(mid + j0, midpoint, staged, columns);
+    copyOut(out + 2 * j0, staged, 2 * columns * K, stream);
   }
-  for (int k = 0; k < K; ++k) out[4 * n * K + k] = mid[2 * n * K + k];
+  copyOut(out + 4 * n * K, mid + 2 * n * K, K, stream);
 }
 
 template <int K>
 void oddRow(const double* __restrict below, const double* __restrict r0, const double* __restrict r1,
-            const double* __restrict above, double* __restrict out, int n) {
+            const double* __restrict above, double* __restrict out, int n, bool stream) {
   // below = row r-1, r0 = row r, r1 = row r+1, above = row r+2.
-  for (int c = 0; c <= 2 * n; ++c) {
-    const int i = c * K;
-    for (int k = 0; k < K; ++k) {
+  double column[kChunk * K], diagonal[kChunk * K], staged[2 * kChunk * K];
+  for (int c0 = 0; c0 <= 2 * n; c0 += kChunk) {
+    const int columns = std::min(kChunk, 2 * n + 1 - c0);
+    const int j0 = c0 * K;
+    for (int t = 0; t < columns * K; ++t) {
+      const int j = j0 + t;
       // Edge (r,c)-(r+1,c): opposites (r+1,c-1), (r,c+1); wings (r,c-1), (r-1,c+1), (r+2,c-1), (r+1,c+1).
-      const double a = r0[i + k] + r1[i + k];
-      const double b = r1[i - K + k] + r0[i + K + k];
-      const double w = r0[i - K + k] + below[i + K + k] + above[i - K + k] + r1[i + K + k];
-      out[2 * i + k] = kHalf * a + kEighth * b - kSixteenth * w;
+      const double a = r0[j] + r1[j];
+      const double b = r1[j - K] + r0[j + K];
+      const double w = r0[j - K] + below[j + K] + above[j - K] + r1[j + K];
+      column[t] = kHalf * a + kEighth * b - kSixteenth * w;
     }
-    if (c == 2 * n) break;
-    for (int k = 0; k < K; ++k) {
+    // The diagonal edges stop a column short: there are 2n of them to 2n + 1 column edges.
+    const int diagonals = std::min(columns, 2 * n - c0);
+    for (int t = 0; t < diagonals * K; ++t) {
+      const int j = j0 + t;
       // Edge (r,c+1)-(r+1,c): opposites (r,c), (r+1,c+1); wings (r-1,c+1), (r,c+2), (r+1,c-1), (r+2,c).
-      const double a = r0[i + K + k] + r1[i + k];
-      const double b = r0[i + k] + r1[i + K + k];
-      const double w = below[i + K + k] + r0[i + 2 * K + k] + r1[i - K + k] + above[i + k];
-      out[2 * i + K + k] = kHalf * a + kEighth * b - kSixteenth * w;
+      const double a = r0[j + K] + r1[j];
+      const double b = r0[j] + r1[j + K];
+      const double w = below[j + K] + r0[j + 2 * K] + r1[j - K] + above[j];
+      diagonal[t] = kHalf * a + kEighth * b - kSixteenth * w;
     }
-  }
-}
-
-template <int K>
-void passes(const double* padded, int paddedCols, double* out, int n) {
-  const int outCols = 4 * n + 1;
-  // Padded row p holds grid row p-1; +K skips the ghost column so index 0 is column 0.
-  auto row = [&](int r) { return padded + std::size_t(r + 1) * std::size_t(paddedCols) * K + K; };
-  for (int r = 0; r <= n; ++r) {
-    evenRow<K>(row(r + 1), row(r), row(r - 1), out + std::size_t(2 * r) * std::size_t(outCols) * K, n);
-    if (r < n) oddRow<K>(row(r - 1), row(r), row(r + 1), row(r + 2), out + std::size_t(2 * r + 1) * std::size_t(outCols) * K, n);
+    interleave<K>(column, diagonal, staged, diagonals);
+    if (diagonals < columns) {
+      for (int k = 0; k < K; ++k) staged[2 * diagonals * K + k] = column[diagonals * K + k];
+    }
+    copyOut(out + 2 * j0, staged, (diagonals + columns) * K, stream);
   }
 }
 
 }  // namespace
 
-void butterflyPasses(int components, const double* padded, int paddedCols, double* out, int n) {
+void butterflyEvenRow(int components, const double* up, const double* mid, const double* down, double* out, int n,
+                      bool stream) {
   switch (components) {
-    case 1: passes<1>(padded, paddedCols, out, n); break;
-    case 2: passes<2>(padded, paddedCols, out, n); break;
-    case 3: passes<3>(padded, paddedCols, out, n); break;
-    default: passes<4>(padded, paddedCols, out, n); break;
+    case 1: evenRow<1>(up, mid, down, out, n, stream); break;
+    case 2: evenRow<2>(up, mid, down, out, n, stream); break;
+    case 3: evenRow<3>(up, mid, down, out, n, stream); break;
+    default: evenRow<4>(up, mid, down, out, n, stream); break;
+  }
+}
+
+void butterflyOddRow(int components, const double* below, const double* r0, const double* r1, const double* above,
+                     double* out, int n, bool stream) {
+  switch (components) {
+    case 1: oddRow<1>(below, r0, r1, above, out, n, stream); break;
+    case 2: oddRow<2>(below, r0, r1, above, out, n, stream); break;
+    case 3: oddRow<3>(below, r0, r1, above, out, n, stream); break;
+    default: oddRow<4>(below, r0, r1, above, out, n, stream); break;
   }
 }
 

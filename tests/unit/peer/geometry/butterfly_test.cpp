@@ -143,6 +143,135 @@ TEST(Butterfly, RulesDifferOnlyOnTheTwelveCornerEdges) {
   }
 }
 
+// FNV-1a over a field's 64-bit words.
+std::uint64_t bitsHash(const GridField& f) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (const double x : f.values()) {
+    const auto w = std::bit_cast<std::uint64_t>(x);
+    for (int b = 0; b < 8; ++b) {
+      h ^= (w >> (8 * b)) & 0xff;
+      h *= 1099511628211ull;
+    }
+  }
+  return h;
+}
+
+// The subdivision's every bit, as the padded-copy Subdivider gave them (recorded on
+// 2026-12-25 from commit f5ab102, before the row buffers and streaming stores): a random field
+// per level and component count, its duplicates out of sync, through both corner rules.
+// Level 9's output with 2 to 4 components is larger than a 32 MiB last-level cache, so on
+// such a machine it is written with streaming stores; the next test forces both ways.
+TEST(Butterfly, EveryBitAsRecorded) {
+  struct Recorded {
+    int level, components;
+    CornerRule rule;
+    std::uint64_t hash;
+  };
+  const Recorded recorded[] = {
+      {1, 1, CornerRule::Zorin, 0x6cff25e0c00d8197ull},
+      {1, 1, CornerRule::Paper, 0xd1e2e07ad80c8bf6ull},
+      {1, 2, CornerRule::Zorin, 0x727205ff399c9410ull},
+      {1, 2, CornerRule::Paper, 0xe19b2db8d72c918eull},
+      {1, 3, CornerRule::Zorin, 0x6d41b0e9a33ed455ull},
+      {1, 3, CornerRule::Paper, 0x5df48b40a949673cull},
+      {1, 4, CornerRule::Zorin, 0xeb0d612ae63f02a0ull},
+      {1, 4, CornerRule::Paper, 0x956bf0ee191bef68ull},
+      {2, 1, CornerRule::Zorin, 0x81e5cc82e0f029ccull},
+      {2, 1, CornerRule::Paper, 0xfd9e886e1a996e94ull},
+      {2, 2, CornerRule::Zorin, 0xe4b8dc144e096ef1ull},
+      {2, 2, CornerRule::Paper, 0x8db83c5876d4807full},
+      {2, 3, CornerRule::Zorin, 0x3917b2651aaf1824ull},
+      {2, 3, CornerRule::Paper, 0xaf0304ba664e8e9eull},
+      {2, 4, CornerRule::Zorin, 0x1838ecbaa8429dccull},
+      {2, 4, CornerRule::Paper, 0xe837ad8fb6dfa01aull},
+      {3, 1, CornerRule::Zorin, 0x5bcb191e6e59a6e7ull},
+      {3, 1, CornerRule::Paper, 0xe96ec52c906f6707ull},
+      {3, 2, CornerRule::Zorin, 0x0e4a282b8df99d81ull},
+      {3, 2, CornerRule::Paper, 0x7568a977055063e5ull},
+      {3, 3, CornerRule::Zorin, 0x5ec6071541aaf05dull},
+      {3, 3, CornerRule::Paper, 0xa08bf9e5ce960752ull},
+      {3, 4, CornerRule::Zorin, 0x4e1457b204ebe871ull},
+      {3, 4, CornerRule::Paper, 0x193b2ba9578938b0ull},
+      {4, 1, CornerRule::Zorin, 0x75e7cc7c395a6dd8ull},
+      {4, 1, CornerRule::Paper, 0xcd36e940b37565d9ull},
+      {4, 2, CornerRule::Zorin, 0x85eac3083a75b472ull},
+      {4, 2, CornerRule::Paper, 0xe6f82caf66a05921ull},
+      {4, 3, CornerRule::Zorin, 0xe10e8e01e150b9e2ull},
+      {4, 3, CornerRule::Paper, 0x24e9d129b4180ddbull},
+      {4, 4, CornerRule::Zorin, 0x6700350a3b629f16ull},
+      {4, 4, CornerRule::Paper, 0x6ef5f794a911c099ull},
+      {5, 1, CornerRule::Zorin, 0xa799b507d19e765eull},
+      {5, 1, CornerRule::Paper, 0x880b79f70e023b4full},
+      {5, 2, CornerRule::Zorin, 0x4b12990cb2d3bc89ull},
+      {5, 2, CornerRule::Paper, 0xc717fdf68ae0a70full},
+      {5, 3, CornerRule::Zorin, 0x2cd6baba84b72395ull},
+      {5, 3, CornerRule::Paper, 0x46271b856fdbde8cull},
+      {5, 4, CornerRule::Zorin, 0xab42345479e85d63ull},
+      {5, 4, CornerRule::Paper, 0x58ead1b2b5ab1b42ull},
+      {6, 1, CornerRule::Zorin, 0x7292d051ff67137aull},
+      {6, 1, CornerRule::Paper, 0xde654077eaa0c375ull},
+      {6, 2, CornerRule::Zorin, 0xac0e6895e1591c9dull},
+      {6, 2, CornerRule::Paper, 0x5082ce0d72d09e8cull},
+      {6, 3, CornerRule::Zorin, 0xa767ef647d4ceb05ull},
+      {6, 3, CornerRule::Paper, 0xc09e2bfb388edceaull},
+      {6, 4, CornerRule::Zorin, 0x660c58edc03b39f6ull},
+      {6, 4, CornerRule::Paper, 0xa1e0614e93936f55ull},
+      {7, 1, CornerRule::Zorin, 0x6ac6ed783f1db8d8ull},
+      {7, 1, CornerRule::Paper, 0x6cd32ed7724d9b8full},
+      {7, 2, CornerRule::Zorin, 0xb9a18b8cb3e6242dull},
+      {7, 2, CornerRule::Paper, 0xaf70e45be6b341a5ull},
+      {7, 3, CornerRule::Zorin, 0xd045a92217d41020ull},
+      {7, 3, CornerRule::Paper, 0xc912873a3f8c7cb0ull},
+      {7, 4, CornerRule::Zorin, 0x9c109f2153816ed3ull},
+      {7, 4, CornerRule::Paper, 0x65701154b495061cull},
+      {8, 1, CornerRule::Zorin, 0xfc65f55f5362555bull},
+      {8, 1, CornerRule::Paper, 0xe176b2484e31db20ull},
+      {8, 2, CornerRule::Zorin, 0xf4ca72feb423190eull},
+      {8, 2, CornerRule::Paper, 0x63fd98939be02556ull},
+      {8, 3, CornerRule::Zorin, 0x6e9f4a1bd20f91b8ull},
+      {8, 3, CornerRule::Paper, 0xce27c882c5cbca9aull},
+      {8, 4, CornerRule::Zorin, 0xa51d11d9e76d380cull},
+      {8, 4, CornerRule::Paper, 0xa04b94a8b6fddc6full},
+      {9, 1, CornerRule::Zorin, 0x501132f17ad5bec6ull},
+      {9, 1, CornerRule::Paper, 0x9fe95e065072c5c7ull},
+      {9, 2, CornerRule::Zorin, 0x2c85065c3c34af74ull},
+      {9, 2, CornerRule::Paper, 0x35f3211eeb75040bull},
+      {9, 3, CornerRule::Zorin, 0x3d3e89510945f7feull},
+      {9, 3, CornerRule::Paper, 0x15299bcd2f545927ull},
+      {9, 4, CornerRule::Zorin, 0xe3a656d2fe843272ull},
+      {9, 4, CornerRule::Paper, 0xd7c7e7a41e442604ull},
+  };
+  for (const Recorded& r : recorded) {
+    GridField in(r.level, r.components);
+    std::mt19937_64 rng(77u + unsigned(r.level * 10 + r.components));
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (double& x : in.values()) x = u(rng);  // duplicates deliberately out of sync
+    GridField out(r.level + 1, r.components);
+    Subdivider(r.level, r.components, r.rule).apply(in, out);
+    EXPECT_EQ(bitsHash(out), r.hash) << "level " << r.level << ", " << r.components << " components, corner " << toString(r.rule);
+  }
+}
+
+TEST(Butterfly, StreamingAndCachedStoresWriteTheSameBits) {
+  for (int level = 1; level <= 7; ++level) {
+    for (int components = 1; components <= 4; ++components) {
+      const GridField in = randomField(level, components, 6000u + unsigned(level * 10 + components));
+      Subdivider cached(level, components), streaming(level, components);
+      cached.setOutputStores(OutputStores::Cached);
+      streaming.setOutputStores(OutputStores::Streaming);
+      EXPECT_FALSE(cached.streamsOutput());
+      EXPECT_TRUE(streaming.streamsOutput());
+      GridField a(level + 1, components), b(level + 1, components);
+      for (double& x : b.values()) x = 7.0;  // every value must be written
+      cached.apply(in, a);
+      streaming.apply(in, b);
+      for (std::size_t i = 0; i < a.values().size(); ++i) {
+        ASSERT_TRUE(sameBits(a.values()[i], b.values()[i])) << "level " << level << ", " << components << " components, value " << i;
+      }
+    }
+  }
+}
+
 TEST(Butterfly, RejectsMismatchedFields) {
   Subdivider s(4, 3);
   GridField in(4, 3), wrongLevel(6, 3), wrongComponents(5, 1), out(5, 3);

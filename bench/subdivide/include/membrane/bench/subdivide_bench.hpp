@@ -12,8 +12,11 @@
 //   |ours - OpenMesh| off the midpoints of the 12 corner edges), max_diff_all (over every
 //   node), bytes_moved (input grid read once + output grid written once, 8 bytes per
 //   component), gbytes_per_s = bytes_moved / ours_ms, stream_gbs (measured once per run,
-//   repeated on every line), stream_ratio = gbytes_per_s / stream_gbs, and targets
-//   {"speedup_ge_100", "bandwidth_ge_0.3_stream"} (the speedup target is meant for level 8).
+//   repeated on every line), stream_ratio = gbytes_per_s / stream_gbs, stores ("streaming"
+//   where Subdivider writes the output past the caches, "cached"), in_cache (input and output
+//   together within last_level_cache_bytes, geometry::lastLevelCacheBytes), and targets
+//   {"speedup_ge_100", and "bandwidth_ge_0.6_stream" in cache or "bandwidth_ge_0.5_stream"
+//   out of it} (issue 16 §3; the speedup target is meant for level 8).
 //
 // OpenMesh always applies Zorin's valence-3 rule: it is timed once per level and its figures
 // appear on the lines of every corner rule of that level.
@@ -27,7 +30,7 @@
 namespace membrane::bench {
 
 struct SubdivideBenchOptions {
-  std::vector<int> levels{6, 7, 8};  // levels subdivided from; each in kMinLevel .. kMaxLevel - 1
+  std::vector<int> levels{6, 7, 8, 9};  // levels subdivided from; each in kMinLevel .. kMaxLevel - 1
   int repetitions = 7;               // timed runs per measurement, >= 5
   std::vector<geometry::CornerRule> rules{geometry::CornerRule::Zorin, geometry::CornerRule::Paper};
   StreamTriadOptions stream{};

@@ -14,6 +14,7 @@
 // CornerRule::Zorin (the default) then rewrites the 12 corner edges with Zorin's valence-3
 // rule 3/4 v + 5/12 e0 - 1/12 e1 - 1/12 e2; CornerRule::Paper keeps the lattice mask.
 
+#include <cstddef>
 #include <vector>
 
 #include "membrane/geometry/grid_field.hpp"
@@ -23,31 +24,51 @@ namespace membrane::geometry {
 
 using protocol::CornerRule;  // the scene's vocabulary; protocol::toString / parseCornerRule spell it
 
-/// Stateful subdivider for one input level and component count: keeps the ghost-padded
-/// input buffer between calls, so repeated use allocates nothing.
+/// How Subdivider::apply writes its output. Streaming stores (x86-64 non-temporal stores)
+/// bypass the caches: for an output larger than the last-level cache they save the read of
+/// every output line before it is written, and the cached stores of a smaller output leave it
+/// in cache for whoever reads it next. Automatic picks by that size. The bits are the same.
+enum class OutputStores { Automatic, Cached, Streaming };
+
+/// The last-level cache one core shares, in bytes, as Linux's sysfs gives it for CPU 0 (32
+/// MiB where it says nothing). Automatic streams an output larger than this.
+std::size_t lastLevelCacheBytes();
+
+/// Stateful subdivider for one input level and component count: keeps its row buffers and
+/// ghost lists between calls, so repeated use allocates nothing.
 class Subdivider {
  public:
   Subdivider(int levelFrom, int components, CornerRule rule = CornerRule::Zorin);
 
   int levelFrom() const { return levelFrom_; }
   CornerRule rule() const { return rule_; }
+  void setOutputStores(OutputStores stores) { stores_ = stores; }
+  /// Whether apply streams its output past the caches (setOutputStores, or the output's size).
+  bool streamsOutput() const;
 
   /// out must have level levelFrom + 1 and the same components (invalid_argument otherwise).
   /// The input's duplicates need not be in sync: canonical values are used. The output's are.
   void apply(const GridField& in, GridField& out);
 
  private:
-  void pad(const GridField& in);
+  // Input row q (-1 .. N+1) with its ghost border, into one of the four row buffers; returns
+  // its column 0.
+  const double* fillRow(const GridField& in, int q, double* buffer) const;
   void applyCornerRule(const GridField& in, GridField& out) const;
 
   int levelFrom_;
   int components_;
   CornerRule rule_;
+  OutputStores stores_ = OutputStores::Automatic;
   protocol::TetraGrid grid_;
-  int paddedCols_;
-  std::vector<double> padded_;           // (N+3) x (2N+3) nodes, ghost border of one
-  std::vector<std::size_t> ghostSource_; // padded index of every ghost node -> input grid index
-  std::vector<std::size_t> ghostTarget_;
+  int paddedCols_;                         // 2N+3: the ghost column on either side
+  std::vector<double> rows_;               // 4 padded rows, the ones the passes read
+  // The padded positions whose value is not the input's own there (ghosts and in-grid
+  // duplicates), row by row: for padded row p, entries ghostBegin_[p] .. ghostBegin_[p+1]
+  // give the padded column and the input grid index it comes from.
+  std::vector<std::size_t> ghostBegin_;
+  std::vector<int> ghostColumn_;
+  std::vector<std::size_t> ghostSource_;
 };
 
 /// The detail subdivision added: the largest distance of a new node of `fine` (level n+1)
