@@ -99,12 +99,14 @@ void runSubdivideBench(const SubdivideBenchOptions& options, std::ostream& jsonL
   validate(options);
   const int repetitions = options.repetitions;
 
-  if (progress) *progress << "subdivide bench: STREAM triad, 3 arrays of " << (options.stream.bytesPerArray >> 20) << " MiB\n";
-  const StreamTriadResult stream = measureStreamTriad(options.stream);
-  gSink = gSink + stream.checksum;
-  if (progress) *progress << "subdivide bench: STREAM triad " << fixed(stream.medianGBs, 2) << " GB/s (median)\n";
+  if (progress) *progress << "subdivide bench: STREAM triad, 3 arrays of " << (options.stream.bytesPerArray >> 20) << " MiB, before each level\n";
 
   for (const int level : options.levels) {
+    // STREAM just before the timings it is compared with: on a shared machine it varies by 2x
+    // over minutes (16 to 26 GB/s within one session here).
+    const StreamTriadResult stream = measureStreamTriad(options.stream);
+    gSink = gSink + stream.checksum;
+    if (progress) *progress << "subdivide bench: level " << level << ": STREAM triad " << fixed(stream.medianGBs, 2) << " GB/s (median)\n";
     const geometry::GridField in = geometry::spherePositions(level);
     const std::vector<unsigned char> cornerEdgeMidpoint = reference::cornerEdgeMidpoints(level);
 

@@ -11,7 +11,7 @@
 #include <cstring>
 
 #if defined(__x86_64__)
-#include <emmintrin.h>
+#include <immintrin.h>
 #endif
 
 namespace membrane::geometry::MEMBRANE_KERNEL_NAMESPACE {
@@ -33,8 +33,19 @@ constexpr double kSixteenth = 1.0 / 16.0;
 //
 // The interleaved chunk is staged in L1 too and then copied out whole: node-by-node stores
 // straight to an output row that is not in cache stall on every line they touch, where a
-// copy writes each line with a few wide stores (or, streaming, past the caches).
+// copy writes each line with a few wide stores (or, streaming, past the caches). Where the
+// interleave itself writes whole vectors (AVX2, 3 components) cached output needs no staging.
 constexpr int kChunk = 128;  // columns a chunk
+
+// Whether interleave<K> writes whole vectors: then it can write cached output directly, with
+// no staging.
+template <int K>
+constexpr bool kWideInterleave =
+#if defined(__AVX2__)
+    K == 3;
+#else
+    false;
+#endif
 
 // dst[0..count) = src[0..count), with non-temporal stores where the instruction set has them
 // (SSE2: every x86-64), or as memcpy does.
@@ -54,9 +65,30 @@ void copyOut(double* __restrict dst, const double* __restrict src, int count, bo
   std::memcpy(dst, src, std::size_t(count) * sizeof(double));
 }
 
+// out = even node 0, odd node 0, even node 1, ... (K values a node), for `columns` nodes each.
 template <int K>
 void interleave(const double* __restrict even, const double* __restrict odd, double* __restrict out, int columns) {
-  for (int c = 0; c < columns; ++c) {
+  int c = 0;
+#if defined(__AVX2__)
+  if constexpr (K == 3) {
+    // Two nodes of each, 12 values, as three 4-wide stores: (e0 e1 e2 o0) (o1 o2 e3 e4) (e5 o3 o4 o5).
+    for (; c + 2 <= columns; c += 2) {
+      const double* e = even + 3 * c;
+      const double* o = odd + 3 * c;
+      const __m256d e0123 = _mm256_loadu_pd(e), e2345 = _mm256_loadu_pd(e + 2);
+      const __m256d o0123 = _mm256_loadu_pd(o), o2345 = _mm256_loadu_pd(o + 2);
+      const __m256d first = _mm256_blend_pd(e0123, _mm256_permute4x64_pd(o0123, _MM_SHUFFLE(0, 0, 0, 0)), 0b1000);
+      const __m256d second = _mm256_blend_pd(_mm256_permute4x64_pd(o0123, _MM_SHUFFLE(3, 3, 2, 1)),
+                                             _mm256_permute4x64_pd(e2345, _MM_SHUFFLE(2, 1, 0, 0)), 0b1100);
+      const __m256d third = _mm256_blend_pd(o2345, _mm256_permute4x64_pd(e2345, _MM_SHUFFLE(3, 3, 3, 3)), 0b0001);
+      double* target = out + 6 * c;
+      _mm256_storeu_pd(target, first);
+      _mm256_storeu_pd(target + 4, second);
+      _mm256_storeu_pd(target + 8, third);
+    }
+  }
+#endif
+  for (; c < columns; ++c) {
     for (int k = 0; k < K; ++k) out[2 * c * K + k] = even[c * K + k];
     for (int k = 0; k < K; ++k) out[2 * c * K + K + k] = odd[c * K + k];
   }
@@ -78,8 +110,12 @@ void evenRow(const double* __restrict up, const double* __restrict mid, const do
       const double w = up[j - K] + up[j + K] + down[j] + down[j + 2 * K];
       midpoint[t] = kHalf * a + kEighth * b - kSixteenth * w;
     }
-    interleave<K>(mid + j0, midpoint, staged, columns);
-    copyOut(out + 2 * j0, staged, 2 * columns * K, stream);
+    if (kWideInterleave<K> && !stream) {
+      interleave<K>(mid + j0, midpoint, out + 2 * j0, columns);
+    } else {
+      interleave<K>(mid + j0, midpoint, staged, columns);
+      copyOut(out + 2 * j0, staged, 2 * columns * K, stream);
+    }
   }
   copyOut(out + 4 * n * K, mid + 2 * n * K, K, stream);
 }
@@ -110,11 +146,12 @@ void oddRow(const double* __restrict below, const double* __restrict r0, const d
       const double w = below[j + K] + r0[j + 2 * K] + r1[j - K] + above[j];
       diagonal[t] = kHalf * a + kEighth * b - kSixteenth * w;
     }
-    interleave<K>(column, diagonal, staged, diagonals);
+    double* target = kWideInterleave<K> && !stream ? out + 2 * j0 : staged;
+    interleave<K>(column, diagonal, target, diagonals);
     if (diagonals < columns) {
-      for (int k = 0; k < K; ++k) staged[2 * diagonals * K + k] = column[diagonals * K + k];
+      for (int k = 0; k < K; ++k) target[2 * diagonals * K + k] = column[diagonals * K + k];
     }
-    copyOut(out + 2 * j0, staged, (diagonals + columns) * K, stream);
+    if (target == staged) copyOut(out + 2 * j0, staged, (diagonals + columns) * K, stream);
   }
 }
 

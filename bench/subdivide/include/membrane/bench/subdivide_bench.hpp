@@ -11,8 +11,8 @@
 //   mesh build is timed), speedup = openmesh_ms / ours_ms, max_regular_diff (largest
 //   |ours - OpenMesh| off the midpoints of the 12 corner edges), max_diff_all (over every
 //   node), bytes_moved (input grid read once + output grid written once, 8 bytes per
-//   component), gbytes_per_s = bytes_moved / ours_ms, stream_gbs (measured once per run,
-//   repeated on every line), stream_ratio = gbytes_per_s / stream_gbs, stores ("streaming"
+//   component), gbytes_per_s = bytes_moved / ours_ms, stream_gbs (measured before each
+//   level's timings, on both of its lines), stream_ratio = gbytes_per_s / stream_gbs, stores ("streaming"
 //   where Subdivider writes the output past the caches, "cached"), in_cache (input and output
 //   together within last_level_cache_bytes, geometry::lastLevelCacheBytes), and targets
 //   {"speedup_ge_100", and "bandwidth_ge_0.6_stream" in cache or "bandwidth_ge_0.5_stream"
