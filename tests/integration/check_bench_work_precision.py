@@ -16,7 +16,11 @@ import sys
 
 PROBLEMS = {"mode_l5": "exact_mode", "poked_blob_l5": "odeint_rkf78"}
 OURS = {"rkf45", "rk4", "symplectic_euler", "implicit_euler", "implicit_trapezoid"}
-ODEINT = {"odeint_rkf78", "odeint_dopri5", "odeint_cash_karp54"}
+ODEINT = {"odeint_rkf78", "odeint_dopri5", "odeint_cash_karp54", "odeint_velocity_verlet", "odeint_mclachlan_sb3a"}
+# Odeint's fixed-step second-order steppers and their order: the damping is taken out exactly
+# (u = exp(c t / 2) x), so each must show its own order against a reference that keeps it in
+# the right-hand side.
+FIXED_STEP_ORDER = {"odeint_velocity_verlet": 2, "odeint_mclachlan_sb3a": 4}
 ERROR_LEVELS = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7]
 POINT = ["problem", "integrator", "tolerance_or_dt", "seconds", "steps", "rhs_evals", "max_error", "rms_error",
          "level", "nodes", "family", "control", "runs", "rejected_steps", "outcome"]
@@ -79,6 +83,23 @@ def check_point(d):
         fail("cash_karp54 takes 6 evaluations a try: %r" % d)
     if d["integrator"] == "odeint_dopri5" and not 6 * tries < d["rhs_evals"] <= 6 * tries + 3:
         fail("dopri5 takes 6 evaluations a try and one per piece: %r" % d)
+    if d["integrator"] == "odeint_velocity_verlet" and not d["steps"] < d["rhs_evals"] <= d["steps"] + 3:
+        fail("velocity_verlet takes one evaluation a step and one per piece: %r" % d)
+    if d["integrator"] == "odeint_mclachlan_sb3a" and d["rhs_evals"] != 6 * d["steps"]:
+        fail("mclachlan_sb3a takes 6 evaluations a step: %r" % d)
+
+
+def check_order(problem, integrator, points):
+    """Between consecutive steps whose errors are well above the floor, the observed order is
+    the stepper's."""
+    order = FIXED_STEP_ORDER[integrator]
+    points = sorted(points, key=lambda d: -d["tolerance_or_dt"])
+    for a, b in zip(points, points[1:]):
+        if b["max_error"] > 10 * ERROR_FLOOR:
+            observed = math.log(a["max_error"] / b["max_error"]) / math.log(a["tolerance_or_dt"] / b["tolerance_or_dt"])
+            if not order - 0.5 <= observed <= order + 0.7:
+                fail("%s %s: order %.2f between dt %g and %g, not %d" %
+                     (problem, integrator, observed, a["tolerance_or_dt"], b["tolerance_or_dt"], order))
 
 
 def check_convergence(problem, integrator, points):
@@ -223,6 +244,8 @@ def main():
             fail("%s lacks integrators %r" % (problem, sorted((OURS | ODEINT) - integrators)))
         for integrator in integrators:
             check_convergence(problem, integrator, [d for d in mine if d["integrator"] == integrator])
+            if integrator in FIXED_STEP_ORDER:
+                check_order(problem, integrator, [d for d in mine if d["integrator"] == integrator])
 
     summaries = [d for d in lines if d["kind"] == "summary"]
     for problem in PROBLEMS:

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <limits>
 #include <map>
+#include <numeric>
 #include <numbers>
 #include <ostream>
 #include <stdexcept>
@@ -34,6 +35,8 @@ constexpr int kMinCaseLevel = 4;
 constexpr int kMaxCaseLevel = 9;
 constexpr double kTinyEnergy = 1e-300;  // J, the floor of energy_ratio's denominator
 constexpr double kAutoTarget = 1.2;     // auto's time over the faster plain method (issue 16)
+constexpr int kMaxRounds = 15;          // timed rounds of a case at most, with repeats > 1...
+constexpr double kRoundsSeconds = 0.2;  // ...taken until the fastest's runs add up to this
 
 constexpr std::array<std::string_view, 3> kImplicit{"implicit_euler", "implicit_trapezoid", "implicit_bdf2"};
 
@@ -453,6 +456,28 @@ void runStabilityBench(const StabilityBenchOptions& options, std::ostream& jsonL
     head["shortest_edge"] = q.shortestEdge;
     jsonLines << head.dump() << '\n' << std::flush;
 
+    // Each integrator once; then, with repeats, the same runs again (they are deterministic)
+    // in rounds that take turns, so that a machine that slows down or speeds up meanwhile does
+    // so for all of them alike, and more rounds (up to kMaxRounds) while the fastest's runs add
+    // up to less than kRoundsSeconds: the median time.
+    std::map<std::string, RunResult> results;
+    std::map<std::string, std::vector<double>> times;
+    for (const std::string& integrator : options.integrators) {
+      results[integrator] = runOne(c, rest, integrator, tolerances);
+      times[integrator].push_back(results[integrator].seconds);
+    }
+    if (options.repeats > 1) {
+      for (int round = 1; round < kMaxRounds; ++round) {
+        double fastest = std::numeric_limits<double>::infinity();
+        for (const auto& [integrator, t] : times) fastest = std::min(fastest, std::accumulate(t.begin(), t.end(), 0.0));
+        if (round >= options.repeats && fastest >= kRoundsSeconds) break;
+        for (const std::string& integrator : options.integrators) times[integrator].push_back(runOne(c, rest, integrator, tolerances).seconds);
+      }
+      for (auto& [integrator, t] : times) {
+        std::sort(t.begin(), t.end());
+        results[integrator].seconds = t[t.size() / 2];
+      }
+    }
     for (const std::string& integrator : options.integrators) {
       ++runCount;
       const auto method = integrator == "auto" ? physics::makeIntegrator("rkf45") : physics::makeIntegrator(integrator);
@@ -460,13 +485,7 @@ void runStabilityBench(const StabilityBenchOptions& options, std::ostream& jsonL
       // The step a fixed-step method runs: the case's, or the simulator's default.
       std::optional<double> dt = c.dt;
       if (!dt && !adaptive) dt = method->implicit() ? 1e-2 : 0.8 * method->stableStep(spectrum);
-      RunResult r = runOne(c, rest, integrator, tolerances);
-      if (options.repeats > 1) {  // the same steps again (the runs are deterministic): the median time
-        std::vector<double> times{r.seconds};
-        for (int k = 1; k < options.repeats; ++k) times.push_back(runOne(c, rest, integrator, tolerances).seconds);
-        std::sort(times.begin(), times.end());
-        r.seconds = times[times.size() / 2];
-      }
+      const RunResult& r = results[integrator];
       seconds[c.name][integrator] = {r.seconds, r.outcome == "stable" || r.outcome == "switched_to_implicit"};
 
       nlohmann::ordered_json line;
@@ -496,6 +515,7 @@ void runStabilityBench(const StabilityBenchOptions& options, std::ostream& jsonL
       line["max_abs_x"] = nullable(r.maxAbsX);
       line["finite"] = r.finite;
       line["seconds"] = r.seconds;
+      line["timed_runs"] = times[integrator].size();
       jsonLines << line.dump() << '\n' << std::flush;
 
       ++counts[integrator][r.outcome];

@@ -56,6 +56,12 @@ std::vector<Method> methods() {
     list.push_back(m);
   }
   for (const std::string_view peer : odeintPeerNames()) list.push_back({std::string(peer), true, true, 0, 0});
+  // Odeint's second-order steppers at fixed steps from 0.9 of their limit: velocity_verlet
+  // (second order) down by 3, the fourth-order McLachlan stepper by 1.8 (each span about five
+  // decades of error over six steps).
+  for (const std::string_view peer : odeintFixedStepPeerNames()) {
+    list.push_back({std::string(peer), true, false, 0, peer == "odeint_velocity_verlet" ? 3.0 : 1.8});
+  }
   return list;
 }
 
@@ -127,12 +133,13 @@ Run runOurs(const BenchProblem& problem, const Method& method, double setting) {
 }
 
 Run runOdeint(const BenchProblem& problem, const physics::MembraneModel& model, const physics::PokeLoads& loads,
-              const Method& method, double tolerance) {
+              const Method& method, double setting) {
   physics::Tolerances tolerances;
-  tolerances.absolute = tolerance;
-  tolerances.relative = tolerance;
-  OdeintRun result =
-      runOdeintPeer(method.name, model, loads, problem.start, problem.start.t + problem.duration, tolerances, kFirstStep);
+  tolerances.absolute = setting;
+  tolerances.relative = setting;
+  const double end = problem.start.t + problem.duration;
+  OdeintRun result = method.adaptive ? runOdeintPeer(method.name, model, loads, problem.start, end, tolerances, kFirstStep)
+                                     : runOdeintFixedStepPeer(method.name, model, loads, problem.start, end, setting);
   Run run;
   run.seconds = result.seconds;
   run.steps = result.acceptedSteps;
@@ -147,7 +154,10 @@ std::vector<double> settingsOf(const Method& method, const WorkPrecisionOptions&
                                const physics::MembraneModel& model) {
   if (method.adaptive) return options.tolerances;
   double dt = method.firstDt;
-  if (dt == 0) dt = 0.9 * physics::makeIntegrator(method.name)->stableStep(model.spectrum());
+  if (dt == 0) {
+    dt = 0.9 * (method.odeint ? odeintFixedStepStableStep(method.name, model)
+                              : physics::makeIntegrator(method.name)->stableStep(model.spectrum()));
+  }
   std::vector<double> steps;
   for (int k = 0; k < options.fixedSteps; ++k) {
     steps.push_back(dt);
@@ -277,9 +287,16 @@ nlohmann::ordered_json problemLine(const BenchProblem& problem, const Reference&
   for (const char* name : {"rk4", "symplectic_euler", "rkf45"}) {
     stable[name] = physics::makeIntegrator(name)->stableStep(model.spectrum());
   }
+  for (const std::string_view peer : odeintFixedStepPeerNames()) stable[std::string(peer)] = odeintFixedStepStableStep(peer, model);
   line["stable_dt"] = stable;
   line["explicit_note"] =
-      "rk4 and symplectic_euler run only at fixed steps of at most 0.9 of stable_dt: above it they blow up";
+      "rk4, symplectic_euler and odeint's velocity_verlet and mclachlan_sb3a run only at fixed steps of at most 0.9 of "
+      "stable_dt: above it they blow up";
+  line["damping_note"] =
+      "ours and odeint's Runge-Kutta steppers take the damping in the right-hand side; odeint_velocity_verlet and "
+      "odeint_mclachlan_sb3a integrate the undamped system of u = exp(c t / 2) x (c = damping / density, the same at "
+      "every node), exact, with the poke's factor exp(c t / 2) read at velocity_verlet's times and at each of the "
+      "symplectic stepper's stage times";
   return line;
 }
 

@@ -53,7 +53,9 @@
 //              step_budget, outcome, message, steps (accepted), rejected_steps, rhs_evals,
 //              factorizations, analyses, switched_at (null: no switch), final_method, t_reached, energy,
 //              energy_bound, energy_ratio, max_abs_x (null when not finite), finite, seconds (of
-//              advanceTo only; the median of `repeats` runs).
+//              advanceTo only; the median of timed_runs runs: with repeats > 1 the case's
+//              integrators run in rounds that take turns, at least `repeats` rounds and more, up to
+//              15, while the fastest integrator's runs add up to under 0.2 s).
 //   "summary"  size, cases, runs, outcomes {integrator: {outcome: count}}, assertions
 //              {nothing_failed, implicit_always_stable (implicit_euler, implicit_trapezoid,
 //              implicit_bdf2 end stable in every case), auto_completes_every_case (stable or
@@ -103,7 +105,7 @@ struct StabilityBenchOptions {
   std::vector<std::string> integrators{"rkf45", "rk4", "symplectic_euler", "implicit_euler", "implicit_trapezoid",
                                        "implicit_bdf2", "auto"};
   double tolerance = 1e-4;  // abs = rel of the adaptive methods, in (0, 0.1]
-  int repeats = 1;          // runs of each (case, integrator): seconds is their median
+  int repeats = 1;          // rounds of runs of a case's integrators at least (see "run" above): seconds is their median
 };
 
 /// The defaults of one size.

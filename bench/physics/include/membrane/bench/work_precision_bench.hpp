@@ -13,6 +13,9 @@
 //   (Integrator::stableStep of MembraneModel::spectrum) down by sqrt(2) (rk4) or 2.5 each; no
 //   step above the limit is run (it only blows up), the problem line gives the limits.
 //   implicit_euler: from 0.02 s down by 2.5; implicit_trapezoid: from 0.1 s down by 3.
+//   odeint_velocity_verlet and odeint_mclachlan_sb3a (odeint's fixed-step steppers for
+//   second-order systems, odeint_peers.hpp, damping as said there): fixedSteps steps from 0.9 of
+//   their own limit (odeintFixedStepStableStep) down by 3 and 1.8.
 // Only the integration is timed (advanceTo, or the odeint loop), not building the model, the
 // simulator or the reference. A point that takes >= repeatBelowSeconds runs once; a faster one
 // runs at least `repetitions` times and on until its runs add up to repeatBelowSeconds (at most
@@ -22,7 +25,8 @@
 //   "problem"  one per problem, before its points: problem, level, nodes, description, duration,
 //              material {tension, density, damping, foundation}, foundation_note, reference
 //              {method, tolerance, seconds, steps}, mode {index, lambda, residual} (mode problems),
-//              omega_max, stable_dt {rk4, symplectic_euler, rkf45}, explicit_note.
+//              omega_max, stable_dt {rk4, symplectic_euler, rkf45, odeint_velocity_verlet,
+//              odeint_mclachlan_sb3a}, explicit_note, damping_note.
 //   "point"    problem, level, nodes, integrator, family ("ours" or "odeint"), control
 //              ("tolerance" or "dt"), tolerance_or_dt, seconds, min_seconds, runs, steps (accepted),
 //              rejected_steps, rhs_evals, factorizations, max_error (max over nodes of |x - x_ref|
