@@ -262,16 +262,8 @@ OdeintRun runOdeintPeer(std::string_view name, const physics::MembraneModel& mod
     throw std::invalid_argument("odeint peer: unknown stepper \"" + std::string(name) +
                                 "\" (odeint_rkf78, odeint_dopri5, odeint_cash_karp54)");
   }
+  checkStart(name, model, start, tEnd);
   const std::size_t n = model.size();
-  if (start.x.size() != n || start.v.size() != n) {
-    throw std::invalid_argument(std::string(name) + ": the start state has " + std::to_string(start.x.size()) + " and " +
-                                std::to_string(start.v.size()) + " entries; the model has " + std::to_string(n) +
-                                " nodes");
-  }
-  if (!(tEnd >= start.t) || !std::isfinite(tEnd)) {
-    throw std::invalid_argument(std::string(name) + ": tEnd = " + std::to_string(tEnd) + " is before the start, t = " +
-                                std::to_string(start.t));
-  }
   if (!(tolerances.absolute > 0) || !(tolerances.relative > 0)) {
     throw std::invalid_argument(std::string(name) + ": tolerances.absolute and .relative must be positive, got " +
                                 std::to_string(tolerances.absolute) + " and " + std::to_string(tolerances.relative));
