@@ -7,12 +7,13 @@
 namespace membrane::physics::MEMBRANE_KERNEL_NAMESPACE {
 namespace {
 
-// One run's part: node i's neighbours are the streams x + offsets[k], so the loop over i is
-// six shifted loads, six weight columns and the node's own x, v, M^-1 and a. The pointers are
+// One run's part, `count` nodes from where the pointers start: node i's neighbours are the
+// streams x0 .. x5 (x shifted by the run's offsets), so the loop over i is six shifted loads,
+// six weight columns and the node's own x, v, M^-1 and a. The pointers are
 // parameters marked restrict (GCC takes restrict from parameters, not from locals): a is
 // written through nothing the loop reads, so it vectorises without run-time alias checks.
 template <bool Loaded, bool Energy>
-void run(std::size_t from, std::size_t to, const double* __restrict x, const double* __restrict x0,
+void run(std::size_t count, const double* __restrict x, const double* __restrict x0,
          const double* __restrict x1, const double* __restrict x2, const double* __restrict x3,
          const double* __restrict x4, const double* __restrict x5, const double* __restrict w0,
          const double* __restrict w1, const double* __restrict w2, const double* __restrict w3,
@@ -20,7 +21,7 @@ void run(std::size_t from, std::size_t to, const double* __restrict x, const dou
          const double* __restrict f, const double* __restrict inverseMass, double cb, double cf,
          double* __restrict a, const double* __restrict mass, const double* __restrict foundation,
          double* __restrict terms) {
-  for (std::size_t i = from; i < to; ++i) {
+  for (std::size_t i = 0; i < count; ++i) {
     const double xi = x[i];
     // StiffnessStencil::row's sum, term by term in its order.
     double sum = 0;
@@ -37,7 +38,7 @@ void run(std::size_t from, std::size_t to, const double* __restrict x, const dou
     }
     // Node i's share of twice the energy, MembraneModel::energy's term, for the caller to add
     // up in node order.
-    if constexpr (Energy) terms[i - from] = mass[i] * v[i] * v[i] + xi * (sum + foundation[i] * xi);
+    if constexpr (Energy) terms[i] = mass[i] * v[i] * v[i] + xi * (sum + foundation[i] * xi);
   }
 }
 
@@ -54,9 +55,14 @@ double accelerate(const StiffnessStencil& K, const AccelerationTerms& t, std::si
   K.forEachRun(begin, end, [&](std::size_t from, std::size_t to, const std::array<std::int32_t, 6>& o) {
     for (std::size_t start = from; start < to; start += kChunk) {
       const std::size_t stop = std::min(to, start + kChunk);
-      kernel(start, stop, x, x + o[0], x + o[1], x + o[2], x + o[3], x + o[4], x + o[5], K.weightColumn(0),
-             K.weightColumn(1), K.weightColumn(2), K.weightColumn(3), K.weightColumn(4), K.weightColumn(5), t.v, t.f,
-             t.inverseMass, t.dampingRate, t.foundationRate, t.a, t.mass, t.foundation, terms);
+      // Every pointer starts at node `start` (its neighbour k at start + o[k], in the array):
+      // the loop runs over the chunk's own indices.
+      const std::ptrdiff_t i0 = std::ptrdiff_t(start);
+      auto at = [i0](const double* p) { return p ? p + i0 : nullptr; };
+      kernel(stop - start, x + i0, x + (i0 + o[0]), x + (i0 + o[1]), x + (i0 + o[2]), x + (i0 + o[3]), x + (i0 + o[4]),
+             x + (i0 + o[5]), K.weightColumn(0) + i0, K.weightColumn(1) + i0, K.weightColumn(2) + i0,
+             K.weightColumn(3) + i0, K.weightColumn(4) + i0, K.weightColumn(5) + i0, t.v + i0, at(t.f),
+             t.inverseMass + i0, t.dampingRate, t.foundationRate, t.a + i0, at(t.mass), at(t.foundation), terms);
       if (energy) {
         for (std::size_t j = 0; j < stop - start; ++j) e += terms[j];
       }
