@@ -97,6 +97,18 @@ void checkStart(std::string_view name, const physics::MembraneModel& model, cons
   }
 }
 
+void requireFixedStepName(std::string_view name) {
+  if (std::find(kFixedStepNames.begin(), kFixedStepNames.end(), name) == kFixedStepNames.end()) {
+    throw std::invalid_argument("odeint peer: unknown fixed-step stepper \"" + std::string(name) +
+                                "\" (odeint_velocity_verlet, odeint_mclachlan_sb3a)");
+  }
+}
+
+// gamma = c / 2, c = damping / density: the rate u = e^(gamma t) x takes out.
+double dampingHalfRate(const physics::MembraneModel& model) {
+  return 0.5 * model.material().damping / model.material().density;
+}
+
 // The undamped system of u = e^(gamma t) x, gamma = c / 2 (see the header): the force on u
 // is M^-1 (e^(gamma t) f - (K + F) u) + gamma^2 u, counted per call. scaledF holds the
 // factored force; the caller sets the time it is read at.
@@ -177,11 +189,8 @@ std::span<const std::string_view> odeintPeerNames() { return kNames; }
 std::span<const std::string_view> odeintFixedStepPeerNames() { return kFixedStepNames; }
 
 double odeintFixedStepStableStep(std::string_view name, const physics::MembraneModel& model) {
-  if (std::find(kFixedStepNames.begin(), kFixedStepNames.end(), name) == kFixedStepNames.end()) {
-    throw std::invalid_argument("odeint peer: unknown fixed-step stepper \"" + std::string(name) +
-                                "\" (odeint_velocity_verlet, odeint_mclachlan_sb3a)");
-  }
-  const double gamma = 0.5 * model.material().damping / model.material().density;
+  requireFixedStepName(name);
+  const double gamma = dampingHalfRate(model);
   const double omega2 = model.spectrum().omegaMaxSquared - gamma * gamma;
   if (!(omega2 > 0)) return std::numeric_limits<double>::infinity();
   // h omega where the radius first passes 1 (by 1e-9: inside, a symplectic step's is 1 to
@@ -196,15 +205,12 @@ double odeintFixedStepStableStep(std::string_view name, const physics::MembraneM
 
 OdeintRun runOdeintFixedStepPeer(std::string_view name, const physics::MembraneModel& model,
                                  const physics::PokeLoads& loads, const physics::State& start, double tEnd, double dt) {
-  if (std::find(kFixedStepNames.begin(), kFixedStepNames.end(), name) == kFixedStepNames.end()) {
-    throw std::invalid_argument("odeint peer: unknown fixed-step stepper \"" + std::string(name) +
-                                "\" (odeint_velocity_verlet, odeint_mclachlan_sb3a)");
-  }
+  requireFixedStepName(name);
   checkStart(name, model, start, tEnd);
   if (!(dt > 0) || !std::isfinite(dt)) throw std::invalid_argument(std::string(name) + ": dt = " + std::to_string(dt) + " must be positive");
 
   const std::size_t n = model.size();
-  const double gamma = 0.5 * model.material().damping / model.material().density;
+  const double gamma = dampingHalfRate(model);
   OdeintRun run;
   Vector f(n, 0.0), scaledF(n, 0.0), zero(n, 0.0);
   StageClock clock;

@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "membrane/geometry/cpu.hpp"
 #include "sweep_kernels.hpp"
 
 namespace membrane::physics {
@@ -157,11 +158,7 @@ void MembraneModel::acceleration(std::span<const double> x, std::span<const doub
   // where the CPU has them.
   const AccelerationTerms terms{xp, v.data(), f.empty() ? nullptr : f.data(), inverseMass_.data(), cb, cf, a.data(),
                                 energy ? mass_.data() : nullptr, energy ? foundation_.data() : nullptr};
-#if defined(__x86_64__)
-  static const bool hasAvx2 = __builtin_cpu_supports("avx2");
-#else
-  constexpr bool hasAvx2 = false;
-#endif
+  const bool hasAvx2 = geometry::cpuHasAvx2();
   double e = 0;
   domain_.forEachRange([&](std::size_t begin, std::size_t end) {
     e = hasAvx2 ? avx2::accelerate(K_, terms, begin, end, e) : baseline::accelerate(K_, terms, begin, end, e);

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "membrane/geometry/butterfly.hpp"
+#include "membrane/geometry/cpu.hpp"
 #include "membrane/geometry/sphere.hpp"
 #include "membrane/physics/membrane_model.hpp"
 #include "sweep_kernels.hpp"  // peer/physics/src: the kernels of both builds
@@ -114,11 +115,7 @@ TEST(StiffnessStencil, TheSweepsRunsMatchTheRowsBitForBit) {
         begin = end + std::size_t(rng() % 5);
       }
       for (const bool wide : {false, true}) {
-#if defined(__x86_64__)
-        if (wide && !__builtin_cpu_supports("avx2")) continue;
-#else
-        if (wide) continue;
-#endif
+        if (wide && !geometry::cpuHasAvx2()) continue;
         std::vector<double> b(n, 42.0);
         std::vector<double> foundation(n);
         for (std::size_t i = 0; i < n; ++i) foundation[i] = 0.7 / 1.5 * model.mass()[i];

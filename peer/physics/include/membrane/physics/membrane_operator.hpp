@@ -74,12 +74,10 @@ class StiffnessStencil {
   template <class Visit>
   void sweep(const double* x, std::size_t begin, std::size_t end, Visit&& visit) const {
     forEachRun(begin, end, [&](std::size_t from, std::size_t to, const std::array<std::int32_t, 6>& o) {
-      const std::size_t n = size();
-      const double* w = weights_.data();
       for (std::size_t i = from; i < to; ++i) {
         const double xi = x[i];
         double sum = 0;
-        for (std::size_t k = 0; k < 6; ++k) sum += w[k * n + i] * (x[std::ptrdiff_t(i) + o[k]] - xi);
+        for (std::size_t k = 0; k < 6; ++k) sum += weight(i, k) * (x[std::ptrdiff_t(i) + o[k]] - xi);
         visit(i, sum);
       }
     });
