@@ -15,8 +15,11 @@ membrane_library(physics
     src/membrane_model.cpp
     src/sweep_kernels_baseline.cpp
     src/sweep_kernels_avx2.cpp
+    src/nystrom_kernels_baseline.cpp
+    src/nystrom_kernels_avx2.cpp
     src/node_domain.cpp
     src/integrators.cpp
+    src/nystrom_integrators.cpp
     src/implicit_integrators.cpp
     src/sparse_cholesky.cpp
     src/modes.cpp
@@ -27,7 +30,7 @@ membrane_library(physics
 # The sweep is the right-hand side's hot loop: -O3 for both builds of it, and AVX2 (without
 # FMA, so the bits match the baseline) for the second, which MembraneModel::acceleration runs
 # only on CPUs that have it.
-set_source_files_properties(src/sweep_kernels_baseline.cpp PROPERTIES COMPILE_OPTIONS "-O3")
+set_source_files_properties(src/sweep_kernels_baseline.cpp src/nystrom_kernels_baseline.cpp PROPERTIES COMPILE_OPTIONS "-O3")
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-  set_source_files_properties(src/sweep_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-O3;-mavx2")
+  set_source_files_properties(src/sweep_kernels_avx2.cpp src/nystrom_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-O3;-mavx2")
 endif()

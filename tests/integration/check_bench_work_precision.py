@@ -15,16 +15,18 @@ import subprocess
 import sys
 
 PROBLEMS = {"mode_l5": "exact_mode", "poked_blob_l5": "odeint_rkf78"}
-OURS = {"rkf45", "rk4", "symplectic_euler", "implicit_euler", "implicit_trapezoid"}
+OURS = {"rkf45", "rk4", "symplectic_euler", "stormer_verlet", "nystrom4", "implicit_euler", "implicit_trapezoid"}
 ODEINT = {"odeint_rkf78", "odeint_dopri5", "odeint_cash_karp54", "odeint_velocity_verlet", "odeint_mclachlan_sb3a"}
 # Odeint's fixed-step second-order steppers and their order: the damping is taken out exactly
 # (u = exp(c t / 2) x), so each must show its own order against a reference that keeps it in
 # the right-hand side.
-FIXED_STEP_ORDER = {"odeint_velocity_verlet": 2, "odeint_mclachlan_sb3a": 4}
-ERROR_LEVELS = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7]
+# Ours that take the damping out the same way: the same orders.
+FIXED_STEP_ORDER = {"odeint_velocity_verlet": 2, "odeint_mclachlan_sb3a": 4, "stormer_verlet": 2, "nystrom4": 4}
+ERROR_LEVELS = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8]
 POINT = ["problem", "integrator", "tolerance_or_dt", "seconds", "steps", "rhs_evals", "max_error", "rms_error",
          "level", "nodes", "family", "control", "runs", "rejected_steps", "outcome"]
-SUMMARY = ["problem", "error_level", "criterion", "speedup", "target_met", "point_speedup", "target_met_points"] + [
+SUMMARY = ["problem", "error_level", "criterion", "speedup", "target_met", "target_1_5x", "point_speedup",
+           "target_met_points"] + [
     family + field for family in ["ours", "odeint"]
     for field in ["_integrator", "_tolerance_or_dt", "_seconds", "_max_error", "_interpolated", "_point_integrator",
                   "_point_tolerance_or_dt", "_point_seconds", "_point_max_error"]]
@@ -87,6 +89,12 @@ def check_point(d):
         fail("velocity_verlet takes one evaluation a step and one per piece: %r" % d)
     if d["integrator"] == "odeint_mclachlan_sb3a" and d["rhs_evals"] != 6 * d["steps"]:
         fail("mclachlan_sb3a takes 6 evaluations a step: %r" % d)
+    # Ours: Verlet's closing kick is the next step's opening one (again after each change of the
+    # forces); Nystrom's method takes three.
+    if d["integrator"] == "stormer_verlet" and not d["steps"] < d["rhs_evals"] <= d["steps"] + 3:
+        fail("stormer_verlet takes one evaluation a step and one per piece: %r" % d)
+    if d["integrator"] == "nystrom4" and d["rhs_evals"] != 3 * d["steps"]:
+        fail("nystrom4 takes 3 evaluations a step: %r" % d)
 
 
 def check_order(problem, integrator, points):
@@ -146,9 +154,9 @@ def best_estimate(points, family, level):
     return min(found) if found else None
 
 
-def check_target(d, ours, odeint, met):
+def check_target(d, ours, odeint, met, factor=1.0):
     if ours is not None and odeint is not None:
-        if d[met] != (ours <= odeint):
+        if d[met] != (factor * ours <= odeint):
             fail("%s %r" % (met, d))
     elif d[met] != (None if ours is None and odeint is None else ours is not None):
         fail("%s without both sides %r" % (met, d))
@@ -185,6 +193,7 @@ def check_summary(d, points):
         if not math.isclose(d["point_speedup"], d["odeint_point_seconds"] / d["ours_point_seconds"], rel_tol=1e-9):
             fail("point_speedup is not odeint_point_seconds / ours_point_seconds: %r" % d)
     check_target(d, d["ours_seconds"], d["odeint_seconds"], "target_met")
+    check_target(d, d["ours_seconds"], d["odeint_seconds"], "target_1_5x", 1.5)
     check_target(d, d["ours_point_seconds"], d["odeint_point_seconds"], "target_met_points")
 
 

@@ -79,19 +79,22 @@ Subcommand addWorkPrecision(CLI::App& app) {
   struct Parsed {
     bool quick = false;
     std::string csv, plot;
-    std::vector<std::string> problems;
+    std::vector<std::string> problems, integrators;
   };
   auto p = std::make_shared<Parsed>();
   auto* command = app.add_subcommand(
-      "work-precision", "Error against run time for every integrator, with Boost.Odeint's rkf78, dopri5 and cash_karp54 "
-                        "as the peers, on discrete modes of the sphere (exact) and a poked non-spherical surface");
+      "work-precision", "Error against run time for every integrator, with Boost.Odeint's rkf78, dopri5, cash_karp54, "
+                        "velocity_verlet and McLachlan's symplectic stepper as the peers, on discrete modes of the "
+                        "sphere (exact) and a poked non-spherical surface");
   addJsonFlag(command);
   command->add_flag("--quick", p->quick, "level-5 problems: a smoke test for CI");
   command->add_option("--csv", p->csv, "also write the points as CSV");
   command->add_option("--plot", p->plot, "also draw the work-precision diagram (PNG, with gnuplot)");
   command->add_option("--problems", p->problems, "problems to run (mode_l<L>, poked_blob, poked_blob_l<L>)")->delimiter(',');
+  command->add_option("--integrators", p->integrators, "only these integrators, ours or odeint's (default: all)")->delimiter(',');
   return {command, [p](std::ostream& out, std::ostream& err) {
             auto options = bench::workPrecisionOptions(p->quick ? bench::WorkPrecisionSize::Quick : bench::WorkPrecisionSize::Full);
+            options.integrators = p->integrators;
             if (!p->csv.empty()) options.csvPath = p->csv;
             if (!p->plot.empty()) options.plotPath = p->plot;
             if (!p->problems.empty()) options.problems = p->problems;

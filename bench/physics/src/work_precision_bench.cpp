@@ -43,15 +43,18 @@ struct Method {
 };
 
 // Ours in integratorNames() order, then the odeint peers. Fixed steps: rk4 (fourth order) down
-// by sqrt(2) from its limit, other explicit ones (first order) by 2.5; implicit_euler (first
-// order) from 0.02 s down by 2.5, the other implicit ones (second order) from 0.1 s by 3.
-std::vector<Method> methods() {
+// by sqrt(2) from its limit, stormer_verlet by 3 and nystrom4 by 1.8 (as odeint's second- and
+// fourth-order steppers), symplectic_euler (first order) by 2.5; implicit_euler (first order)
+// from 0.02 s down by 2.5, the other implicit ones (second order) from 0.1 s by 3.
+std::vector<Method> every() {
   std::vector<Method> list;
   for (const std::string_view name : physics::integratorNames()) {
     const auto integrator = physics::makeIntegrator(name);
     Method m{std::string(name), false, integrator->adaptive(), 0, 2.5};
     if (!m.adaptive && integrator->implicit()) m.firstDt = name == "implicit_euler" ? 0.02 : 0.1;
     if (name == "rk4") m.ratio = std::sqrt(2.0);
+    if (name == "stormer_verlet") m.ratio = 3;  // second order, as odeint's velocity_verlet
+    if (name == "nystrom4") m.ratio = 1.8;      // fourth order, as odeint's McLachlan stepper
     if (integrator->implicit() && name != "implicit_euler") m.ratio = 3;
     list.push_back(m);
   }
@@ -63,6 +66,23 @@ std::vector<Method> methods() {
     list.push_back({std::string(peer), true, false, 0, peer == "odeint_velocity_verlet" ? 3.0 : 1.8});
   }
   return list;
+}
+
+// every(), or those of it named (invalid_argument for a name it does not have).
+std::vector<Method> methods(const std::vector<std::string>& only) {
+  std::vector<Method> list = every();
+  if (only.empty()) return list;
+  std::vector<Method> chosen;
+  for (const std::string& name : only) {
+    const auto found = std::find_if(list.begin(), list.end(), [&](const Method& m) { return m.name == name; });
+    if (found == list.end()) {
+      std::string known;
+      for (const Method& m : list) known += (known.empty() ? "" : ", ") + m.name;
+      throw std::invalid_argument("bench work-precision: integrators: \"" + name + "\" is not one (" + known + ")");
+    }
+    chosen.push_back(*found);
+  }
+  return chosen;
 }
 
 struct Point {
@@ -284,19 +304,20 @@ nlohmann::ordered_json problemLine(const BenchProblem& problem, const Reference&
   }
   line["omega_max"] = std::sqrt(model.spectrum().omegaMaxSquared);
   nlohmann::ordered_json stable;
-  for (const char* name : {"rk4", "symplectic_euler", "rkf45"}) {
+  for (const char* name : {"rk4", "symplectic_euler", "stormer_verlet", "nystrom4", "rkf45"}) {
     stable[name] = physics::makeIntegrator(name)->stableStep(model.spectrum());
   }
   for (const std::string_view peer : odeintFixedStepPeerNames()) stable[std::string(peer)] = odeintFixedStepStableStep(peer, model);
   line["stable_dt"] = stable;
   line["explicit_note"] =
-      "rk4, symplectic_euler and odeint's velocity_verlet and mclachlan_sb3a run only at fixed steps of at most 0.9 of "
-      "stable_dt: above it they blow up";
+      "rk4, symplectic_euler, stormer_verlet, nystrom4 and odeint's velocity_verlet and mclachlan_sb3a run only at "
+      "fixed steps of at most 0.9 of stable_dt: above it they blow up";
   line["damping_note"] =
-      "ours and odeint's Runge-Kutta steppers take the damping in the right-hand side; odeint_velocity_verlet and "
-      "odeint_mclachlan_sb3a integrate the undamped system of u = exp(c t / 2) x (c = damping / density, the same at "
-      "every node), exact, with the poke's factor exp(c t / 2) read at velocity_verlet's times and at each of the "
-      "symplectic stepper's stage times";
+      "ours (but stormer_verlet and nystrom4) and odeint's Runge-Kutta steppers take the damping in the right-hand "
+      "side; stormer_verlet, nystrom4, odeint_velocity_verlet and odeint_mclachlan_sb3a integrate the undamped "
+      "system of u = exp(c t / 2) x (c = damping / density, the same at every node), exact, with the poke's factor "
+      "exp(c t / 2) read at each stage's time (ours: a step at a time, u = x at its start; odeint's: from the "
+      "start of the run)";
   return line;
 }
 
@@ -394,6 +415,9 @@ nlohmann::ordered_json summaryLine(const std::string& problem, double level, con
   line["speedup"] = ours && theirs ? nlohmann::ordered_json(theirs->seconds / ours->seconds) : nullptr;
   line["target_met"] = targetMet(ours.has_value(), theirs.has_value(), ours ? ours->seconds : 0,
                                  theirs ? theirs->seconds : 0);
+  // Issue 16's bar: ours at least 1.5 times as fast.
+  line["target_1_5x"] = targetMet(ours.has_value(), theirs.has_value(), ours ? 1.5 * ours->seconds : 0,
+                                  theirs ? theirs->seconds : 0);
   auto pointSide = [&](const std::string& k, const Point* p) {
     line[k + "_point_integrator"] = p ? nlohmann::ordered_json(p->integrator) : nullptr;
     line[k + "_point_tolerance_or_dt"] = p ? nlohmann::ordered_json(p->setting) : nullptr;
@@ -592,7 +616,7 @@ void runWorkPrecisionBench(const WorkPrecisionOptions& options, std::ostream& js
     checkWritable(scriptPathOf(*options.plotPath), "--plot");
     checkWritable(*options.plotPath, "--plot");
   }
-  const std::vector<Method> list = methods();
+  const std::vector<Method> list = methods(options.integrators);
   std::vector<Point> all;
   std::vector<std::string> names;  // as built (poked_blob_l6 is poked_blob)
 

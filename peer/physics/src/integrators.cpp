@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "implicit.hpp"
+#include "nystrom.hpp"
 
 namespace membrane::physics {
 namespace {
@@ -423,8 +424,9 @@ EmbeddedPair<7> dormandPrince() {
   return p;
 }
 
-constexpr std::array<std::string_view, 8> kNames{"rkf45",          "rkf54",          "dopri5",        "rk4",
-                                                "symplectic_euler", "implicit_euler", "implicit_trapezoid", "implicit_bdf2"};
+constexpr std::array<std::string_view, 10> kNames{"rkf45",          "rkf54",          "dopri5",         "rk4",
+                                                 "symplectic_euler", "stormer_verlet", "nystrom4",      "implicit_euler",
+                                                 "implicit_trapezoid", "implicit_bdf2"};
 
 }  // namespace
 
@@ -453,6 +455,8 @@ std::unique_ptr<Integrator> makeIntegrator(std::string_view name, const Toleranc
   if (name == "dopri5") return std::make_unique<EmbeddedRk<7, true>>(dormandPrince(), tolerances);
   if (name == "rk4") return std::make_unique<Rk4>();
   if (name == "symplectic_euler") return std::make_unique<SymplecticEuler>();
+  if (name == "stormer_verlet") return detail::makeStormerVerlet();
+  if (name == "nystrom4") return detail::makeNystrom4();
   if (name == "implicit_euler") return detail::makeImplicitEuler();
   if (name == "implicit_trapezoid") return detail::makeImplicitTrapezoid();
   if (name == "implicit_bdf2") return detail::makeImplicitBdf2(tolerances);

@@ -1,6 +1,7 @@
 # peer/physics: the operator, the integrators, CHOLMOD and the modes, pokes, the simulator.
-membrane_test(physics_operator_test SOURCES membrane_operator_test.cpp integrators_test.cpp LIBS membrane::physics LABELS unit)
-# The operator test compares both builds of the sweep kernel (private to peer/physics).
+membrane_test(physics_operator_test SOURCES membrane_operator_test.cpp integrators_test.cpp nystrom_test.cpp LIBS membrane::physics LABELS unit)
+# The operator and Nystrom tests compare both builds of the sweep's and the second-order methods'
+# kernels (private to peer/physics).
 target_include_directories(physics_operator_test PRIVATE ${PROJECT_SOURCE_DIR}/peer/physics/src)
 membrane_test(physics_solver_test SOURCES sparse_cholesky_test.cpp modes_test.cpp LIBS membrane::physics LABELS unit)
 membrane_test(physics_poke_test SOURCES poke_loads_test.cpp LIBS membrane::physics LABELS unit)

@@ -51,7 +51,10 @@ TEST_P(EveryMethod, PokeImpartsItsImpulse) {
   SimulationSettings settings;
   settings.method = GetParam();
   settings.tolerances.absolute = settings.tolerances.relative = 1e-8;
-  if (settings.method == "rk4" || settings.method == "symplectic_euler" || settings.method == "implicit_euler") settings.dt = 2e-3;
+  if (settings.method == "rk4" || settings.method == "symplectic_euler" || settings.method == "stormer_verlet" ||
+      settings.method == "nystrom4" || settings.method == "implicit_euler") {
+    settings.dt = 2e-3;
+  }
   const protocol::Poke p = poke(2.0, 0.3, 0.1, 0.25);
   Simulator sim(geometry::spherePositions(4), {1.0, 1.0, 0.0, 0.0}, settings, std::span(&p, 1));
   const RunReport r = sim.advanceTo(0.5);
@@ -107,7 +110,8 @@ TEST_P(EveryMethod, DampedEnergyNeverRises) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Methods, EveryMethod,
-                         ::testing::Values("rkf45", "rkf54", "dopri5", "rk4", "symplectic_euler", "implicit_euler", "implicit_trapezoid", "implicit_bdf2", "auto"));
+                         ::testing::Values("rkf45", "rkf54", "dopri5", "rk4", "symplectic_euler", "stormer_verlet", "nystrom4",
+                                           "implicit_euler", "implicit_trapezoid", "implicit_bdf2", "auto"));
 
 // Undamped: the trapezoidal rule conserves the energy to rounding; RKF45's 4th-order formula
 // lets it grow slightly (expected: its region misses the imaginary axis), reported here.
@@ -132,7 +136,7 @@ TEST(Simulator, UndampedEnergy) {
 // A fixed explicit step above the stability limit: the guard stops the run, names the step,
 // time and node, and rolls back to a state within the energy bound.
 TEST(Simulator, GuardStopsAnUnstableRunAndRollsBack) {
-  for (const char* method : {"rk4", "symplectic_euler"}) {
+  for (const char* method : {"rk4", "symplectic_euler", "stormer_verlet", "nystrom4"}) {
     SimulationSettings probe;
     probe.method = method;
     Simulator reference(geometry::spherePositions(4), {1.0, 1.0, 0.0, 0.0}, probe);

@@ -9,9 +9,10 @@
 //   the adaptive ones (rkf45, implicit_bdf2) and odeint_rkf78, odeint_dopri5, odeint_cash_karp54:
 //   at each of `tolerances`, abs = rel = tol, first step kFirstStep, maxStep 0.1 s, the
 //   simulator's stiffness switch off (rkf45 stays rkf45).
-//   rk4 and symplectic_euler: fixedSteps steps from 0.9 of the model's stability limit
-//   (Integrator::stableStep of MembraneModel::spectrum) down by sqrt(2) (rk4) or 2.5 each; no
-//   step above the limit is run (it only blows up), the problem line gives the limits.
+//   rk4, symplectic_euler, stormer_verlet and nystrom4: fixedSteps steps from 0.9 of the
+//   model's stability limit (Integrator::stableStep of MembraneModel::spectrum) down by sqrt(2)
+//   (rk4), 2.5 (symplectic_euler), 3 (stormer_verlet) or 1.8 (nystrom4) each; no step above the
+//   limit is run (it only blows up), the problem line gives the limits.
 //   implicit_euler: from 0.02 s down by 2.5; implicit_trapezoid: from 0.1 s down by 3.
 //   odeint_velocity_verlet and odeint_mclachlan_sb3a (odeint's fixed-step steppers for
 //   second-order systems, odeint_peers.hpp, damping as said there): fixedSteps steps from 0.9 of
@@ -25,8 +26,8 @@
 //   "problem"  one per problem, before its points: problem, level, nodes, description, duration,
 //              material {tension, density, damping, foundation}, foundation_note, reference
 //              {method, tolerance, seconds, steps}, mode {index, lambda, residual} (mode problems),
-//              omega_max, stable_dt {rk4, symplectic_euler, rkf45, odeint_velocity_verlet,
-//              odeint_mclachlan_sb3a}, explicit_note, damping_note.
+//              omega_max, stable_dt {rk4, symplectic_euler, stormer_verlet, nystrom4, rkf45,
+//              odeint_velocity_verlet, odeint_mclachlan_sb3a}, explicit_note, damping_note.
 //   "point"    problem, level, nodes, integrator, family ("ours" or "odeint"), control
 //              ("tolerance" or "dt"), tolerance_or_dt, seconds, min_seconds, runs, steps (accepted),
 //              rejected_steps, rhs_evals, factorizations, max_error (max over nodes of |x - x_ref|
@@ -36,7 +37,7 @@
 //              level: ours_* and odeint_* (integrator, tolerance_or_dt, seconds, max_error,
 //              interpolated; null when none reaches it), speedup = odeint_seconds / ours_seconds,
 //              target_met (ours at least as fast; false when only odeint reaches the level, null
-//              when neither does). criterion: along each integrator's points sorted by max_error,
+//              when neither does), target_1_5x (the same for ours at least 1.5 times as fast). criterion: along each integrator's points sorted by max_error,
 //              log seconds (and log tolerance_or_dt) piecewise linear in log max_error between the
 //              two points that bracket the level, never past its most accurate point; a measured
 //              point with max_error <= level counts where it is faster. The same from measured
@@ -61,7 +62,8 @@ struct WorkPrecisionOptions {
   std::vector<std::string> problems{"mode_l6", "mode_l7", "poked_blob"};    // bench_problems.hpp names
   std::vector<double> tolerances{1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9};  // >= 5, each in (0, 0.1]
   int fixedSteps = 6;                                                       // steps per fixed-step method, >= 5
-  std::vector<double> errorLevels{1e-3, 1e-4, 1e-5, 1e-6, 1e-7};            // of the summary lines, > 0
+  std::vector<double> errorLevels{1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8};      // of the summary lines, > 0
+  std::vector<std::string> integrators;  // only these (ours or odeint's names); empty: every one
   double repeatBelowSeconds = 0.2;  // points faster than this are repeated
   int repetitions = 3;              // runs of such a point (the median is reported), >= 3
   std::optional<std::string> csvPath;

@@ -13,6 +13,17 @@
 //                       as last (6 evaluations a step); same error norm and controller.
 //   rk4                 classical fourth order, fixed step.
 //   symplectic_euler    v += h a(x, v); x += h v: first order, fixed step, energy bounded.
+//   stormer_verlet      Stormer-Verlet (kick, drift, kick), second order, fixed step, one
+//                       right-hand side a step (the closing kick's acceleration is the next
+//                       step's opening one), h omega <= 2.
+//   nystrom4            Nystrom's fourth-order Runge-Kutta-Nystrom method, three right-hand
+//                       sides a step, fixed step, h omega <= 2.586.
+//                       Both integrate, a step at a time, the undamped system of
+//                       u = e^(c tau / 2) x (c = B / M, the same at every node; tau from the
+//                       step's start), so the damping is exact and what is left has no velocity
+//                       in it, as a Nystrom method needs; each stage is one pass over memory
+//                       (nystrom_kernels.hpp). Loose coupling's interface damping, not
+//                       proportional to M, decays those nodes' v by e^(-r h) after the step.
 //   implicit_euler      backward Euler: (M + hB + h^2 K') v1 = M v0 + h (f - K' x0), fixed step.
 //   implicit_trapezoid  the trapezoidal rule (Newmark's average acceleration), second order,
 //                       A-stable, energy-conserving: (M + h/2 B + h^2/4 K') v1 =

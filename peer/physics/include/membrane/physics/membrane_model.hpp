@@ -35,6 +35,7 @@ class MembraneModel {
   std::size_t size() const { return mass_.size(); }
   const Material& material() const { return material_; }
   const std::vector<double>& mass() const { return mass_; }
+  const std::vector<double>& inverseMass() const { return inverseMass_; }
   const StiffnessStencil& stiffness() const { return K_; }
 
   /// The nodes acceleration() and the explicit integrators compute (every node unless a

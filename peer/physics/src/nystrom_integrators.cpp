@@ -1,0 +1,206 @@
+// Stormer-Verlet and Nystrom's fourth-order method (integrators.hpp), on the undamped system
+// of u = e^(gamma tau) x a step at a time (nystrom_kernels.hpp): with B = c M at every node the
+// damping leaves the equation exactly, and what remains, u'' = A(u), has no velocity in it,
+// which is what a Runge-Kutta-Nystrom method needs to keep its order and Verlet its symmetry.
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include "membrane/geometry/cpu.hpp"
+#include "nystrom.hpp"
+#include "nystrom_kernels.hpp"
+
+namespace membrane::physics::detail {
+namespace {
+
+const NystromKernels& kernels() {
+  static const NystromKernels& k = geometry::cpuHasAvx2() ? avx2::nystromKernels() : baseline::nystromKernels();
+  return k;
+}
+
+// The model's terms of A(u); the forces f (empty: none) and, with energy, what the energy needs.
+TransformedSystem transformedSystem(const MembraneModel& model, std::span<const double> f, bool energy) {
+  const Material& m = model.material();
+  TransformedSystem s;
+  s.inverseMass = model.inverseMass().data();
+  s.f = f.empty() ? nullptr : f.data();
+  s.gamma = 0.5 * m.damping / m.density;
+  s.q = s.gamma * s.gamma - m.foundation / m.density;
+  if (energy) {
+    s.mass = model.mass().data();
+    s.foundation = model.foundationDiagonal().data();
+  }
+  return s;
+}
+
+// A stage position on the domain's halo: the ghosts held at the step's start, x(0), are
+// e^(gamma tau) x(0) in u at the stage's time tau.
+void freezeHalo(const MembraneModel& model, const State& s, std::vector<double>& u, double tau) {
+  const double grow = std::exp(0.5 * model.material().damping / model.material().density * tau);
+  model.halo().forEachRange([&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) u[i] = grow * s.x[i];
+  });
+}
+
+// Loose coupling's interface damping (MembraneModel::interfaceDamping) is not proportional to M,
+// so it stays out of the transformation: its extra rate r decays those nodes' v by e^(-r h)
+// after the step (first order at those nodes only; the delay it compensates is itself first
+// order). Returns the change of twice the energy.
+double decayInterface(const MembraneModel& model, State& to, double h) {
+  double change = 0;
+  for (const auto& [i, rate] : model.interfaceDamping()) {
+    const double before = to.v[i];
+    to.v[i] *= std::exp(-rate * h);
+    change += model.mass()[i] * (to.v[i] * to.v[i] - before * before);
+  }
+  return change;
+}
+
+// The spectral radius of one step on u'' = -u at step h, from the method's maps of (1, 0) and
+// (0, 1).
+template <class Step>
+double radius(Step step, double h) {
+  const auto [a, c] = step(1.0, 0.0, h);
+  const auto [b, d] = step(0.0, 1.0, h);
+  const double trace = a + d, det = a * d - b * c, disc = trace * trace / 4 - det;
+  if (disc >= 0) return std::max(std::abs(trace / 2 + std::sqrt(disc)), std::abs(trace / 2 - std::sqrt(disc)));
+  return std::sqrt(det);
+}
+
+// h omega where the radius first passes 1 (by 1e-9: a symplectic step's is 1 to rounding inside),
+// scanning outward.
+template <class Step>
+double stabilityLimit(Step step) {
+  double limit = 0;
+  for (double h = 1e-3; h < 20; h += 1e-3) {
+    if (radius(step, h) > 1 + 1e-9) break;
+    limit = h;
+  }
+  return limit;
+}
+
+// The largest stable step for u'' = A(u) when h omega' <= limit: A's modes have
+// omega'^2 = omega^2 - gamma^2 (those with omega <= gamma grow in u only as fast as e^(gamma t)
+// shrinks them back).
+double stableStepOf(double limit, const MembraneModel::Spectrum& s) {
+  const double omega2 = s.omegaMaxSquared - s.zeta * s.zeta;
+  if (!(omega2 > 0)) return std::numeric_limits<double>::infinity();
+  return limit / std::sqrt(omega2);
+}
+
+class StormerVerlet final : public Integrator {
+ public:
+  std::string_view name() const override { return "stormer_verlet"; }
+  StepResult attempt(const MembraneModel& model, const State& s, State& to, double dt, std::span<const double> f) override {
+    const std::size_t n = model.size();
+    if (a_.size() != n) prepare(model);
+    to.x.resize(n);
+    to.v.resize(n);
+    StepResult result{true, 0, dt, 0};
+    const NystromKernels& k = kernels();
+    const StiffnessStencil& K = model.stiffness();
+    const NodeDomain& domain = model.domain();
+    const TransformedSystem plain = transformedSystem(model, f, false), withEnergy = transformedSystem(model, f, true);
+    // a = A(x) at the start: the last step's closing kick left it when this is the state it
+    // ended in (the same storage, which the simulator's buffer swaps keep, and the same time).
+    if (haveLast_ && s.x.data() == lastX_ && s.v.data() == lastV_ && s.t == lastTime_) {
+      result.startEnergy = lastEnergy_;
+    } else {
+      double e = 0;
+      domain.forEachRange([&](std::size_t b, std::size_t end) { e = k.verletStart(K, withEnergy, s.x.data(), s.v.data(), a_.data(), b, end, e); });
+      result.startEnergy = 0.5 * e;
+      ++rhsEvaluations_;
+    }
+    haveLast_ = false;
+    freezeHalo(model, s, u_, dt);
+    domain.forEachRange([&](std::size_t b, std::size_t end) {
+      k.verletDrift(plain, dt, s.x.data(), s.v.data(), a_.data(), u_.data(), to.v.data(), b, end);
+    });
+    double e = 0;
+    domain.forEachRange([&](std::size_t b, std::size_t end) {
+      e = k.verletClose(K, withEnergy, dt, u_.data(), to.v.data(), to.x.data(), a_.data(), b, end, e);
+    });
+    ++rhsEvaluations_;
+    e += decayInterface(model, to, dt);
+    to.t = s.t + dt;
+    haveLast_ = true;
+    lastX_ = to.x.data();
+    lastV_ = to.v.data();
+    lastTime_ = to.t;
+    lastEnergy_ = 0.5 * e;
+    return result;
+  }
+  // Verlet's h omega <= 2.
+  double stableStep(const MembraneModel::Spectrum& s) const override { return stableStepOf(2.0, s); }
+  void prepare(const MembraneModel& model) override {
+    a_.assign(model.size(), 0.0);
+    u_.assign(model.size(), 0.0);
+    haveLast_ = false;
+  }
+  void modelChanged() override { haveLast_ = false; }
+  void restart() override { haveLast_ = false; }
+  void forcesChanged() override { haveLast_ = false; }
+
+ private:
+  std::vector<double> a_, u_;
+  bool haveLast_ = false;
+  const double* lastX_ = nullptr;
+  const double* lastV_ = nullptr;
+  double lastTime_ = 0, lastEnergy_ = 0;
+};
+
+// Nystrom's method on u'' = -u, as the kernels take a step (for the stability limit).
+std::pair<double, double> nystromOscillator(double u, double p, double h) {
+  const double k1 = -u, k2 = -(u + h / 2 * p + h * h / 8 * k1), k3 = -(u + h * p + h * h / 2 * k2);
+  return {u + h * p + h * h / 6 * (k1 + 2 * k2), p + h / 6 * (k1 + 4 * k2 + k3)};
+}
+
+class Nystrom4 final : public Integrator {
+ public:
+  std::string_view name() const override { return "nystrom4"; }
+  StepResult attempt(const MembraneModel& model, const State& s, State& to, double dt, std::span<const double> f) override {
+    const std::size_t n = model.size();
+    if (k1_.size() != n) prepare(model);
+    to.x.resize(n);
+    to.v.resize(n);
+    StepResult result{true, 0, dt, 0};
+    const NystromKernels& k = kernels();
+    const StiffnessStencil& K = model.stiffness();
+    const NodeDomain& domain = model.domain();
+    const TransformedSystem plain = transformedSystem(model, f, false), withEnergy = transformedSystem(model, f, true);
+    freezeHalo(model, s, y2_, 0.5 * dt);
+    freezeHalo(model, s, y3_, dt);
+    double e = 0;
+    domain.forEachRange([&](std::size_t b, std::size_t end) {
+      e = k.nystromStage1(K, withEnergy, dt, s.x.data(), s.v.data(), k1_.data(), y2_.data(), to.x.data(), to.v.data(), b, end, e);
+    });
+    result.startEnergy = 0.5 * e;
+    domain.forEachRange([&](std::size_t b, std::size_t end) {
+      k.nystromStage2(K, plain, dt, y2_.data(), k1_.data(), y3_.data(), to.x.data(), to.v.data(), b, end);
+    });
+    domain.forEachRange([&](std::size_t b, std::size_t end) {
+      k.nystromStage3(K, plain, dt, y3_.data(), to.x.data(), to.v.data(), b, end);
+    });
+    rhsEvaluations_ += 3;
+    decayInterface(model, to, dt);
+    to.t = s.t + dt;
+    return result;
+  }
+  double stableStep(const MembraneModel::Spectrum& s) const override {
+    static const double limit = stabilityLimit(nystromOscillator);  // 2.586
+    return stableStepOf(limit, s);
+  }
+  void prepare(const MembraneModel& model) override {
+    for (auto* w : {&k1_, &y2_, &y3_}) w->assign(model.size(), 0.0);
+  }
+
+ private:
+  std::vector<double> k1_, y2_, y3_;
+};
+
+}  // namespace
+
+std::unique_ptr<Integrator> makeStormerVerlet() { return std::make_unique<StormerVerlet>(); }
+std::unique_ptr<Integrator> makeNystrom4() { return std::make_unique<Nystrom4>(); }
+
+}  // namespace membrane::physics::detail

@@ -1,0 +1,63 @@
+#pragma once
+// The passes of the second-order methods (nystrom_integrators.cpp), compiled per instruction
+// set as the sweep is (sweep_kernels.hpp: both builds give the same bits; private to
+// peer/physics). Both methods integrate, over one step, the undamped system of
+// u = e^(gamma tau) x (tau the time from the step's start, gamma = c / 2, c = B / M the same at
+// every node):
+//   u'' = A(u) = M^-1 (s f - K u) + q u,   s = e^(gamma tau),  q = gamma^2 - F / M,
+// which is M x'' = f - B x' - (K + F) x exactly. Each stage is one sweep of K over the stage's
+// position that also forms, node by node, what the next stage and the new state need: a stage
+// reads and writes each vector once. The energy, where asked (mass set), is summed node by
+// node in order (m v^2 + x (K x + F x), twice the energy) and returned added to e.
+
+#include <cstddef>
+
+#include "membrane/physics/membrane_operator.hpp"
+
+namespace membrane::physics {
+
+struct TransformedSystem {
+  const double* inverseMass = nullptr;
+  const double* f = nullptr;  // null: no load
+  double q = 0;               // gamma^2 - F / M (1/s^2)
+  double gamma = 0;           // c / 2 (1/s)
+  // Set both for the energy (null: none): mass and foundation stiffness per node.
+  const double* mass = nullptr;
+  const double* foundation = nullptr;
+};
+
+// One build's passes, over the nodes begin <= i < end (a range of the domain).
+struct NystromKernels {
+  // a = A(x) at tau = 0 (s = 1); the energy of (x, v).
+  double (*verletStart)(const StiffnessStencil& K, const TransformedSystem& s, const double* x, const double* v,
+                        double* a, std::size_t begin, std::size_t end, double e);
+  // Stormer-Verlet's opening kick and drift, node by node: p = v + gamma x + h/2 a, u = x + h p.
+  void (*verletDrift)(const TransformedSystem& s, double h, const double* x, const double* v, const double* a,
+                      double* u, double* p, std::size_t begin, std::size_t end);
+  // The closing kick at tau = h over u: A = A(u) with s = e^(gamma h), p += h/2 A; then back to
+  // x with E = e^(-gamma h): x = E u, v = E p - gamma x, and a = E A, which is A(x) at the next
+  // step's start (s = 1); the energy of the new (x, v).
+  double (*verletClose)(const StiffnessStencil& K, const TransformedSystem& s, double h, const double* u, double* p,
+                        double* x, double* a, std::size_t begin, std::size_t end, double e);
+  // Nystrom's stage 1 over x (tau = 0): k1 = A(x); with p = v + gamma x: y2 = x + h/2 p + h^2/8 k1,
+  // and the new state's running sums xo = x + h p, vo = p + h/6 k1; the energy of (x, v).
+  double (*nystromStage1)(const StiffnessStencil& K, const TransformedSystem& s, double h, const double* x,
+                          const double* v, double* k1, double* y2, double* xo, double* vo, std::size_t begin,
+                          std::size_t end, double e);
+  // Stage 2 over y2 (tau = h/2): k2 = A(y2); y3 = xo + h^2/2 k2, then xo += h^2/6 (k1 + 2 k2) and
+  // vo += 2h/3 k2.
+  void (*nystromStage2)(const StiffnessStencil& K, const TransformedSystem& s, double h, const double* y2,
+                        const double* k1, double* y3, double* xo, double* vo, std::size_t begin, std::size_t end);
+  // Stage 3 over y3 (tau = h): k3 = A(y3), vo += h/6 k3; then back to x: xo = E xo, vo = E vo - gamma xo.
+  void (*nystromStage3)(const StiffnessStencil& K, const TransformedSystem& s, double h, const double* y3, double* xo,
+                        double* vo, std::size_t begin, std::size_t end);
+};
+
+namespace baseline {
+const NystromKernels& nystromKernels();
+}
+namespace avx2 {
+const NystromKernels& nystromKernels();
+}
+
+}  // namespace membrane::physics
