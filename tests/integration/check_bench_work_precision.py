@@ -15,13 +15,15 @@ import subprocess
 import sys
 
 PROBLEMS = {"mode_l5": "exact_mode", "poked_blob_l5": "odeint_rkf78"}
-OURS = {"rkf45", "rk4", "symplectic_euler", "stormer_verlet", "nystrom4", "implicit_euler", "implicit_trapezoid"}
+OURS = {"rkf45", "rk4", "symplectic_euler", "stormer_verlet", "verlet4", "nystrom4", "implicit_euler",
+        "implicit_trapezoid"}
 ODEINT = {"odeint_rkf78", "odeint_dopri5", "odeint_cash_karp54", "odeint_velocity_verlet", "odeint_mclachlan_sb3a"}
 # Odeint's fixed-step second-order steppers and their order: the damping is taken out exactly
 # (u = exp(c t / 2) x), so each must show its own order against a reference that keeps it in
 # the right-hand side.
 # Ours that take the damping out the same way: the same orders.
-FIXED_STEP_ORDER = {"odeint_velocity_verlet": 2, "odeint_mclachlan_sb3a": 4, "stormer_verlet": 2, "nystrom4": 4}
+FIXED_STEP_ORDER = {"odeint_velocity_verlet": 2, "odeint_mclachlan_sb3a": 4, "stormer_verlet": 2, "verlet4": 4,
+                    "nystrom4": 4}
 ERROR_LEVELS = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8]
 POINT = ["problem", "integrator", "tolerance_or_dt", "seconds", "steps", "rhs_evals", "max_error", "rms_error",
          "level", "nodes", "family", "control", "runs", "rejected_steps", "outcome"]
@@ -95,6 +97,10 @@ def check_point(d):
         fail("stormer_verlet takes one evaluation a step and one per piece: %r" % d)
     if d["integrator"] == "nystrom4" and d["rhs_evals"] != 3 * d["steps"]:
         fail("nystrom4 takes 3 evaluations a step: %r" % d)
+    # verlet4: two sweeps a step, three more to start afresh: at the first step, at each change of
+    # the forces and of the step (a step shortened to land on a change, and the one after it).
+    if d["integrator"] == "verlet4" and not 2 * d["steps"] < d["rhs_evals"] <= 2 * d["steps"] + 3 * 8:
+        fail("verlet4 takes two evaluations a step and three per fresh start: %r" % d)
 
 
 def check_order(problem, integrator, points):
@@ -102,6 +108,23 @@ def check_order(problem, integrator, points):
     the stepper's."""
     order = FIXED_STEP_ORDER[integrator]
     points = sorted(points, key=lambda d: -d["tolerance_or_dt"])
+    if integrator == "verlet4" and problem.startswith("poked"):
+        # Its first step, 0.9 of its limit, is h omega = 3.1 on the highest modes, which the poke
+        # excites: there the modified equation's frequency, omega sqrt(1 - (h omega)^2 / 12), is
+        # 0.45 omega, far from the asymptotic range. Past it, part of its error comes from its
+        # fresh starts at each change of the forces and of the step, whose size depends on where
+        # in a step the changes fall, so consecutive pairs scatter about 4 by up to 0.5: the order
+        # is the least-squares slope of log error on log step over the rest.
+        rest = [d for d in points[1:] if d["max_error"] > 10 * ERROR_FLOOR]
+        if len(rest) < 3:
+            fail("%s verlet4: too few points above the floor for its order: %r" % (problem, rest))
+        xs = [math.log(d["tolerance_or_dt"]) for d in rest]
+        ys = [math.log(d["max_error"]) for d in rest]
+        mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
+        slope = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sum((x - mx) ** 2 for x in xs)
+        if not order - 0.3 <= slope <= order + 0.5:
+            fail("%s verlet4: fitted order %.2f over %d steps, not %d" % (problem, slope, len(rest), order))
+        return
     for a, b in zip(points, points[1:]):
         if b["max_error"] > 10 * ERROR_FLOOR:
             observed = math.log(a["max_error"] / b["max_error"]) / math.log(a["tolerance_or_dt"] / b["tolerance_or_dt"])

@@ -43,8 +43,8 @@ struct Method {
 };
 
 // Ours in integratorNames() order, then the odeint peers. Fixed steps: rk4 (fourth order) down
-// by sqrt(2) from its limit, stormer_verlet by 3 and nystrom4 by 1.8 (as odeint's second- and
-// fourth-order steppers), symplectic_euler (first order) by 2.5; implicit_euler (first order)
+// by sqrt(2) from its limit, stormer_verlet by 3 and verlet4 and nystrom4 by 1.8 (as odeint's
+// second- and fourth-order steppers), symplectic_euler (first order) by 2.5; implicit_euler (first order)
 // from 0.02 s down by 2.5, the other implicit ones (second order) from 0.1 s by 3.
 std::vector<Method> every() {
   std::vector<Method> list;
@@ -54,7 +54,7 @@ std::vector<Method> every() {
     if (!m.adaptive && integrator->implicit()) m.firstDt = name == "implicit_euler" ? 0.02 : 0.1;
     if (name == "rk4") m.ratio = std::sqrt(2.0);
     if (name == "stormer_verlet") m.ratio = 3;  // second order, as odeint's velocity_verlet
-    if (name == "nystrom4") m.ratio = 1.8;      // fourth order, as odeint's McLachlan stepper
+    if (name == "nystrom4" || name == "verlet4") m.ratio = 1.8;  // fourth order, as odeint's McLachlan stepper
     if (integrator->implicit() && name != "implicit_euler") m.ratio = 3;
     list.push_back(m);
   }
@@ -304,17 +304,18 @@ nlohmann::ordered_json problemLine(const BenchProblem& problem, const Reference&
   }
   line["omega_max"] = std::sqrt(model.spectrum().omegaMaxSquared);
   nlohmann::ordered_json stable;
-  for (const char* name : {"rk4", "symplectic_euler", "stormer_verlet", "nystrom4", "rkf45"}) {
+  for (const char* name : {"rk4", "symplectic_euler", "stormer_verlet", "verlet4", "nystrom4", "rkf45"}) {
     stable[name] = physics::makeIntegrator(name)->stableStep(model.spectrum());
   }
   for (const std::string_view peer : odeintFixedStepPeerNames()) stable[std::string(peer)] = odeintFixedStepStableStep(peer, model);
   line["stable_dt"] = stable;
   line["explicit_note"] =
-      "rk4, symplectic_euler, stormer_verlet, nystrom4 and odeint's velocity_verlet and mclachlan_sb3a run only at "
+      "rk4, symplectic_euler, stormer_verlet, verlet4, nystrom4 and odeint's velocity_verlet and mclachlan_sb3a run "
+      "only at "
       "fixed steps of at most 0.9 of stable_dt: above it they blow up";
   line["damping_note"] =
-      "ours (but stormer_verlet and nystrom4) and odeint's Runge-Kutta steppers take the damping in the right-hand "
-      "side; stormer_verlet, nystrom4, odeint_velocity_verlet and odeint_mclachlan_sb3a integrate the undamped "
+      "ours (but stormer_verlet, verlet4 and nystrom4) and odeint's Runge-Kutta steppers take the damping in the "
+      "right-hand side; stormer_verlet, verlet4, nystrom4, odeint_velocity_verlet and odeint_mclachlan_sb3a integrate the undamped "
       "system of u = exp(c t / 2) x (c = damping / density, the same at every node), exact, with the poke's factor "
       "exp(c t / 2) read at each stage's time (ours: a step at a time, u = x at its start; odeint's: from the "
       "start of the run)";

@@ -424,9 +424,9 @@ EmbeddedPair<7> dormandPrince() {
   return p;
 }
 
-constexpr std::array<std::string_view, 10> kNames{"rkf45",          "rkf54",          "dopri5",         "rk4",
-                                                 "symplectic_euler", "stormer_verlet", "nystrom4",      "implicit_euler",
-                                                 "implicit_trapezoid", "implicit_bdf2"};
+constexpr std::array<std::string_view, 11> kNames{"rkf45",          "rkf54",          "dopri5",         "rk4",
+                                                 "symplectic_euler", "stormer_verlet", "verlet4",       "nystrom4",
+                                                 "implicit_euler",   "implicit_trapezoid", "implicit_bdf2"};
 
 }  // namespace
 
@@ -456,6 +456,7 @@ std::unique_ptr<Integrator> makeIntegrator(std::string_view name, const Toleranc
   if (name == "rk4") return std::make_unique<Rk4>();
   if (name == "symplectic_euler") return std::make_unique<SymplecticEuler>();
   if (name == "stormer_verlet") return detail::makeStormerVerlet();
+  if (name == "verlet4") return detail::makeVerlet4();
   if (name == "nystrom4") return detail::makeNystrom4();
   if (name == "implicit_euler") return detail::makeImplicitEuler();
   if (name == "implicit_trapezoid") return detail::makeImplicitTrapezoid();

@@ -8,5 +8,6 @@ namespace membrane::physics::detail {
 
 std::unique_ptr<Integrator> makeStormerVerlet();
 std::unique_ptr<Integrator> makeNystrom4();
+std::unique_ptr<Integrator> makeVerlet4();
 
 }  // namespace membrane::physics::detail

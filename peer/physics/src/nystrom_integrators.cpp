@@ -2,6 +2,7 @@
 // of u = e^(gamma tau) x a step at a time (nystrom_kernels.hpp): with B = c M at every node the
 // damping leaves the equation exactly, and what remains, u'' = A(u), has no velocity in it,
 // which is what a Runge-Kutta-Nystrom method needs to keep its order and Verlet its symmetry.
+#include <array>
 #include <cmath>
 #include <limits>
 #include <utility>
@@ -107,14 +108,16 @@ class StormerVerlet final : public Integrator {
       result.startEnergy = lastEnergy_;
     } else {
       double e = 0;
-      domain.forEachRange([&](std::size_t b, std::size_t end) { e = k.verletStart(K, withEnergy, s.x.data(), s.v.data(), a_.data(), b, end, e); });
+      domain.forEachRange([&](std::size_t b, std::size_t end) {
+        e = k.acceleration(K, withEnergy, s.x.data(), 1.0, s.v.data(), a_.data(), b, end, e);
+      });
       result.startEnergy = 0.5 * e;
       ++rhsEvaluations_;
     }
     haveLast_ = false;
     freezeHalo(model, s, u_, dt);
     domain.forEachRange([&](std::size_t b, std::size_t end) {
-      k.verletDrift(plain, dt, s.x.data(), s.v.data(), a_.data(), u_.data(), to.v.data(), b, end);
+      k.verletDrift(plain, dt, s.x.data(), s.v.data(), a_.data(), nullptr, u_.data(), to.v.data(), b, end);
     });
     double e = 0;
     domain.forEachRange([&](std::size_t b, std::size_t end) {
@@ -198,9 +201,127 @@ class Nystrom4 final : public Integrator {
   std::vector<double> k1_, y2_, y3_;
 };
 
+// verlet4's repeated step on u'' = -u (kick, drift, kick with aEff = -(1 - h^2/12) u), for its
+// stability limit.
+std::pair<double, double> verlet4Oscillator(double u, double p, double h) {
+  const double c = 1 - h * h / 12;
+  const double half = p - h / 2 * c * u, next = u + h * half;
+  return {next, half - h / 2 * c * next};
+}
+
+// Stormer-Verlet on the modified equation's force (verlet4): with aEff = b + h^2/12 u^(4) in
+// place of b = u'' = A(u), the positions of kick-drift-kick satisfy
+//   u(t + h) - 2 u(t) + u(t - h) = h^2 aEff(u(t)),
+// the Taylor expansion of the exact solution to fourth order. u^(4) = A(b) less the load, plus
+// its factor's second derivative (gamma^2 s M^-1 f): two sweeps a step, h omega <= sqrt(12).
+// The kicks' velocity is (u(t + h) - u(t - h)) / 2h = u' + h^2/6 u^(3): each step hands out
+// u' to fourth order (u^(3) from this step's two accelerations, nystrom_kernels.hpp) and keeps
+// the difference for its next kick. A step from any other state (a first step, a change of
+// forces or of the step) adds h^2/6 u^(3) to its opening kick from one more sweep
+// (u^(3) = A(p) with the load's first derivative), so that u(h) is fourth order too.
+class Verlet4 final : public Integrator {
+ public:
+  std::string_view name() const override { return "verlet4"; }
+  StepResult attempt(const MembraneModel& model, const State& s, State& to, double dt, std::span<const double> f) override {
+    const std::size_t n = model.size();
+    if (a_.size() != n) prepare(model);
+    to.x.resize(n);
+    to.v.resize(n);
+    StepResult result{true, 0, dt, 0};
+    const NystromKernels& k = kernels();
+    const StiffnessStencil& K = model.stiffness();
+    const NodeDomain& domain = model.domain();
+    const TransformedSystem plain = transformedSystem(model, f, false), withEnergy = transformedSystem(model, f, true);
+    const double gamma = plain.gamma;
+    const double* x = s.x.data();
+    const double* v = s.v.data();
+    // A ghost held at x0 moves in u as e^(gamma tau) x0: u'' = gamma^2 u, u' = gamma u.
+    auto haloTimes = [&](std::vector<double>& w, double factor) {
+      model.halo().forEachRange([&](std::size_t begin, std::size_t end) {
+        for (std::size_t i = begin; i < end; ++i) w[i] = factor * s.x[i];
+      });
+    };
+    double prevScale = 1;  // bStart_ holds u'' at this step's start, in this frame
+    if (haveLast_ && s.x.data() == lastX_ && s.v.data() == lastV_ && s.t == lastTime_ && dt == lastDt_) {
+      result.startEnergy = lastEnergy_;
+      domain.forEachRange([&](std::size_t b, std::size_t end) {
+        k.verletDrift(plain, dt, x, v, a_.data(), c_.data(), u_.data(), to.v.data(), b, end);
+      });
+      prevScale = std::exp(-gamma * dt);  // bStart_ holds u'' at the last step's end, in its frame
+    } else {
+      std::vector<double>& b0 = *bStart_;
+      haloTimes(b0, gamma * gamma);
+      double e = 0;
+      domain.forEachRange([&](std::size_t b, std::size_t end) { e = k.acceleration(K, withEnergy, x, 1.0, v, b0.data(), b, end, e); });
+      result.startEnergy = 0.5 * e;
+      domain.forEachRange([&](std::size_t b, std::size_t end) { k.modifiedForce(K, plain, dt, b0.data(), 1.0, a_.data(), b, end); });
+      haloTimes(p_, gamma);
+      domain.forEachRange([&](std::size_t b, std::size_t end) {
+        for (std::size_t i = b; i < end; ++i) p_[i] = v[i] + gamma * x[i];
+      });
+      // u^(3) = -M^-1 K p + q p + gamma M^-1 f (into bEnd_, free until the step's sweep).
+      std::vector<double>& third = *bEnd_;
+      domain.forEachRange([&](std::size_t b, std::size_t end) { k.acceleration(K, plain, p_.data(), gamma, nullptr, third.data(), b, end, 0); });
+      const double half = 0.5 * dt, sixth = dt * dt / 6;
+      domain.forEachRange([&](std::size_t b, std::size_t end) {
+        for (std::size_t i = b; i < end; ++i) {
+          const double P = p_[i] + half * a_[i] + sixth * third[i];
+          to.v[i] = P;
+          u_[i] = x[i] + dt * P;
+        }
+      });
+      rhsEvaluations_ += 3;
+    }
+    haveLast_ = false;
+    const double grow = std::exp(gamma * dt);
+    std::vector<double>& b1 = *bEnd_;
+    haloTimes(u_, grow);
+    haloTimes(b1, gamma * gamma * grow);
+    domain.forEachRange([&](std::size_t b, std::size_t end) { k.acceleration(K, plain, u_.data(), grow, nullptr, b1.data(), b, end, 0); });
+    double e = 0;
+    domain.forEachRange([&](std::size_t b, std::size_t end) {
+      e = k.modifiedClose(K, withEnergy, dt, b1.data(), bStart_->data(), prevScale, u_.data(), to.v.data(), to.x.data(),
+                          a_.data(), c_.data(), b, end, e);
+    });
+    std::swap(bStart_, bEnd_);
+    rhsEvaluations_ += 2;
+    e += decayInterface(model, to, dt);
+    to.t = s.t + dt;
+    haveLast_ = true;
+    lastX_ = to.x.data();
+    lastV_ = to.v.data();
+    lastTime_ = to.t;
+    lastDt_ = dt;
+    lastEnergy_ = 0.5 * e;
+    return result;
+  }
+  double stableStep(const MembraneModel::Spectrum& s) const override {
+    static const double limit = stabilityLimit(verlet4Oscillator);  // sqrt(12)
+    return stableStepOf(limit, s);
+  }
+  void prepare(const MembraneModel& model) override {
+    for (auto* w : {&a_, &c_, &u_, &p_, &b_[0], &b_[1]}) w->assign(model.size(), 0.0);
+    haveLast_ = false;
+  }
+  void modelChanged() override { haveLast_ = false; }
+  void restart() override { haveLast_ = false; }
+  void forcesChanged() override { haveLast_ = false; }
+
+ private:
+  std::vector<double> a_, c_, u_, p_;
+  std::array<std::vector<double>, 2> b_;  // u'' at a step's start and end, swapped each step
+  std::vector<double>* bStart_ = &b_[0];
+  std::vector<double>* bEnd_ = &b_[1];
+  bool haveLast_ = false;
+  const double* lastX_ = nullptr;
+  const double* lastV_ = nullptr;
+  double lastTime_ = 0, lastDt_ = 0, lastEnergy_ = 0;
+};
+
 }  // namespace
 
 std::unique_ptr<Integrator> makeStormerVerlet() { return std::make_unique<StormerVerlet>(); }
 std::unique_ptr<Integrator> makeNystrom4() { return std::make_unique<Nystrom4>(); }
+std::unique_ptr<Integrator> makeVerlet4() { return std::make_unique<Verlet4>(); }
 
 }  // namespace membrane::physics::detail

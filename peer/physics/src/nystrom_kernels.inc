@@ -49,9 +49,21 @@ void forEachChunk(const StiffnessStencil& K, const double* u, std::size_t begin,
   });
 }
 
-// A(u) = M^-1 (s f - K u) + q u at one node; no load: f null.
-inline double transformed(double inverseMass, const double* f, std::size_t i, double s, double Ku, double q, double u) {
-  return (f ? inverseMass * (s * f[i] - Ku) : -inverseMass * Ku) + q * u;
+// A(u) = M^-1 (s f - K u) + q u at one node; without the load, f is not read.
+template <bool Loaded>
+double transformed(double inverseMass, const double* f, std::size_t i, double s, double Ku, double q, double u) {
+  if constexpr (Loaded) {
+    return inverseMass * (s * f[i] - Ku) + q * u;
+  } else {
+    return -inverseMass * Ku + q * u;
+  }
+}
+
+// One of a chunk function's four builds: with or without the load, with or without the energy
+// (template parameters, so that each loop is straight-line code the vectoriser takes).
+template <auto LoadedEnergy, auto Loaded, auto Energy, auto Neither>
+auto pick(const void* load, bool energy) {
+  return load ? (energy ? LoadedEnergy : Loaded) : (energy ? Energy : Neither);
 }
 
 // e plus the chunk's terms of twice the energy (a buffer: the vectorised loop cannot carry the
@@ -71,58 +83,133 @@ double addEnergy(double e, const double* terms, std::size_t count) {
   return e + ((s0 + s1) + (s2 + s3));
 }
 
-template <bool Loaded>
-void startChunk(std::size_t count, const double* __restrict Ku, const double* __restrict x, const double* __restrict v,
-                const double* __restrict inverseMass, const double* __restrict f, double q, double* __restrict a,
-                const double* __restrict mass, const double* __restrict foundation, double* __restrict terms) {
+template <bool Loaded, bool Energy>
+void accelerationChunk(std::size_t count, const double* __restrict Ku, const double* __restrict y,
+                       const double* __restrict v, const double* __restrict inverseMass, const double* __restrict f,
+                       double load, double q, double* __restrict a, const double* __restrict mass,
+                       const double* __restrict foundation, double* __restrict terms) {
   for (std::size_t i = 0; i < count; ++i) {
-    a[i] = transformed(inverseMass[i], Loaded ? f : nullptr, i, 1.0, Ku[i], q, x[i]);
-    if (mass) terms[i] = mass[i] * v[i] * v[i] + x[i] * (Ku[i] + foundation[i] * x[i]);
+    a[i] = transformed<Loaded>(inverseMass[i], f, i, load, Ku[i], q, y[i]);
+    if constexpr (Energy) terms[i] = mass[i] * v[i] * v[i] + y[i] * (Ku[i] + foundation[i] * y[i]);
   }
 }
 
-double verletStart(const StiffnessStencil& K, const TransformedSystem& s, const double* x, const double* v, double* a,
-                   std::size_t begin, std::size_t end, double e) {
+double acceleration(const StiffnessStencil& K, const TransformedSystem& s, const double* y, double load,
+                    const double* v, double* a, std::size_t begin, std::size_t end, double e) {
   double terms[kChunk];
-  forEachChunk(K, x, begin, end, [&](std::size_t start, std::size_t count, const double* Ku) {
-    const auto chunk = s.f ? startChunk<true> : startChunk<false>;
+  const bool energy = s.mass && v;
+  forEachChunk(K, y, begin, end, [&](std::size_t start, std::size_t count, const double* Ku) {
+    const auto chunk = pick<accelerationChunk<true, true>, accelerationChunk<true, false>, accelerationChunk<false, true>,
+                            accelerationChunk<false, false>>(s.f, energy);
     const std::size_t i = start;
-    chunk(count, Ku, x + i, v + i, s.inverseMass + i, s.f ? s.f + i : nullptr, s.q, a + i, s.mass ? s.mass + i : nullptr,
+    chunk(count, Ku, y + i, energy ? v + i : nullptr, s.inverseMass + i, s.f ? s.f + i : nullptr, load, s.q, a + i,
+          energy ? s.mass + i : nullptr, energy ? s.foundation + i : nullptr, terms);
+    if (energy) e = addEnergy(e, terms, count);
+  });
+  return e;
+}
+
+template <bool Loaded>
+void modifiedChunk(std::size_t count, const double* __restrict Kb, const double* __restrict b,
+                   const double* __restrict inverseMass, const double* __restrict f, double load, double q,
+                   double gamma, double h, double* __restrict aEff) {
+  const double twelfth = h * h / 12, loadRate = gamma * gamma * load;
+  for (std::size_t i = 0; i < count; ++i) {
+    // u^(4) = L(b) + gamma^2 s M^-1 f at the node.
+    const double fourth = transformed<Loaded>(inverseMass[i], f, i, loadRate, Kb[i], q, b[i]);
+    aEff[i] = b[i] + twelfth * fourth;
+  }
+}
+
+void modifiedForce(const StiffnessStencil& K, const TransformedSystem& s, double h, const double* b, double load,
+                   double* aEff, std::size_t begin, std::size_t end) {
+  forEachChunk(K, b, begin, end, [&](std::size_t start, std::size_t count, const double* Kb) {
+    const auto chunk = s.f ? modifiedChunk<true> : modifiedChunk<false>;
+    const std::size_t i = start;
+    chunk(count, Kb, b + i, s.inverseMass + i, s.f ? s.f + i : nullptr, load, s.q, s.gamma, h, aEff + i);
+  });
+}
+
+template <bool Loaded, bool Energy>
+void modifiedCloseChunk(std::size_t count, const double* __restrict Kb, const double* __restrict b,
+                        const double* __restrict bPrev, double prevScale, const double* __restrict u,
+                        double* __restrict p, double* __restrict x, double* __restrict a, double* __restrict c,
+                        const double* __restrict inverseMass, const double* __restrict f, double load, double q,
+                        double gamma, double h, double shrink, const double* __restrict mass,
+                        const double* __restrict foundation, double* __restrict terms) {
+  const double half = 0.5 * h, twelfth = h * h / 12, sixth = h * h / 6, loadRate = gamma * gamma * load;
+  const double slope = 1 / h;
+  for (std::size_t i = 0; i < count; ++i) {
+    const double fourth = transformed<Loaded>(inverseMass[i], f, i, loadRate, Kb[i], q, b[i]);
+    const double A = b[i] + twelfth * fourth;
+    const double third = slope * (b[i] - prevScale * bPrev[i]) + half * fourth;
+    const double correction = sixth * third;
+    const double xi = shrink * u[i];
+    const double vi = shrink * (p[i] + half * A - correction) - gamma * xi;
+    x[i] = xi;
+    p[i] = vi;
+    a[i] = shrink * A;
+    c[i] = shrink * correction;
+    if constexpr (Energy) {
+      // K u, read back from b = M^-1 (s f - K u) + q u.
+      double Ku = mass[i] * (q * u[i] - b[i]);
+      if constexpr (Loaded) Ku += load * f[i];
+      terms[i] = mass[i] * vi * vi + xi * (shrink * Ku + foundation[i] * xi);
+    }
+  }
+}
+
+double modifiedClose(const StiffnessStencil& K, const TransformedSystem& s, double h, const double* b,
+                     const double* bPrev, double prevScale, const double* u, double* p, double* x, double* a,
+                     double* c, std::size_t begin, std::size_t end, double e) {
+  const double load = std::exp(s.gamma * h), shrink = std::exp(-s.gamma * h);
+  double terms[kChunk];
+  forEachChunk(K, b, begin, end, [&](std::size_t start, std::size_t count, const double* Kb) {
+    const auto chunk = pick<modifiedCloseChunk<true, true>, modifiedCloseChunk<true, false>, modifiedCloseChunk<false, true>,
+                            modifiedCloseChunk<false, false>>(s.f, s.mass);
+    const std::size_t i = start;
+    chunk(count, Kb, b + i, bPrev + i, prevScale, u + i, p + i, x + i, a + i, c + i, s.inverseMass + i,
+          s.f ? s.f + i : nullptr, load, s.q, s.gamma, h, shrink, s.mass ? s.mass + i : nullptr,
           s.foundation ? s.foundation + i : nullptr, terms);
     if (s.mass) e = addEnergy(e, terms, count);
   });
   return e;
 }
 
+template <bool Corrected>
 void driftRange(std::size_t count, double gamma, double h, const double* __restrict x, const double* __restrict v,
-                const double* __restrict a, double* __restrict u, double* __restrict p) {
+                const double* __restrict a, const double* __restrict c, double* __restrict u, double* __restrict p) {
   const double half = 0.5 * h;
   for (std::size_t i = 0; i < count; ++i) {
-    const double pi = v[i] + gamma * x[i] + half * a[i];
+    const double pi = (Corrected ? v[i] + c[i] : v[i]) + gamma * x[i] + half * a[i];
     p[i] = pi;
     u[i] = x[i] + h * pi;
   }
 }
 
-void verletDrift(const TransformedSystem& s, double h, const double* x, const double* v, const double* a, double* u,
-                 double* p, std::size_t begin, std::size_t end) {
-  driftRange(end - begin, s.gamma, h, x + begin, v + begin, a + begin, u + begin, p + begin);
+void verletDrift(const TransformedSystem& s, double h, const double* x, const double* v, const double* a,
+                 const double* c, double* u, double* p, std::size_t begin, std::size_t end) {
+  if (c) {
+    driftRange<true>(end - begin, s.gamma, h, x + begin, v + begin, a + begin, c + begin, u + begin, p + begin);
+  } else {
+    driftRange<false>(end - begin, s.gamma, h, x + begin, v + begin, a + begin, nullptr, u + begin, p + begin);
+  }
 }
 
-template <bool Loaded>
+template <bool Loaded, bool Energy>
 void closeChunk(std::size_t count, const double* __restrict Ku, const double* __restrict u, double* __restrict p,
                 double* __restrict x, double* __restrict a, const double* __restrict inverseMass,
                 const double* __restrict f, double load, double q, double gamma, double h, double shrink,
                 const double* __restrict mass, const double* __restrict foundation, double* __restrict terms) {
   const double half = 0.5 * h;
   for (std::size_t i = 0; i < count; ++i) {
-    const double A = transformed(inverseMass[i], Loaded ? f : nullptr, i, load, Ku[i], q, u[i]);
+    const double A = transformed<Loaded>(inverseMass[i], f, i, load, Ku[i], q, u[i]);
     const double xi = shrink * u[i];
     const double vi = shrink * (p[i] + half * A) - gamma * xi;
     x[i] = xi;
     p[i] = vi;
     a[i] = shrink * A;
-    if (mass) terms[i] = mass[i] * vi * vi + xi * (shrink * Ku[i] + foundation[i] * xi);
+    if constexpr (Energy) terms[i] = mass[i] * vi * vi + xi * (shrink * Ku[i] + foundation[i] * xi);
   }
 }
 
@@ -131,7 +218,8 @@ double verletClose(const StiffnessStencil& K, const TransformedSystem& s, double
   const double load = std::exp(s.gamma * h), shrink = std::exp(-s.gamma * h);
   double terms[kChunk];
   forEachChunk(K, u, begin, end, [&](std::size_t start, std::size_t count, const double* Ku) {
-    const auto chunk = s.f ? closeChunk<true> : closeChunk<false>;
+    const auto chunk =
+        pick<closeChunk<true, true>, closeChunk<true, false>, closeChunk<false, true>, closeChunk<false, false>>(s.f, s.mass);
     const std::size_t i = start;
     chunk(count, Ku, u + i, p + i, x + i, a + i, s.inverseMass + i, s.f ? s.f + i : nullptr, load, s.q, s.gamma, h,
           shrink, s.mass ? s.mass + i : nullptr, s.foundation ? s.foundation + i : nullptr, terms);
@@ -140,20 +228,20 @@ double verletClose(const StiffnessStencil& K, const TransformedSystem& s, double
   return e;
 }
 
-template <bool Loaded>
+template <bool Loaded, bool Energy>
 void stage1Chunk(std::size_t count, const double* __restrict Ku, const double* __restrict x, const double* __restrict v,
                  const double* __restrict inverseMass, const double* __restrict f, double q, double gamma, double h,
                  double* __restrict k1, double* __restrict y2, double* __restrict xo, double* __restrict vo,
                  const double* __restrict mass, const double* __restrict foundation, double* __restrict terms) {
   const double half = 0.5 * h, eighth = h * h / 8, sixth = h / 6;
   for (std::size_t i = 0; i < count; ++i) {
-    const double A = transformed(inverseMass[i], Loaded ? f : nullptr, i, 1.0, Ku[i], q, x[i]);
+    const double A = transformed<Loaded>(inverseMass[i], f, i, 1.0, Ku[i], q, x[i]);
     const double p = v[i] + gamma * x[i];
     k1[i] = A;
     y2[i] = x[i] + half * p + eighth * A;
     xo[i] = x[i] + h * p;
     vo[i] = p + sixth * A;
-    if (mass) terms[i] = mass[i] * v[i] * v[i] + x[i] * (Ku[i] + foundation[i] * x[i]);
+    if constexpr (Energy) terms[i] = mass[i] * v[i] * v[i] + x[i] * (Ku[i] + foundation[i] * x[i]);
   }
 }
 
@@ -161,7 +249,8 @@ double nystromStage1(const StiffnessStencil& K, const TransformedSystem& s, doub
                      double* k1, double* y2, double* xo, double* vo, std::size_t begin, std::size_t end, double e) {
   double terms[kChunk];
   forEachChunk(K, x, begin, end, [&](std::size_t start, std::size_t count, const double* Ku) {
-    const auto chunk = s.f ? stage1Chunk<true> : stage1Chunk<false>;
+    const auto chunk =
+        pick<stage1Chunk<true, true>, stage1Chunk<true, false>, stage1Chunk<false, true>, stage1Chunk<false, false>>(s.f, s.mass);
     const std::size_t i = start;
     chunk(count, Ku, x + i, v + i, s.inverseMass + i, s.f ? s.f + i : nullptr, s.q, s.gamma, h, k1 + i, y2 + i, xo + i,
           vo + i, s.mass ? s.mass + i : nullptr, s.foundation ? s.foundation + i : nullptr, terms);
@@ -177,7 +266,7 @@ void stage2Chunk(std::size_t count, const double* __restrict Ku, const double* _
                  double* __restrict vo) {
   const double half2 = h * h / 2, sixth2 = h * h / 6, twoThirds = 2 * h / 3;
   for (std::size_t i = 0; i < count; ++i) {
-    const double A = transformed(inverseMass[i], Loaded ? f : nullptr, i, load, Ku[i], q, y2[i]);
+    const double A = transformed<Loaded>(inverseMass[i], f, i, load, Ku[i], q, y2[i]);
     y3[i] = xo[i] + half2 * A;
     xo[i] = xo[i] + sixth2 * (k1[i] + 2 * A);
     vo[i] = vo[i] + twoThirds * A;
@@ -200,7 +289,7 @@ void stage3Chunk(std::size_t count, const double* __restrict Ku, const double* _
                  double h, double shrink, double* __restrict xo, double* __restrict vo) {
   const double sixth = h / 6;
   for (std::size_t i = 0; i < count; ++i) {
-    const double A = transformed(inverseMass[i], Loaded ? f : nullptr, i, load, Ku[i], q, y3[i]);
+    const double A = transformed<Loaded>(inverseMass[i], f, i, load, Ku[i], q, y3[i]);
     const double xi = shrink * xo[i];
     xo[i] = xi;
     vo[i] = shrink * (vo[i] + sixth * A) - gamma * xi;
@@ -220,7 +309,8 @@ void nystromStage3(const StiffnessStencil& K, const TransformedSystem& s, double
 }  // namespace
 
 const NystromKernels& nystromKernels() {
-  static constexpr NystromKernels kernels{verletStart, verletDrift, verletClose, nystromStage1, nystromStage2, nystromStage3};
+  static constexpr NystromKernels kernels{acceleration,  verletDrift,   verletClose,  modifiedForce,
+                                          modifiedClose, nystromStage1, nystromStage2, nystromStage3};
   return kernels;
 }
 

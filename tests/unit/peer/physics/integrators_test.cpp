@@ -82,7 +82,8 @@ TEST_P(ObservedOrder, MatchesTheory) {
 
 INSTANTIATE_TEST_SUITE_P(FixedStep, ObservedOrder,
                          ::testing::Values(OrderCase{"rk4", 4.0, 128}, OrderCase{"symplectic_euler", 1.0, 1024},
-                                           OrderCase{"stormer_verlet", 2.0, 128}, OrderCase{"nystrom4", 4.0, 128},
+                                           OrderCase{"stormer_verlet", 2.0, 128}, OrderCase{"verlet4", 4.0, 128},
+                                           OrderCase{"nystrom4", 4.0, 128},
                                            OrderCase{"implicit_euler", 1.0, 1024}, OrderCase{"implicit_trapezoid", 2.0, 128}),
                          [](const auto& info) { return std::string(info.param.method); });
 

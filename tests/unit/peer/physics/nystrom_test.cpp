@@ -66,8 +66,8 @@ TEST(NystromKernels, BothBuildsAgreeBitForBitAndWithTheFormulas) {
     auto run = [&](const NystromKernels& k) {
       Outputs o;
       for (auto* w : {&o.a, &o.u, &o.p, &o.x, &o.k1, &o.y2, &o.y3, &o.xo, &o.vo}) w->assign(n, 42.0);
-      for (const auto& [b, e] : ranges) o.e1 = k.verletStart(K, s, x.data(), v.data(), o.a.data(), b, e, o.e1);
-      for (const auto& [b, e] : ranges) k.verletDrift(s, h, x.data(), v.data(), o.a.data(), o.u.data(), o.p.data(), b, e);
+      for (const auto& [b, e] : ranges) o.e1 = k.acceleration(K, s, x.data(), 1.0, v.data(), o.a.data(), b, e, o.e1);
+      for (const auto& [b, e] : ranges) k.verletDrift(s, h, x.data(), v.data(), o.a.data(), nullptr, o.u.data(), o.p.data(), b, e);
       // The closing kick over y (a stage position with every node set), into copies.
       o.x = o.p;  // sentinels where p has them
       std::vector<double> p = o.p, a = o.a;
@@ -180,15 +180,88 @@ TEST_P(ForcedOrder, HoldsUnderALoad) {
 }
 
 INSTANTIATE_TEST_SUITE_P(SecondOrderMethods, ForcedOrder,
-                         ::testing::Values(ForcedCase{"stormer_verlet", 2.0}, ForcedCase{"nystrom4", 4.0}),
+                         ::testing::Values(ForcedCase{"stormer_verlet", 2.0}, ForcedCase{"verlet4", 4.0},
+                                           ForcedCase{"nystrom4", 4.0}),
                          [](const auto& info) { return std::string(info.param.method); });
+
+// The same mode under a pulse, on from 0.31 T to 0.63 T, stepped as the simulator steps: each
+// step shortened to land on a change, forcesChanged() at each. The exact solution is the
+// damped oscillator's, piece by piece. verlet4 starts afresh at each change of the forces and
+// of the step, so it keeps its order only if those starts are fourth order and the velocity it
+// hands out is: both x and v are checked, and the order is the least-squares slope over the
+// step counts (where a change falls within a step moves the error a little, step to step).
+TEST(SecondOrderMethods, KeepTheirOrderAcrossAPulse) {
+  const Material material{2.0, 0.5, 0.6, 1.5};
+  const geometry::GridField sphere = geometry::spherePositions(3);
+  const MembraneModel model(sphere, material);
+  const Eigen::MatrixXd K = Eigen::MatrixXd(model.stiffnessMatrix());
+  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(K.rows(), K.cols());
+  for (Eigen::Index i = 0; i < M.rows(); ++i) M(i, i) = model.mass()[std::size_t(i)];
+  Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> solver(K, M);
+  const Eigen::VectorXd u = solver.eigenvectors().col(7);
+  const double w0 = std::sqrt(solver.eigenvalues()[7]), zeta = material.damping / (2 * material.density);
+  const double F = 3.0, T = 0.7 * 2 * std::numbers::pi / w0, on = 0.31 * T, off = 0.63 * T;
+  std::vector<double> f(model.size());
+  for (std::size_t i = 0; i < f.size(); ++i) f[i] = F * model.mass()[i] * u[Eigen::Index(i)];
+  // (a, v) of the modal amplitude after t under the constant load Fe.
+  auto piece = [&](double& a, double& v, double t, double Fe) {
+    const double w = std::sqrt(w0 * w0 - zeta * zeta), rest = Fe / (w0 * w0), A = a - rest, B = (v + zeta * A) / w;
+    const double decay = std::exp(-zeta * t), c = std::cos(w * t), s = std::sin(w * t);
+    a = rest + decay * (A * c + B * s);
+    v = decay * ((w * B - zeta * A) * c - (zeta * B + w * A) * s);
+  };
+  double aT = 1, vT = 0;
+  piece(aT, vT, on, 0);
+  piece(aT, vT, off - on, F);
+  piece(aT, vT, T - off, 0);
+  for (const auto& [method, order] : {std::pair{"stormer_verlet", 2.0}, {"verlet4", 4.0}, {"nystrom4", 4.0}}) {
+    std::vector<double> logSteps, logX, logV;
+    for (const int steps : {80, 160, 320, 640}) {
+      auto integrator = makeIntegrator(method);
+      State s{std::vector<double>(u.data(), u.data() + u.size()), std::vector<double>(model.size(), 0.0), 0.0}, next;
+      const double h = T / steps;
+      bool loaded = false;
+      while (T - s.t > 1e-13) {
+        const bool inside = s.t >= on - 1e-13 && s.t < off - 1e-13;
+        if (inside != loaded) {
+          integrator->forcesChanged();
+          loaded = inside;
+        }
+        const double end = s.t < on - 1e-13 ? on : s.t < off - 1e-13 ? off : T;
+        const double step = end - s.t <= 1.01 * h ? end - s.t : h;
+        integrator->attempt(model, s, next, step, loaded ? std::span<const double>(f) : std::span<const double>());
+        std::swap(s, next);
+      }
+      double ex = 0, ev = 0;
+      for (std::size_t i = 0; i < model.size(); ++i) {
+        ex = std::max(ex, std::abs(s.x[i] - aT * u[Eigen::Index(i)]));
+        ev = std::max(ev, std::abs(s.v[i] - vT * u[Eigen::Index(i)]));
+      }
+      const double scale = u.lpNorm<Eigen::Infinity>();
+      std::printf("  %s, %d steps: x error %.3e, v error %.3e\n", method, steps, ex / scale, ev / scale);
+      logSteps.push_back(std::log(h));
+      logX.push_back(std::log(ex / scale));
+      logV.push_back(std::log(ev / scale));
+    }
+    auto slope = [&](const std::vector<double>& y) {
+      double mx = 0, my = 0;
+      for (std::size_t k = 0; k < y.size(); ++k) mx += logSteps[k] / double(y.size()), my += y[k] / double(y.size());
+      double sxy = 0, sxx = 0;
+      for (std::size_t k = 0; k < y.size(); ++k) sxy += (logSteps[k] - mx) * (y[k] - my), sxx += (logSteps[k] - mx) * (logSteps[k] - mx);
+      return sxy / sxx;
+    };
+    std::printf("  %s: order %.2f in x, %.2f in v\n", method, slope(logX), slope(logV));
+    EXPECT_NEAR(slope(logX), order, 0.3) << method;
+    EXPECT_NEAR(slope(logV), order, 0.3) << method;
+  }
+}
 
 // stableStep is the edge: just inside it a random state stays bounded for 3,000 steps, just
 // outside it (w_max carries 2% of slack, so 1.05 is past the true edge) the highest mode grows.
 TEST(SecondOrderMethods, StableStepIsTheEdge) {
   std::mt19937 rng(5);
   const MembraneModel model(test_surfaces::lumpySurface(4), {1.0, 1.0, 0.0, 0.0});
-  for (const char* method : {"stormer_verlet", "nystrom4"}) {
+  for (const char* method : {"stormer_verlet", "verlet4", "nystrom4"}) {
     const double limit = makeIntegrator(method)->stableStep(model.spectrum());
     for (const double factor : {0.97, 1.05}) {
       auto integrator = makeIntegrator(method);
@@ -216,7 +289,7 @@ TEST(SecondOrderMethods, KeepToTheDomainAndHandTheGuardTheStartEnergy) {
   }
   model.setDomain(NodeDomain::of(nodes));
   const std::vector<double> f = randomVector(n, rng, 0.01);
-  for (const char* method : {"stormer_verlet", "nystrom4"}) {
+  for (const char* method : {"stormer_verlet", "verlet4", "nystrom4"}) {
     State clean{randomVector(n, rng, 0.1), randomVector(n, rng, 0.1), 0.0};
     State poisoned = clean;
     std::vector<bool> read(n, false);

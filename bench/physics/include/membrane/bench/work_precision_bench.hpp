@@ -9,9 +9,9 @@
 //   the adaptive ones (rkf45, implicit_bdf2) and odeint_rkf78, odeint_dopri5, odeint_cash_karp54:
 //   at each of `tolerances`, abs = rel = tol, first step kFirstStep, maxStep 0.1 s, the
 //   simulator's stiffness switch off (rkf45 stays rkf45).
-//   rk4, symplectic_euler, stormer_verlet and nystrom4: fixedSteps steps from 0.9 of the
-//   model's stability limit (Integrator::stableStep of MembraneModel::spectrum) down by sqrt(2)
-//   (rk4), 2.5 (symplectic_euler), 3 (stormer_verlet) or 1.8 (nystrom4) each; no step above the
+//   rk4, symplectic_euler, stormer_verlet, verlet4 and nystrom4: fixedSteps steps from 0.9 of
+//   the model's stability limit (Integrator::stableStep of MembraneModel::spectrum) down by
+//   sqrt(2) (rk4), 2.5 (symplectic_euler), 3 (stormer_verlet) or 1.8 (verlet4, nystrom4) each; no step above the
 //   limit is run (it only blows up), the problem line gives the limits.
 //   implicit_euler: from 0.02 s down by 2.5; implicit_trapezoid: from 0.1 s down by 3.
 //   odeint_velocity_verlet and odeint_mclachlan_sb3a (odeint's fixed-step steppers for
@@ -26,7 +26,7 @@
 //   "problem"  one per problem, before its points: problem, level, nodes, description, duration,
 //              material {tension, density, damping, foundation}, foundation_note, reference
 //              {method, tolerance, seconds, steps}, mode {index, lambda, residual} (mode problems),
-//              omega_max, stable_dt {rk4, symplectic_euler, stormer_verlet, nystrom4, rkf45,
+//              omega_max, stable_dt {rk4, symplectic_euler, stormer_verlet, verlet4, nystrom4, rkf45,
 //              odeint_velocity_verlet, odeint_mclachlan_sb3a}, explicit_note, damping_note.
 //   "point"    problem, level, nodes, integrator, family ("ours" or "odeint"), control
 //              ("tolerance" or "dt"), tolerance_or_dt, seconds, min_seconds, runs, steps (accepted),
