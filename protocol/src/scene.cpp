@@ -15,9 +15,10 @@ using json_fields::ObjectReader;
 using nlohmann::json;
 
 constexpr std::array<std::string_view, 2> kCornerNames = {"zorin", "paper"};
-constexpr std::array<std::string_view, 9> kMethodNames = {"rkf45",         "rkf54",         "dopri5",        "rk4",
-                                                          "symplectic_euler", "implicit_euler",
-                                                          "implicit_trapezoid", "implicit_bdf2", "auto"};
+constexpr std::array<std::string_view, 12> kMethodNames = {"rkf45",          "rkf54",          "dopri5",
+                                                           "rk4",            "symplectic_euler", "stormer_verlet",
+                                                           "verlet4",        "nystrom4",       "implicit_euler",
+                                                           "implicit_trapezoid", "implicit_bdf2", "auto"};
 constexpr std::array<std::string_view, 2> kStiffNames = {"auto", "off"};
 constexpr std::array<std::string_view, 2> kRoleNames = {"actor", "viewer"};
 constexpr std::array<std::string_view, 2> kCouplingNames = {"loose", "lockstep"};

@@ -1517,6 +1517,9 @@ components:
               - dopri5
               - rk4
               - symplectic_euler
+              - stormer_verlet
+              - verlet4
+              - nystrom4
               - implicit_euler
               - implicit_trapezoid
               - implicit_bdf2

@@ -117,7 +117,7 @@ class StormerVerlet final : public Integrator {
     haveLast_ = false;
     freezeHalo(model, s, u_, dt);
     domain.forEachRange([&](std::size_t b, std::size_t end) {
-      k.verletDrift(plain, dt, s.x.data(), s.v.data(), a_.data(), nullptr, u_.data(), to.v.data(), b, end);
+      k.verletDrift(plain, dt, s.x.data(), s.v.data(), a_.data(), u_.data(), to.v.data(), b, end);
     });
     double e = 0;
     domain.forEachRange([&](std::size_t b, std::size_t end) {
@@ -215,8 +215,9 @@ std::pair<double, double> verlet4Oscillator(double u, double p, double h) {
 // the Taylor expansion of the exact solution to fourth order. u^(4) = A(b) less the load, plus
 // its factor's second derivative (gamma^2 s M^-1 f): two sweeps a step, h omega <= sqrt(12).
 // The kicks' velocity is (u(t + h) - u(t - h)) / 2h = u' + h^2/6 u^(3): each step hands out
-// u' to fourth order (u^(3) from this step's two accelerations, nystrom_kernels.hpp) and keeps
-// the difference for its next kick. A step from any other state (a first step, a change of
+// u' to fourth order (u^(3) from this step's two accelerations, nystrom_kernels.hpp), and its
+// closing sweep also makes the next step's opening kick and drift (for the same step and
+// forces): two sweeps and no other pass a step. A step from any other state (a first step, a change of
 // forces or of the step) adds h^2/6 u^(3) to its opening kick from one more sweep
 // (u^(3) = A(p) with the load's first derivative), so that u(h) is fourth order too.
 class Verlet4 final : public Integrator {
@@ -224,7 +225,7 @@ class Verlet4 final : public Integrator {
   std::string_view name() const override { return "verlet4"; }
   StepResult attempt(const MembraneModel& model, const State& s, State& to, double dt, std::span<const double> f) override {
     const std::size_t n = model.size();
-    if (a_.size() != n) prepare(model);
+    if (p_.size() != n) prepare(model);
     to.x.resize(n);
     to.v.resize(n);
     StepResult result{true, 0, dt, 0};
@@ -241,12 +242,11 @@ class Verlet4 final : public Integrator {
         for (std::size_t i = begin; i < end; ++i) w[i] = factor * s.x[i];
       });
     };
+    std::vector<double>& u = *uNow_;
     double prevScale = 1;  // bStart_ holds u'' at this step's start, in this frame
     if (haveLast_ && s.x.data() == lastX_ && s.v.data() == lastV_ && s.t == lastTime_ && dt == lastDt_) {
+      // The last step's sweep made this one's opening kick and drift (p_, *uNow_).
       result.startEnergy = lastEnergy_;
-      domain.forEachRange([&](std::size_t b, std::size_t end) {
-        k.verletDrift(plain, dt, x, v, a_.data(), c_.data(), u_.data(), to.v.data(), b, end);
-      });
       prevScale = std::exp(-gamma * dt);  // bStart_ holds u'' at the last step's end, in its frame
     } else {
       std::vector<double>& b0 = *bStart_;
@@ -254,7 +254,8 @@ class Verlet4 final : public Integrator {
       double e = 0;
       domain.forEachRange([&](std::size_t b, std::size_t end) { e = k.acceleration(K, withEnergy, x, 1.0, v, b0.data(), b, end, e); });
       result.startEnergy = 0.5 * e;
-      domain.forEachRange([&](std::size_t b, std::size_t end) { k.modifiedForce(K, plain, dt, b0.data(), 1.0, a_.data(), b, end); });
+      std::vector<double>& aEff = *uNext_;  // free until the closing sweep
+      domain.forEachRange([&](std::size_t b, std::size_t end) { k.modifiedForce(K, plain, dt, b0.data(), 1.0, aEff.data(), b, end); });
       haloTimes(p_, gamma);
       domain.forEachRange([&](std::size_t b, std::size_t end) {
         for (std::size_t i = b; i < end; ++i) p_[i] = v[i] + gamma * x[i];
@@ -265,9 +266,8 @@ class Verlet4 final : public Integrator {
       const double half = 0.5 * dt, sixth = dt * dt / 6;
       domain.forEachRange([&](std::size_t b, std::size_t end) {
         for (std::size_t i = b; i < end; ++i) {
-          const double P = p_[i] + half * a_[i] + sixth * third[i];
-          to.v[i] = P;
-          u_[i] = x[i] + dt * P;
+          p_[i] += half * aEff[i] + sixth * third[i];
+          u[i] = x[i] + dt * p_[i];
         }
       });
       rhsEvaluations_ += 3;
@@ -275,17 +275,25 @@ class Verlet4 final : public Integrator {
     haveLast_ = false;
     const double grow = std::exp(gamma * dt);
     std::vector<double>& b1 = *bEnd_;
-    haloTimes(u_, grow);
+    haloTimes(u, grow);
     haloTimes(b1, gamma * gamma * grow);
-    domain.forEachRange([&](std::size_t b, std::size_t end) { k.acceleration(K, plain, u_.data(), grow, nullptr, b1.data(), b, end, 0); });
+    domain.forEachRange([&](std::size_t b, std::size_t end) { k.acceleration(K, plain, u.data(), grow, nullptr, b1.data(), b, end, 0); });
     double e = 0;
     domain.forEachRange([&](std::size_t b, std::size_t end) {
-      e = k.modifiedClose(K, withEnergy, dt, b1.data(), bStart_->data(), prevScale, u_.data(), to.v.data(), to.x.data(),
-                          a_.data(), c_.data(), b, end, e);
+      e = k.modifiedClose(K, withEnergy, dt, b1.data(), bStart_->data(), prevScale, u.data(), p_.data(), to.x.data(),
+                          to.v.data(), uNext_->data(), b, end, e);
     });
     std::swap(bStart_, bEnd_);
+    std::swap(uNow_, uNext_);
     rhsEvaluations_ += 2;
-    e += decayInterface(model, to, dt);
+    // The interface's decay changes v, so the next kick's p and drift too.
+    for (const auto& [i, rate] : model.interfaceDamping()) {
+      const double before = to.v[i];
+      to.v[i] *= std::exp(-rate * dt);
+      p_[i] += to.v[i] - before;
+      (*uNow_)[i] += dt * (to.v[i] - before);
+      e += model.mass()[i] * (to.v[i] * to.v[i] - before * before);
+    }
     to.t = s.t + dt;
     haveLast_ = true;
     lastX_ = to.x.data();
@@ -300,7 +308,7 @@ class Verlet4 final : public Integrator {
     return stableStepOf(limit, s);
   }
   void prepare(const MembraneModel& model) override {
-    for (auto* w : {&a_, &c_, &u_, &p_, &b_[0], &b_[1]}) w->assign(model.size(), 0.0);
+    for (auto* w : {&p_, &u_[0], &u_[1], &b_[0], &b_[1]}) w->assign(model.size(), 0.0);
     haveLast_ = false;
   }
   void modelChanged() override { haveLast_ = false; }
@@ -308,8 +316,11 @@ class Verlet4 final : public Integrator {
   void forcesChanged() override { haveLast_ = false; }
 
  private:
-  std::vector<double> a_, c_, u_, p_;
-  std::array<std::vector<double>, 2> b_;  // u'' at a step's start and end, swapped each step
+  std::vector<double> p_;                 // the kicks' momentum in u, after the opening kick
+  std::array<std::vector<double>, 2> u_;  // the drifted u: this step's, the next one's
+  std::array<std::vector<double>, 2> b_;  // u'' at a step's start and end
+  std::vector<double>* uNow_ = &u_[0];
+  std::vector<double>* uNext_ = &u_[1];
   std::vector<double>* bStart_ = &b_[0];
   std::vector<double>* bEnd_ = &b_[1];
   bool haveLast_ = false;

@@ -31,10 +31,9 @@ struct NystromKernels {
   // a = A(y) with the load's factor s = load; with v (not null), the energy of (y, v).
   double (*acceleration)(const StiffnessStencil& K, const TransformedSystem& s, const double* y, double load,
                          const double* v, double* a, std::size_t begin, std::size_t end, double e);
-  // Stormer-Verlet's opening kick and drift, node by node: p = v + gamma x + h/2 a (+ c where c
-  // is not null: verlet4's velocity correction), u = x + h p.
+  // Stormer-Verlet's opening kick and drift, node by node: p = v + gamma x + h/2 a, u = x + h p.
   void (*verletDrift)(const TransformedSystem& s, double h, const double* x, const double* v, const double* a,
-                      const double* c, double* u, double* p, std::size_t begin, std::size_t end);
+                      double* u, double* p, std::size_t begin, std::size_t end);
   // The closing kick at tau = h over u: A = A(u) with s = e^(gamma h), p += h/2 A; then back to
   // x with E = e^(-gamma h): x = E u, v = E p - gamma x, and a = E A, which is A(x) at the next
   // step's start (s = 1); the energy of the new (x, v).
@@ -45,15 +44,16 @@ struct NystromKernels {
   void (*modifiedForce)(const StiffnessStencil& K, const TransformedSystem& s, double h, const double* b, double load,
                         double* aEff, std::size_t begin, std::size_t end);
   // verlet4's closing kick at tau = h, from b = A(u) there: aEff as above (s = e^(gamma h)),
-  // p += h/2 aEff, the kicks' velocity (u(t + h) - u(t - h)) / 2h, which is u' + h^2/6 u^(3) to
-  // fourth order. u^(3) at tau = h from b and bStart = prevScale * bPrev, u'' at tau = 0:
-  // (b - bStart) / h + h/2 u^(4), to second order; the corrected velocity p - h^2/6 u^(3) is
-  // fourth order. Then back to x as verletClose does: x = E u, v = E (p - h^2/6 u^(3)) - gamma x,
-  // a = E aEff and c = E h^2/6 u^(3) (what the next kick adds back); the energy of the new
-  // (x, v), K u read back from b.
+  // pk = p + h/2 aEff, the kicks' velocity (u(t + h) - u(t - h)) / 2h, which is u' + h^2/6 u^(3)
+  // to fourth order. u^(3) at tau = h from b and bStart = prevScale * bPrev, u'' at tau = 0:
+  // (b - bStart) / h + h/2 u^(4), to second order; the corrected velocity pk - h^2/6 u^(3) is
+  // fourth order. Then back to x with E = e^(-gamma h): x = E u, v = E (pk - h^2/6 u^(3)) -
+  // gamma x; and the next step's opening kick and drift, for a step of h under the same
+  // forces, in its frame: p = E (pk + h/2 aEff), uNext = x + h p. The energy of the new (x, v),
+  // K u read back from b.
   double (*modifiedClose)(const StiffnessStencil& K, const TransformedSystem& s, double h, const double* b,
-                          const double* bPrev, double prevScale, const double* u, double* p, double* x, double* a,
-                          double* c, std::size_t begin, std::size_t end, double e);
+                          const double* bPrev, double prevScale, const double* u, double* p, double* x, double* v,
+                          double* uNext, std::size_t begin, std::size_t end, double e);
   // Nystrom's stage 1 over x (tau = 0): k1 = A(x); with p = v + gamma x: y2 = x + h/2 p + h^2/8 k1,
   // and the new state's running sums xo = x + h p, vo = p + h/6 k1; the energy of (x, v).
   double (*nystromStage1)(const StiffnessStencil& K, const TransformedSystem& s, double h, const double* x,

@@ -133,7 +133,7 @@ void modifiedForce(const StiffnessStencil& K, const TransformedSystem& s, double
 template <bool Loaded, bool Energy>
 void modifiedCloseChunk(std::size_t count, const double* __restrict Kb, const double* __restrict b,
                         const double* __restrict bPrev, double prevScale, const double* __restrict u,
-                        double* __restrict p, double* __restrict x, double* __restrict a, double* __restrict c,
+                        double* __restrict p, double* __restrict x, double* __restrict v, double* __restrict uNext,
                         const double* __restrict inverseMass, const double* __restrict f, double load, double q,
                         double gamma, double h, double shrink, const double* __restrict mass,
                         const double* __restrict foundation, double* __restrict terms) {
@@ -142,14 +142,15 @@ void modifiedCloseChunk(std::size_t count, const double* __restrict Kb, const do
   for (std::size_t i = 0; i < count; ++i) {
     const double fourth = transformed<Loaded>(inverseMass[i], f, i, loadRate, Kb[i], q, b[i]);
     const double A = b[i] + twelfth * fourth;
+    const double kicked = p[i] + half * A;
     const double third = slope * (b[i] - prevScale * bPrev[i]) + half * fourth;
-    const double correction = sixth * third;
     const double xi = shrink * u[i];
-    const double vi = shrink * (p[i] + half * A - correction) - gamma * xi;
+    const double vi = shrink * (kicked - sixth * third) - gamma * xi;
+    const double next = shrink * (kicked + half * A);
     x[i] = xi;
-    p[i] = vi;
-    a[i] = shrink * A;
-    c[i] = shrink * correction;
+    v[i] = vi;
+    p[i] = next;
+    uNext[i] = xi + h * next;
     if constexpr (Energy) {
       // K u, read back from b = M^-1 (s f - K u) + q u.
       double Ku = mass[i] * (q * u[i] - b[i]);
@@ -160,15 +161,15 @@ void modifiedCloseChunk(std::size_t count, const double* __restrict Kb, const do
 }
 
 double modifiedClose(const StiffnessStencil& K, const TransformedSystem& s, double h, const double* b,
-                     const double* bPrev, double prevScale, const double* u, double* p, double* x, double* a,
-                     double* c, std::size_t begin, std::size_t end, double e) {
+                     const double* bPrev, double prevScale, const double* u, double* p, double* x, double* v,
+                     double* uNext, std::size_t begin, std::size_t end, double e) {
   const double load = std::exp(s.gamma * h), shrink = std::exp(-s.gamma * h);
   double terms[kChunk];
   forEachChunk(K, b, begin, end, [&](std::size_t start, std::size_t count, const double* Kb) {
     const auto chunk = pick<modifiedCloseChunk<true, true>, modifiedCloseChunk<true, false>, modifiedCloseChunk<false, true>,
                             modifiedCloseChunk<false, false>>(s.f, s.mass);
     const std::size_t i = start;
-    chunk(count, Kb, b + i, bPrev + i, prevScale, u + i, p + i, x + i, a + i, c + i, s.inverseMass + i,
+    chunk(count, Kb, b + i, bPrev + i, prevScale, u + i, p + i, x + i, v + i, uNext + i, s.inverseMass + i,
           s.f ? s.f + i : nullptr, load, s.q, s.gamma, h, shrink, s.mass ? s.mass + i : nullptr,
           s.foundation ? s.foundation + i : nullptr, terms);
     if (s.mass) e = addEnergy(e, terms, count);
@@ -176,24 +177,19 @@ double modifiedClose(const StiffnessStencil& K, const TransformedSystem& s, doub
   return e;
 }
 
-template <bool Corrected>
 void driftRange(std::size_t count, double gamma, double h, const double* __restrict x, const double* __restrict v,
-                const double* __restrict a, const double* __restrict c, double* __restrict u, double* __restrict p) {
+                const double* __restrict a, double* __restrict u, double* __restrict p) {
   const double half = 0.5 * h;
   for (std::size_t i = 0; i < count; ++i) {
-    const double pi = (Corrected ? v[i] + c[i] : v[i]) + gamma * x[i] + half * a[i];
+    const double pi = v[i] + gamma * x[i] + half * a[i];
     p[i] = pi;
     u[i] = x[i] + h * pi;
   }
 }
 
-void verletDrift(const TransformedSystem& s, double h, const double* x, const double* v, const double* a,
-                 const double* c, double* u, double* p, std::size_t begin, std::size_t end) {
-  if (c) {
-    driftRange<true>(end - begin, s.gamma, h, x + begin, v + begin, a + begin, c + begin, u + begin, p + begin);
-  } else {
-    driftRange<false>(end - begin, s.gamma, h, x + begin, v + begin, a + begin, nullptr, u + begin, p + begin);
-  }
+void verletDrift(const TransformedSystem& s, double h, const double* x, const double* v, const double* a, double* u,
+                 double* p, std::size_t begin, std::size_t end) {
+  driftRange(end - begin, s.gamma, h, x + begin, v + begin, a + begin, u + begin, p + begin);
 }
 
 template <bool Loaded, bool Energy>

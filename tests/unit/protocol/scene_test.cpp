@@ -174,6 +174,9 @@ TEST(Scene, EveryIntegratorMethodIsSpelledAsInTheSchema) {
       {"dopri5", IntegratorMethod::Dopri5},
       {"rk4", IntegratorMethod::Rk4},
       {"symplectic_euler", IntegratorMethod::SymplecticEuler},
+      {"stormer_verlet", IntegratorMethod::StormerVerlet},
+      {"verlet4", IntegratorMethod::Verlet4},
+      {"nystrom4", IntegratorMethod::Nystrom4},
       {"implicit_euler", IntegratorMethod::ImplicitEuler},
       {"implicit_trapezoid", IntegratorMethod::ImplicitTrapezoid},
       {"implicit_bdf2", IntegratorMethod::ImplicitBdf2},
@@ -197,7 +200,7 @@ TEST(Scene, MessagesNameTheFieldAndTheValue) {
   j["integrator"] = {{"method", "rk5"}};
   EXPECT_EQ(sceneError(j),
             "scene.integrator.method: unknown method \"rk5\" (one of rkf45, rkf54, dopri5, rk4, symplectic_euler, "
-            "implicit_euler, implicit_trapezoid, implicit_bdf2, auto)");
+            "stormer_verlet, verlet4, nystrom4, implicit_euler, implicit_trapezoid, implicit_bdf2, auto)");
 
   j = minimalScene();
   j["material"] = {{"bogus", 1}};

@@ -44,7 +44,20 @@ class SceneError : public json_fields::FieldError {
       : FieldError(file.string() + ": " + fault.what(), fault.path(), fault.problem()) {}
 };
 
-enum class IntegratorMethod { Rkf45, Rkf54, Dopri5, Rk4, SymplecticEuler, ImplicitEuler, ImplicitTrapezoid, ImplicitBdf2, Auto };
+enum class IntegratorMethod {
+  Rkf45,
+  Rkf54,
+  Dopri5,
+  Rk4,
+  SymplecticEuler,
+  StormerVerlet,
+  Verlet4,
+  Nystrom4,
+  ImplicitEuler,
+  ImplicitTrapezoid,
+  ImplicitBdf2,
+  Auto
+};
 /// Whether the integrator watches for stiffness and switches to an implicit method.
 enum class StiffnessDetection { Auto, Off };
 enum class PeerRole { Actor, Viewer };

@@ -60,14 +60,14 @@ TEST(NystromKernels, BothBuildsAgreeBitForBitAndWithTheFormulas) {
       return model.inverseMass()[i] * (load - K.row(i, u.data())) + s.q * u[i];
     };
     struct Outputs {
-      std::vector<double> a, u, p, x, k1, y2, y3, xo, vo;
-      double e1 = 0, e2 = 0, e3 = 0;
+      std::vector<double> a, u, p, x, k1, y2, y3, xo, vo, aEff, mx, mv, mp, mu;
+      double e1 = 0, e2 = 0, e3 = 0, e4 = 0;
     };
     auto run = [&](const NystromKernels& k) {
       Outputs o;
-      for (auto* w : {&o.a, &o.u, &o.p, &o.x, &o.k1, &o.y2, &o.y3, &o.xo, &o.vo}) w->assign(n, 42.0);
+      for (auto* w : {&o.a, &o.u, &o.p, &o.x, &o.k1, &o.y2, &o.y3, &o.xo, &o.vo, &o.aEff, &o.mx, &o.mv, &o.mu}) w->assign(n, 42.0);
       for (const auto& [b, e] : ranges) o.e1 = k.acceleration(K, s, x.data(), 1.0, v.data(), o.a.data(), b, e, o.e1);
-      for (const auto& [b, e] : ranges) k.verletDrift(s, h, x.data(), v.data(), o.a.data(), nullptr, o.u.data(), o.p.data(), b, e);
+      for (const auto& [b, e] : ranges) k.verletDrift(s, h, x.data(), v.data(), o.a.data(), o.u.data(), o.p.data(), b, e);
       // The closing kick over y (a stage position with every node set), into copies.
       o.x = o.p;  // sentinels where p has them
       std::vector<double> p = o.p, a = o.a;
@@ -80,6 +80,13 @@ TEST(NystromKernels, BothBuildsAgreeBitForBitAndWithTheFormulas) {
       // Stages 2 and 3 over the given positions y (every neighbour set) with the given k1.
       for (const auto& [b, e] : ranges) k.nystromStage2(K, s, h, y.data(), k1.data(), o.y3.data(), o.xo.data(), o.vo.data(), b, e);
       for (const auto& [b, e] : ranges) k.nystromStage3(K, s, h, y.data(), o.xo.data(), o.vo.data(), b, e);
+      // verlet4's passes over y as b, with k1 as the previous b and v as the kicks' p.
+      for (const auto& [b, e] : ranges) k.modifiedForce(K, s, h, y.data(), 1.3, o.aEff.data(), b, e);
+      o.mp = v;
+      for (const auto& [b, e] : ranges) {
+        o.e4 = k.modifiedClose(K, s, h, y.data(), k1.data(), 0.9, x.data(), o.mp.data(), o.mx.data(), o.mv.data(),
+                               o.mu.data(), b, e, o.e4);
+      }
       return o;
     };
     const Outputs base = run(baseline::nystromKernels());
@@ -97,6 +104,12 @@ TEST(NystromKernels, BothBuildsAgreeBitForBitAndWithTheFormulas) {
       EXPECT_EQ(wide.e1, base.e1);
       EXPECT_EQ(wide.e2, base.e2);
       EXPECT_EQ(wide.e3, base.e3);
+      EXPECT_EQ(wide.aEff, base.aEff);
+      EXPECT_EQ(wide.mx, base.mx);
+      EXPECT_EQ(wide.mv, base.mv);
+      EXPECT_EQ(wide.mp, base.mp);
+      EXPECT_EQ(wide.mu, base.mu);
+      EXPECT_EQ(wide.e4, base.e4);
     }
     // The formulas, node by node, and the sentinels outside the ranges.
     const double E = std::exp(-s.gamma * h);
@@ -123,6 +136,19 @@ TEST(NystromKernels, BothBuildsAgreeBitForBitAndWithTheFormulas) {
         ASSERT_NEAR(base.xo[i], xo, 1e-12 * scale) << i;
         const double vo = E * (q0 + h / 6 * a0 + 2 * h / 3 * A(y, i, 0.5 * h) + h / 6 * A(y, i, h)) - s.gamma * xo;
         ASSERT_NEAR(base.vo[i], vo, 1e-12 * scale) << i;
+        // verlet4: u^(4) = A(y) without the load plus gamma^2 s M^-1 f.
+        auto fourth = [&](double load) {
+          const double g = loaded ? model.inverseMass()[i] * f[i] : 0.0;
+          return -model.inverseMass()[i] * K.row(i, y.data()) + s.q * y[i] + s.gamma * s.gamma * load * g;
+        };
+        ASSERT_NEAR(base.aEff[i], y[i] + h * h / 12 * fourth(1.3), 1e-12 * scale) << i;
+        const double load = std::exp(s.gamma * h), aE = y[i] + h * h / 12 * fourth(load);
+        const double kicked = v[i] + 0.5 * h * aE;
+        const double third = (y[i] - 0.9 * k1[i]) / h + 0.5 * h * fourth(load);
+        ASSERT_NEAR(base.mx[i], E * x[i], 1e-12 * scale) << i;
+        ASSERT_NEAR(base.mv[i], E * (kicked - h * h / 6 * third) - s.gamma * E * x[i], 1e-12 * scale) << i;
+        ASSERT_NEAR(base.mp[i], E * (kicked + 0.5 * h * aE), 1e-12 * scale) << i;
+        ASSERT_NEAR(base.mu[i], E * x[i] + h * E * (kicked + 0.5 * h * aE), 1e-12 * scale) << i;
       }
     }
     EXPECT_NEAR(base.e1, e1, 1e-12 * std::abs(e1));
