@@ -94,7 +94,7 @@ class StormerVerlet final : public Integrator {
   std::string_view name() const override { return "stormer_verlet"; }
   StepResult attempt(const MembraneModel& model, const State& s, State& to, double dt, std::span<const double> f) override {
     const std::size_t n = model.size();
-    if (a_.size() != n) prepare(model);
+    if (p_.size() != n) prepare(model);
     to.x.resize(n);
     to.v.resize(n);
     StepResult result{true, 0, dt, 0};
@@ -102,42 +102,52 @@ class StormerVerlet final : public Integrator {
     const StiffnessStencil& K = model.stiffness();
     const NodeDomain& domain = model.domain();
     const TransformedSystem plain = transformedSystem(model, f, false), withEnergy = transformedSystem(model, f, true);
-    // a = A(x) at the start: the last step's closing kick left it when this is the state it
-    // ended in (the same storage, which the simulator's buffer swaps keep, and the same time).
-    if (haveLast_ && s.x.data() == lastX_ && s.v.data() == lastV_ && s.t == lastTime_) {
+    // The opening kick and drift: the last step's closing sweep made them when this is the
+    // state it ended in (the same storage, which the simulator's buffer swaps keep, the same
+    // time) and the step is the same; otherwise from a = A(x), one more sweep.
+    if (haveLast_ && s.x.data() == lastX_ && s.v.data() == lastV_ && s.t == lastTime_ && dt == lastDt_) {
       result.startEnergy = lastEnergy_;
     } else {
+      std::vector<double>& a = *uNext_;  // free until the closing sweep
       double e = 0;
       domain.forEachRange([&](std::size_t b, std::size_t end) {
-        e = k.acceleration(K, withEnergy, s.x.data(), 1.0, s.v.data(), a_.data(), b, end, e);
+        e = k.acceleration(K, withEnergy, s.x.data(), 1.0, s.v.data(), a.data(), b, end, e);
       });
       result.startEnergy = 0.5 * e;
       ++rhsEvaluations_;
+      domain.forEachRange([&](std::size_t b, std::size_t end) {
+        k.verletDrift(plain, dt, s.x.data(), s.v.data(), a.data(), uNow_->data(), p_.data(), b, end);
+      });
     }
     haveLast_ = false;
-    freezeHalo(model, s, u_, dt);
-    domain.forEachRange([&](std::size_t b, std::size_t end) {
-      k.verletDrift(plain, dt, s.x.data(), s.v.data(), a_.data(), u_.data(), to.v.data(), b, end);
-    });
+    freezeHalo(model, s, *uNow_, dt);
     double e = 0;
     domain.forEachRange([&](std::size_t b, std::size_t end) {
-      e = k.verletClose(K, withEnergy, dt, u_.data(), to.v.data(), to.x.data(), a_.data(), b, end, e);
+      e = k.verletClose(K, withEnergy, dt, uNow_->data(), p_.data(), to.x.data(), to.v.data(), uNext_->data(), b, end, e);
     });
+    std::swap(uNow_, uNext_);
     ++rhsEvaluations_;
-    e += decayInterface(model, to, dt);
+    // The interface's decay changes v, so the next kick's p and drift too.
+    for (const auto& [i, rate] : model.interfaceDamping()) {
+      const double before = to.v[i];
+      to.v[i] *= std::exp(-rate * dt);
+      p_[i] += to.v[i] - before;
+      (*uNow_)[i] += dt * (to.v[i] - before);
+      e += model.mass()[i] * (to.v[i] * to.v[i] - before * before);
+    }
     to.t = s.t + dt;
     haveLast_ = true;
     lastX_ = to.x.data();
     lastV_ = to.v.data();
     lastTime_ = to.t;
+    lastDt_ = dt;
     lastEnergy_ = 0.5 * e;
     return result;
   }
   // Verlet's h omega <= 2.
   double stableStep(const MembraneModel::Spectrum& s) const override { return stableStepOf(2.0, s); }
   void prepare(const MembraneModel& model) override {
-    a_.assign(model.size(), 0.0);
-    u_.assign(model.size(), 0.0);
+    for (auto* w : {&p_, &u_[0], &u_[1]}) w->assign(model.size(), 0.0);
     haveLast_ = false;
   }
   void modelChanged() override { haveLast_ = false; }
@@ -145,11 +155,14 @@ class StormerVerlet final : public Integrator {
   void forcesChanged() override { haveLast_ = false; }
 
  private:
-  std::vector<double> a_, u_;
+  std::vector<double> p_;                 // the momentum in u after the opening kick
+  std::array<std::vector<double>, 2> u_;  // the drifted u: this step's, the next one's
+  std::vector<double>* uNow_ = &u_[0];
+  std::vector<double>* uNext_ = &u_[1];
   bool haveLast_ = false;
   const double* lastX_ = nullptr;
   const double* lastV_ = nullptr;
-  double lastTime_ = 0, lastEnergy_ = 0;
+  double lastTime_ = 0, lastDt_ = 0, lastEnergy_ = 0;
 };
 
 // Nystrom's method on u'' = -u, as the kernels take a step (for the stability limit).

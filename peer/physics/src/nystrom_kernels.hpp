@@ -34,11 +34,12 @@ struct NystromKernels {
   // Stormer-Verlet's opening kick and drift, node by node: p = v + gamma x + h/2 a, u = x + h p.
   void (*verletDrift)(const TransformedSystem& s, double h, const double* x, const double* v, const double* a,
                       double* u, double* p, std::size_t begin, std::size_t end);
-  // The closing kick at tau = h over u: A = A(u) with s = e^(gamma h), p += h/2 A; then back to
-  // x with E = e^(-gamma h): x = E u, v = E p - gamma x, and a = E A, which is A(x) at the next
-  // step's start (s = 1); the energy of the new (x, v).
+  // The closing kick at tau = h over u: A = A(u) with s = e^(gamma h), pk = p + h/2 A; then back
+  // to x with E = e^(-gamma h): x = E u, v = E pk - gamma x; and the next step's opening kick
+  // and drift, for a step of h under the same forces, in its frame: p = E (pk + h/2 A) (its
+  // start acceleration A(x) is E A), uNext = x + h p. The energy of the new (x, v).
   double (*verletClose)(const StiffnessStencil& K, const TransformedSystem& s, double h, const double* u, double* p,
-                        double* x, double* a, std::size_t begin, std::size_t end, double e);
+                        double* x, double* v, double* uNext, std::size_t begin, std::size_t end, double e);
   // verlet4's force, from b = A(u) (u'' at every node, the neighbours' too): the modified
   // equation's aEff = b + h^2/12 u^(4), u^(4) = -M^-1 K b + q b + gamma^2 s M^-1 f, s = load.
   void (*modifiedForce)(const StiffnessStencil& K, const TransformedSystem& s, double h, const double* b, double load,

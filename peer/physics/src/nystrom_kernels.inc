@@ -194,31 +194,35 @@ void verletDrift(const TransformedSystem& s, double h, const double* x, const do
 
 template <bool Loaded, bool Energy>
 void closeChunk(std::size_t count, const double* __restrict Ku, const double* __restrict u, double* __restrict p,
-                double* __restrict x, double* __restrict a, const double* __restrict inverseMass,
-                const double* __restrict f, double load, double q, double gamma, double h, double shrink,
-                const double* __restrict mass, const double* __restrict foundation, double* __restrict terms) {
+                double* __restrict x, double* __restrict v, double* __restrict uNext,
+                const double* __restrict inverseMass, const double* __restrict f, double load, double q, double gamma,
+                double h, double shrink, const double* __restrict mass, const double* __restrict foundation,
+                double* __restrict terms) {
   const double half = 0.5 * h;
   for (std::size_t i = 0; i < count; ++i) {
     const double A = transformed<Loaded>(inverseMass[i], f, i, load, Ku[i], q, u[i]);
+    const double kicked = p[i] + half * A;
     const double xi = shrink * u[i];
-    const double vi = shrink * (p[i] + half * A) - gamma * xi;
+    const double vi = shrink * kicked - gamma * xi;
+    const double next = shrink * (kicked + half * A);
     x[i] = xi;
-    p[i] = vi;
-    a[i] = shrink * A;
+    v[i] = vi;
+    p[i] = next;
+    uNext[i] = xi + h * next;
     if constexpr (Energy) terms[i] = mass[i] * vi * vi + xi * (shrink * Ku[i] + foundation[i] * xi);
   }
 }
 
 double verletClose(const StiffnessStencil& K, const TransformedSystem& s, double h, const double* u, double* p,
-                   double* x, double* a, std::size_t begin, std::size_t end, double e) {
+                   double* x, double* v, double* uNext, std::size_t begin, std::size_t end, double e) {
   const double load = std::exp(s.gamma * h), shrink = std::exp(-s.gamma * h);
   double terms[kChunk];
   forEachChunk(K, u, begin, end, [&](std::size_t start, std::size_t count, const double* Ku) {
     const auto chunk =
         pick<closeChunk<true, true>, closeChunk<true, false>, closeChunk<false, true>, closeChunk<false, false>>(s.f, s.mass);
     const std::size_t i = start;
-    chunk(count, Ku, u + i, p + i, x + i, a + i, s.inverseMass + i, s.f ? s.f + i : nullptr, load, s.q, s.gamma, h,
-          shrink, s.mass ? s.mass + i : nullptr, s.foundation ? s.foundation + i : nullptr, terms);
+    chunk(count, Ku, u + i, p + i, x + i, v + i, uNext + i, s.inverseMass + i, s.f ? s.f + i : nullptr, load, s.q,
+          s.gamma, h, shrink, s.mass ? s.mass + i : nullptr, s.foundation ? s.foundation + i : nullptr, terms);
     if (s.mass) e = addEnergy(e, terms, count);
   });
   return e;

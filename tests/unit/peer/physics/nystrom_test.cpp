@@ -60,20 +60,20 @@ TEST(NystromKernels, BothBuildsAgreeBitForBitAndWithTheFormulas) {
       return model.inverseMass()[i] * (load - K.row(i, u.data())) + s.q * u[i];
     };
     struct Outputs {
-      std::vector<double> a, u, p, x, k1, y2, y3, xo, vo, aEff, mx, mv, mp, mu;
+      std::vector<double> a, u, p, x, v1, un, k1, y2, y3, xo, vo, aEff, mx, mv, mp, mu;
       double e1 = 0, e2 = 0, e3 = 0, e4 = 0;
     };
     auto run = [&](const NystromKernels& k) {
       Outputs o;
-      for (auto* w : {&o.a, &o.u, &o.p, &o.x, &o.k1, &o.y2, &o.y3, &o.xo, &o.vo, &o.aEff, &o.mx, &o.mv, &o.mu}) w->assign(n, 42.0);
+      for (auto* w : {&o.a, &o.u, &o.p, &o.x, &o.k1, &o.y2, &o.y3, &o.xo, &o.vo, &o.aEff, &o.mx, &o.mv, &o.mu, &o.v1, &o.un}) w->assign(n, 42.0);
       for (const auto& [b, e] : ranges) o.e1 = k.acceleration(K, s, x.data(), 1.0, v.data(), o.a.data(), b, e, o.e1);
       for (const auto& [b, e] : ranges) k.verletDrift(s, h, x.data(), v.data(), o.a.data(), o.u.data(), o.p.data(), b, e);
-      // The closing kick over y (a stage position with every node set), into copies.
-      o.x = o.p;  // sentinels where p has them
-      std::vector<double> p = o.p, a = o.a;
-      for (const auto& [b, e] : ranges) o.e2 = k.verletClose(K, s, h, y.data(), p.data(), o.x.data(), a.data(), b, e, o.e2);
+      // The closing kick over y (a stage position with every node set), from the drift's p.
+      std::vector<double> p = o.p;
+      for (const auto& [b, e] : ranges) {
+        o.e2 = k.verletClose(K, s, h, y.data(), p.data(), o.x.data(), o.v1.data(), o.un.data(), b, e, o.e2);
+      }
       o.p = p;
-      o.a = a;
       for (const auto& [b, e] : ranges) {
         o.e3 = k.nystromStage1(K, s, h, x.data(), v.data(), o.k1.data(), o.y2.data(), o.xo.data(), o.vo.data(), b, e, o.e3);
       }
@@ -96,6 +96,8 @@ TEST(NystromKernels, BothBuildsAgreeBitForBitAndWithTheFormulas) {
       EXPECT_EQ(wide.u, base.u);
       EXPECT_EQ(wide.p, base.p);
       EXPECT_EQ(wide.x, base.x);
+      EXPECT_EQ(wide.v1, base.v1);
+      EXPECT_EQ(wide.un, base.un);
       EXPECT_EQ(wide.k1, base.k1);
       EXPECT_EQ(wide.y2, base.y2);
       EXPECT_EQ(wide.y3, base.y3);
@@ -121,10 +123,13 @@ TEST(NystromKernels, BothBuildsAgreeBitForBitAndWithTheFormulas) {
         const double scale = 1 + std::abs(A(x, i, 0)) + std::abs(A(y, i, h));
         const double a0 = A(x, i, 0), p = v[i] + s.gamma * x[i] + 0.5 * h * a0;
         ASSERT_NEAR(base.u[i], x[i] + h * p, 1e-13 * scale) << i;
+        ASSERT_NEAR(base.a[i], a0, 1e-13 * scale) << i;
         const double closeA = A(y, i, h), x1 = E * y[i], v1 = E * (p + 0.5 * h * closeA) - s.gamma * x1;
+        const double next = E * (p + h * closeA);
         ASSERT_NEAR(base.x[i], x1, 1e-13 * scale) << i;
-        ASSERT_NEAR(base.p[i], v1, 1e-13 * scale) << i;
-        ASSERT_NEAR(base.a[i], E * closeA, 1e-13 * scale) << i;
+        ASSERT_NEAR(base.v1[i], v1, 1e-13 * scale) << i;
+        ASSERT_NEAR(base.p[i], next, 1e-13 * scale) << i;
+        ASSERT_NEAR(base.un[i], x1 + h * next, 1e-13 * scale) << i;
         e1 += model.mass()[i] * v[i] * v[i] + x[i] * (K.row(i, x.data()) + model.foundationDiagonal()[i] * x[i]);
         e2 += model.mass()[i] * v1 * v1 + x1 * (E * K.row(i, y.data()) + model.foundationDiagonal()[i] * x1);
         // Nystrom: stage 1 from (x, v); stages 2 and 3 over y with the given k1.
