@@ -91,10 +91,12 @@ def check_point(d):
         fail("velocity_verlet takes one evaluation a step and one per piece: %r" % d)
     if d["integrator"] == "odeint_mclachlan_sb3a" and d["rhs_evals"] != 6 * d["steps"]:
         fail("mclachlan_sb3a takes 6 evaluations a step: %r" % d)
-    # Ours: Verlet's closing kick is the next step's opening one (again after each change of the
-    # forces); Nystrom's method takes three.
-    if d["integrator"] == "stormer_verlet" and not d["steps"] < d["rhs_evals"] <= d["steps"] + 3:
-        fail("stormer_verlet takes one evaluation a step and one per piece: %r" % d)
+    # Ours: Verlet's closing sweep makes the next step's opening kick and drift, so one sweep a
+    # step and one more to start afresh (at the first step, at each change of the forces and of
+    # the step: a step shortened to land on a change, and the one after it); Nystrom's method
+    # takes three.
+    if d["integrator"] == "stormer_verlet" and not d["steps"] < d["rhs_evals"] <= d["steps"] + 8:
+        fail("stormer_verlet takes one evaluation a step and one per fresh start: %r" % d)
     if d["integrator"] == "nystrom4" and d["rhs_evals"] != 3 * d["steps"]:
         fail("nystrom4 takes 3 evaluations a step: %r" % d)
     # verlet4: two sweeps a step, three more to start afresh: at the first step, at each change of
