@@ -17,6 +17,8 @@ membrane_library(physics
     src/sweep_kernels_avx2.cpp
     src/nystrom_kernels_baseline.cpp
     src/nystrom_kernels_avx2.cpp
+    src/stage_kernels_baseline.cpp
+    src/stage_kernels_avx2.cpp
     src/node_domain.cpp
     src/integrators.cpp
     src/nystrom_integrators.cpp
@@ -27,10 +29,12 @@ membrane_library(physics
     src/simulator.cpp
   PUBLIC_DEPS membrane::geometry Eigen3::Eigen
   PRIVATE_DEPS membrane_cholmod)
-# The sweep is the right-hand side's hot loop: -O3 for both builds of it, and AVX2 (without
-# FMA, so the bits match the baseline) for the second, which MembraneModel::acceleration runs
-# only on CPUs that have it.
-set_source_files_properties(src/sweep_kernels_baseline.cpp src/nystrom_kernels_baseline.cpp PROPERTIES COMPILE_OPTIONS "-O3")
+# The hot loops (the sweep, the second-order methods' passes, the embedded pairs' stage loops):
+# -O3 for both builds of each, and AVX2 (without FMA, so the bits match the baseline) for the
+# second, which runs only on CPUs that have it.
+set_source_files_properties(src/sweep_kernels_baseline.cpp src/nystrom_kernels_baseline.cpp src/stage_kernels_baseline.cpp
+                            PROPERTIES COMPILE_OPTIONS "-O3")
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-  set_source_files_properties(src/sweep_kernels_avx2.cpp src/nystrom_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-O3;-mavx2")
+  set_source_files_properties(src/sweep_kernels_avx2.cpp src/nystrom_kernels_avx2.cpp src/stage_kernels_avx2.cpp
+                              PROPERTIES COMPILE_OPTIONS "-O3;-mavx2")
 endif()

@@ -11,6 +11,8 @@
 #include <utility>
 
 #include "implicit.hpp"
+#include "membrane/geometry/cpu.hpp"
+#include "stage_kernels.hpp"
 #include "nystrom.hpp"
 
 namespace membrane::physics {
@@ -182,20 +184,6 @@ class SymplecticEuler final : public Integrator {
   }
 };
 
-// sum of r[0..n) with four running sums (lanes a compiler can keep in vector registers).
-double blockedSum(const double* r, std::size_t n) {
-  double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
-  std::size_t k = 0;
-  for (; k + 4 <= n; k += 4) {
-    s0 += r[k];
-    s1 += r[k + 1];
-    s2 += r[k + 2];
-    s3 += r[k + 3];
-  }
-  for (; k < n; ++k) s0 += r[k];
-  return (s0 + s1) + (s2 + s3);
-}
-
 // An embedded Runge-Kutta pair in Nystrom form for y'' = a(x, y'). With the stage rates
 // V_j = v + h sum_k a_jk A_k, the stage positions are X_i = x + h c_i v + h^2 sum_k (a a)_ik A_k,
 // so only the stage accelerations A_k are stored and each stage reads x, v and the A_k once.
@@ -311,74 +299,30 @@ class EmbeddedRk final : public Integrator {
     for (std::size_t j = 0; j < S; ++j) A[j] = A_[j].data();
     return A;
   }
-  // sum_j c_j A_j[k] over the first sizeof...(J) stages, written out: with no inner loop left,
-  // the loop over k is the one the compiler vectorises. (Left to right, as a loop would add.)
-  // (Raw pointers: through std::array, GCC 12's -Warray-bounds mixes up the 6- and 7-stage
-  // instantiations once identical code is folded.)
-  template <std::size_t... J>
-  static double combination(const double* c, const double* const* A, std::size_t k, std::index_sequence<J...>) {
-    return (... + (c[J] * A[J][k]));
+  // The stage loops (stage_kernels.hpp), in the build the CPU runs fastest.
+  static const StageKernels& loops() {
+    static const StageKernels& k = geometry::cpuHasAvx2() ? avx2::stageKernels() : baseline::stageKernels();
+    return k;
   }
-
-  void propagate(const double* __restrict x, const double* __restrict v, double* __restrict xo, double* __restrict vo,
-                 double h, double h2, std::size_t begin, std::size_t end) const {
+  void propagate(const double* x, const double* v, double* xo, double* vo, double h, double h2, std::size_t begin,
+                 std::size_t end) const {
     const auto A = stages();
-    const std::array<double, S> b = pair_.tableau.b, bA = bA_;
-    constexpr auto stagesUsed = std::make_index_sequence<kLast>{};
-#pragma GCC ivdep  // the stage vectors never alias the outputs (too many pointers for GCC's runtime checks)
-    for (std::size_t k = begin; k < end; ++k) {
-      xo[k] = x[k] + h * v[k] + h2 * combination(bA.data(), A.data(), k, stagesUsed);
-      vo[k] = v[k] + h * combination(b.data(), A.data(), k, stagesUsed);
-    }
+    loops().propagate[kLast](x, v, A.data(), pair_.tableau.b.data(), bA_.data(), h, h2, xo, vo, begin, end);
   }
   // The sum of squares of the scaled error estimate over x and v (both solutions' weights sum
-  // to 1, so the error in x has no v term). Per node into a scratch array first (X_, free once
-  // the stages are done), then summed: a loop accumulating into one double cannot vectorise
-  // without reordering the sum.
-  double errorSum(const double* __restrict x, const double* __restrict v, const double* __restrict xo,
-                  const double* __restrict vo, double h, double h2, std::size_t begin, std::size_t end) {
+  // to 1, so the error in x has no v term), through X_ (free once the stages are done).
+  double errorSum(const double* x, const double* v, const double* xo, const double* vo, double h, double h2,
+                  std::size_t begin, std::size_t end) {
     const auto A = stages();
-    const std::array<double, S> e = pair_.error, eA = eA_;
-    const double absolute = tol_.absolute, relative = tol_.relative;
-    double* __restrict r = X_.data();
-    constexpr auto all = std::make_index_sequence<S>{};
-#pragma GCC ivdep
-    for (std::size_t k = begin; k < end; ++k) {
-      const double sx = absolute + relative * std::max(std::abs(x[k]), std::abs(xo[k]));
-      const double sv = absolute + relative * std::max(std::abs(v[k]), std::abs(vo[k]));
-      const double rx = h2 * combination(eA.data(), A.data(), k, all) / sx, rv = h * combination(e.data(), A.data(), k, all) / sv;
-      r[k] = rx * rx + rv * rv;
-    }
-    return blockedSum(r + begin, end - begin);
+    return loops().errorSum[S](x, v, xo, vo, A.data(), pair_.error.data(), eA_.data(), h, h2, tol_.absolute,
+                               tol_.relative, X_.data(), begin, end);
   }
-
-  // X = x + h c_i v + h^2 sum_j aa_ij A_j and V = v + h sum_j a_ij A_j over the i earlier
-  // stages, the count fixed at compile time.
-  template <std::size_t I>
-  void combineFixed(const double* __restrict x, const double* __restrict v, double h, double h2, std::size_t begin,
-                    std::size_t end) {
-    const std::array<double, S> a = pair_.tableau.a[I], aa = aa_[I];
-    const auto A = stages();
-    double* __restrict X = X_.data();
-    double* __restrict V = V_.data();
-    const double hc = h * c_[I];
-    constexpr auto earlier = std::make_index_sequence<I>{};
-#pragma GCC ivdep
-    for (std::size_t k = begin; k < end; ++k) {
-      X[k] = x[k] + hc * v[k] + h2 * combination(aa.data(), A.data(), k, earlier);
-      V[k] = v[k] + h * combination(a.data(), A.data(), k, earlier);
-    }
-  }
+  // X = x + h c_i v + h^2 sum_j aa_ij A_j and V = v + h sum_j a_ij A_j over the i earlier stages.
   void combine(std::size_t i, const double* x, const double* v, double h, double h2, std::size_t begin, std::size_t end) {
-    switch (i) {
-      case 1: return combineFixed<1>(x, v, h, h2, begin, end);
-      case 2: return combineFixed<2>(x, v, h, h2, begin, end);
-      case 3: return combineFixed<3>(x, v, h, h2, begin, end);
-      case 4: return combineFixed<4>(x, v, h, h2, begin, end);
-      case 5: return combineFixed<5>(x, v, h, h2, begin, end);
-      case 6: if constexpr (S > 6) return combineFixed<6>(x, v, h, h2, begin, end);
-    }
-    throw std::logic_error("embedded pair: no stage " + std::to_string(i));
+    if (i == 0 || i >= kLast) throw std::logic_error("embedded pair: no stage " + std::to_string(i));
+    const auto A = stages();
+    loops().combine[i](x, v, A.data(), pair_.tableau.a[i].data(), aa_[i].data(), h * c_[i], h, h2, X_.data(), V_.data(),
+                       begin, end);
   }
 
   EmbeddedPair<S> pair_;

@@ -66,6 +66,10 @@ TEST(StabilitySweep, QuickSweepHoldsTheIssuesThreeAssertions) {
   // 0.1 s is far above both explicit fixed-step methods' limit on the level-5 sphere (~0.02 s).
   EXPECT_EQ(outcome["dt_1e-1_l5"]["rk4"], "unstable_detected");
   EXPECT_EQ(outcome["dt_1e-1_l5"]["symplectic_euler"], "unstable_detected");
+  for (const char* method : {"stormer_verlet", "verlet4", "nystrom4"}) {
+    EXPECT_EQ(outcome["dt_1e-1_l5"][method], "unstable_detected") << method;
+    EXPECT_EQ(outcome["base_l5"][method], "stable") << method;
+  }
   // Stiff: rkf45's steps sit at its stability limit and auto leaves it.
   EXPECT_EQ(outcome["tension_1e6_l5"]["auto"], "switched_to_implicit");
 

@@ -102,8 +102,9 @@ struct StabilityBenchOptions {
   StabilityBenchSize size = StabilityBenchSize::Full;
   std::vector<StabilityCase> cases = stabilityCases(StabilityBenchSize::Full);
   std::vector<std::string> only;  // case names to run; empty: all of `cases`
-  std::vector<std::string> integrators{"rkf45", "rk4", "symplectic_euler", "implicit_euler", "implicit_trapezoid",
-                                       "implicit_bdf2", "auto"};
+  std::vector<std::string> integrators{"rkf45",          "rk4",     "symplectic_euler", "stormer_verlet",
+                                       "verlet4",        "nystrom4", "implicit_euler",   "implicit_trapezoid",
+                                       "implicit_bdf2",  "auto"};
   double tolerance = 1e-4;  // abs = rel of the adaptive methods, in (0, 0.1]
   int repeats = 1;          // rounds of runs of a case's integrators at least (see "run" above): seconds is their median
 };
