@@ -89,12 +89,63 @@ double stableStepOf(double limit, const MembraneModel::Spectrum& s) {
   return limit / std::sqrt(omega2);
 }
 
+// The opening kick and drift that a Verlet step's closing sweep makes for the next step (for
+// the same step and forces): the momentum p after the kick and the drifted u, two buffers so
+// that the sweep reads this step's while it writes the next one's. Valid for the next attempt
+// only from the state this one ended in (the same storage, which the simulator's buffer swaps
+// keep), at its time, with the same step.
+struct FoldedKicks {
+  std::vector<double> p;
+  std::array<std::vector<double>, 2> u;
+  std::vector<double>* uNow = &u[0];
+  std::vector<double>* uNext = &u[1];
+  double lastEnergy = 0;  // of the state the last step ended in
+
+  void prepare(std::size_t n) {
+    for (auto* w : {&p, &u[0], &u[1]}) w->assign(n, 0.0);
+    forget();
+  }
+  void forget() { valid_ = false; }
+  // Whether this step may use them; either way they are spent (until finish() makes new ones).
+  bool take(const State& s, double dt) {
+    const bool ok = valid_ && s.x.data() == lastX_ && s.v.data() == lastV_ && s.t == lastTime_ && dt == lastDt_;
+    valid_ = false;
+    return ok;
+  }
+  // After the closing sweep (which wrote *uNext and p): loose coupling's interface decay of v
+  // (decayInterface), which the next kick's p and drift follow; the new state's energy from
+  // e, twice it as the sweep summed it.
+  void finish(const MembraneModel& model, const State& from, State& to, double dt, double e) {
+    std::swap(uNow, uNext);
+    for (const auto& [i, rate] : model.interfaceDamping()) {
+      const double before = to.v[i];
+      to.v[i] *= std::exp(-rate * dt);
+      p[i] += to.v[i] - before;
+      (*uNow)[i] += dt * (to.v[i] - before);
+      e += model.mass()[i] * (to.v[i] * to.v[i] - before * before);
+    }
+    to.t = from.t + dt;
+    valid_ = true;
+    lastX_ = to.x.data();
+    lastV_ = to.v.data();
+    lastTime_ = to.t;
+    lastDt_ = dt;
+    lastEnergy = 0.5 * e;
+  }
+
+ private:
+  bool valid_ = false;
+  const double* lastX_ = nullptr;
+  const double* lastV_ = nullptr;
+  double lastTime_ = 0, lastDt_ = 0;
+};
+
 class StormerVerlet final : public Integrator {
  public:
   std::string_view name() const override { return "stormer_verlet"; }
   StepResult attempt(const MembraneModel& model, const State& s, State& to, double dt, std::span<const double> f) override {
     const std::size_t n = model.size();
-    if (p_.size() != n) prepare(model);
+    if (kicks_.p.size() != n) prepare(model);
     to.x.resize(n);
     to.v.resize(n);
     StepResult result{true, 0, dt, 0};
@@ -105,10 +156,10 @@ class StormerVerlet final : public Integrator {
     // The opening kick and drift: the last step's closing sweep made them when this is the
     // state it ended in (the same storage, which the simulator's buffer swaps keep, the same
     // time) and the step is the same; otherwise from a = A(x), one more sweep.
-    if (haveLast_ && s.x.data() == lastX_ && s.v.data() == lastV_ && s.t == lastTime_ && dt == lastDt_) {
-      result.startEnergy = lastEnergy_;
+    if (kicks_.take(s, dt)) {
+      result.startEnergy = kicks_.lastEnergy;
     } else {
-      std::vector<double>& a = *uNext_;  // free until the closing sweep
+      std::vector<double>& a = *kicks_.uNext;  // free until the closing sweep
       double e = 0;
       domain.forEachRange([&](std::size_t b, std::size_t end) {
         e = k.acceleration(K, withEnergy, s.x.data(), 1.0, s.v.data(), a.data(), b, end, e);
@@ -116,53 +167,28 @@ class StormerVerlet final : public Integrator {
       result.startEnergy = 0.5 * e;
       ++rhsEvaluations_;
       domain.forEachRange([&](std::size_t b, std::size_t end) {
-        k.verletDrift(plain, dt, s.x.data(), s.v.data(), a.data(), uNow_->data(), p_.data(), b, end);
+        k.verletDrift(plain, dt, s.x.data(), s.v.data(), a.data(), kicks_.uNow->data(), kicks_.p.data(), b, end);
       });
     }
-    haveLast_ = false;
-    freezeHalo(model, s, *uNow_, dt);
+    freezeHalo(model, s, *kicks_.uNow, dt);
     double e = 0;
     domain.forEachRange([&](std::size_t b, std::size_t end) {
-      e = k.verletClose(K, withEnergy, dt, uNow_->data(), p_.data(), to.x.data(), to.v.data(), uNext_->data(), b, end, e);
+      e = k.verletClose(K, withEnergy, dt, kicks_.uNow->data(), kicks_.p.data(), to.x.data(), to.v.data(),
+                        kicks_.uNext->data(), b, end, e);
     });
-    std::swap(uNow_, uNext_);
     ++rhsEvaluations_;
-    // The interface's decay changes v, so the next kick's p and drift too.
-    for (const auto& [i, rate] : model.interfaceDamping()) {
-      const double before = to.v[i];
-      to.v[i] *= std::exp(-rate * dt);
-      p_[i] += to.v[i] - before;
-      (*uNow_)[i] += dt * (to.v[i] - before);
-      e += model.mass()[i] * (to.v[i] * to.v[i] - before * before);
-    }
-    to.t = s.t + dt;
-    haveLast_ = true;
-    lastX_ = to.x.data();
-    lastV_ = to.v.data();
-    lastTime_ = to.t;
-    lastDt_ = dt;
-    lastEnergy_ = 0.5 * e;
+    kicks_.finish(model, s, to, dt, e);
     return result;
   }
   // Verlet's h omega <= 2.
   double stableStep(const MembraneModel::Spectrum& s) const override { return stableStepOf(2.0, s); }
-  void prepare(const MembraneModel& model) override {
-    for (auto* w : {&p_, &u_[0], &u_[1]}) w->assign(model.size(), 0.0);
-    haveLast_ = false;
-  }
-  void modelChanged() override { haveLast_ = false; }
-  void restart() override { haveLast_ = false; }
-  void forcesChanged() override { haveLast_ = false; }
+  void prepare(const MembraneModel& model) override { kicks_.prepare(model.size()); }
+  void modelChanged() override { kicks_.forget(); }
+  void restart() override { kicks_.forget(); }
+  void forcesChanged() override { kicks_.forget(); }
 
  private:
-  std::vector<double> p_;                 // the momentum in u after the opening kick
-  std::array<std::vector<double>, 2> u_;  // the drifted u: this step's, the next one's
-  std::vector<double>* uNow_ = &u_[0];
-  std::vector<double>* uNext_ = &u_[1];
-  bool haveLast_ = false;
-  const double* lastX_ = nullptr;
-  const double* lastV_ = nullptr;
-  double lastTime_ = 0, lastDt_ = 0, lastEnergy_ = 0;
+  FoldedKicks kicks_;
 };
 
 // Nystrom's method on u'' = -u, as the kernels take a step (for the stability limit).
@@ -229,16 +255,16 @@ std::pair<double, double> verlet4Oscillator(double u, double p, double h) {
 // its factor's second derivative (gamma^2 s M^-1 f): two sweeps a step, h omega <= sqrt(12).
 // The kicks' velocity is (u(t + h) - u(t - h)) / 2h = u' + h^2/6 u^(3): each step hands out
 // u' to fourth order (u^(3) from this step's two accelerations, nystrom_kernels.hpp), and its
-// closing sweep also makes the next step's opening kick and drift (for the same step and
-// forces): two sweeps and no other pass a step. A step from any other state (a first step, a change of
-// forces or of the step) adds h^2/6 u^(3) to its opening kick from one more sweep
-// (u^(3) = A(p) with the load's first derivative), so that u(h) is fourth order too.
+// closing sweep also makes the next step's opening kick and drift (FoldedKicks): two sweeps
+// and no other pass a step. A step from any other state (a first step, a change of forces or
+// of the step) adds h^2/6 u^(3) to its opening kick from one more sweep (u^(3) = A(p) with the
+// load's first derivative), so that u(h) is fourth order too.
 class Verlet4 final : public Integrator {
  public:
   std::string_view name() const override { return "verlet4"; }
   StepResult attempt(const MembraneModel& model, const State& s, State& to, double dt, std::span<const double> f) override {
     const std::size_t n = model.size();
-    if (p_.size() != n) prepare(model);
+    if (kicks_.p.size() != n) prepare(model);
     to.x.resize(n);
     to.v.resize(n);
     StepResult result{true, 0, dt, 0};
@@ -255,11 +281,12 @@ class Verlet4 final : public Integrator {
         for (std::size_t i = begin; i < end; ++i) w[i] = factor * s.x[i];
       });
     };
-    std::vector<double>& u = *uNow_;
+    std::vector<double>& u = *kicks_.uNow;
+    std::vector<double>& p = kicks_.p;
     double prevScale = 1;  // bStart_ holds u'' at this step's start, in this frame
-    if (haveLast_ && s.x.data() == lastX_ && s.v.data() == lastV_ && s.t == lastTime_ && dt == lastDt_) {
-      // The last step's sweep made this one's opening kick and drift (p_, *uNow_).
-      result.startEnergy = lastEnergy_;
+    if (kicks_.take(s, dt)) {
+      // The last step's sweep made this one's opening kick and drift.
+      result.startEnergy = kicks_.lastEnergy;
       prevScale = std::exp(-gamma * dt);  // bStart_ holds u'' at the last step's end, in its frame
     } else {
       std::vector<double>& b0 = *bStart_;
@@ -267,25 +294,24 @@ class Verlet4 final : public Integrator {
       double e = 0;
       domain.forEachRange([&](std::size_t b, std::size_t end) { e = k.acceleration(K, withEnergy, x, 1.0, v, b0.data(), b, end, e); });
       result.startEnergy = 0.5 * e;
-      std::vector<double>& aEff = *uNext_;  // free until the closing sweep
+      std::vector<double>& aEff = *kicks_.uNext;  // free until the closing sweep
       domain.forEachRange([&](std::size_t b, std::size_t end) { k.modifiedForce(K, plain, dt, b0.data(), 1.0, aEff.data(), b, end); });
-      haloTimes(p_, gamma);
+      haloTimes(p, gamma);
       domain.forEachRange([&](std::size_t b, std::size_t end) {
-        for (std::size_t i = b; i < end; ++i) p_[i] = v[i] + gamma * x[i];
+        for (std::size_t i = b; i < end; ++i) p[i] = v[i] + gamma * x[i];
       });
       // u^(3) = -M^-1 K p + q p + gamma M^-1 f (into bEnd_, free until the step's sweep).
       std::vector<double>& third = *bEnd_;
-      domain.forEachRange([&](std::size_t b, std::size_t end) { k.acceleration(K, plain, p_.data(), gamma, nullptr, third.data(), b, end, 0); });
+      domain.forEachRange([&](std::size_t b, std::size_t end) { k.acceleration(K, plain, p.data(), gamma, nullptr, third.data(), b, end, 0); });
       const double half = 0.5 * dt, sixth = dt * dt / 6;
       domain.forEachRange([&](std::size_t b, std::size_t end) {
         for (std::size_t i = b; i < end; ++i) {
-          p_[i] += half * aEff[i] + sixth * third[i];
-          u[i] = x[i] + dt * p_[i];
+          p[i] += half * aEff[i] + sixth * third[i];
+          u[i] = x[i] + dt * p[i];
         }
       });
       rhsEvaluations_ += 3;
     }
-    haveLast_ = false;
     const double grow = std::exp(gamma * dt);
     std::vector<double>& b1 = *bEnd_;
     haloTimes(u, grow);
@@ -293,27 +319,12 @@ class Verlet4 final : public Integrator {
     domain.forEachRange([&](std::size_t b, std::size_t end) { k.acceleration(K, plain, u.data(), grow, nullptr, b1.data(), b, end, 0); });
     double e = 0;
     domain.forEachRange([&](std::size_t b, std::size_t end) {
-      e = k.modifiedClose(K, withEnergy, dt, b1.data(), bStart_->data(), prevScale, u.data(), p_.data(), to.x.data(),
-                          to.v.data(), uNext_->data(), b, end, e);
+      e = k.modifiedClose(K, withEnergy, dt, b1.data(), bStart_->data(), prevScale, u.data(), p.data(), to.x.data(),
+                          to.v.data(), kicks_.uNext->data(), b, end, e);
     });
     std::swap(bStart_, bEnd_);
-    std::swap(uNow_, uNext_);
     rhsEvaluations_ += 2;
-    // The interface's decay changes v, so the next kick's p and drift too.
-    for (const auto& [i, rate] : model.interfaceDamping()) {
-      const double before = to.v[i];
-      to.v[i] *= std::exp(-rate * dt);
-      p_[i] += to.v[i] - before;
-      (*uNow_)[i] += dt * (to.v[i] - before);
-      e += model.mass()[i] * (to.v[i] * to.v[i] - before * before);
-    }
-    to.t = s.t + dt;
-    haveLast_ = true;
-    lastX_ = to.x.data();
-    lastV_ = to.v.data();
-    lastTime_ = to.t;
-    lastDt_ = dt;
-    lastEnergy_ = 0.5 * e;
+    kicks_.finish(model, s, to, dt, e);
     return result;
   }
   double stableStep(const MembraneModel::Spectrum& s) const override {
@@ -321,25 +332,18 @@ class Verlet4 final : public Integrator {
     return stableStepOf(limit, s);
   }
   void prepare(const MembraneModel& model) override {
-    for (auto* w : {&p_, &u_[0], &u_[1], &b_[0], &b_[1]}) w->assign(model.size(), 0.0);
-    haveLast_ = false;
+    kicks_.prepare(model.size());
+    for (auto* w : {&b_[0], &b_[1]}) w->assign(model.size(), 0.0);
   }
-  void modelChanged() override { haveLast_ = false; }
-  void restart() override { haveLast_ = false; }
-  void forcesChanged() override { haveLast_ = false; }
+  void modelChanged() override { kicks_.forget(); }
+  void restart() override { kicks_.forget(); }
+  void forcesChanged() override { kicks_.forget(); }
 
  private:
-  std::vector<double> p_;                 // the kicks' momentum in u, after the opening kick
-  std::array<std::vector<double>, 2> u_;  // the drifted u: this step's, the next one's
+  FoldedKicks kicks_;
   std::array<std::vector<double>, 2> b_;  // u'' at a step's start and end
-  std::vector<double>* uNow_ = &u_[0];
-  std::vector<double>* uNext_ = &u_[1];
   std::vector<double>* bStart_ = &b_[0];
   std::vector<double>* bEnd_ = &b_[1];
-  bool haveLast_ = false;
-  const double* lastX_ = nullptr;
-  const double* lastV_ = nullptr;
-  double lastTime_ = 0, lastDt_ = 0, lastEnergy_ = 0;
 };
 
 }  // namespace

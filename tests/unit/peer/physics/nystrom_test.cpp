@@ -162,6 +162,23 @@ TEST(NystromKernels, BothBuildsAgreeBitForBitAndWithTheFormulas) {
   }
 }
 
+// A damped, founded sphere's discrete mode (K + F and M, dense: the foundation is in the
+// stiffness matrix, so the modal frequency is w0 itself), for the tests under a load along it.
+struct ModeUnderLoad {
+  MembraneModel model{geometry::spherePositions(3), Material{2.0, 0.5, 0.6, 1.5}};
+  Eigen::VectorXd u;
+  double w0 = 0, zeta = 0;
+  ModeUnderLoad() {
+    const Eigen::MatrixXd K = Eigen::MatrixXd(model.stiffnessMatrix());
+    Eigen::MatrixXd M = Eigen::MatrixXd::Zero(K.rows(), K.cols());
+    for (Eigen::Index i = 0; i < M.rows(); ++i) M(i, i) = model.mass()[std::size_t(i)];
+    Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> solver(K, M);
+    u = solver.eigenvectors().col(7);
+    w0 = std::sqrt(solver.eigenvalues()[7]);
+    zeta = model.material().damping / (2 * model.material().density);
+  }
+};
+
 // A discrete mode under a constant load along it, M-weighted (f = F M u): the modal amplitude
 // solves a'' + 2 zeta a' + w0^2 a = F, a(0) = 1, a'(0) = 0, in closed form. The load enters the
 // transformed system as e^(gamma tau) f, read at every stage's own time: a wrong time there
@@ -179,16 +196,10 @@ class ForcedOrder : public ::testing::TestWithParam<ForcedCase> {};
 
 TEST_P(ForcedOrder, HoldsUnderALoad) {
   const auto [method, order] = GetParam();
-  const Material material{2.0, 0.5, 0.6, 1.5};
-  const geometry::GridField sphere = geometry::spherePositions(3);
-  const MembraneModel model(sphere, material);
-  const Eigen::MatrixXd K = Eigen::MatrixXd(model.stiffnessMatrix());
-  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(K.rows(), K.cols());
-  for (Eigen::Index i = 0; i < M.rows(); ++i) M(i, i) = model.mass()[std::size_t(i)];
-  // K + F and M: the foundation is in the stiffness matrix, so the modal frequency is w0 itself.
-  Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> solver(K, M);
-  const Eigen::VectorXd u = solver.eigenvectors().col(7);
-  const double w0 = std::sqrt(solver.eigenvalues()[7]), zeta = material.damping / (2 * material.density);
+  const ModeUnderLoad m;
+  const MembraneModel& model = m.model;
+  const Eigen::VectorXd& u = m.u;
+  const double w0 = m.w0, zeta = m.zeta;
   const double F = 3.0, T = 0.7 * 2 * std::numbers::pi / w0;
   std::vector<double> f(model.size());
   for (std::size_t i = 0; i < f.size(); ++i) f[i] = F * model.mass()[i] * u[Eigen::Index(i)];
@@ -222,15 +233,10 @@ INSTANTIATE_TEST_SUITE_P(SecondOrderMethods, ForcedOrder,
 // hands out is: both x and v are checked, and the order is the least-squares slope over the
 // step counts (where a change falls within a step moves the error a little, step to step).
 TEST(SecondOrderMethods, KeepTheirOrderAcrossAPulse) {
-  const Material material{2.0, 0.5, 0.6, 1.5};
-  const geometry::GridField sphere = geometry::spherePositions(3);
-  const MembraneModel model(sphere, material);
-  const Eigen::MatrixXd K = Eigen::MatrixXd(model.stiffnessMatrix());
-  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(K.rows(), K.cols());
-  for (Eigen::Index i = 0; i < M.rows(); ++i) M(i, i) = model.mass()[std::size_t(i)];
-  Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> solver(K, M);
-  const Eigen::VectorXd u = solver.eigenvectors().col(7);
-  const double w0 = std::sqrt(solver.eigenvalues()[7]), zeta = material.damping / (2 * material.density);
+  const ModeUnderLoad m;
+  const MembraneModel& model = m.model;
+  const Eigen::VectorXd& u = m.u;
+  const double w0 = m.w0, zeta = m.zeta;
   const double F = 3.0, T = 0.7 * 2 * std::numbers::pi / w0, on = 0.31 * T, off = 0.63 * T;
   std::vector<double> f(model.size());
   for (std::size_t i = 0; i < f.size(); ++i) f[i] = F * model.mass()[i] * u[Eigen::Index(i)];
@@ -307,9 +313,9 @@ TEST(SecondOrderMethods, StableStepIsTheEdge) {
   }
 }
 
-// On a partial domain: nothing outside it is written, nothing beyond its halo is read (NaN
-// there changes nothing), and the energy handed to the guard is the domain's share of the
-// start state's, first step and cached alike.
+// On a partial domain with interface damping: nothing outside it is written, nothing beyond its
+// halo is read (NaN there changes nothing), and the energy handed to the guard is the domain's
+// share of the start state's, first step and cached alike.
 TEST(SecondOrderMethods, KeepToTheDomainAndHandTheGuardTheStartEnergy) {
   std::mt19937 rng(9);
   MembraneModel model(test_surfaces::lumpySurface(4), {1.0, 1.0, 0.3, 0.2});
@@ -319,6 +325,10 @@ TEST(SecondOrderMethods, KeepToTheDomainAndHandTheGuardTheStartEnergy) {
     if (i % 700 < 400) nodes.push_back(i);
   }
   model.setDomain(NodeDomain::of(nodes));
+  // Loose coupling's interface damping on the nodes that read a ghost: decayed after each step,
+  // with the next kick and the energy following.
+  model.setInterfaceDelay(0.02);
+  ASSERT_FALSE(model.interfaceDamping().empty());
   const std::vector<double> f = randomVector(n, rng, 0.01);
   for (const char* method : {"stormer_verlet", "verlet4", "nystrom4"}) {
     State clean{randomVector(n, rng, 0.1), randomVector(n, rng, 0.1), 0.0};
