@@ -14,8 +14,11 @@
 //   rk4                 classical fourth order, fixed step.
 //   symplectic_euler    v += h a(x, v); x += h v: first order, fixed step, energy bounded.
 //   stormer_verlet      Stormer-Verlet (kick, drift, kick), second order, fixed step, one
-//                       right-hand side a step (the closing kick's acceleration is the next
-//                       step's opening one), h omega <= 2.
+//                       right-hand side a step (the closing sweep makes the next step's opening
+//                       kick and drift), h omega <= 2.
+//   verlet4             Stormer-Verlet on the modified equation's force u'' + h^2/12 u'''':
+//                       fourth order in x and in the v it hands out, two right-hand sides a
+//                       step, fixed step, h omega <= sqrt(12).
 //   nystrom4            Nystrom's fourth-order Runge-Kutta-Nystrom method, three right-hand
 //                       sides a step, fixed step, h omega <= 2.586.
 //                       Both integrate, a step at a time, the undamped system of
@@ -24,6 +27,9 @@
 //                       in it, as a Nystrom method needs; each stage is one pass over memory
 //                       (nystrom_kernels.hpp). Loose coupling's interface damping, not
 //                       proportional to M, decays those nodes' v by e^(-r h) after the step.
+//                       Overdamped modes (w < c/2) grow in u, and are stable at any step, but
+//                       accurate only while h c / 2 stays small: for heavy damping, stableStep
+//                       bounds stability, not accuracy (the stiff methods are the ones to use).
 //   implicit_euler      backward Euler: (M + hB + h^2 K') v1 = M v0 + h (f - K' x0), fixed step.
 //   implicit_trapezoid  the trapezoidal rule (Newmark's average acceleration), second order,
 //                       A-stable, energy-conserving: (M + h/2 B + h^2/4 K') v1 =
