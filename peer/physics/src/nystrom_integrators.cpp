@@ -34,28 +34,44 @@ TransformedSystem transformedSystem(const MembraneModel& model, std::span<const 
   return s;
 }
 
-// A stage position on the domain's halo: the ghosts held at the step's start, x(0), are
-// e^(gamma tau) x(0) in u at the stage's time tau.
-void freezeHalo(const MembraneModel& model, const State& s, std::vector<double>& u, double tau) {
-  const double grow = std::exp(0.5 * model.material().damping / model.material().density * tau);
+// w = factor x over the domain's halo. A ghost held at the step's start, x(0), moves in u as
+// e^(gamma tau) x(0): a stage position at tau is that, u' = gamma u and u'' = gamma^2 u.
+void haloTimes(const MembraneModel& model, const State& s, std::vector<double>& w, double factor) {
   model.halo().forEachRange([&](std::size_t begin, std::size_t end) {
-    for (std::size_t i = begin; i < end; ++i) u[i] = grow * s.x[i];
+    for (std::size_t i = begin; i < end; ++i) w[i] = factor * s.x[i];
   });
 }
 
 // Loose coupling's interface damping (MembraneModel::interfaceDamping) is not proportional to M,
 // so it stays out of the transformation: its extra rate r decays those nodes' v by e^(-r h)
 // after the step (first order at those nodes only; the delay it compensates is itself first
-// order). Returns the change of twice the energy.
-double decayInterface(const MembraneModel& model, State& to, double h) {
-  double change = 0;
+// order). Calls changed(i, before, after) with each such node's v.
+template <class Changed>
+void decayInterface(const MembraneModel& model, State& to, double h, Changed&& changed) {
   for (const auto& [i, rate] : model.interfaceDamping()) {
     const double before = to.v[i];
     to.v[i] *= std::exp(-rate * h);
-    change += model.mass()[i] * (to.v[i] * to.v[i] - before * before);
+    changed(i, before, to.v[i]);
   }
-  return change;
 }
+
+// What every step of these methods starts from: the kernels of the CPU's build, the model's
+// terms of A(u) with and without the energy's, `to` sized.
+struct StepSetup {
+  const NystromKernels& k;
+  const StiffnessStencil& K;
+  const NodeDomain& domain;
+  TransformedSystem plain, withEnergy;
+  StepSetup(const MembraneModel& model, std::span<const double> f, State& to)
+      : k(kernels()),
+        K(model.stiffness()),
+        domain(model.domain()),
+        plain(transformedSystem(model, f, false)),
+        withEnergy(transformedSystem(model, f, true)) {
+    to.x.resize(model.size());
+    to.v.resize(model.size());
+  }
+};
 
 // The spectral radius of one step on u'' = -u at step h, from the method's maps of (1, 0) and
 // (0, 1).
@@ -117,13 +133,11 @@ struct FoldedKicks {
   // e, twice it as the sweep summed it.
   void finish(const MembraneModel& model, const State& from, State& to, double dt, double e) {
     std::swap(uNow, uNext);
-    for (const auto& [i, rate] : model.interfaceDamping()) {
-      const double before = to.v[i];
-      to.v[i] *= std::exp(-rate * dt);
-      p[i] += to.v[i] - before;
-      (*uNow)[i] += dt * (to.v[i] - before);
-      e += model.mass()[i] * (to.v[i] * to.v[i] - before * before);
-    }
+    decayInterface(model, to, dt, [&](std::size_t i, double before, double after) {
+      p[i] += after - before;
+      (*uNow)[i] += dt * (after - before);
+      e += model.mass()[i] * (after * after - before * before);
+    });
     to.t = from.t + dt;
     valid_ = true;
     lastX_ = to.x.data();
@@ -144,15 +158,10 @@ class StormerVerlet final : public Integrator {
  public:
   std::string_view name() const override { return "stormer_verlet"; }
   StepResult attempt(const MembraneModel& model, const State& s, State& to, double dt, std::span<const double> f) override {
-    const std::size_t n = model.size();
-    if (kicks_.p.size() != n) prepare(model);
-    to.x.resize(n);
-    to.v.resize(n);
+    if (kicks_.p.size() != model.size()) prepare(model);
     StepResult result{true, 0, dt, 0};
-    const NystromKernels& k = kernels();
-    const StiffnessStencil& K = model.stiffness();
-    const NodeDomain& domain = model.domain();
-    const TransformedSystem plain = transformedSystem(model, f, false), withEnergy = transformedSystem(model, f, true);
+    const StepSetup setup(model, f, to);
+    const auto& [k, K, domain, plain, withEnergy] = setup;
     // The opening kick and drift: the last step's closing sweep made them when this is the
     // state it ended in (the same storage, which the simulator's buffer swaps keep, the same
     // time) and the step is the same; otherwise from a = A(x), one more sweep.
@@ -170,7 +179,7 @@ class StormerVerlet final : public Integrator {
         k.verletDrift(plain, dt, s.x.data(), s.v.data(), a.data(), kicks_.uNow->data(), kicks_.p.data(), b, end);
       });
     }
-    freezeHalo(model, s, *kicks_.uNow, dt);
+    haloTimes(model, s, *kicks_.uNow, std::exp(plain.gamma * dt));
     double e = 0;
     domain.forEachRange([&](std::size_t b, std::size_t end) {
       e = k.verletClose(K, withEnergy, dt, kicks_.uNow->data(), kicks_.p.data(), to.x.data(), to.v.data(),
@@ -201,17 +210,12 @@ class Nystrom4 final : public Integrator {
  public:
   std::string_view name() const override { return "nystrom4"; }
   StepResult attempt(const MembraneModel& model, const State& s, State& to, double dt, std::span<const double> f) override {
-    const std::size_t n = model.size();
-    if (k1_.size() != n) prepare(model);
-    to.x.resize(n);
-    to.v.resize(n);
+    if (k1_.size() != model.size()) prepare(model);
     StepResult result{true, 0, dt, 0};
-    const NystromKernels& k = kernels();
-    const StiffnessStencil& K = model.stiffness();
-    const NodeDomain& domain = model.domain();
-    const TransformedSystem plain = transformedSystem(model, f, false), withEnergy = transformedSystem(model, f, true);
-    freezeHalo(model, s, y2_, 0.5 * dt);
-    freezeHalo(model, s, y3_, dt);
+    const StepSetup setup(model, f, to);
+    const auto& [k, K, domain, plain, withEnergy] = setup;
+    haloTimes(model, s, y2_, std::exp(0.5 * plain.gamma * dt));
+    haloTimes(model, s, y3_, std::exp(plain.gamma * dt));
     double e = 0;
     domain.forEachRange([&](std::size_t b, std::size_t end) {
       e = k.nystromStage1(K, withEnergy, dt, s.x.data(), s.v.data(), k1_.data(), y2_.data(), to.x.data(), to.v.data(), b, end, e);
@@ -224,7 +228,7 @@ class Nystrom4 final : public Integrator {
       k.nystromStage3(K, plain, dt, y3_.data(), to.x.data(), to.v.data(), b, end);
     });
     rhsEvaluations_ += 3;
-    decayInterface(model, to, dt);
+    decayInterface(model, to, dt, [](std::size_t, double, double) {});
     to.t = s.t + dt;
     return result;
   }
@@ -263,24 +267,13 @@ class Verlet4 final : public Integrator {
  public:
   std::string_view name() const override { return "verlet4"; }
   StepResult attempt(const MembraneModel& model, const State& s, State& to, double dt, std::span<const double> f) override {
-    const std::size_t n = model.size();
-    if (kicks_.p.size() != n) prepare(model);
-    to.x.resize(n);
-    to.v.resize(n);
+    if (kicks_.p.size() != model.size()) prepare(model);
     StepResult result{true, 0, dt, 0};
-    const NystromKernels& k = kernels();
-    const StiffnessStencil& K = model.stiffness();
-    const NodeDomain& domain = model.domain();
-    const TransformedSystem plain = transformedSystem(model, f, false), withEnergy = transformedSystem(model, f, true);
+    const StepSetup setup(model, f, to);
+    const auto& [k, K, domain, plain, withEnergy] = setup;
     const double gamma = plain.gamma;
     const double* x = s.x.data();
     const double* v = s.v.data();
-    // A ghost held at x0 moves in u as e^(gamma tau) x0: u'' = gamma^2 u, u' = gamma u.
-    auto haloTimes = [&](std::vector<double>& w, double factor) {
-      model.halo().forEachRange([&](std::size_t begin, std::size_t end) {
-        for (std::size_t i = begin; i < end; ++i) w[i] = factor * s.x[i];
-      });
-    };
     std::vector<double>& u = *kicks_.uNow;
     std::vector<double>& p = kicks_.p;
     double prevScale = 1;  // bStart_ holds u'' at this step's start, in this frame
@@ -290,13 +283,13 @@ class Verlet4 final : public Integrator {
       prevScale = std::exp(-gamma * dt);  // bStart_ holds u'' at the last step's end, in its frame
     } else {
       std::vector<double>& b0 = *bStart_;
-      haloTimes(b0, gamma * gamma);
+      haloTimes(model, s, b0, gamma * gamma);
       double e = 0;
       domain.forEachRange([&](std::size_t b, std::size_t end) { e = k.acceleration(K, withEnergy, x, 1.0, v, b0.data(), b, end, e); });
       result.startEnergy = 0.5 * e;
       std::vector<double>& aEff = *kicks_.uNext;  // free until the closing sweep
       domain.forEachRange([&](std::size_t b, std::size_t end) { k.modifiedForce(K, plain, dt, b0.data(), 1.0, aEff.data(), b, end); });
-      haloTimes(p, gamma);
+      haloTimes(model, s, p, gamma);
       domain.forEachRange([&](std::size_t b, std::size_t end) {
         for (std::size_t i = b; i < end; ++i) p[i] = v[i] + gamma * x[i];
       });
@@ -314,8 +307,8 @@ class Verlet4 final : public Integrator {
     }
     const double grow = std::exp(gamma * dt);
     std::vector<double>& b1 = *bEnd_;
-    haloTimes(u, grow);
-    haloTimes(b1, gamma * gamma * grow);
+    haloTimes(model, s, u, grow);
+    haloTimes(model, s, b1, gamma * gamma * grow);
     domain.forEachRange([&](std::size_t b, std::size_t end) { k.acceleration(K, plain, u.data(), grow, nullptr, b1.data(), b, end, 0); });
     double e = 0;
     domain.forEachRange([&](std::size_t b, std::size_t end) {

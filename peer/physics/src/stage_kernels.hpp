@@ -10,7 +10,8 @@
 namespace membrane::physics {
 
 struct StageKernels {
-  // A stage's position and rate from the I earlier stages (index I, 1 .. 6):
+  // A stage's position and rate from the I earlier stages (index I, 1 .. 5: both pairs' inner
+  // stages):
   // X = x + hc v + h2 sum_j aa_j A_j, V = v + h sum_j a_j A_j.
   using Combine = void (*)(const double* x, const double* v, const double* const* A, const double* a, const double* aa,
                            double hc, double h, double h2, double* X, double* V, std::size_t begin, std::size_t end);
@@ -24,7 +25,7 @@ struct StageKernels {
   using ErrorSum = double (*)(const double* x, const double* v, const double* xo, const double* vo, const double* const* A,
                               const double* e, const double* eA, double h, double h2, double absolute, double relative,
                               double* r, std::size_t begin, std::size_t end);
-  std::array<Combine, 7> combine{};
+  std::array<Combine, 6> combine{};
   std::array<Propagate, 8> propagate{};
   std::array<ErrorSum, 8> errorSum{};
 };

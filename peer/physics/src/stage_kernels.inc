@@ -72,7 +72,7 @@ double errorSum(const double* __restrict x, const double* __restrict v, const do
 
 StageKernels makeKernels() {
   StageKernels k;
-  k.combine = {nullptr, combine<1>, combine<2>, combine<3>, combine<4>, combine<5>, combine<6>};
+  k.combine = {nullptr, combine<1>, combine<2>, combine<3>, combine<4>, combine<5>};
   k.propagate[6] = propagate<6>;
   k.errorSum[6] = errorSum<6>;
   k.errorSum[7] = errorSum<7>;

@@ -36,7 +36,7 @@ TEST(StageKernels, BothBuildsAgreeBitForBitAndWithTheFormulas) {
   };
   auto run = [&](const StageKernels& k) {
     Outputs o;
-    for (std::size_t i = 1; i <= 6; ++i) {
+    for (std::size_t i = 1; i <= 5; ++i) {
       o.X.emplace_back(n, 42.0);
       o.V.emplace_back(n, 42.0);
       k.combine[i](x.data(), v.data(), A.data(), a.data(), aa.data(), hc, h, h2, o.X.back().data(), o.V.back().data(), begin, end);
@@ -60,7 +60,7 @@ TEST(StageKernels, BothBuildsAgreeBitForBitAndWithTheFormulas) {
     EXPECT_EQ(wide.vo, base.vo);
     EXPECT_EQ(wide.sums, base.sums);
   }
-  for (std::size_t i = 1; i <= 6; ++i) {
+  for (std::size_t i = 1; i <= 5; ++i) {
     for (std::size_t k = 0; k < n; ++k) {
       if (k < begin || k >= end) {
         ASSERT_EQ(base.X[i - 1][k], 42.0) << "outside the range";
