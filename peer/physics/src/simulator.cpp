@@ -9,6 +9,7 @@
 #include <tuple>
 
 #include "membrane/geometry/surface.hpp"
+#include "switch_prediction.hpp"
 
 namespace membrane::physics {
 namespace {
@@ -31,6 +32,37 @@ std::string nodeName(const protocol::TetraGrid& grid, std::size_t id) {
 }
 
 }  // namespace
+
+namespace detail {
+
+StepPrediction predictSteps(const std::array<const State*, 5>& samples, const Tolerances& tol) {
+  std::array<double, 5> t{};
+  for (std::size_t k = 0; k < 5; ++k) t[k] = samples[4 - k]->t;  // newest first
+  const State& newest = *samples[4];
+  const std::size_t n = newest.x.size();
+  double sumEuler = 0, sumBdf2 = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    std::array<double, 5> d{}, order{};  // order[p] = x[t0 .. tp]
+    for (std::size_t k = 0; k < 5; ++k) d[k] = samples[4 - k]->x[i];
+    for (std::size_t p = 1; p < 5; ++p) {  // in place: d[k] becomes x[tk .. tk+p]
+      for (std::size_t k = 0; k + p < 5; ++k) d[k] = (d[k] - d[k + 1]) / (t[k] - t[k + p]);
+      order[p] = d[0];
+    }
+    const double sx = tol.absolute + tol.relative * std::abs(newest.x[i]);
+    const double sv = tol.absolute + tol.relative * std::abs(newest.v[i]);
+    const double ex = order[2] / sx, ev = 3 * order[3] / sv;   // backward Euler's, over h^2
+    const double bx = order[3] / sx, bv = 4 * order[4] / sv;   // BDF2's, over (4/3) h^3
+    sumEuler += ex * ex + ev * ev;
+    sumBdf2 += bx * bx + bv * bv;
+  }
+  const double euler = std::sqrt(sumEuler / double(2 * n)), bdf2 = std::sqrt(sumBdf2 / double(2 * n));
+  StepPrediction p;
+  p.bdf2 = bdf2 > 0 ? std::min(std::cbrt(0.5 / (4.0 / 3.0 * bdf2)), tol.maxStep) : tol.maxStep;
+  p.euler = euler > 0 ? std::min(std::sqrt(0.5 / euler), tol.maxStep) : tol.maxStep;
+  return p;
+}
+
+}  // namespace detail
 
 std::string_view toString(RunOutcome outcome) {
   switch (outcome) {
@@ -261,10 +293,7 @@ void Simulator::considerSwitch(double end) {
     }
   };
   const auto take = [&] {
-    Sample& sample = samples_.emplace_back();
-    sample.x = state_.x;
-    sample.v = state_.v;
-    sample.t = state_.t;
+    samples_.push_back(state_);
   };
 
   if (samples_.empty() && explicitCost / kSwitchMargin <= 2 * leastFactorizationRhs(size())) {
@@ -293,33 +322,18 @@ void Simulator::considerSwitch(double end) {
       stay("implicit_bdf2 would need steps of " + seconds(requiredStep_) + ", beyond max_step");
       return;
     }
-    sampleSpacing_ = 2 * requiredStep_;
+    sampleSpacing_ = 3 * requiredStep_;
     take();
     return;
   }
   if (state_.t - samples_.back().t >= sampleSpacing_) take();
-  if (samples_.size() < 4) return;
+  if (samples_.size() < 5) return;
 
-  // The divided differences of the last three and four samples, over the tolerance's scale at
-  // the newest, RMS over the nodes (x and v): BDF2's and backward Euler's local errors.
-  const Sample &s0 = samples_[3], &s1 = samples_[2], &s2 = samples_[1], &s3 = samples_[0];
-  double sum2 = 0, sum3 = 0;
-  const std::size_t n = size();
-  for (const auto& [y0, y1, y2, y3] : {std::tuple{&s0.x, &s1.x, &s2.x, &s3.x}, std::tuple{&s0.v, &s1.v, &s2.v, &s3.v}}) {
-    for (std::size_t i = 0; i < n; ++i) {
-      const double d01 = ((*y0)[i] - (*y1)[i]) / (s0.t - s1.t), d12 = ((*y1)[i] - (*y2)[i]) / (s1.t - s2.t),
-                   d23 = ((*y2)[i] - (*y3)[i]) / (s2.t - s3.t);
-      const double d012 = (d01 - d12) / (s0.t - s2.t), d123 = (d12 - d23) / (s1.t - s3.t);
-      const double d0123 = (d012 - d123) / (s0.t - s3.t);
-      const double scale = tol.absolute + tol.relative * std::abs((*y0)[i]);
-      sum2 += (d012 / scale) * (d012 / scale);
-      sum3 += (d0123 / scale) * (d0123 / scale);
-    }
-  }
-  const double dd2 = std::sqrt(sum2 / double(2 * n)), dd3 = std::sqrt(sum3 / double(2 * n));
-  // Error 0.5 at the predicted step: BDF2's (2/9) h^3 6 dd3, backward Euler's h^2 dd2.
-  const double bdf2Step = std::min(dd3 > 0 ? std::cbrt(0.5 / (4.0 / 3.0 * dd3)) : tol.maxStep, tol.maxStep);
-  const double firstStep = std::min(bdf2Step, dd2 > 0 ? std::sqrt(0.5 / dd2) : tol.maxStep);
+  // What BDF2 and its backward-Euler start could do from here (switch_prediction.hpp).
+  const detail::StepPrediction predicted =
+      detail::predictSteps({&samples_[0], &samples_[1], &samples_[2], &samples_[3], &samples_[4]}, tol);
+  const double bdf2Step = predicted.bdf2;
+  const double firstStep = std::min(bdf2Step, predicted.euler);
   const double doublings = std::max(0.0, std::ceil(std::log2(bdf2Step / firstStep)));
   const double factorizations = 2 + 2 * doublings;
   const double implicitCost = factorizations * costs.factorization + horizon * stepCost / bdf2Step;

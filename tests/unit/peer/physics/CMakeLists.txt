@@ -7,3 +7,5 @@ target_include_directories(physics_operator_test PRIVATE ${PROJECT_SOURCE_DIR}/p
 membrane_test(physics_solver_test SOURCES sparse_cholesky_test.cpp modes_test.cpp LIBS membrane::physics LABELS unit)
 membrane_test(physics_poke_test SOURCES poke_loads_test.cpp LIBS membrane::physics LABELS unit)
 membrane_test(physics_simulator_test SOURCES simulator_test.cpp interface_damping_test.cpp LIBS membrane::physics LABELS unit)
+# The stiffness switch's step prediction (switch_prediction.hpp, private too).
+target_include_directories(physics_simulator_test PRIVATE ${PROJECT_SOURCE_DIR}/peer/physics/src)

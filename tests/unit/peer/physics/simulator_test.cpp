@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <numeric>
@@ -13,6 +15,7 @@
 
 #include "membrane/geometry/sphere.hpp"
 #include "membrane/physics/node_domain.hpp"
+#include "switch_prediction.hpp"
 
 namespace membrane::physics {
 namespace {
@@ -190,7 +193,7 @@ TEST(Simulator, SwitchesToImplicitWhenStiff) {
 // The cost model decides before anything is factored. On the level-5 sphere at 1 N/m RKF45's
 // steps sit at its stability limit, yet its whole run costs less than two factorisations: no
 // analysis, no factorisation, and the log says why. Overdamped (zeta = 5000/s), RKF45 would
-// need thousands of steps: one analysis, BDF2 from the predicted step, and a dozen
+// need thousands of steps: one analysis, BDF2 from the predicted step, and a handful of
 // factorisations (stiff: auto used to try BDF2 in both, and paid 5 and 14 factorisations).
 TEST(Simulator, TheStiffnessSwitchDecidesFromItsCostModelBeforeItFactors) {
   protocol::Poke p;
@@ -223,12 +226,90 @@ TEST(Simulator, TheStiffnessSwitchDecidesFromItsCostModelBeforeItFactors) {
       EXPECT_LT(*stats.switchedAt, 0.05) << logged;
       EXPECT_EQ(sim.method(), "implicit_bdf2");
       EXPECT_EQ(stats.analyses, 1u) << "the cost model's analysis is BDF2's";
-      EXPECT_LE(stats.factorizations, 16u) << logged;
+      EXPECT_LE(stats.factorizations, 10u) << logged;  // 7 (from v's own differences: 12)
       EXPECT_LE(stats.acceptedSteps, 100u) << logged;
       EXPECT_NE(logged.find("predicted"), std::string::npos) << logged;
       EXPECT_NE(logged.find("keeps"), std::string::npos) << logged;
     }
   }
+}
+
+// The switch's prediction reads x alone: on x = q t^4 / 24 + c t^3 / 6 (unequally spaced
+// samples) it gives the exact local errors of that solution, BDF2's (2/9) h^3 |y'''| with x'''
+// and v''' = x'''', and backward Euler's h^2 |y''| / 2, whatever v's samples ring with. The
+// ringing (a thousand times the tolerance) is what RKF45's stability-bound modes put in v.
+TEST(SwitchPrediction, ReadsTheSmoothSolutionFromXWhateverVRingsWith) {
+  const double q = 40, c = 3;
+  Tolerances tol;
+  tol.absolute = 1e-4;
+  tol.relative = 0;  // (the scales then do not depend on v's ringing)
+  tol.maxStep = 10;
+  const std::array<double, 5> times{0.10, 0.113, 0.121, 0.137, 0.150};  // oldest first
+  std::array<State, 5> states;
+  const std::size_t n = 3;
+  for (std::size_t k = 0; k < 5; ++k) {
+    const double t = times[k];
+    states[k].t = t;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double s = 1.0 + double(i);  // a different amplitude a node
+      states[k].x.push_back(s * (q * t * t * t * t / 24 + c * t * t * t / 6));
+      states[k].v.push_back(s * (q * t * t * t / 6 + c * t * t / 2) + (k % 2 ? 1 : -1) * 1e3 * tol.absolute);
+    }
+  }
+  const detail::StepPrediction p = detail::predictSteps({&states[0], &states[1], &states[2], &states[3], &states[4]}, tol);
+  // Exact divided differences over t0 (the newest) .. tp: of t^m, the complete homogeneous
+  // symmetric polynomial of degree m - p in those nodes.
+  const std::array<double, 5> t{times[4], times[3], times[2], times[1], times[0]};
+  double h1of3 = 0, h1of4 = 0, h2of3 = 0;
+  for (int a = 0; a < 3; ++a) h1of3 += t[a];
+  for (int a = 0; a < 4; ++a) h1of4 += t[a];
+  for (int a = 0; a < 3; ++a) {
+    for (int b = a; b < 3; ++b) h2of3 += t[a] * t[b];
+  }
+  const double d2 = q / 24 * h2of3 + c / 6 * h1of3;  // x[t0..t2]
+  const double d3 = q / 24 * h1of4 + c / 6;          // x[t0..t3]
+  const double d4 = q / 24;                          // x[t0..t4]
+  double euler = 0, bdf2 = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double s = (1.0 + double(i)) / tol.absolute;
+    euler += (s * d2) * (s * d2) + (3 * s * d3) * (3 * s * d3);
+    bdf2 += (s * d3) * (s * d3) + (4 * s * d4) * (4 * s * d4);
+  }
+  euler = std::sqrt(euler / double(2 * n));
+  bdf2 = std::sqrt(bdf2 / double(2 * n));
+  EXPECT_NEAR(p.bdf2, std::cbrt(0.5 / (4.0 / 3.0 * bdf2)), 1e-9 * p.bdf2);
+  EXPECT_NEAR(p.euler, std::sqrt(0.5 / euler), 1e-9 * p.euler);
+
+  // Nothing to read (x constant): both steps are max_step.
+  for (State& s : states) std::fill(s.x.begin(), s.x.end(), 0.25);
+  const detail::StepPrediction flat = detail::predictSteps({&states[0], &states[1], &states[2], &states[3], &states[4]}, tol);
+  EXPECT_EQ(flat.bdf2, tol.maxStep);
+  EXPECT_EQ(flat.euler, tol.maxStep);
+}
+
+// BDF2 at a steady step factors once for it: the step ratio comes from the steps themselves,
+// not from differences of times (whose rounding gave steps a g of their own), and a step that
+// lands on a window's end (end - now) shares the factorisation of the step it rounds from.
+TEST(Simulator, Bdf2AtASteadyStepFactorsOnce) {
+  protocol::Poke p;
+  p.level = 2;
+  p.face = 21;
+  p.barycentric = {0.25, 0.25, 0.5};
+  p.forceNewtons = 1.0;
+  p.radius = 0.3;
+  p.durationSeconds = 0.2;
+  SimulationSettings settings;
+  settings.method = "implicit_bdf2";
+  settings.tolerances.absolute = settings.tolerances.relative = 1e-4;
+  settings.dt = 1e-2;
+  Simulator sim(geometry::spherePositions(4), {1.0, 1.0, 1e4, 0.0}, settings, std::span(&p, 1));
+  ASSERT_EQ(sim.advanceTo(1.0).outcome, RunOutcome::Completed);
+  ASSERT_NEAR(sim.nextStep(), settings.tolerances.maxStep, 1e-9) << "the test needs BDF2 at max_step by now";
+  const std::size_t settled = sim.stats().factorizations;
+  // 0.1 s steps from t = 1 to 3.7, each advanceTo landing on its end: 1.7 - 1.6 and the like
+  // differ from 0.1 in their last bits.
+  for (int k = 1; k <= 27; ++k) ASSERT_EQ(sim.advanceTo(1.0 + 0.1 * k).outcome, RunOutcome::Completed);
+  EXPECT_EQ(sim.stats().factorizations, settled);
 }
 
 // BDF2's factorisations, one per step size, share one analysis of K's pattern, also when the

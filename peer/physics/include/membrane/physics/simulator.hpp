@@ -17,10 +17,12 @@
 //       not damp grows), the domain's share of a whole-surface right-hand side a stage;
 //     BDF2 over the horizon: the factorisations to reach its step (2 at the first step, 2 a
 //       doubling) and, each step, a solve and kBdf2StepRhs right-hand sides, at the step its
-//       own error formula (2/9) h^3 |y'''| allows, with y''' from the third divided difference
-//       of four RKF45 states taken at least twice the step it needs apart (the stiff modes'
-//       ringing at the tolerance then lowers the prediction by at most that factor). Its first
-//       step is that one, or less where backward Euler's error (h^2 |y''| / 2) needs less.
+//       own error formula (2/9) h^3 |y'''| allows, with y''' from divided differences of x
+//       over five RKF45 states three times the step it needs apart: x''' for x, x'''' for
+//       v = x'. (The modes that bind RKF45's step ring at the tolerance in v, and in x only
+//       1/|lambda| as much: v's own differences measured that ringing, which BDF2 damps, and
+//       predicted steps a few times too short.) Its first step is that one, or less where
+//       backward Euler's error (h^2 |y''| / 2) needs less.
 //   The horizon is the longer of what is left of this advanceTo and the stiff run so far. It
 //   switches when BDF2 comes out kSwitchMargin times cheaper, and logs the figures either way;
 //   after a "no" the next decision waits for a stiff run twice as long. On trial: if BDF2's
@@ -199,11 +201,7 @@ class Simulator {
   bool stiffBeyond_ = false;         // a step of the stiff run went past the stability limit
   std::size_t stiffRejected_ = 0;    // stats_.rejectedSteps when it began
   // The cost model's decision in progress: RKF45 states at least sampleSpacing_ apart.
-  struct Sample {
-    std::vector<double> x, v;
-    double t = 0;
-  };
-  std::vector<Sample> samples_;
+  std::vector<State> samples_;
   std::optional<SolveCosts> costs_;  // of the standby BDF2 on this model (its analysis), once per K and damping
   double sampleSpacing_ = 0, requiredStep_ = 0;
   struct Trial {
