@@ -38,6 +38,24 @@ protocol::Poke poke(double force, double radius, double onset, double duration) 
   return p;
 }
 
+// The stability bench's poke (membrane-bench stability): 1 N for 0.2 s from t = 0.
+protocol::Poke stabilityBenchPoke() {
+  protocol::Poke p = poke(1.0, 0.3, 0.0, 0.2);
+  p.level = 2;
+  p.face = 21;
+  p.barycentric = {0.25, 0.25, 0.5};
+  return p;
+}
+
+// And its settings: tolerances 1e-4, a first step of 0.01 s.
+SimulationSettings stabilityBenchSettings(const std::string& method) {
+  SimulationSettings settings;
+  settings.method = method;
+  settings.tolerances.absolute = settings.tolerances.relative = 1e-4;
+  settings.dt = 1e-2;
+  return settings;
+}
+
 // A smooth start: x = a bump, v = 0.
 State bump(const Simulator& sim, double amplitude) {
   State s{std::vector<double>(sim.size()), std::vector<double>(sim.size(), 0.0), 0.0};
@@ -196,17 +214,8 @@ TEST(Simulator, SwitchesToImplicitWhenStiff) {
 // need thousands of steps: one analysis, BDF2 from the predicted step, and a handful of
 // factorisations (stiff: auto used to try BDF2 in both, and paid 5 and 14 factorisations).
 TEST(Simulator, TheStiffnessSwitchDecidesFromItsCostModelBeforeItFactors) {
-  protocol::Poke p;
-  p.level = 2;
-  p.face = 21;
-  p.barycentric = {0.25, 0.25, 0.5};
-  p.forceNewtons = 1.0;
-  p.radius = 0.3;
-  p.durationSeconds = 0.2;
-  SimulationSettings settings;
-  settings.method = "auto";
-  settings.tolerances.absolute = settings.tolerances.relative = 1e-4;
-  settings.dt = 1e-2;
+  const protocol::Poke p = stabilityBenchPoke();
+  const SimulationSettings settings = stabilityBenchSettings("auto");
   for (const double damping : {0.1, 1e4}) {
     Simulator sim(geometry::spherePositions(5), {1.0, 1.0, damping, 0.0}, settings, std::span(&p, 1));
     std::string logged;
@@ -291,17 +300,8 @@ TEST(SwitchPrediction, ReadsTheSmoothSolutionFromXWhateverVRingsWith) {
 // not from differences of times (whose rounding gave steps a g of their own), and a step that
 // lands on a window's end (end - now) shares the factorisation of the step it rounds from.
 TEST(Simulator, Bdf2AtASteadyStepFactorsOnce) {
-  protocol::Poke p;
-  p.level = 2;
-  p.face = 21;
-  p.barycentric = {0.25, 0.25, 0.5};
-  p.forceNewtons = 1.0;
-  p.radius = 0.3;
-  p.durationSeconds = 0.2;
-  SimulationSettings settings;
-  settings.method = "implicit_bdf2";
-  settings.tolerances.absolute = settings.tolerances.relative = 1e-4;
-  settings.dt = 1e-2;
+  const protocol::Poke p = stabilityBenchPoke();
+  const SimulationSettings settings = stabilityBenchSettings("implicit_bdf2");
   Simulator sim(geometry::spherePositions(4), {1.0, 1.0, 1e4, 0.0}, settings, std::span(&p, 1));
   ASSERT_EQ(sim.advanceTo(1.0).outcome, RunOutcome::Completed);
   ASSERT_NEAR(sim.nextStep(), settings.tolerances.maxStep, 1e-9) << "the test needs BDF2 at max_step by now";
