@@ -14,9 +14,10 @@ membrane_library(geometry
   PUBLIC_DEPS membrane::protocol
   PRIVATE_DEPS assimp::assimp)
 # The butterfly passes are the hot loop of this part: -O3 for both builds of them, and AVX2
-# (without FMA: -ffp-contract=off holds and the bits match the baseline) for the second,
-# which Subdivider runs only on CPUs that have it.
+# with FMA for the second, which Subdivider runs only on CPUs that have both. -ffp-contract=off
+# holds: the kernels fuse only products by powers of two, by hand, and the bits match the
+# baseline's.
 set_source_files_properties(src/butterfly_kernels_baseline.cpp PROPERTIES COMPILE_OPTIONS "-O3")
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-  set_source_files_properties(src/butterfly_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-O3;-mavx2")
+  set_source_files_properties(src/butterfly_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-O3;-mavx2;-mfma")
 endif()

@@ -134,7 +134,7 @@ void Subdivider::apply(const GridField& in, GridField& out) {
   const std::size_t outRow = std::size_t(4 * n + 1) * k;
   const bool streaming = streamsOutput();
   // The same passes with wider vectors where the CPU has them; the results are the same bits.
-  const bool hasAvx2 = cpuHasAvx2();
+  const bool hasAvx2 = cpuHasAvx2() && cpuHasFma();
   const auto evenRow = hasAvx2 ? avx2::butterflyEvenRow : baseline::butterflyEvenRow;
   const auto oddRow = hasAvx2 ? avx2::butterflyOddRow : baseline::butterflyOddRow;
   // Output rows 2r and 2r+1 read input rows r-1 .. r+2: four row buffers, each input row

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -20,6 +21,18 @@ namespace {
 constexpr double kHalf = 1.0 / 2.0;
 constexpr double kEighth = 1.0 / 8.0;
 constexpr double kSixteenth = 1.0 / 16.0;
+
+// The butterfly's mask a/2 + b/8 - w/16 of the sums a (the edge's ends), b (its opposites) and
+// w (its wings), rounded as written: (a/2 + b/8) first, then less w/16. Products by powers of
+// two are exact (outside the subnormal range), so where the instruction set fuses them the
+// same two roundings give the same bits in two instructions fewer.
+inline double mask(double a, double b, double w) {
+#if defined(__FMA__)
+  return std::fma(-kSixteenth, w, std::fma(kHalf, a, kEighth * b));
+#else
+  return kHalf * a + kEighth * b - kSixteenth * w;
+#endif
+}
 
 // One output row from the padded input rows around it: each row pointer is its row's column
 // 0, and index -K is the ghost column -1.
@@ -56,6 +69,14 @@ void copyOut(double* __restrict dst, const double* __restrict src, int count, bo
     for (; i < count && (reinterpret_cast<std::uintptr_t>(dst + i) & 15) != 0; ++i) {
       _mm_stream_si64(reinterpret_cast<long long*>(dst + i), std::bit_cast<long long>(src[i]));
     }
+#if defined(__AVX2__)
+    // Whole 32-byte lines of it where the instruction set has them: half the stores.
+    if (i + 2 <= count && (reinterpret_cast<std::uintptr_t>(dst + i) & 31) != 0) {
+      _mm_stream_pd(dst + i, _mm_loadu_pd(src + i));
+      i += 2;
+    }
+    for (; i + 4 <= count; i += 4) _mm256_stream_pd(dst + i, _mm256_loadu_pd(src + i));
+#endif
     for (; i + 2 <= count; i += 2) _mm_stream_pd(dst + i, _mm_loadu_pd(src + i));
     for (; i < count; ++i) _mm_stream_si64(reinterpret_cast<long long*>(dst + i), std::bit_cast<long long>(src[i]));
     return;
@@ -108,7 +129,7 @@ void evenRow(const double* __restrict up, const double* __restrict mid, const do
       const double a = mid[j] + mid[j + K];
       const double b = up[j] + down[j + K];
       const double w = up[j - K] + up[j + K] + down[j] + down[j + 2 * K];
-      midpoint[t] = kHalf * a + kEighth * b - kSixteenth * w;
+      midpoint[t] = mask(a, b, w);
     }
     if (kWideInterleave<K> && !stream) {
       interleave<K>(mid + j0, midpoint, out + 2 * j0, columns);
@@ -134,7 +155,7 @@ void oddRow(const double* __restrict below, const double* __restrict r0, const d
       const double a = r0[j] + r1[j];
       const double b = r1[j - K] + r0[j + K];
       const double w = r0[j - K] + below[j + K] + above[j - K] + r1[j + K];
-      column[t] = kHalf * a + kEighth * b - kSixteenth * w;
+      column[t] = mask(a, b, w);
     }
     // The diagonal edges stop a column short: there are 2n of them to 2n + 1 column edges.
     const int diagonals = std::min(columns, 2 * n - c0);
@@ -144,7 +165,7 @@ void oddRow(const double* __restrict below, const double* __restrict r0, const d
       const double a = r0[j + K] + r1[j];
       const double b = r0[j] + r1[j + K];
       const double w = below[j + K] + r0[j + 2 * K] + r1[j - K] + above[j];
-      diagonal[t] = kHalf * a + kEighth * b - kSixteenth * w;
+      diagonal[t] = mask(a, b, w);
     }
     double* target = kWideInterleave<K> && !stream ? out + 2 * j0 : staged;
     interleave<K>(column, diagonal, target, diagonals);

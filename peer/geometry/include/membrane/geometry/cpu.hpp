@@ -14,4 +14,14 @@ inline bool cpuHasAvx2() {
 #endif
 }
 
+// Fused multiply-add (the butterfly's AVX2 build uses it; every AVX2 CPU so far has it too).
+inline bool cpuHasFma() {
+#if defined(__x86_64__)
+  static const bool has = __builtin_cpu_supports("fma");
+  return has;
+#else
+  return false;
+#endif
+}
+
 }  // namespace membrane::geometry
