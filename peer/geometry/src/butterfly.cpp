@@ -66,7 +66,10 @@ bool Subdivider::streamsOutput() const {
   if (stores_ != OutputStores::Automatic) return stores_ == OutputStores::Streaming;
   const std::size_t n = std::size_t(grid_.n());
   const std::size_t outputBytes = (2 * n + 1) * (4 * n + 1) * std::size_t(components_) * sizeof(double);
-  return outputBytes > lastLevelCacheBytes();  // the cache this core shares
+  // A quarter of the cache this core shares. Measured here (32 MiB, medians of 8 alternating
+  // runs): level 8 -> 9 (12.6 MB out) 1.24 ms streaming against 1.42 ms cached; 7 -> 8 (3.2 MB)
+  // 0.23 ms cached against 0.30 ms streaming.
+  return outputBytes > lastLevelCacheBytes() / 4;
 }
 
 const double* Subdivider::fillRow(const GridField& in, int q, double* buffer) const {

@@ -25,9 +25,10 @@ namespace membrane::geometry {
 using protocol::CornerRule;  // the scene's vocabulary; protocol::toString / parseCornerRule spell it
 
 /// How Subdivider::apply writes its output. Streaming stores (x86-64 non-temporal stores)
-/// bypass the caches: for an output larger than the last-level cache they save the read of
-/// every output line before it is written, and the cached stores of a smaller output leave it
-/// in cache for whoever reads it next. Automatic picks by that size. The bits are the same.
+/// bypass the caches: for an output larger than the share of the last-level cache one core
+/// can count on (a quarter of it: the cache is shared with its neighbours) they save the read
+/// of every output line before it is written, and the cached stores of a smaller output leave
+/// it in cache for whoever reads it next. Automatic picks by that size. The bits are the same.
 enum class OutputStores { Automatic, Cached, Streaming };
 
 /// The last-level cache one core shares, in bytes, as Linux's sysfs gives it for CPU 0 (32
