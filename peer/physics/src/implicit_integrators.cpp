@@ -39,8 +39,9 @@ class FactorCache {
   // The factor of M + c1(dt) B + c2(dt) (K + F), factoring it when not cached.
   const SparseCholesky& get(const MembraneModel& model, double dt, double c1, double c2, std::size_t& factorizations) {
     for (auto it = cache_.begin(); it != cache_.end(); ++it) {
-      // Equal within rounding (a step landing on a window's end, end - now): the matrix differs
-      // in its 13th digit, the solution far below any tolerance.
+      // Equal within rounding (a step landing on a window's end, end - now; BDF2's step ratio
+      // from differences of times): the matrix differs in its 13th digit, the solution far
+      // below any tolerance.
       if (std::abs(it->dt - dt) <= kSameStep * dt) {
         cache_.splice(cache_.begin(), cache_, it);
         return cache_.front().cholesky;
@@ -231,7 +232,7 @@ class ImplicitBdf2 final : public ImplicitIntegrator {
       X_.assign(s.x.begin(), s.x.end());
       V_.assign(s.v.begin(), s.v.end());
     } else {
-      const double w = dt / lastStep_;  // (not s.t - back1_.t: equal steps keep one g, bit for bit)
+      const double w = dt / (s.t - back1_.t);
       const double c0 = (1 + w) * (1 + w) / (1 + 2 * w), c1 = w * w / (1 + 2 * w);
       g = dt * (1 + w) / (1 + 2 * w);
       for (std::size_t i = 0; i < n; ++i) {
@@ -287,7 +288,6 @@ class ImplicitBdf2 final : public ImplicitIntegrator {
     back1_.v.assign(s.v.begin(), s.v.end());
     back1_.t = s.t;
     end_ = to.t;
-    lastStep_ = dt;
     history_ = std::min(history_ + 1, 2);
     // Doubles only on an estimate (the first two steps after a start have none).
     result.nextDt = estimated && error < 0.9 / 8 && 2 * dt <= tol_.maxStep ? 2 * dt : dt;
@@ -300,7 +300,6 @@ class ImplicitBdf2 final : public ImplicitIntegrator {
   Tolerances tol_;
   int history_ = 0;       // past points kept: 0 (a start), 1 (back1), 2 (back1 and back2)
   double end_ = 0;        // where the last accepted step ended: the next step's start
-  double lastStep_ = 0;   // and its size
   State back1_, back2_;   // the solution one and two accepted steps before the last
   std::vector<double> X_, V_, KX_, rhs_;
 };

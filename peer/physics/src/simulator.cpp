@@ -35,15 +35,15 @@ std::string nodeName(const protocol::TetraGrid& grid, std::size_t id) {
 
 namespace detail {
 
-StepPrediction predictSteps(const std::array<const State*, 5>& samples, const Tolerances& tol) {
+StepPrediction predictSteps(std::span<const State, 5> samples, const Tolerances& tol) {
   std::array<double, 5> t{};
-  for (std::size_t k = 0; k < 5; ++k) t[k] = samples[4 - k]->t;  // newest first
-  const State& newest = *samples[4];
+  for (std::size_t k = 0; k < 5; ++k) t[k] = samples[4 - k].t;  // newest first
+  const State& newest = samples[4];
   const std::size_t n = newest.x.size();
   double sumEuler = 0, sumBdf2 = 0;
   for (std::size_t i = 0; i < n; ++i) {
     std::array<double, 5> d{}, order{};  // order[p] = x[t0 .. tp]
-    for (std::size_t k = 0; k < 5; ++k) d[k] = samples[4 - k]->x[i];
+    for (std::size_t k = 0; k < 5; ++k) d[k] = samples[4 - k].x[i];
     for (std::size_t p = 1; p < 5; ++p) {  // in place: d[k] becomes x[tk .. tk+p]
       for (std::size_t k = 0; k + p < 5; ++k) d[k] = (d[k] - d[k + 1]) / (t[k] - t[k + p]);
       order[p] = d[0];
@@ -292,9 +292,7 @@ void Simulator::considerSwitch(double end) {
           std::to_string(stiffRequired_) + " stability-bound steps");
     }
   };
-  const auto take = [&] {
-    samples_.push_back(state_);
-  };
+  const auto take = [&] { samples_.push_back(state_); };
 
   if (samples_.empty() && explicitCost / kSwitchMargin <= 2 * leastFactorizationRhs(size())) {
     stay("over the horizon " + seconds(horizon) + " it costs " + number(explicitCost) +
@@ -331,7 +329,7 @@ void Simulator::considerSwitch(double end) {
 
   // What BDF2 and its backward-Euler start could do from here (switch_prediction.hpp).
   const detail::StepPrediction predicted =
-      detail::predictSteps({&samples_[0], &samples_[1], &samples_[2], &samples_[3], &samples_[4]}, tol);
+      detail::predictSteps(std::span<const State, 5>(samples_.data(), 5), tol);
   const double bdf2Step = predicted.bdf2;
   const double firstStep = std::min(bdf2Step, predicted.euler);
   const double doublings = std::max(0.0, std::ceil(std::log2(bdf2Step / firstStep)));

@@ -1,7 +1,7 @@
 #pragma once
 // Internal: the stiffness switch's prediction of BDF2's steps from RKF45's states
 // (Simulator::considerSwitch; the header of simulator.hpp says how it is used).
-#include <array>
+#include <span>
 
 #include "membrane/physics/integrators.hpp"
 
@@ -20,6 +20,6 @@ struct StepPrediction {
 // with t0 the newest. The modes that bind RKF45's step (rates beyond 1/h) ring at the tolerance
 // in v and in x only 1/|lambda| as much: v's own differences would measure that ringing, which
 // BDF2 damps. Steps are capped at maxStep.
-StepPrediction predictSteps(const std::array<const State*, 5>& samples, const Tolerances& tolerances);
+StepPrediction predictSteps(std::span<const State, 5> samples, const Tolerances& tolerances);
 
 }  // namespace membrane::physics::detail

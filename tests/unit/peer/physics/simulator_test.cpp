@@ -265,7 +265,7 @@ TEST(SwitchPrediction, ReadsTheSmoothSolutionFromXWhateverVRingsWith) {
       states[k].v.push_back(s * (q * t * t * t / 6 + c * t * t / 2) + (k % 2 ? 1 : -1) * 1e3 * tol.absolute);
     }
   }
-  const detail::StepPrediction p = detail::predictSteps({&states[0], &states[1], &states[2], &states[3], &states[4]}, tol);
+  const detail::StepPrediction p = detail::predictSteps(states, tol);
   // Exact divided differences over t0 (the newest) .. tp: of t^m, the complete homogeneous
   // symmetric polynomial of degree m - p in those nodes.
   const std::array<double, 5> t{times[4], times[3], times[2], times[1], times[0]};
@@ -291,14 +291,14 @@ TEST(SwitchPrediction, ReadsTheSmoothSolutionFromXWhateverVRingsWith) {
 
   // Nothing to read (x constant): both steps are max_step.
   for (State& s : states) std::fill(s.x.begin(), s.x.end(), 0.25);
-  const detail::StepPrediction flat = detail::predictSteps({&states[0], &states[1], &states[2], &states[3], &states[4]}, tol);
+  const detail::StepPrediction flat = detail::predictSteps(states, tol);
   EXPECT_EQ(flat.bdf2, tol.maxStep);
   EXPECT_EQ(flat.euler, tol.maxStep);
 }
 
-// BDF2 at a steady step factors once for it: the step ratio comes from the steps themselves,
-// not from differences of times (whose rounding gave steps a g of their own), and a step that
-// lands on a window's end (end - now) shares the factorisation of the step it rounds from.
+// BDF2 at a steady step factors once for it: its step ratio from differences of times, and a
+// step that lands on a window's end (end - now), round to a g a few ulps off, which shares the
+// factorisation of the g it rounds from.
 TEST(Simulator, Bdf2AtASteadyStepFactorsOnce) {
   const protocol::Poke p = stabilityBenchPoke();
   const SimulationSettings settings = stabilityBenchSettings("implicit_bdf2");
