@@ -1657,8 +1657,11 @@ class ApiTest:
         stamp = lambda text: datetime.datetime.strptime(text, "%Y-%m-%dT%H:%M:%S.%fZ").timestamp()
         for peer in (silent, socket_only):
             event = [e for e in ev if e["type"] == "peer_timed_out" and e["peer_id"] == peer["peer"]["id"]][0]
-            silence = stamp(event["time"]) - stamp(peer["peer"]["joined_at"])
-            check(0.3 <= silence < 2.0, f"peer {peer['peer']['id']} timed out {silence:.3f} s after it joined (timeout 0.3 s)")
+            # In whole milliseconds, the stamps' resolution: each is truncated to its millisecond,
+            # so a silence of 300 ms or more reads as 299 at the least (and the difference of two
+            # epoch seconds in floating point gives 0.29999 for exactly 300 ms).
+            silence_ms = round((stamp(event["time"]) - stamp(peer["peer"]["joined_at"])) * 1000)
+            check(299 <= silence_ms < 2000, f"peer {peer['peer']['id']} timed out {silence_ms} ms after it joined (timeout 0.3 s)")
         check(not any(e["type"] == "peer_left" for e in ev), f"a timed-out peer also got peer_left: {short(ev[-6:])}")
         p = [e for e in ev if e["type"] == "partition_changed"][-1]["partition"]
         check(p["actors"] == sorted([alive["peer"]["id"], talker["peer"]["id"]]), f"last partition_changed actors {p['actors']}")
